@@ -1,0 +1,3 @@
+# @package _global_
+# Profile "smoke". Each section belongs to one stage; edit only your own.
+profile_name: smoke

@@ -1,0 +1,1 @@
+"""MCAP capture format: cameras, writer, reader with random access and validation, importers."""
