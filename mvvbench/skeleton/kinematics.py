@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mvvbench.skeleton.joints import Skeleton
+from mvvbench.skeleton.joints import PARENTS, Skeleton
 
 
 def forward_kinematics(
     skeleton: Skeleton, local_rotations: np.ndarray, root_positions: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Global joint positions and rotations.
+    """Global joint positions and rotations of one skeleton over F frames.
 
     Args:
         skeleton: bone offsets (J, 3), metres.
@@ -21,21 +23,49 @@ def forward_kinematics(
     Returns:
         positions (F, J, 3) world frame, metres; global rotations (F, J, 4) wxyz.
     """
+    F = np.asarray(local_rotations).shape[0]
+    offsets = np.broadcast_to(skeleton.offsets, (F, *skeleton.offsets.shape))
+    return forward_kinematics_per_frame(offsets, local_rotations, root_positions, parents=skeleton.parents)
+
+
+def forward_kinematics_per_frame(
+    offsets: np.ndarray,
+    local_rotations: np.ndarray,
+    root_positions: np.ndarray,
+    *,
+    parents: Sequence[int] = PARENTS,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Forward kinematics where every frame has its own bone offsets (several performers).
+
+    Args:
+        offsets: (F, J, 3) rest-pose offsets of each joint from its parent, parent frame, metres.
+        local_rotations: (F, J, 4) unit quaternions, wxyz.
+        root_positions: (F, 3) world position of the root joint, metres.
+        parents: parent index per joint, -1 for the root, parents listed before children.
+
+    Returns:
+        positions (F, J, 3) world frame, metres; global rotations (F, J, 4) wxyz.
+    """
+    offsets = np.asarray(offsets, dtype=np.float64)
     local_rotations = np.asarray(local_rotations, dtype=np.float64)
     root_positions = np.asarray(root_positions, dtype=np.float64)
-    J = len(skeleton.names)
+    J = len(parents)
     if local_rotations.ndim != 3 or local_rotations.shape[1:] != (J, 4):
         raise ValueError(f"expected local rotations (F, {J}, 4) wxyz, got {local_rotations.shape}")
     F = local_rotations.shape[0]
+    if offsets.shape != (F, J, 3):
+        raise ValueError(f"expected offsets ({F}, {J}, 3), got {offsets.shape}")
     if root_positions.shape != (F, 3):
         raise ValueError(f"expected root positions ({F}, 3), got {root_positions.shape}")
+    if F == 0:
+        return np.zeros((0, J, 3)), np.zeros((0, J, 4))
     local = [Rotation.from_quat(local_rotations[:, j], scalar_first=True) for j in range(J)]
     glob: list[Rotation] = [local[0]]
     positions = np.zeros((F, J, 3))
     positions[:, 0] = root_positions
     for j in range(1, J):
-        p = skeleton.parents[j]
-        positions[:, j] = positions[:, p] + glob[p].apply(np.tile(skeleton.offsets[j], (F, 1)))
+        p = parents[j]
+        positions[:, j] = positions[:, p] + glob[p].apply(np.ascontiguousarray(offsets[:, j]))
         glob.append(glob[p] * local[j])
     rotations = np.stack([g.as_quat(scalar_first=True) for g in glob], axis=1)
     return positions, rotations
