@@ -1,0 +1,36 @@
+"""Evaluation metrics (sec. 4): classification scores and pose errors, as plain functions.
+
+Inputs follow docs/conventions.md: quaternions wxyz (..., 21, 4), joint positions in metres
+(..., 21, 3); position errors are reported in millimetres.
+"""
+
+from mvvbench.evaluation.classification import accuracy, confusion_matrix, mean_average_precision
+from mvvbench.evaluation.pose_errors import (
+    cumulative_position_error_mm,
+    joint_angle_error_deg,
+    joint_position_error_mm,
+    mpjpe_mm,
+    pa_mpjpe_mm,
+    pck,
+    per_frame_angle_error_deg,
+    per_frame_position_error_mm,
+    pose_error_summary,
+)
+from mvvbench.evaluation.temporal import temporal_consistency, temporal_jitter_mm
+
+__all__ = [
+    "accuracy",
+    "confusion_matrix",
+    "cumulative_position_error_mm",
+    "joint_angle_error_deg",
+    "joint_position_error_mm",
+    "mean_average_precision",
+    "mpjpe_mm",
+    "pa_mpjpe_mm",
+    "pck",
+    "per_frame_angle_error_deg",
+    "per_frame_position_error_mm",
+    "pose_error_summary",
+    "temporal_consistency",
+    "temporal_jitter_mm",
+]

@@ -1,0 +1,136 @@
+"""Pose errors for Table 2 (sec. 4.1, eqs. 16-17): joint angles in degrees, positions in mm.
+
+Quaternions are wxyz, (..., 21, 4); positions are metres, (..., 21, 3), any common frame
+(world or centroid-relative, the same for estimate and truth). Errors come back in degrees
+and millimetres.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from mvvbench.evaluation._checks import MM_PER_M, joint_arrays
+from mvvbench.evaluation.temporal import temporal_jitter_mm
+
+
+def joint_angle_error_deg(q_est: np.ndarray, q_true: np.ndarray) -> np.ndarray:
+    """Per-joint rotation angle between estimate and truth, degrees in [0, 180].
+
+    ``q_r = q_est^-1 q_true`` and ``theta = 2 atan2(|q_r,v|, |q_r,w|)`` (eqs. 16-17); taking
+    ``|q_r,w|`` makes q and -q the same rotation.
+
+    Args:
+        q_est, q_true: (..., J, 4) quaternions, wxyz; need not be exactly unit norm.
+
+    Returns:
+        (..., J) float64 degrees.
+    """
+    q_est, q_true = joint_arrays(q_est, q_true, 4, "quaternions")
+    for name, q in (("estimate", q_est), ("ground truth", q_true)):
+        norms = np.linalg.norm(q, axis=-1)
+        if (norms < 1e-8).any():
+            index = tuple(int(i) for i in np.argwhere(norms < 1e-8)[0])
+            raise ValueError(f"the {name} holds a zero quaternion at index {index}")
+    est = Rotation.from_quat(q_est.reshape(-1, 4), scalar_first=True)
+    true = Rotation.from_quat(q_true.reshape(-1, 4), scalar_first=True)
+    relative = (est.inv() * true).as_quat(scalar_first=True)
+    angle = 2.0 * np.arctan2(np.linalg.norm(relative[:, 1:], axis=1), np.abs(relative[:, 0]))
+    return np.degrees(angle).reshape(q_est.shape[:-1])
+
+
+def per_frame_angle_error_deg(q_est: np.ndarray, q_true: np.ndarray) -> np.ndarray:
+    """(...,) mean over the J joints of ``joint_angle_error_deg``, degrees."""
+    return joint_angle_error_deg(q_est, q_true).mean(axis=-1)
+
+
+def joint_position_error_mm(p_est: np.ndarray, p_true: np.ndarray) -> np.ndarray:
+    """Per-joint Euclidean distance, (..., J) float64 mm, from (..., J, 3) positions in metres."""
+    p_est, p_true = joint_arrays(p_est, p_true, 3, "joint positions")
+    return np.linalg.norm(p_est - p_true, axis=-1) * MM_PER_M
+
+
+def per_frame_position_error_mm(p_est: np.ndarray, p_true: np.ndarray) -> np.ndarray:
+    """(...,) mean per-joint position error of each frame, mm."""
+    return joint_position_error_mm(p_est, p_true).mean(axis=-1)
+
+
+def mpjpe_mm(p_est: np.ndarray, p_true: np.ndarray) -> float:
+    """Mean per-joint position error over all joints and frames, mm (positions in metres)."""
+    return float(joint_position_error_mm(p_est, p_true).mean())
+
+
+def cumulative_position_error_mm(p_est: np.ndarray, p_true: np.ndarray) -> float:
+    """The paper's "total cumulative" error: sum over the J joints of a frame, mean over frames, mm."""
+    return float(joint_position_error_mm(p_est, p_true).sum(axis=-1).mean())
+
+
+def _procrustes_aligned(p_est: np.ndarray, p_true: np.ndarray) -> np.ndarray:
+    """``p_est`` (F, J, 3) moved onto ``p_true`` per frame by the least-squares similarity transform."""
+    mu_est = p_est.mean(axis=1, keepdims=True)
+    mu_true = p_true.mean(axis=1, keepdims=True)
+    x = p_est - mu_est
+    y = p_true - mu_true
+    u, s, vt = np.linalg.svd(np.einsum("fji,fjk->fik", x, y))
+    # A reflection would fit better but is no rigid motion: flip the weakest axis (Umeyama).
+    sign = np.sign(np.linalg.det(np.einsum("fij,fjk->fik", u, vt)))
+    s[:, -1] *= sign
+    u[:, :, -1] *= sign[:, None]
+    rotation = np.einsum("fij,fjk->fik", u, vt)  # x @ rotation ~ y
+    norm_x = (x**2).sum(axis=(1, 2))
+    scale = np.where(norm_x > 0, s.sum(axis=1) / np.maximum(norm_x, 1e-300), 1.0)
+    return scale[:, None, None] * np.einsum("fji,fik->fjk", x, rotation) + mu_true
+
+
+def pa_mpjpe_mm(p_est: np.ndarray, p_true: np.ndarray) -> float:
+    """MPJPE after aligning each estimated frame to the truth by scale, rotation and translation, mm.
+
+    Args:
+        p_est, p_true: (..., J, 3) positions, metres.
+    """
+    p_est, p_true = joint_arrays(p_est, p_true, 3, "joint positions")
+    J = p_est.shape[-2]
+    aligned = _procrustes_aligned(p_est.reshape(-1, J, 3), p_true.reshape(-1, J, 3))
+    return mpjpe_mm(aligned, p_true.reshape(-1, J, 3))
+
+
+def pck(p_est: np.ndarray, p_true: np.ndarray, threshold_mm: float = 150.0) -> float:
+    """Fraction in [0, 1] of joints (all frames) whose position error is below ``threshold_mm``.
+
+    Args:
+        p_est, p_true: (..., J, 3) positions, metres.
+        threshold_mm: distance in millimetres; must be positive.
+    """
+    if not threshold_mm > 0:
+        raise ValueError(f"threshold_mm must be positive, got {threshold_mm}")
+    return float((joint_position_error_mm(p_est, p_true) < threshold_mm).mean())
+
+
+def pose_error_summary(
+    p_est: np.ndarray,
+    p_true: np.ndarray,
+    q_est: np.ndarray | None = None,
+    q_true: np.ndarray | None = None,
+) -> dict[str, float]:
+    """The Table 2 metrics of one cell, keyed as docs/tracking.md names them.
+
+    Args:
+        p_est, p_true: (T, J, 3) positions of consecutive test frames, metres.
+        q_est, q_true: (T, J, 4) wxyz local rotations, or None for methods without angles (REG).
+
+    Returns:
+        ``position_error_mm``, ``position_error_cumulative_mm``, ``pa_mpjpe_mm``,
+        ``pck150_pct`` (0-100), ``temporal_jitter_mm`` and, with quaternions, ``angle_error_deg``.
+    """
+    summary = {
+        "position_error_mm": mpjpe_mm(p_est, p_true),
+        "position_error_cumulative_mm": cumulative_position_error_mm(p_est, p_true),
+        "pa_mpjpe_mm": pa_mpjpe_mm(p_est, p_true),
+        "pck150_pct": 100.0 * pck(p_est, p_true, threshold_mm=150.0),
+        "temporal_jitter_mm": temporal_jitter_mm(p_est, p_true),
+    }
+    if (q_est is None) != (q_true is None):
+        raise ValueError("pass both q_est and q_true, or neither")
+    if q_est is not None:
+        summary["angle_error_deg"] = float(joint_angle_error_deg(q_est, q_true).mean())
+    return summary

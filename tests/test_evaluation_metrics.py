@@ -1,0 +1,166 @@
+"""Metric properties: the analytic cases that pin each definition down."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+from sklearn.metrics import average_precision_score
+
+from mvvbench.evaluation import (
+    accuracy,
+    confusion_matrix,
+    cumulative_position_error_mm,
+    joint_angle_error_deg,
+    joint_position_error_mm,
+    mean_average_precision,
+    mpjpe_mm,
+    pa_mpjpe_mm,
+    pck,
+    per_frame_angle_error_deg,
+    pose_error_summary,
+    temporal_consistency,
+    temporal_jitter_mm,
+)
+
+
+def _random_quaternions(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    q = rng.normal(size=(*shape, 4))
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def _skeleton_positions(rng: np.random.Generator, frames: int) -> np.ndarray:
+    return rng.normal(scale=0.4, size=(frames, 21, 3))
+
+
+def test_angle_between_q_and_minus_q_is_zero():
+    q = _random_quaternions(np.random.default_rng(0), (7, 21))
+    np.testing.assert_allclose(joint_angle_error_deg(q, -q), 0.0, atol=1e-5)
+
+
+def test_ninety_degree_rotation_gives_ninety():
+    rng = np.random.default_rng(1)
+    q_true = _random_quaternions(rng, (5, 21))
+    axes = rng.normal(size=(5, 21, 3))
+    axes /= np.linalg.norm(axes, axis=-1, keepdims=True)
+    turn = Rotation.from_rotvec((np.pi / 2 * axes).reshape(-1, 3))
+    q_est = (Rotation.from_quat(q_true.reshape(-1, 4), scalar_first=True) * turn).as_quat(scalar_first=True)
+    np.testing.assert_allclose(joint_angle_error_deg(q_est.reshape(5, 21, 4), q_true), 90.0, atol=1e-6)
+
+
+def test_angle_error_is_at_most_180_and_matches_the_relative_rotation_magnitude():
+    rng = np.random.default_rng(2)
+    q_est, q_true = _random_quaternions(rng, (50, 21)), _random_quaternions(rng, (50, 21))
+    angles = joint_angle_error_deg(q_est, q_true)
+    relative = Rotation.from_quat(q_est.reshape(-1, 4), scalar_first=True).inv() * Rotation.from_quat(
+        q_true.reshape(-1, 4), scalar_first=True
+    )
+    np.testing.assert_allclose(angles.ravel(), np.degrees(relative.magnitude()), atol=1e-6)
+    assert angles.max() <= 180.0
+    assert per_frame_angle_error_deg(q_est, q_true).shape == (50,)
+
+
+def test_angle_error_names_a_zero_quaternion():
+    q = _random_quaternions(np.random.default_rng(3), (2, 21))
+    bad = q.copy()
+    bad[1, 4] = 0.0
+    with pytest.raises(ValueError, match=r"zero quaternion at index \(1, 4\)"):
+        joint_angle_error_deg(bad, q)
+
+
+def test_mpjpe_of_a_translated_skeleton_equals_the_translation():
+    p = _skeleton_positions(np.random.default_rng(4), 6)
+    shift = np.array([0.03, -0.04, 0.0])  # 50 mm
+    assert mpjpe_mm(p + shift, p) == pytest.approx(50.0)
+    assert cumulative_position_error_mm(p + shift, p) == pytest.approx(21 * 50.0)
+    np.testing.assert_allclose(joint_position_error_mm(p + shift, p), 50.0)
+
+
+def test_pa_mpjpe_ignores_a_similarity_transform_but_not_a_deformation():
+    rng = np.random.default_rng(5)
+    p = _skeleton_positions(rng, 4)
+    rotation = Rotation.from_rotvec([0.3, -1.1, 0.7])
+    moved = 1.3 * rotation.apply(p.reshape(-1, 3)).reshape(p.shape) + np.array([0.5, 2.0, -1.0])
+    assert pa_mpjpe_mm(moved, p) == pytest.approx(0.0, abs=1e-6)
+    deformed = p.copy()
+    deformed[:, 8] += np.array([0.2, 0.0, 0.0])
+    moved_deformed = 1.3 * rotation.apply(deformed.reshape(-1, 3)).reshape(p.shape) + np.array([0.5, 2.0, -1.0])
+    assert pa_mpjpe_mm(deformed, p) > 1.0
+    assert pa_mpjpe_mm(moved_deformed, p) == pytest.approx(pa_mpjpe_mm(deformed, p), rel=1e-9)
+
+
+def test_pa_mpjpe_does_not_use_a_reflection():
+    p = _skeleton_positions(np.random.default_rng(6), 3)
+    mirrored = p * np.array([-1.0, 1.0, 1.0])
+    assert pa_mpjpe_mm(mirrored, p) > 1.0
+
+
+def test_pck_counts_joints_strictly_inside_the_threshold():
+    p = np.zeros((2, 21, 3))
+    est = p.copy()
+    est[0, :10, 0] = 0.1  # 100 mm: inside
+    est[1, :, 0] = 0.2  # 200 mm: outside
+    assert pck(est, p, threshold_mm=150.0) == pytest.approx(21 / 42)
+
+
+def test_temporal_jitter_is_zero_for_the_truth_and_positive_for_a_noisy_estimate():
+    rng = np.random.default_rng(7)
+    t = np.linspace(0, 1, 40)[:, None, None]
+    truth = np.sin(2 * np.pi * t + np.arange(21)[None, :, None] * np.ones(3)) * 0.3
+    assert temporal_jitter_mm(truth, truth) == pytest.approx(0.0)
+    noisy = truth + rng.normal(scale=0.02, size=truth.shape)
+    figures = temporal_consistency(noisy, truth)
+    assert figures["jitter_mm"] == pytest.approx(figures["estimate_motion_mm"] - figures["truth_motion_mm"])
+    assert figures["jitter_mm"] > 10.0
+    # An estimate lagging by a constant offset moves like the truth: no extra jitter.
+    assert temporal_jitter_mm(truth + 0.1, truth) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_pose_error_summary_has_the_tracking_contract_keys():
+    rng = np.random.default_rng(8)
+    p = _skeleton_positions(rng, 5)
+    q = _random_quaternions(rng, (5, 21))
+    summary = pose_error_summary(p + 0.01, p, q, q)
+    assert set(summary) == {
+        "position_error_mm", "position_error_cumulative_mm", "pa_mpjpe_mm",
+        "pck150_pct", "temporal_jitter_mm", "angle_error_deg",
+    }  # fmt: skip
+    assert summary["pck150_pct"] == pytest.approx(100.0)
+    assert "angle_error_deg" not in pose_error_summary(p, p)
+
+
+def test_position_error_names_mismatched_shapes():
+    with pytest.raises(ValueError, match=r"\(3, 21, 3\).*\(4, 21, 3\)"):
+        mpjpe_mm(np.zeros((3, 21, 3)), np.zeros((4, 21, 3)))
+    with pytest.raises(ValueError, match=r"\(..., J, 3\).*\(3, 21, 4\)"):
+        mpjpe_mm(np.zeros((3, 21, 4)), np.zeros((3, 21, 4)))
+
+
+def test_map_matches_scikit_learn_macro_average_precision_with_ties():
+    rng = np.random.default_rng(9)
+    y = np.concatenate([np.arange(20), rng.integers(0, 20, size=280)])
+    scores = np.round(rng.normal(size=(300, 20)) + 1.5 * np.eye(20)[y], 1)  # rounding makes ties
+    expected = average_precision_score(np.eye(20)[y], scores, average="macro")
+    assert mean_average_precision(y, scores) == pytest.approx(expected, abs=1e-12)
+
+
+def test_map_is_one_for_perfect_scores_and_uses_column_c_for_class_c():
+    y = np.repeat(np.arange(4), 5)
+    perfect = np.eye(4)[y]
+    assert mean_average_precision(y, perfect) == pytest.approx(1.0)
+    assert mean_average_precision(y, perfect[:, ::-1]) < 0.5
+
+
+def test_map_rejects_scores_with_too_few_columns():
+    with pytest.raises(ValueError, match="class 3 but scores have only 3 columns"):
+        mean_average_precision(np.array([0, 1, 2, 3]), np.zeros((4, 3)))
+
+
+def test_accuracy_and_confusion_matrix_agree():
+    y_true = np.array([0, 0, 1, 2, 2, 2])
+    y_pred = np.array([0, 1, 1, 2, 0, 2])
+    matrix = confusion_matrix(y_true, y_pred, num_classes=4)
+    assert matrix.shape == (4, 4)
+    assert matrix[0, 1] == 1 and matrix[2, 0] == 1  # rows true, columns predicted
+    assert matrix.sum() == 6
+    assert accuracy(y_true, y_pred) == pytest.approx(np.trace(matrix) / 6)
