@@ -31,6 +31,10 @@ _PARENT_NAMES: dict[str, str | None] = {
 }  # fmt: skip
 PARENTS: tuple[int, ...] = tuple(-1 if p is None else JOINT_INDEX[p] for p in map(_PARENT_NAMES.get, JOINT_NAMES))
 NUM_JOINTS = len(JOINT_NAMES)
+# Joint index of each joint's left/right counterpart (itself on the midline).
+MIRROR_INDEX: tuple[int, ...] = tuple(
+    JOINT_INDEX[name.replace("left_", "@").replace("right_", "left_").replace("@", "right_")] for name in JOINT_NAMES
+)
 
 # Rest-pose proportions as fractions of standing height (from adult anthropometry tables).
 _REST_DIRECTIONS_AND_FRACTIONS: dict[str, tuple[tuple[float, float, float], float]] = {

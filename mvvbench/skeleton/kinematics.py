@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mvvbench.skeleton.joints import PARENTS, Skeleton
+from mvvbench.skeleton.joints import MIRROR_INDEX, PARENTS, Skeleton
 
 
 def forward_kinematics(
@@ -65,7 +65,20 @@ def forward_kinematics_per_frame(
     positions[:, 0] = root_positions
     for j in range(1, J):
         p = parents[j]
-        positions[:, j] = positions[:, p] + glob[p].apply(np.ascontiguousarray(offsets[:, j]))
+        positions[:, j] = positions[:, p] + glob[p].apply(offsets[:, j].copy())
         glob.append(glob[p] * local[j])
     rotations = np.stack([g.as_quat(scalar_first=True) for g in glob], axis=1)
     return positions, rotations
+
+
+def mirror_local_rotations(local_rotations: np.ndarray) -> np.ndarray:
+    """The left/right mirror image of a pose: (..., 21, 4) wxyz -> (..., 21, 4) wxyz.
+
+    Mirroring through the sagittal plane (x -> -x) maps a rotation's axis (x, y, z) to
+    (x, -y, -z) and swaps each left joint with its right counterpart; the rest pose is
+    symmetric, so the mirrored pose's joint positions are the original's with x negated.
+    """
+    q = np.asarray(local_rotations, dtype=np.float64)
+    if q.shape[-2:] != (len(MIRROR_INDEX), 4):
+        raise ValueError(f"expected (..., {len(MIRROR_INDEX)}, 4) wxyz, got {q.shape}")
+    return q[..., list(MIRROR_INDEX), :] * np.array([1.0, 1.0, -1.0, -1.0])
