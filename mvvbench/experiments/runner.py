@@ -1,0 +1,202 @@
+"""Run one table cell: reuse a finished MLflow cell, else resolve its stages inside a child run.
+
+A table module builds a :class:`Cell` (its row, its params and the stage graph ending in an
+evaluation stage whose folder holds ``metrics.json`` and ``artifacts/``); :func:`run_cell`
+does the rest the same way for every table: the cell's lock, reuse by ``mvvbench.cell_digest``,
+the parent sweep run, params, config, datasets, metrics and artifacts (``docs/tracking.md``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import json
+import uuid
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from mvvbench.experiments import tracking
+from mvvbench.experiments.cache import StageCache
+from mvvbench.experiments.stages import Dataset, Pipeline, Stage, combined_digest
+
+METRICS_FILE = "metrics.json"
+ARTIFACTS_DIR = "artifacts"
+MODEL_FILES = ("model.ckpt", "model.pkl")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One cell of a table.
+
+    Attributes:
+        table: ``table1`` | ``table2``.
+        row: the table row label (``docs/tracking.md``).
+        params: the contract's cell params (e.g. ``method``, ``fc``, ``dynthresh``).
+        final: the evaluation stage; its folder holds ``metrics.json`` and ``artifacts/``.
+        datasets: ``(dataset, context)`` pairs logged as run inputs (context ``train``/``test``).
+        capture_path: the test capture (absolute), tag ``mvvbench.capture_path``.
+    """
+
+    table: str
+    row: str
+    params: Mapping[str, Any]
+    final: Stage
+    datasets: tuple[tuple[Dataset, str], ...]
+    capture_path: Path
+
+    @property
+    def digest(self) -> str:
+        return combined_digest(self.table, self.row, self.final.digest)
+
+    @property
+    def run_name(self) -> str:
+        return " ".join([self.row, *(f"{k}={_param_text(v)}" for k, v in self.params.items())])
+
+
+@dataclass(frozen=True)
+class CellResult:
+    """What a cell gave: its MLflow run, its final metrics, and whether anything was computed."""
+
+    run_id: str
+    metrics: Mapping[str, float]
+    reused: bool
+    computed_stages: tuple[str, ...] = field(default=())
+
+
+@dataclass(frozen=True)
+class SweepContext:
+    """Which sweep a cell belongs to: ``sweep_dir`` names it, ``single`` when the cell is alone."""
+
+    sweep_dir: str
+    single: bool
+
+
+def sweep_key(sweep_dir: str) -> str:
+    return hashlib.sha256(sweep_dir.encode()).hexdigest()[:24]
+
+
+def current_sweep() -> SweepContext:
+    """The Hydra sweep this job belongs to, or a sweep of its own (single run, or no Hydra)."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    if HydraConfig.initialized():
+        hydra_cfg = HydraConfig.get()
+        if hydra_cfg.mode == RunMode.MULTIRUN:
+            return SweepContext(str(Path(hydra_cfg.sweep.dir).resolve()), single=False)
+        return SweepContext(str(Path(hydra_cfg.runtime.output_dir).resolve()), single=True)
+    return SweepContext(f"direct-{uuid.uuid4().hex}", single=True)
+
+
+def load_builder(target: str) -> Callable[[DictConfig, StageCache], Cell]:
+    """``module:function`` -> the table's cell builder."""
+    module, _, name = target.partition(":")
+    if not module or not name:
+        raise ValueError(f"experiment.cell_builder must be 'module:function', got {target!r}")
+    return getattr(importlib.import_module(module), name)
+
+
+def resolved_container(cfg: DictConfig) -> dict[str, Any]:
+    container = OmegaConf.to_container(cfg, resolve=True)
+    assert isinstance(container, dict)
+    container.pop("hydra", None)
+    return container
+
+
+def run_cell(cfg: DictConfig, *, sweep: SweepContext | None = None) -> CellResult:
+    """Run (or reuse) the cell that ``cfg`` selects; see the module docstring."""
+    if cfg.get("experiment") is None or not cfg.experiment.get("cell_builder"):
+        raise ValueError("no experiment selected: run `mvvbench run experiment=table1` (or table2)")
+    sweep = sweep or current_sweep()
+    cache = StageCache(cfg.cache_dir)
+    tracking_uri = str(cfg.tracking_uri)
+    experiment_ids = tracking.prepare_store(tracking_uri, cache.root / "locks")
+    cell = load_builder(cfg.experiment.cell_builder)(cfg, cache)
+    experiment_id = experiment_ids[cell.table]
+    client = tracking.client_for(tracking_uri)
+    profile = str(cfg.get("profile_name", "unknown"))
+    key = sweep_key(sweep.sweep_dir)
+    sweep_lock = cache.lock(f"sweep-{key}")
+    if sweep.single:
+        sweep_lock.acquire()
+    cell_lock = cache.lock(f"cell-{cell.digest}")
+    error: BaseException | None = None
+    try:
+        with cell_lock:
+            done = tracking.find_finished_cell(client, experiment_id, cell.digest)
+            if done is not None:
+                print(f"[mvvbench] {cell.table} {cell.run_name}: reusing finished run {done.info.run_id}")
+                return CellResult(done.info.run_id, dict(done.data.metrics), reused=True)
+            tracking.fail_orphaned_runs(
+                client, experiment_id, f"tags.`{tracking.TAG_CELL_DIGEST}` = '{cell.digest}'"
+            )
+            with cache.lock(f"sweep-{key}-parent"):
+                parent = tracking.sweep_run(
+                    client, experiment_id, table=cell.table, sweep_dir=sweep.sweep_dir,
+                    lock_path=str(Path(sweep_lock.lock_file).resolve()), profile=profile,
+                )  # fmt: skip
+            return _tracked(cfg, cell, cache, client, tracking_uri, experiment_id, parent, cell_lock.lock_file)
+    except BaseException as raised:
+        error = raised
+        raise
+    finally:
+        if sweep.single:
+            tracking.end_sweep_runs(
+                client, [experiment_id], sweep.sweep_dir, error=None if error is None else repr(error)
+            )
+            sweep_lock.release()
+
+
+def _tracked(
+    cfg: DictConfig,
+    cell: Cell,
+    cache: StageCache,
+    client: Any,
+    tracking_uri: str,
+    experiment_id: str,
+    parent_run_id: str,
+    lock_path: str,
+) -> CellResult:
+    tags = {
+        tracking.TAG_TABLE: cell.table,
+        tracking.TAG_ROW: cell.row,
+        tracking.TAG_CELL_DIGEST: cell.digest,
+        tracking.TAG_PROFILE: str(cfg.get("profile_name", "unknown")),
+        tracking.TAG_CAPTURE: str(Path(cell.capture_path).resolve()),
+    }
+    print(f"[mvvbench] {cell.table} {cell.run_name}: running (cell {cell.digest[:12]})")
+    with tracking.cell_run(
+        client, tracking_uri, experiment_id, run_name=cell.run_name, parent_run_id=parent_run_id,
+        tags=tags, lock_path=str(Path(lock_path).resolve()),
+    ) as run:  # fmt: skip
+        container = resolved_container(cfg)
+        run.log_params({**tracking.flatten(container), **{k: _param_text(v) for k, v in cell.params.items()}})
+        run.log_text(OmegaConf.to_yaml(OmegaConf.create(container)), "config.yaml")
+        for dataset, context in cell.datasets:
+            run.log_dataset(name=dataset.name, digest=dataset.digest, source=str(dataset.path), context=context)
+        pipeline = Pipeline(cache, logger=run.lightning_logger)
+        final = pipeline.path(cell.final)
+        metrics = json.loads((final / METRICS_FILE).read_text())
+        run.log_metrics(metrics)
+        run.set_tags(
+            {f"mvvbench.stage.{r.stage}": ("computed" if r.computed else "reused") + f":{r.digest[:12]}"
+             for r in pipeline.resolutions if r.stored}
+        )  # fmt: skip
+        artifacts = final / ARTIFACTS_DIR
+        for path in sorted(artifacts.iterdir()) if artifacts.is_dir() else []:
+            run.log_artifact(path)
+        for resolution in pipeline.resolutions:
+            model = next((resolution.path / m for m in MODEL_FILES if (resolution.path / m).is_file()), None)
+            if model is not None and (resolution.computed or not resolution.trains):
+                run.log_artifact(model, f"model/{resolution.stage}")
+    return CellResult(run.run_id, metrics, reused=False, computed_stages=tuple(pipeline.computed_stages()))
+
+
+def _param_text(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)

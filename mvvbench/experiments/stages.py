@@ -1,0 +1,143 @@
+"""Stages as a lazy graph: each knows its key before anything runs, and runs at most once.
+
+A :class:`Stage` is a named step with a code version, a JSON-able config subset, named inputs
+(other stages or :class:`Dataset` files) and a ``compute`` function. Its :attr:`Stage.digest`
+chains its config with its inputs' digests, so a cell's digest (the digest of its last stage) is
+known up front and names the cell in MLflow. :class:`Pipeline` resolves a stage: inputs first,
+then the :class:`~mvvbench.experiments.cache.StageCache` serves or computes it. Stages whose
+owner caches its own output (feature extraction caches by capture digest and representation)
+are ``stored=False``: their compute returns the owner's path, recorded but not copied.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mvvbench.experiments.cache import StageCache, StageWork, stage_digest
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """A captured dataset file: ``name`` (e.g. ``rom``), absolute ``path``, content ``digest``."""
+
+    name: str
+    path: Path
+    digest: str
+
+
+@dataclass(frozen=True)
+class StageInputs:
+    """What a running stage sees: its config subset, its inputs' paths and its work folders."""
+
+    config: Mapping[str, Any]
+    paths: Mapping[str, Path]
+    work: StageWork
+    logger: Any  # a Lightning logger for training stages (None outside a tracked cell)
+
+
+@dataclass(eq=False)
+class Stage:
+    """One step of a cell's pipeline; see the module docstring.
+
+    ``compute(inputs)`` writes into ``inputs.work.out_dir`` and may return a JSON-able summary
+    (kept in the store's manifest); for ``stored=False`` it returns the owner's output path.
+    """
+
+    name: str
+    version: str
+    config: Mapping[str, Any]
+    inputs: Mapping[str, Stage | Dataset]
+    compute: Callable[[StageInputs], Any]
+    stored: bool = True
+    trains: bool = False  # a training stage: gets the logger and a checkpoint folder
+
+    @functools.cached_property
+    def digest(self) -> str:
+        return stage_digest(
+            self.name,
+            self.version,
+            self.config,
+            {key: value.digest for key, value in sorted(self.inputs.items())},
+        )
+
+
+def combined_digest(*parts: str) -> str:
+    """One hex digest for an ordered tuple of digests and labels."""
+    return hashlib.sha256("\x1f".join(parts).encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """How a pipeline obtained a stage: ``computed`` here or reused from the store;
+    ``stored`` False for stages whose owner caches them (then ``computed`` is unknown, False)."""
+
+    stage: str
+    digest: str
+    path: Path
+    computed: bool
+    stored: bool
+    trains: bool
+
+
+@dataclass
+class Pipeline:
+    """Resolves stages against ``cache``; ``logger()`` makes the logger of training stages.
+
+    ``resolutions`` lists every stage this pipeline resolved, in order, so a cell can tag its
+    run with what it computed and what it reused.
+    """
+
+    cache: StageCache
+    logger: Callable[[], Any] | None = None
+    resolutions: list[Resolution] = field(default_factory=list)
+    _done: dict[str, Path] = field(default_factory=dict)
+
+    def path(self, node: Stage | Dataset) -> Path:
+        """The output folder of ``node`` (the file itself for a :class:`Dataset`)."""
+        if isinstance(node, Dataset):
+            return node.path
+        key = f"{node.name}:{node.digest}"
+        if key in self._done:
+            return self._done[key]
+        paths = {name: self.path(value) for name, value in node.inputs.items()}
+        if node.stored:
+            output = self.cache.get_or_compute(
+                node.name,
+                node.digest,
+                lambda work: node.compute(
+                    StageInputs(node.config, paths, work, self.logger() if node.trains and self.logger else None)
+                ),
+                describe={"config": dict(node.config), "inputs": {k: v.digest for k, v in node.inputs.items()}},
+            )
+            path, computed = output.path, output.computed
+        else:
+            work = StageWork(out_dir=self.cache.root / "external", checkpoint_dir=self.cache.root / "external")
+            path, computed = Path(node.compute(StageInputs(node.config, paths, work, None))), False
+        self.resolutions.append(Resolution(node.name, node.digest, path, computed, node.stored, node.trains))
+        self._done[key] = path
+        return path
+
+    def computed_stages(self) -> list[str]:
+        """Names of stored stages this pipeline computed (not served from the store)."""
+        return [r.stage for r in self.resolutions if r.stored and r.computed]
+
+
+def file_digest(path: str | Path, *, chunk_bytes: int = 1 << 22) -> str:
+    """Hex SHA-256 of a file's bytes (a directory: of its files' relative names and bytes, sorted)."""
+    root = Path(path)
+    files = sorted(p for p in root.rglob("*") if p.is_file()) if root.is_dir() else [root]
+    if not files:
+        raise FileNotFoundError(f"{root}: no file to digest")
+    sha = hashlib.sha256()
+    for file in files:
+        if root.is_dir():
+            sha.update(str(file.relative_to(root)).encode() + b"\0")
+        with open(file, "rb") as stream:
+            while block := stream.read(chunk_bytes):
+                sha.update(block)
+    return sha.hexdigest()

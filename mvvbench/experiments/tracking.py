@@ -1,0 +1,334 @@
+"""The MLflow layer: the store, a parent run per sweep, a child run per table cell.
+
+What a run logs is the contract in ``docs/tracking.md``; this module is the only writer. Every
+call names the tracking URI explicitly (Lightning's ``MLFlowLogger`` would otherwise fall back to
+``file:./mlruns``). A cell run ends FINISHED only when the cell returned; any exception, a
+``KeyboardInterrupt`` or a SIGTERM (turned into an exception by :func:`raise_on_sigterm`) ends
+it FAILED with the error in the tag ``mvvbench.error``. A worker killed outright (SIGKILL)
+cannot end its run, so its run is found RUNNING by the next worker that takes the cell's lock,
+and that worker marks it FAILED before starting afresh.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import signal
+import socket
+import subprocess
+import time
+import traceback
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from filelock import FileLock, Timeout
+
+if TYPE_CHECKING:
+    from mlflow import MlflowClient
+    from mlflow.entities import Run
+
+EXPERIMENTS: dict[str, str] = {"table1": "mvvbench-table1", "table2": "mvvbench-table2"}
+TAG_ROLE = "mvvbench.role"
+TAG_TABLE = "mvvbench.table"
+TAG_ROW = "mvvbench.row"
+TAG_CELL_DIGEST = "mvvbench.cell_digest"
+TAG_PROFILE = "mvvbench.profile"
+TAG_GIT = "mvvbench.git_commit"
+TAG_CAPTURE = "mvvbench.capture_path"
+TAG_ERROR = "mvvbench.error"
+TAG_SWEEP_DIR = "mvvbench.sweep_dir"
+TAG_LOCK = "mvvbench.lock_path"
+TAG_HOST = "mvvbench.host"
+TAG_PARENT = "mlflow.parentRunId"
+_MAX_PARAM_CHARS = 6000
+_MAX_ERROR_CHARS = 5000
+
+
+def default_tracking_uri() -> str:
+    """``MLFLOW_TRACKING_URI`` if set, else ``sqlite:///mlflow.db`` (in the working directory)."""
+    return os.environ.get("MLFLOW_TRACKING_URI") or "sqlite:///mlflow.db"
+
+
+def _sqlite_path(tracking_uri: str) -> Path | None:
+    prefix = "sqlite:///"
+    return Path(tracking_uri[len(prefix) :]).resolve() if tracking_uri.startswith(prefix) else None
+
+
+def client_for(tracking_uri: str) -> MlflowClient:
+    """An ``MlflowClient`` on ``tracking_uri`` (never the process-wide default)."""
+    from mlflow import MlflowClient
+
+    return MlflowClient(tracking_uri=tracking_uri)
+
+
+def prepare_store(tracking_uri: str, lock_dir: str | os.PathLike[str]) -> dict[str, str]:
+    """Create the store (running its migrations) and the study experiments, once.
+
+    Parallel workers creating a new SQLite store at once can fail ("duplicate column"), so this
+    holds a lock (beside the SQLite file, else under ``lock_dir``) and is called by the sweep's
+    launching process before any job starts. Returns ``{table: experiment_id}``.
+    """
+    db = _sqlite_path(tracking_uri)
+    if db is not None:
+        db.parent.mkdir(parents=True, exist_ok=True)
+        lock_path = db.with_name(db.name + ".lock")
+    else:
+        Path(lock_dir).mkdir(parents=True, exist_ok=True)
+        lock_path = Path(lock_dir) / "mlflow-store.lock"
+    with FileLock(str(lock_path)):
+        client = client_for(tracking_uri)
+        ids = {}
+        for table, name in EXPERIMENTS.items():
+            experiment = client.get_experiment_by_name(name)
+            ids[table] = experiment.experiment_id if experiment else client.create_experiment(name)
+        return ids
+
+
+@functools.lru_cache(maxsize=1)
+def git_commit() -> str:
+    """The package's git commit (``<sha>`` or ``<sha>-dirty``), ``unknown`` outside a checkout."""
+    root = Path(__file__).resolve().parents[2]
+    try:
+        sha = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True, timeout=10
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", "mvvbench", "conf"],
+            cwd=root, capture_output=True, text=True, check=True, timeout=10,
+        ).stdout.strip()  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return f"{sha}-dirty" if dirty else sha
+
+
+def flatten(config: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
+    """``{"a": {"b": 1}}`` -> ``{"a.b": "1"}``; lists become their text; long values are cut."""
+    flat: dict[str, str] = {}
+    for key, value in config.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, f"{name}."))
+        else:
+            text = "null" if value is None else str(value)
+            flat[name] = text[:_MAX_PARAM_CHARS]
+    return flat
+
+
+def raise_on_sigterm() -> None:
+    """Make SIGTERM raise ``KeyboardInterrupt`` in the main thread, so runs end FAILED, not RUNNING."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return
+
+    def _handler(signum: int, _frame: Any) -> None:
+        raise KeyboardInterrupt(f"signal {signum} (SIGTERM)")
+
+    signal.signal(signal.SIGTERM, _handler)
+
+
+def _error_text(error: BaseException) -> str:
+    text = "".join(traceback.format_exception_only(type(error), error)).strip()
+    return text[:_MAX_ERROR_CHARS] or type(error).__name__
+
+
+def _lock_is_free(lock_path: str, host: str) -> bool:
+    """True when the lock a RUNNING run recorded is not held (its process is gone)."""
+    if host != socket.gethostname() or not Path(lock_path).is_file():
+        return False
+    try:
+        with FileLock(lock_path, timeout=0):
+            return True
+    except Timeout:
+        return False
+
+
+def fail_run(client: MlflowClient, run_id: str, error: str) -> None:
+    client.set_tag(run_id, TAG_ERROR, error[:_MAX_ERROR_CHARS])
+    client.set_terminated(run_id, status="FAILED")
+
+
+def fail_orphaned_runs(client: MlflowClient, experiment_id: str, filter_string: str) -> list[str]:
+    """Mark FAILED the RUNNING runs matching ``filter_string`` whose recorded lock is free."""
+    orphaned = []
+    runs = client.search_runs([experiment_id], filter_string=f"attributes.status = 'RUNNING' and {filter_string}")
+    for run in runs:
+        tags = run.data.tags
+        if _lock_is_free(tags.get(TAG_LOCK, ""), tags.get(TAG_HOST, "")):
+            fail_run(client, run.info.run_id, "worker died before ending this run (found RUNNING, lock free)")
+            orphaned.append(run.info.run_id)
+    return orphaned
+
+
+def find_finished_cell(client: MlflowClient, experiment_id: str, cell_digest: str) -> Run | None:
+    """The newest FINISHED cell run with this ``mvvbench.cell_digest``, or None."""
+    runs = client.search_runs(
+        [experiment_id],
+        filter_string=(
+            f"tags.`{TAG_CELL_DIGEST}` = '{cell_digest}' and tags.`{TAG_ROLE}` = 'cell' "
+            "and attributes.status = 'FINISHED'"
+        ),
+        order_by=["attributes.start_time DESC"],
+        max_results=1,
+    )
+    return runs[0] if runs else None
+
+
+def sweep_run(
+    client: MlflowClient,
+    experiment_id: str,
+    *,
+    table: str,
+    sweep_dir: str,
+    lock_path: str,
+    profile: str,
+) -> str:
+    """The RUNNING parent run of the sweep in ``sweep_dir`` for ``table``, created if missing.
+
+    Jobs of one sweep share it; the caller holds a lock so only one job creates it.
+    """
+    runs = client.search_runs(
+        [experiment_id],
+        filter_string=(
+            f"tags.`{TAG_ROLE}` = 'sweep' and tags.`{TAG_SWEEP_DIR}` = '{sweep_dir}' "
+            "and attributes.status = 'RUNNING'"
+        ),
+        max_results=1,
+    )
+    if runs:
+        return runs[0].info.run_id
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    run = client.create_run(
+        experiment_id,
+        run_name=f"{table}-sweep-{stamp}",
+        tags={
+            TAG_ROLE: "sweep",
+            TAG_TABLE: table,
+            TAG_SWEEP_DIR: sweep_dir,
+            TAG_LOCK: lock_path,
+            TAG_HOST: socket.gethostname(),
+            TAG_PROFILE: profile,
+            TAG_GIT: git_commit(),
+        },
+    )
+    return run.info.run_id
+
+
+def end_sweep_runs(client: MlflowClient, experiment_ids: list[str], sweep_dir: str, *, error: str | None) -> None:
+    """End the sweep's parent runs: FINISHED when every child finished, else FAILED naming them."""
+    runs = client.search_runs(
+        experiment_ids,
+        filter_string=(
+            f"tags.`{TAG_ROLE}` = 'sweep' and tags.`{TAG_SWEEP_DIR}` = '{sweep_dir}' "
+            "and attributes.status = 'RUNNING'"
+        ),
+    )
+    for run in runs:
+        children = client.search_runs(
+            [run.info.experiment_id], filter_string=f"tags.`{TAG_PARENT}` = '{run.info.run_id}'"
+        )
+        failed = [c.data.tags.get(TAG_ROW, c.info.run_id) for c in children if c.info.status != "FINISHED"]
+        if error is None and not failed:
+            client.set_terminated(run.info.run_id, status="FINISHED")
+        else:
+            reason = error or f"{len(failed)} cell(s) did not finish: {', '.join(failed)}"
+            fail_run(client, run.info.run_id, reason)
+
+
+@dataclass
+class CellRun:
+    """An open child run; every method logs to it through an explicit client."""
+
+    client: MlflowClient
+    tracking_uri: str
+    experiment_name: str
+    run_id: str
+
+    def log_params(self, params: Mapping[str, Any]) -> None:
+        from mlflow.entities import Param
+
+        items = [Param(k, str(v)[:_MAX_PARAM_CHARS]) for k, v in params.items()]
+        for start in range(0, len(items), 100):
+            self.client.log_batch(self.run_id, params=items[start : start + 100], synchronous=True)
+
+    def log_metrics(self, metrics: Mapping[str, float], *, step: int = 0) -> None:
+        from mlflow.entities import Metric
+
+        now = int(time.time() * 1000)
+        items = [Metric(k, float(v), now, step) for k, v in metrics.items()]
+        for start in range(0, len(items), 500):
+            self.client.log_batch(self.run_id, metrics=items[start : start + 500], synchronous=True)
+
+    def set_tags(self, tags: Mapping[str, Any]) -> None:
+        for key, value in tags.items():
+            self.client.set_tag(self.run_id, key, str(value))
+
+    def log_artifact(self, path: str | os.PathLike[str], artifact_path: str | None = None) -> None:
+        self.client.log_artifact(self.run_id, str(path), artifact_path)
+
+    def log_text(self, text: str, artifact_file: str) -> None:
+        self.client.log_text(self.run_id, text, artifact_file)
+
+    def log_dataset(self, *, name: str, digest: str, source: str, context: str) -> None:
+        """A dataset input (``mlflow.log_input``'s record): name, digest, source path, context."""
+        import warnings
+
+        from mlflow.data.dataset_source_registry import resolve_dataset_source
+        from mlflow.data.meta_dataset import MetaDataset
+        from mlflow.entities import DatasetInput, InputTag
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            dataset = MetaDataset(source=resolve_dataset_source(source), name=name, digest=digest[:36])
+        entity = DatasetInput(dataset._to_mlflow_entity(), tags=[InputTag("mlflow.data.context", context)])
+        self.client.log_inputs(self.run_id, datasets=[entity])
+
+    def lightning_logger(self) -> Any:
+        """A Lightning ``MLFlowLogger`` writing per-epoch metrics into this run."""
+        from lightning.pytorch.loggers import MLFlowLogger
+
+        return MLFlowLogger(
+            experiment_name=self.experiment_name,
+            run_id=self.run_id,
+            tracking_uri=self.tracking_uri,
+            log_model=False,
+        )
+
+
+@contextmanager
+def cell_run(
+    client: MlflowClient,
+    tracking_uri: str,
+    experiment_id: str,
+    *,
+    run_name: str,
+    parent_run_id: str,
+    tags: Mapping[str, str],
+    lock_path: str,
+) -> Iterator[CellRun]:
+    """Open a child run of ``parent_run_id``; FINISHED on return, FAILED (with the error) on any raise."""
+    os.environ.pop("MLFLOW_RUN_ID", None)  # it would override the parent we name explicitly
+    experiment = client.get_experiment(experiment_id)
+    run = client.create_run(
+        experiment_id,
+        run_name=run_name,
+        tags={
+            **tags,
+            TAG_ROLE: "cell",
+            TAG_PARENT: parent_run_id,
+            TAG_GIT: git_commit(),
+            TAG_LOCK: lock_path,
+            TAG_HOST: socket.gethostname(),
+        },
+    )
+    cell = CellRun(client, tracking_uri, experiment.name, run.info.run_id)
+    try:
+        yield cell
+    except BaseException as error:
+        fail_run(client, cell.run_id, _error_text(error))
+        raise
+    client.set_terminated(cell.run_id, status="FINISHED")
+
