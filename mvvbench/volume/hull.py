@@ -1,0 +1,148 @@
+"""Probabilistic visual hull (eqs. 2-5, read as in METHOD.md) and its weighted centroid (eq. 6).
+
+Each voxel centre samples every camera's soft matte at its static projection
+(:class:`~mvvbench.volume.projection.ProjectionMap`); the samples are fused per voxel:
+
+- ``product`` (default): ``p(V) = prod_c p(V|c)``, Grauman et al.'s fusion: high only where
+  every view sees foreground.
+- ``paper_eq5``: the printed ``prod_c 1 / (1 + exp(p(V|c)))``, kept for fidelity experiments. It
+  *decreases* as evidence grows (a voxel every view calls foreground gets ``(1 + e)^-C``, one
+  every view calls background ``2^-C``), so it is not an occupancy; METHOD.md explains.
+
+A voxel that projects outside a view (or behind the camera) is outside the capture volume:
+``outside="zero"`` gives it occupancy 0; ``outside="ignore"`` leaves that view out of its fusion.
+
+Coarse to fine (``product`` only): a cell's occupancy is at most ``prod_c max`` of the matte over
+the pixels its voxels sample, read from a max pyramid. Cells whose bound is below
+``min_occupancy`` are not enumerated; each of their voxels has an occupancy below that bound, so
+the carved hull equals the dense one to within ``min_occupancy`` per voxel. ``paper_eq5`` is
+largest on empty voxels, so nothing could be carved: it is always computed densely.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from mvvbench.volume.grid import VoxelGrid
+from mvvbench.volume.projection import BoundPyramid, MatteStack, ProjectionMap
+
+FUSIONS = ("product", "paper_eq5")
+OUTSIDE_POLICIES = ("zero", "ignore")
+
+
+@dataclass(frozen=True)
+class Hull:
+    """A PVH over the voxels it enumerates; every other voxel of ``grid`` has occupancy 0
+    (below ``min_occupancy`` when carved coarse to fine).
+
+    Attributes:
+        grid: the voxel grid.
+        slots: (M,) int64 grid slots of the enumerated voxels (never padding).
+        occupancy: (M,) float32 occupancy p(V_i) in [0, 1].
+    """
+
+    grid: VoxelGrid
+    slots: np.ndarray
+    occupancy: np.ndarray
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(M, 3) float32 voxel centres, world metres."""
+        return self.grid.slot_centres[self.slots]
+
+    @property
+    def unlisted_count(self) -> int:
+        """How many voxels of the grid are not enumerated (occupancy taken as 0)."""
+        return self.grid.voxel_count - int(self.slots.size)
+
+    def dense(self) -> np.ndarray:
+        """(nx, ny, nz) float32 occupancy over the whole grid."""
+        return self.grid.to_dense(self.slots, self.occupancy)
+
+
+def _sentinel(fusion: str, outside: str) -> float:
+    if fusion == "paper_eq5":
+        return float("nan")
+    return 0.0 if outside == "zero" else 1.0
+
+
+def fuse(samples: np.ndarray, *, fusion: str, outside: str) -> np.ndarray:
+    """(C, M) float32 matte samples (out-of-view samples hold the fusion's sentinel: 0 or 1 for
+    ``product``, NaN for ``paper_eq5``) -> (M,) float32 occupancy."""
+    if fusion == "product":
+        return np.prod(samples, axis=0, dtype=np.float32)
+    if fusion == "paper_eq5":
+        factors = 1.0 / (1.0 + np.exp(samples, dtype=np.float32))
+        hidden = np.isnan(samples)
+        factors[hidden] = 1.0
+        occupancy = np.prod(factors, axis=0, dtype=np.float32)
+        if outside == "zero":
+            occupancy[hidden.any(axis=0)] = 0.0
+        return occupancy
+    raise ValueError(f"fusion must be one of {FUSIONS}, got {fusion!r}")
+
+
+def probabilistic_visual_hull(
+    mattes: MatteStack | Sequence[np.ndarray],
+    projection: ProjectionMap,
+    *,
+    fusion: str = "product",
+    outside: str = "zero",
+    coarse_to_fine: bool = True,
+    min_occupancy: float = 1e-4,
+    pyramid: BoundPyramid | None = None,
+) -> Hull:
+    """Fuse one frame's mattes into a PVH.
+
+    Args:
+        mattes: a :class:`MatteStack` from ``projection`` or one (H_c, W_c) float32 matte in
+            [0, 1] per camera at the projection map's resolution (1 = foreground).
+        projection: the capture's :class:`ProjectionMap`.
+        fusion: ``"product"`` or ``"paper_eq5"`` (see the module docstring).
+        outside: ``"zero"`` or ``"ignore"``: voxels outside a view.
+        coarse_to_fine: carve cells whose occupancy bound is below ``min_occupancy`` (product only).
+        min_occupancy: the carving bound; also the per-voxel tolerance against the dense hull.
+        pyramid: a reusable :class:`BoundPyramid` buffer (saves an allocation per frame).
+    Returns:
+        The :class:`Hull`: enumerated slots and their occupancy.
+    """
+    if fusion not in FUSIONS:
+        raise ValueError(f"fusion must be one of {FUSIONS}, got {fusion!r}")
+    if outside not in OUTSIDE_POLICIES:
+        raise ValueError(f"outside must be one of {OUTSIDE_POLICIES}, got {outside!r}")
+    stack = mattes if isinstance(mattes, MatteStack) else projection.pack(mattes)
+    sentinel = _sentinel(fusion, outside)
+    stack.buffer[-1] = sentinel
+    grid = projection.grid
+    if coarse_to_fine and fusion == "product":
+        pyramid = pyramid or BoundPyramid.empty(projection)
+        pyramid.fill(projection, stack, sentinel)
+        bounds = np.prod(pyramid.buffer[projection.bound_index(sentinel)], axis=0, dtype=np.float32)
+        slots = grid.slots_of_cells(np.flatnonzero(bounds >= min_occupancy))
+        slots = slots[projection.valid_slot[slots]]
+    else:
+        slots = np.flatnonzero(projection.valid_slot)
+    samples = stack.buffer[projection.slot_pixel[:, slots]]
+    return Hull(grid, slots, fuse(samples, fusion=fusion, outside=outside))
+
+
+def weighted_centroid(positions: np.ndarray, occupancy: np.ndarray) -> np.ndarray:
+    """Eq. 6, normalised: ``sum_i V_i p_i / sum_i p_i``.
+
+    Args:
+        positions: (M, 3) voxel centres, world metres.
+        occupancy: (M,) occupancy, >= 0.
+    Returns:
+        (3,) float64 centroid, world metres; NaN when the total occupancy is 0 (an empty frame).
+    """
+    positions = np.asarray(positions)
+    occupancy = np.asarray(occupancy)
+    if positions.ndim != 2 or positions.shape[1] != 3 or occupancy.shape != positions.shape[:1]:
+        raise ValueError(f"expected positions (M, 3) and occupancy (M,), got {positions.shape} and {occupancy.shape}")
+    total = float(occupancy.sum(dtype=np.float64))
+    if total <= 0:
+        return np.full(3, np.nan)
+    return (occupancy.astype(np.float64) @ positions.astype(np.float64)) / total

@@ -1,0 +1,94 @@
+"""Soft foreground mattes, float32 (H, W) in [0, 1] (1 = performer), and image decoding.
+
+- Blue dominance (eq. 1): ``B(I) = 1 - B / (R + G + B) = (R + G) / (R + G + B)``. A black pixel
+  (R + G + B = 0) carries no evidence and gets 0: an unlit region is not called foreground.
+- Background subtraction, for footage without a blue screen: a per-camera background image
+  (the per-pixel median over sampled frames, or OpenCV's MOG2 trained on them and read back
+  with ``getBackgroundImage``), and ``matte = 1 - exp(-(d / scale)^2)`` with ``d`` the
+  Euclidean BGR distance to the background, in 8-bit intensity units.
+
+Images are BGR uint8 (H, W, 3) as OpenCV returns them. JPEGs can be decoded at 1/2, 1/4 or
+1/8 resolution directly by the DCT (``cv2.IMREAD_REDUCED_COLOR_*``); other formats are decoded
+in full and shrunk with ``cv2.INTER_AREA`` to the same size.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import cv2
+import numpy as np
+
+from mvvbench.volume.projection import reduced_size
+
+MATTE_SOURCES = ("blue_dominance", "background")
+BACKGROUND_MODELS = ("median", "mog2")
+_DECODE_FLAGS = {
+    1: cv2.IMREAD_COLOR,
+    2: cv2.IMREAD_REDUCED_COLOR_2,
+    4: cv2.IMREAD_REDUCED_COLOR_4,
+    8: cv2.IMREAD_REDUCED_COLOR_8,
+}
+# Row vectors for cv2.transform; the last column adds a constant, so 0 / 0 becomes 0 / 1e-6.
+_SUM_BGR = np.array([[1.0, 1.0, 1.0, 1e-6]], np.float32)
+_SUM_GR = np.array([[0.0, 1.0, 1.0]], np.float32)
+
+
+def decode_image(data: bytes, *, reduction: int = 1, width: int | None = None, height: int | None = None) -> np.ndarray:
+    """Encoded image bytes -> (ceil(H / r), ceil(W / r), 3) uint8 BGR at ``1 / reduction``.
+
+    ``width`` and ``height`` (full resolution, pixels) are checked when given.
+    """
+    if reduction not in _DECODE_FLAGS:
+        raise ValueError(f"reduction must be one of {sorted(_DECODE_FLAGS)}, got {reduction}")
+    image = cv2.imdecode(np.frombuffer(data, np.uint8), _DECODE_FLAGS[reduction])
+    if image is None:
+        raise ValueError(f"could not decode a {len(data)}-byte image")
+    if width is not None and height is not None:
+        want_w, want_h = reduced_size(width, height, reduction)
+        if image.shape[:2] != (want_h, want_w):
+            full = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR) if reduction > 1 else image
+            if full.shape[:2] != (height, width):
+                raise ValueError(f"image is {full.shape[1]}x{full.shape[0]}, the camera says {width}x{height}")
+            image = cv2.resize(full, (want_w, want_h), interpolation=cv2.INTER_AREA)
+    return image
+
+
+def blue_dominance(image: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
+    """Eq. 1 on a (H, W, 3) uint8 BGR image -> (H, W) float32 in [0, 1] (into ``out`` if given)."""
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise ValueError(f"expected a (H, W, 3) BGR image, got shape {image.shape}")
+    bgr = image.astype(np.float32)
+    total = cv2.transform(bgr, _SUM_BGR)
+    not_blue = cv2.transform(bgr, _SUM_GR)
+    if out is None:
+        return cv2.divide(not_blue, total)
+    cv2.divide(not_blue, total, dst=out)
+    return out
+
+
+def difference_matte(image: np.ndarray, background: np.ndarray, *, scale: float, out: np.ndarray | None = None) -> np.ndarray:
+    """``1 - exp(-(|I - B| / scale)^2)`` per pixel: (H, W, 3) uint8 image and background -> (H, W) float32."""
+    if image.shape != background.shape:
+        raise ValueError(f"image {image.shape} and background {background.shape} differ in shape")
+    diff = cv2.absdiff(image, background).astype(np.float32)
+    squared = cv2.transform(diff * diff, np.array([[1.0, 1.0, 1.0]], np.float32) * np.float32(-1.0 / scale**2))
+    result = cv2.exp(squared)
+    if out is None:
+        return 1.0 - result
+    np.subtract(1.0, result, out=out)
+    return out
+
+
+def fit_background(images: Sequence[np.ndarray], *, model: str = "median") -> np.ndarray:
+    """Background image of one camera from (T,) frames, each (H, W, 3) uint8 BGR -> (H, W, 3) uint8."""
+    if not len(images):
+        raise ValueError("a background model needs at least one frame")
+    if model == "median":
+        return np.median(np.stack(images), axis=0).astype(np.uint8)
+    if model == "mog2":
+        subtractor = cv2.createBackgroundSubtractorMOG2(history=len(images), detectShadows=False)
+        for image in images:
+            subtractor.apply(image)
+        return subtractor.getBackgroundImage()
+    raise ValueError(f"background model must be one of {BACKGROUND_MODELS}, got {model!r}")

@@ -1,0 +1,162 @@
+"""One capture's volume front end: images -> mattes -> PVH -> centroid, D -> spherical histogram.
+
+Build a :class:`FrontEnd` once per capture (it projects the grid into every camera), then call
+:meth:`FrontEnd.process_encoded` (encoded JPEG/PNG bytes, decoded at the reduced resolution)
+or :meth:`FrontEnd.process_mattes` per frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from mvvbench.capture.camera import Camera
+from mvvbench.volume.config import RepresentationConfig
+from mvvbench.volume.grid import VoxelGrid
+from mvvbench.volume.histogram import dft_histogram, shell_edges, spherical_histogram
+from mvvbench.volume.hull import Hull, probabilistic_visual_hull, weighted_centroid
+from mvvbench.volume.mattes import blue_dominance, decode_image, difference_matte
+from mvvbench.volume.projection import BoundPyramid, MatteStack, ProjectionMap, choose_reduction
+from mvvbench.volume.threshold import ThresholdResult, dynamic_threshold
+
+
+@dataclass(frozen=True)
+class FrameVolume:
+    """One frame's volume stage.
+
+    Attributes:
+        hull: the PVH.
+        centroid: (3,) float64 mu, world metres (NaN for an empty frame).
+        threshold: the D used (dynamic, or the fixed one), with its occupancy histogram.
+        histogram: (K, N, N) float32 spherical histogram, or (K, N, N // 2 + 1) for ``kind: dft``.
+    """
+
+    hull: Hull
+    centroid: np.ndarray
+    threshold: ThresholdResult
+    histogram: np.ndarray
+
+
+class FrontEnd:
+    """The volume stage of one capture (static cameras and volume), for a representation config.
+
+    Args:
+        cameras: the capture's cameras, in image order.
+        volume_min, volume_max: (3,) capture volume, world metres.
+        config: the representation.
+        backgrounds: per camera a (H, W, 3) uint8 background image at full resolution
+            (required for ``matte.source: background``).
+    """
+
+    def __init__(
+        self,
+        cameras: Sequence[Camera],
+        volume_min: np.ndarray,
+        volume_max: np.ndarray,
+        config: RepresentationConfig,
+        *,
+        backgrounds: Sequence[np.ndarray] | None = None,
+    ) -> None:
+        self.cameras = list(cameras)
+        self.config = config
+        self.grid = VoxelGrid(volume_min, volume_max, config.voxel_size_m, cell=config.cell)
+        reduction = config.decode_reduction
+        if reduction == "auto":
+            reduction = choose_reduction(self.cameras, self.grid, config.min_pixels_per_voxel)
+        self.projection = ProjectionMap.build(self.grid, self.cameras, reduction=int(reduction))
+        self.edges = shell_edges(config.r_max_m, shells=config.shells, spacing=config.spacing, log_inner_fraction=config.log_inner_fraction)
+        self._stack = self.projection.new_matte_stack()
+        self._pyramid = BoundPyramid.empty(self.projection)
+        self.backgrounds = None
+        if config.matte_source == "background":
+            if backgrounds is None or len(backgrounds) != len(self.cameras):
+                raise ValueError("matte.source 'background' needs one background image per camera")
+            self.backgrounds = [self._shrink(b, c) for c, b in enumerate(backgrounds)]
+
+    @property
+    def reduction(self) -> int:
+        return self.projection.reduction
+
+    def _shrink(self, image: np.ndarray, camera_index: int) -> np.ndarray:
+        import cv2
+
+        w, h = self.projection.image_sizes[camera_index]
+        if image.shape[:2] == (h, w):
+            return image
+        return cv2.resize(image, (w, h), interpolation=cv2.INTER_AREA)
+
+    def mattes_from_images(self, images: Sequence[np.ndarray]) -> MatteStack:
+        """Per camera (H, W, 3) uint8 BGR images (full or reduced size) -> this frame's mattes."""
+        if len(images) != len(self.cameras):
+            raise ValueError(f"expected {len(self.cameras)} images (one per camera), got {len(images)}")
+        for c, (image, view) in enumerate(zip(images, self._stack.views)):
+            image = self._shrink(image, c)
+            if self.backgrounds is None:
+                blue_dominance(image, out=view)
+            else:
+                difference_matte(image, self.backgrounds[c], scale=self.config.difference_scale, out=view)
+        return self._stack
+
+    def decode(self, encoded: Sequence[bytes]) -> list[np.ndarray]:
+        """Encoded images, one per camera -> BGR uint8 at the projection map's reduced size."""
+        if len(encoded) != len(self.cameras):
+            raise ValueError(f"expected {len(self.cameras)} images (one per camera), got {len(encoded)}")
+        return [
+            decode_image(data, reduction=self.reduction, width=cam.width, height=cam.height)
+            for data, cam in zip(encoded, self.cameras)
+        ]
+
+    def process_encoded(self, encoded: Sequence[bytes]) -> FrameVolume:
+        """Encoded images (one per camera) -> :class:`FrameVolume`."""
+        return self.process_mattes(self.mattes_from_images(self.decode(encoded)))
+
+    def hull(self, mattes: MatteStack | Sequence[np.ndarray]) -> Hull:
+        cfg = self.config
+        return probabilistic_visual_hull(
+            mattes,
+            self.projection,
+            fusion=cfg.fusion,
+            outside=cfg.outside,
+            coarse_to_fine=cfg.coarse_to_fine,
+            min_occupancy=cfg.min_occupancy,
+            pyramid=self._pyramid,
+        )
+
+    def threshold(self, hull: Hull, *, dynamic: bool | None = None) -> ThresholdResult:
+        """D for ``hull``: dynamic (eqs. 8-9) unless ``dynthresh`` is off (or ``dynamic=False``)."""
+        cfg = self.config
+        result = dynamic_threshold(
+            hull.occupancy,
+            levels=cfg.threshold_levels,
+            grid=cfg.threshold_grid,
+            log_min=cfg.threshold_log_min,
+            smooth_bins=cfg.threshold_smooth_bins,
+            fallback=cfg.fixed_threshold,
+        )
+        use_dynamic = cfg.dynthresh if dynamic is None else dynamic
+        if use_dynamic:
+            return result
+        return ThresholdResult(cfg.fixed_threshold, False, result.levels, result.survivors, result.smoothed)
+
+    def spatial_histogram(self, hull: Hull, centroid: np.ndarray, threshold: float) -> np.ndarray:
+        """(K, N, N) float32 eq. 7 histogram of ``hull`` about ``centroid`` with D = ``threshold``."""
+        cfg = self.config
+        return spherical_histogram(
+            hull.positions, hull.occupancy, centroid, bins=cfg.bins, edges=self.edges, steepness=cfg.steepness, threshold=threshold
+        )
+
+    def process_mattes(self, mattes: MatteStack | Sequence[np.ndarray]) -> FrameVolume:
+        """One frame's mattes (a stack, or one (H_c, W_c) float32 per camera) -> :class:`FrameVolume`."""
+        hull = self.hull(mattes)
+        centroid = weighted_centroid(hull.positions, hull.occupancy)
+        threshold = self.threshold(hull)
+        histogram = self.spatial_histogram(hull, centroid, threshold.value)
+        if self.config.kind == "dft":
+            histogram = dft_histogram(histogram)
+        return FrameVolume(hull, centroid, threshold, histogram)
+
+    def histogram_shape(self) -> tuple[int, int, int]:
+        n = self.config.bins
+        return (self.config.shells, n, n // 2 + 1 if self.config.kind == "dft" else n)

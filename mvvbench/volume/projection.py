@@ -1,0 +1,232 @@
+"""The static voxel -> pixel map of a capture, and the packed per-frame matte buffers it reads.
+
+Cameras do not move, so each voxel centre is projected once per capture (``Camera.project``,
+i.e. ``cv2.projectPoints`` with the lens distortion) and stored as a flat pixel index per
+camera. Images may be decoded at a reduced resolution ``1 / reduction`` (OpenCV's reduced
+JPEG decode): full-resolution pixel ``x`` (pixel centres at integers, docs/conventions.md)
+falls in reduced pixel ``floor((x + 0.5) / reduction)``, and a reduced image is
+``ceil(W / reduction)`` pixels wide, as ``cv2.IMREAD_REDUCED_*`` returns it.
+
+For coarse-to-fine carving the map also stores, per camera and coarse cell, the pixel bounding
+box of the cell's voxel samples, answered per frame by one lookup in a max pyramid
+(:class:`BoundPyramid`): the smallest level ``k`` at which the box spans at most 2 x 2 blocks of
+``2**k`` pixels, read from that level dilated by a 2 x 2 max. The lookup is an upper bound of
+the matte over every pixel any voxel of the cell samples.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from mvvbench.capture.camera import Camera
+from mvvbench.volume.grid import VoxelGrid
+
+REDUCTIONS = (1, 2, 4, 8)
+_KERNEL_2X2 = np.ones((2, 2), np.uint8)
+
+
+def reduced_size(width: int, height: int, reduction: int) -> tuple[int, int]:
+    """(width, height) of an image decoded at ``1 / reduction``, as OpenCV's reduced decode gives it."""
+    return -(-width // reduction), -(-height // reduction)
+
+
+def choose_reduction(cameras: Sequence[Camera], grid: VoxelGrid, min_pixels_per_voxel: float) -> int:
+    """The largest reduction in (1, 2, 4, 8) at which a voxel at the far end of the volume still
+    spans ``min_pixels_per_voxel`` pixels in every camera."""
+    corners = np.array(np.meshgrid(*zip(grid.volume_min, grid.volume_max), indexing="ij")).reshape(3, -1).T
+    footprint = np.inf
+    for camera in cameras:
+        depth = camera.to_camera(corners)[:, 2]
+        far = depth.max()
+        if far <= 0:
+            continue
+        focal = min(camera.K[0, 0], camera.K[1, 1])
+        footprint = min(footprint, focal * grid.voxel_size / far)
+    return max((r for r in REDUCTIONS if footprint / r >= min_pixels_per_voxel), default=1)
+
+
+@dataclass
+class MatteStack:
+    """One frame's mattes packed into one buffer, so fusion gathers every view in one call.
+
+    Attributes:
+        buffer: (P + 1,) float32, the flattened mattes of all cameras end to end, then one
+            sentinel element that out-of-view samples read (its value is set by the fusion).
+        views: per camera a (H_c, W_c) float32 view into ``buffer``; write mattes here.
+    """
+
+    buffer: np.ndarray
+    views: list[np.ndarray]
+
+
+@dataclass
+class ProjectionMap:
+    """Per-capture voxel -> pixel map at one decode reduction. Build with :meth:`build`.
+
+    Attributes:
+        grid: the voxel grid.
+        image_sizes: per camera (width, height) of the (reduced) mattes it expects.
+        reduction: the decode reduction, 1, 2, 4 or 8.
+        slot_pixel: (C, S) int32 index of each slot's sample in ``MatteStack.buffer``;
+            out of view, behind the camera and padding slots read the sentinel.
+        valid_slot: (S,) bool, False for padding slots.
+        cell_box_index: (C, n_cells) int32 index of the cell's bound in ``BoundPyramid.buffer``,
+            -1 when no voxel of the cell is in view of camera c.
+        cell_partly_outside: (C, n_cells) bool, some voxel of the cell is outside camera c's view.
+    """
+
+    grid: VoxelGrid
+    image_sizes: list[tuple[int, int]]
+    reduction: int
+    slot_pixel: np.ndarray
+    valid_slot: np.ndarray
+    cell_box_index: np.ndarray
+    cell_partly_outside: np.ndarray
+    pyramid_layout: list[list[tuple[int, int, int]]] = field(repr=False)
+    pyramid_size: int = 0
+    _bound_index: dict[float, np.ndarray] = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def build(cls, grid: VoxelGrid, cameras: Sequence[Camera], *, reduction: int = 1) -> ProjectionMap:
+        """Project every voxel centre of ``grid`` into every camera (distortion applied)."""
+        if reduction not in REDUCTIONS:
+            raise ValueError(f"reduction must be one of {REDUCTIONS}, got {reduction}")
+        if not cameras:
+            raise ValueError("a projection map needs at least one camera")
+        sizes = [reduced_size(cam.width, cam.height, reduction) for cam in cameras]
+        offsets = np.concatenate([[0], np.cumsum([w * h for w, h in sizes])])
+        sentinel = int(offsets[-1])
+        if sentinel >= np.iinfo(np.int32).max:
+            raise ValueError(f"{sentinel} matte pixels overflow int32 indices; use a larger reduction")
+        valid = grid.slot_voxel >= 0
+        centres = grid.slot_centres[valid].astype(np.float64)
+        n_slots, n_cells, per = grid.slot_voxel.size, grid.cell_count, grid.slots_per_cell
+        slot_pixel = np.full((len(cameras), n_slots), sentinel, dtype=np.int32)
+        box_index = np.full((len(cameras), n_cells), -1, dtype=np.int32)
+        partly_outside = np.zeros((len(cameras), n_cells), dtype=bool)
+        layout: list[list[tuple[int, int, int]]] = []
+        pyramid_offset = 0
+        for c, (camera, (w, h)) in enumerate(zip(cameras, sizes)):
+            pixels = camera.project(centres)
+            inside_full = (
+                np.isfinite(pixels).all(axis=1)
+                & (pixels[:, 0] >= -0.5) & (pixels[:, 0] < camera.width - 0.5)
+                & (pixels[:, 1] >= -0.5) & (pixels[:, 1] < camera.height - 0.5)
+            )
+            col = np.zeros(n_slots, dtype=np.int64)
+            row = np.zeros(n_slots, dtype=np.int64)
+            in_view = np.zeros(n_slots, dtype=bool)
+            safe = np.where(inside_full[:, None], pixels, 0.0)
+            col[valid] = np.clip(np.floor((safe[:, 0] + 0.5) / reduction), 0, w - 1)
+            row[valid] = np.clip(np.floor((safe[:, 1] + 0.5) / reduction), 0, h - 1)
+            in_view[valid] = inside_full
+            slot_pixel[c, in_view] = offsets[c] + row[in_view] * w + col[in_view]
+
+            cell_in = in_view.reshape(n_cells, per)
+            cell_out = (valid & ~in_view).reshape(n_cells, per)
+            partly_outside[c] = cell_out.any(axis=1)
+            has_view = cell_in.any(axis=1)
+            big = np.iinfo(np.int64).max
+            x0 = np.where(cell_in, col.reshape(n_cells, per), big).min(axis=1)
+            y0 = np.where(cell_in, row.reshape(n_cells, per), big).min(axis=1)
+            x1 = np.where(cell_in, col.reshape(n_cells, per), -1).max(axis=1)
+            y1 = np.where(cell_in, row.reshape(n_cells, per), -1).max(axis=1)
+            levels = _levels(w, h)
+            level = np.full(n_cells, len(levels) - 1, dtype=np.int64)
+            for k in range(len(levels) - 1, -1, -1):
+                fits = has_view & ((x1 >> k) - (x0 >> k) <= 1) & ((y1 >> k) - (y0 >> k) <= 1)
+                level[fits] = k
+            camera_layout = []
+            for lw, lh in levels:
+                camera_layout.append((pyramid_offset, lw, lh))
+                pyramid_offset += lw * lh
+            level_offset = np.array([o for o, _, _ in camera_layout])
+            level_width = np.array([lw for _, lw, _ in camera_layout])
+            lx, ly = np.where(has_view, x0, 0) >> level, np.where(has_view, y0, 0) >> level
+            index = level_offset[level] + ly * level_width[level] + lx
+            box_index[c] = np.where(has_view, index, -1)
+            layout.append(camera_layout)
+        return cls(grid, sizes, reduction, slot_pixel, valid, box_index, partly_outside, layout, pyramid_offset)
+
+    @property
+    def camera_count(self) -> int:
+        return len(self.image_sizes)
+
+    def new_matte_stack(self) -> MatteStack:
+        """An empty packed buffer with one (H_c, W_c) view per camera to write mattes into."""
+        buffer = np.zeros(self._matte_total() + 1, np.float32)
+        views, start = [], 0
+        for w, h in self.image_sizes:
+            views.append(buffer[start : start + w * h].reshape(h, w))
+            start += w * h
+        return MatteStack(buffer, views)
+
+    def _matte_total(self) -> int:
+        return sum(w * h for w, h in self.image_sizes)
+
+    def pack(self, mattes: Sequence[np.ndarray], stack: MatteStack | None = None) -> MatteStack:
+        """Copy per-camera (H_c, W_c) mattes, float in [0, 1], into a :class:`MatteStack`."""
+        if len(mattes) != self.camera_count:
+            raise ValueError(f"expected {self.camera_count} mattes (one per camera), got {len(mattes)}")
+        stack = stack or self.new_matte_stack()
+        for c, (matte, view) in enumerate(zip(mattes, stack.views)):
+            if matte.shape != view.shape:
+                raise ValueError(
+                    f"camera {c}: matte of shape {matte.shape}, but the projection map expects {view.shape} "
+                    f"(images at 1/{self.reduction} resolution)"
+                )
+            view[...] = matte
+        return stack
+
+    def bound_index(self, outside_value: float) -> np.ndarray:
+        """(C, n_cells) int32 index into ``BoundPyramid.buffer`` of each cell's matte upper bound,
+        given the matte value ``outside_value`` that out-of-view samples read."""
+        key = float(outside_value)
+        if key not in self._bound_index:
+            outside_slot, one_slot = self.pyramid_size, self.pyramid_size + 1
+            index = np.where(self.cell_box_index < 0, outside_slot, self.cell_box_index)
+            if key > 0:  # a partly hidden cell may read the outside value: bound it by 1
+                index = np.where(self.cell_partly_outside, one_slot, index)
+            self._bound_index[key] = index.astype(np.int32)
+        return self._bound_index[key]
+
+
+def _levels(width: int, height: int) -> list[tuple[int, int]]:
+    """(width, height) of max-pyramid levels 0.. until a level is one pixel."""
+    levels = [(width, height)]
+    while levels[-1] != (1, 1):
+        w, h = levels[-1]
+        levels.append((-(-w // 2), -(-h // 2)))
+    return levels
+
+
+@dataclass
+class BoundPyramid:
+    """Per-frame max pyramid of every camera's matte, laid out as ``ProjectionMap.pyramid_layout``.
+
+    ``buffer`` (pyramid_size + 2,) float32: level k of camera c holds, at block (by, bx), the
+    matte's max over blocks (by..by+1, bx..bx+1) of 2**k pixels; then two sentinels, the
+    outside value and 1.
+    """
+
+    buffer: np.ndarray
+
+    @classmethod
+    def empty(cls, projection: ProjectionMap) -> BoundPyramid:
+        return cls(np.zeros(projection.pyramid_size + 2, dtype=np.float32))
+
+    def fill(self, projection: ProjectionMap, stack: MatteStack, outside_value: float) -> None:
+        """Recompute every level from ``stack``'s mattes (cv2.dilate with a 2 x 2 kernel, anchor 0)."""
+        buf = self.buffer
+        for view, camera_layout in zip(stack.views, projection.pyramid_layout):
+            pooled = view
+            for offset, w, h in camera_layout:
+                level = buf[offset : offset + w * h].reshape(h, w)
+                cv2.dilate(pooled, _KERNEL_2X2, dst=level, anchor=(0, 0), borderType=cv2.BORDER_REPLICATE)
+                pooled = np.ascontiguousarray(level[::2, ::2])
+        buf[-2] = outside_value
+        buf[-1] = 1.0
