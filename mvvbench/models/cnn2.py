@@ -1,0 +1,62 @@
+"""CNN2 (sec. 3.3.4): CNN1's network with a 63-output head regressing 21 joint positions."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+
+from mvvbench.models.cnn1 import CNN1
+from mvvbench.models.network import HistogramNetwork
+from mvvbench.skeleton.joints import NUM_JOINTS
+
+
+class CNN2(HistogramNetwork):
+    """Regression of joint positions relative to the histogram's centroid, Euclidean (MSE) loss.
+
+    Targets and outputs: (B, 21, 3) float32, metres, world axes, origin at the centroid. DA1's
+    longitude roll rotates the targets about +Z by the same angle (``augment.longitude_roll``).
+
+    Logged per epoch: ``train_loss``, ``val_loss`` (mean squared error, m^2, over the 63
+    coordinates) and ``train_mpjpe_mm``, ``val_mpjpe_mm`` (mean per-joint Euclidean error, mm).
+    """
+
+    def __init__(self, num_joints: int = NUM_JOINTS, **network: Any) -> None:
+        super().__init__(3 * num_joints, **network)
+        self.save_hyperparameters(logger=False)
+        self.num_joints = num_joints
+
+    def forward(self, histograms: torch.Tensor) -> torch.Tensor:
+        """(B, C, H, W) raw histograms -> (B, 21, 3) positions relative to the centroid, metres."""
+        return super().forward(histograms).reshape(-1, self.num_joints, 3)
+
+    def init_from(self, cnn1: CNN1) -> None:
+        """Copy CNN1's trunk (conv and FC layers) and its input standardisation; the head stays new."""
+        mine, theirs = self.trunk.spec, cnn1.trunk.spec
+        if (mine, self.trunk.fc_width, self.trunk.in_channels) != (theirs, cnn1.trunk.fc_width, cnn1.trunk.in_channels):
+            raise ValueError(
+                f"cannot initialise CNN2 ({self.trunk.arch}, fc {self.trunk.fc_width}, widths {mine.conv_widths}) "
+                f"from CNN1 ({cnn1.trunk.arch}, fc {cnn1.trunk.fc_width}, widths {theirs.conv_widths})"
+            )
+        self.trunk.load_state_dict(cnn1.trunk.state_dict())
+        self.set_input_statistics(cnn1.input_mean, cnn1.input_std)
+
+    def _step(self, batch: tuple[torch.Tensor, torch.Tensor], stage: str) -> torch.Tensor:
+        histograms, positions = batch
+        x = self.standardise(histograms)
+        if stage == "train":
+            x, positions = self.augmentation(x, positions)
+        estimate = self.head(self.trunk(x)).reshape(positions.shape)
+        loss = F.mse_loss(estimate, positions)
+        mpjpe_mm = 1000.0 * torch.linalg.vector_norm(estimate - positions, dim=-1).mean()
+        n = positions.shape[0]
+        self.log(f"{stage}_loss", loss, on_step=False, on_epoch=True, batch_size=n)
+        self.log(f"{stage}_mpjpe_mm", mpjpe_mm, on_step=False, on_epoch=True, batch_size=n)
+        return loss
+
+    def training_step(self, batch: tuple[torch.Tensor, torch.Tensor], batch_idx: int) -> torch.Tensor:
+        return self._step(batch, "train")
+
+    def validation_step(self, batch: tuple[torch.Tensor, torch.Tensor], batch_idx: int) -> None:
+        self._step(batch, "val")

@@ -1,0 +1,123 @@
+"""What CNN1 and CNN2 share: trunk + head, input standardisation, DA, optimiser, RNG in checkpoints.
+
+Inputs are standardised per shell with statistics of the training set, held as buffers so
+that a loaded checkpoint standardises exactly as training did. Augmentation runs inside
+``training_step`` on the batch's device, so validation, prediction and descriptor
+extraction never see it.
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Sequence
+from typing import Any
+
+import lightning as L
+import numpy as np
+import torch
+from torch import nn
+
+from mvvbench.models.augment import Augmentation
+from mvvbench.models.trunk import DESCRIPTOR_LAYERS, AlexNetTrunk
+
+OPTIMIZERS = ("sgd", "adamw")
+SCHEDULERS = ("none", "cosine")
+
+
+class HistogramNetwork(L.LightningModule):
+    """``AlexNetTrunk`` followed by a linear head of ``out_features`` outputs.
+
+    Args:
+        out_features: head outputs (20 classes for CNN1, 63 coordinates for CNN2).
+        in_channels, arch, fc_width, conv_widths, dropout: the trunk (``AlexNetTrunk``).
+        augment: ``none`` | ``da1`` | ``da2``; noise_std, blur_sigma_min_deg, blur_sigma_max_deg
+            parametrise DA2 (see ``Augmentation``).
+        optimizer: ``sgd`` (momentum) | ``adamw``; lr, momentum, weight_decay its settings.
+        scheduler: ``none`` | ``cosine`` (cosine decay of lr over the trainer's max_epochs).
+    """
+
+    def __init__(
+        self,
+        out_features: int,
+        *,
+        in_channels: int = 5,
+        arch: str = "small",
+        fc_width: int = 1024,
+        conv_widths: Sequence[int] | None = None,
+        dropout: float = 0.5,
+        augment: str = "none",
+        noise_std: float = 0.1,
+        blur_sigma_min_deg: float = 0.0,
+        blur_sigma_max_deg: float = 5.0,
+        optimizer: str = "sgd",
+        lr: float = 0.01,
+        momentum: float = 0.9,
+        weight_decay: float = 5e-4,
+        scheduler: str = "cosine",
+    ) -> None:
+        super().__init__()
+        if optimizer not in OPTIMIZERS:
+            raise ValueError(f"unknown optimizer {optimizer!r}; expected one of {OPTIMIZERS}")
+        if scheduler not in SCHEDULERS:
+            raise ValueError(f"unknown scheduler {scheduler!r}; expected one of {SCHEDULERS}")
+        self.trunk = AlexNetTrunk(in_channels, arch, fc_width, conv_widths=conv_widths, dropout=dropout)
+        self.head = nn.Linear(fc_width, out_features)
+        self.augmentation = Augmentation(augment, noise_std, blur_sigma_min_deg, blur_sigma_max_deg)  # type: ignore[arg-type]
+        # Kept here, not read from hparams: subclasses save only the arguments they were given.
+        self.optimizer_name, self.lr, self.momentum, self.weight_decay = optimizer, lr, momentum, weight_decay
+        self.scheduler_name = scheduler
+        self.register_buffer("input_mean", torch.zeros(in_channels))
+        self.register_buffer("input_std", torch.ones(in_channels))
+
+    def set_input_statistics(self, mean: np.ndarray | torch.Tensor, std: np.ndarray | torch.Tensor) -> None:
+        """Per-shell mean and std (C,) of the raw training histograms."""
+        mean, std = torch.as_tensor(mean, dtype=torch.float32), torch.as_tensor(std, dtype=torch.float32)
+        if mean.shape != self.input_mean.shape or std.shape != self.input_std.shape or (std <= 0).any():
+            raise ValueError(f"expected mean and positive std of shape {tuple(self.input_mean.shape)}, "
+                             f"got {tuple(mean.shape)}, {tuple(std.shape)}")
+        self.input_mean.copy_(mean)
+        self.input_std.copy_(std)
+
+    def standardise(self, histograms: torch.Tensor) -> torch.Tensor:
+        """(B, C, H, W) raw histograms -> per-shell standardised, same shape."""
+        return (histograms - self.input_mean[:, None, None]) / self.input_std[:, None, None]
+
+    def layer_activations(self, histograms: torch.Tensor, layer: str) -> torch.Tensor:
+        """Activations (B, fc_width) of ``layer`` (``fc1`` | ``fc2``, after ReLU) for raw histograms."""
+        if layer not in DESCRIPTOR_LAYERS:
+            raise ValueError(f"unknown descriptor layer {layer!r}; expected one of {DESCRIPTOR_LAYERS}")
+        return self.trunk.layers(self.standardise(histograms))[layer]
+
+    def forward(self, histograms: torch.Tensor) -> torch.Tensor:
+        """(B, C, H, W) raw histograms -> (B, out_features) head outputs (no augmentation)."""
+        return self.head(self.trunk(self.standardise(histograms)))
+
+    def configure_optimizers(self) -> Any:
+        if self.optimizer_name == "sgd":
+            opt = torch.optim.SGD(self.parameters(), lr=self.lr, momentum=self.momentum, weight_decay=self.weight_decay)
+        else:
+            opt = torch.optim.AdamW(self.parameters(), lr=self.lr, weight_decay=self.weight_decay)
+        if self.scheduler_name == "none":
+            return opt
+        epochs = max(1, int(self.trainer.max_epochs or 1))
+        return {"optimizer": opt, "lr_scheduler": torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=epochs)}
+
+    # Lightning does not keep RNG states in checkpoints; keeping them makes a resumed run
+    # draw the same shuffles, dropout masks and augmentations as an uninterrupted one.
+    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        checkpoint["mvvbench_rng"] = {
+            "torch": torch.get_rng_state(),
+            "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
+            "numpy": np.random.get_state(),
+            "python": random.getstate(),
+        }
+
+    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        state = checkpoint.get("mvvbench_rng")
+        if state is None:
+            return
+        torch.set_rng_state(state["torch"])
+        if state["cuda"] and torch.cuda.is_available() and len(state["cuda"]) == torch.cuda.device_count():
+            torch.cuda.set_rng_state_all(state["cuda"])
+        np.random.set_state(state["numpy"])
+        random.setstate(state["python"])

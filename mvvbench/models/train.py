@@ -1,0 +1,200 @@
+"""Training entry points: ``fit_cnn1`` and ``fit_cnn2``, seeded, checkpointed, resumable.
+
+``cfg`` is a mapping (DictConfig or dict) with three sections, as composed from
+``conf/model/*.yaml``, ``conf/augment/*.yaml`` and the profile's ``train:`` section:
+
+- ``model``: ``arch``, ``conv_widths`` (null: the arch's own), ``fc``, ``dropout``, and for
+  CNN1 ``num_classes`` and ``descriptor_layer``;
+- ``augment``: ``name`` (none | da1 | da2), ``noise_std``, ``blur_sigma_min_deg``,
+  ``blur_sigma_max_deg``;
+- ``train``: ``seed``, ``epochs``, ``batch_size``, ``optimizer``, ``lr``, ``momentum``,
+  ``weight_decay``, ``scheduler``, ``accelerator``, ``devices``, ``precision``,
+  ``deterministic``, ``num_workers``, ``stats_frames``, ``enable_progress_bar``.
+
+Every epoch writes ``last.ckpt`` in ``checkpoint_dir``; calling again with the same directory
+resumes from it (``ckpt_path="last"``), so a killed run continues from its last epoch and a
+finished one returns at once. ``fit_config.json`` there records what the checkpoint was
+trained with; a different config in the same directory is refused rather than mixed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import warnings
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+import lightning as L
+from lightning.pytorch.callbacks import ModelCheckpoint
+from lightning.pytorch.loggers import Logger
+from omegaconf import DictConfig, OmegaConf
+
+from mvvbench.models.augment import representation_of
+from mvvbench.models.cnn1 import CNN1
+from mvvbench.models.cnn2 import CNN2
+from mvvbench.models.data import HistogramDataModule, HistogramSet, Task, shell_statistics
+from mvvbench.models.network import HistogramNetwork
+
+Network = TypeVar("Network", bound=HistogramNetwork)
+_CONFIG_FILE = "fit_config.json"
+# Settings that change how a run looks, not what it computes.
+_PRESENTATION_KEYS = ("enable_progress_bar", "num_workers")
+
+
+def _sections(cfg: Mapping[str, Any] | DictConfig) -> dict[str, dict[str, Any]]:
+    root = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(dict(cfg))
+    missing = [name for name in ("model", "augment", "train") if name not in root]
+    if missing:
+        raise ValueError(f"training config lacks section(s) {missing}; it has {sorted(root.keys())}")
+    return {name: OmegaConf.to_container(root[name], resolve=True) for name in ("model", "augment", "train")}  # type: ignore[misc]
+
+
+def network_kwargs(sections: dict[str, dict[str, Any]], in_channels: int) -> dict[str, Any]:
+    """The ``HistogramNetwork`` keyword arguments a config describes."""
+    model, augment, train = sections["model"], sections["augment"], sections["train"]
+    conv_widths = model.get("conv_widths")
+    return dict(
+        in_channels=in_channels,
+        arch=model["arch"],
+        fc_width=int(model["fc"]),
+        conv_widths=None if conv_widths is None else [int(w) for w in conv_widths],
+        dropout=float(model.get("dropout", 0.5)),
+        augment=augment["name"],
+        noise_std=float(augment.get("noise_std", 0.0)),
+        blur_sigma_min_deg=float(augment.get("blur_sigma_min_deg", 0.0)),
+        blur_sigma_max_deg=float(augment.get("blur_sigma_max_deg", 0.0)),
+        optimizer=train["optimizer"],
+        lr=float(train["lr"]),
+        momentum=float(train.get("momentum", 0.9)),
+        weight_decay=float(train.get("weight_decay", 0.0)),
+        scheduler=train.get("scheduler", "none"),
+    )
+
+
+def _check_or_record_config(checkpoint_dir: Path, record: dict[str, Any]) -> None:
+    path = checkpoint_dir / _CONFIG_FILE
+    text = json.dumps(record, indent=2, sort_keys=True)
+    if path.exists() and (checkpoint_dir / "last.ckpt").exists():
+        previous = json.loads(path.read_text())
+        if previous != json.loads(text):
+            changed = sorted(k for k in set(previous) | set(record) if previous.get(k) != record.get(k))
+            raise ValueError(
+                f"{checkpoint_dir}: holds a checkpoint trained with a different config (sections {changed} "
+                f"differ, see {path}); use a fresh checkpoint_dir"
+            )
+    path.write_text(text)
+
+
+def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: HistogramSet | None,
+         sections: dict[str, dict[str, Any]], checkpoint_dir: Path | str, logger: Logger | None,
+         extra_record: dict[str, Any]) -> Network:
+    train = sections["train"]
+    checkpoint_dir = Path(checkpoint_dir)
+    checkpoint_dir.mkdir(parents=True, exist_ok=True)
+    _check_or_record_config(checkpoint_dir, {
+        "task": task,
+        "model": sections["model"],
+        "augment": sections["augment"],
+        "train": {k: v for k, v in train.items() if k not in _PRESENTATION_KEYS},
+        "data": {"train_frames": len(train_data), "val_frames": 0 if val_data is None else len(val_data),
+                 "histogram_shape": list(train_data.histogram_shape)},
+        **extra_record,
+    })
+    datamodule = HistogramDataModule(train_data, val_data, task=task, batch_size=int(train["batch_size"]),
+                                     num_workers=int(train.get("num_workers", 0)))
+    trainer = L.Trainer(
+        max_epochs=int(train["epochs"]),
+        accelerator=train.get("accelerator", "auto"),
+        devices=train.get("devices", 1),
+        precision=train.get("precision", "32-true"),
+        deterministic=train.get("deterministic", "warn"),
+        logger=logger if logger is not None else False,
+        callbacks=[ModelCheckpoint(dirpath=checkpoint_dir, save_last=True, save_top_k=0)],
+        enable_progress_bar=bool(train.get("enable_progress_bar", True)),
+        enable_model_summary=False,
+        num_sanity_val_steps=0,
+        log_every_n_steps=1,
+        default_root_dir=checkpoint_dir,
+    )
+    resume = "last" if (checkpoint_dir / "last.ckpt").exists() else None
+    with warnings.catch_warnings():
+        # num_workers=0 is deliberate (see HistogramDataModule); Lightning's hint about it is noise.
+        warnings.filterwarnings("ignore", message=r".*does not have many workers.*")
+        trainer.fit(model, datamodule=datamodule, ckpt_path=resume)
+    return model.eval()
+
+
+def _weights_digest(module: HistogramNetwork) -> str:
+    digest = hashlib.sha256()
+    for name, tensor in sorted(module.state_dict().items()):
+        digest.update(name.encode())
+        digest.update(tensor.detach().cpu().contiguous().numpy().tobytes())
+    return digest.hexdigest()
+
+
+def _prepare(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mapping[str, Any] | DictConfig,
+             ) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
+    sections = _sections(cfg)
+    L.seed_everything(int(sections["train"]["seed"]), workers=True, verbose=False)
+    kwargs = network_kwargs(sections, in_channels=train_data.histogram_shape[0])
+    if val_data is not None and val_data.histogram_shape != train_data.histogram_shape:
+        raise ValueError(f"{val_data.source}: validation histograms {val_data.histogram_shape} differ from "
+                         f"training histograms {train_data.histogram_shape}")
+    if kwargs["augment"] != "none" and representation_of(train_data.histogram_shape) == "dft":
+        warnings.warn("DFT histograms are invariant to longitude rolls: DA1's roll is skipped "
+                      "(DA2's noise and blur still apply)", stacklevel=3)
+    return sections, kwargs
+
+
+def _standardise_from(model: HistogramNetwork, data: HistogramSet, train: dict[str, Any]) -> None:
+    mean, std = shell_statistics(data, max_frames=int(train.get("stats_frames", 2048)))
+    model.set_input_statistics(mean, std)
+
+
+def fit_cnn1(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mapping[str, Any] | DictConfig, *,
+             checkpoint_dir: Path | str, logger: Logger | None = None) -> CNN1:
+    """Train CNN1 on the labelled frames (``pose_class >= 0``) of ``train_data``.
+
+    Args:
+        train_data, val_data: frames with ``pose_class``; val_data may be None (no validation).
+        cfg: the ``model``, ``augment`` and ``train`` sections (module docstring).
+        checkpoint_dir: where ``last.ckpt`` goes, and is resumed from.
+        logger: a Lightning logger (e.g. MLFlowLogger) for the per-epoch metrics, or None.
+
+    Returns:
+        The trained CNN1 in eval mode (on the device it trained on).
+    """
+    train_data = train_data.labelled()
+    val_data = None if val_data is None else val_data.labelled()
+    sections, kwargs = _prepare(train_data, val_data, cfg)
+    model = sections["model"]
+    cnn1 = CNN1(int(model.get("num_classes", 20)), descriptor_layer=model.get("descriptor_layer", "fc2"), **kwargs)
+    _standardise_from(cnn1, train_data, sections["train"])
+    return _fit(cnn1, "classification", train_data, val_data, sections, checkpoint_dir, logger, {})
+
+
+def fit_cnn2(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mapping[str, Any] | DictConfig, *,
+             checkpoint_dir: Path | str, logger: Logger | None = None, init_from: CNN1 | None = None) -> CNN2:
+    """Train CNN2 to regress joint positions relative to the centroid.
+
+    Args:
+        train_data, val_data: frames with ``joint_positions`` and ``centroids``; val_data may be None.
+        cfg: the ``model``, ``augment`` and ``train`` sections (module docstring).
+        checkpoint_dir: where ``last.ckpt`` goes, and is resumed from.
+        logger: a Lightning logger for the per-epoch metrics, or None.
+        init_from: a trained CNN1 of the same trunk shape: its conv and FC weights and input
+            standardisation start CNN2 (the head starts fresh); None trains from scratch.
+
+    Returns:
+        The trained CNN2 in eval mode (on the device it trained on).
+    """
+    sections, kwargs = _prepare(train_data, val_data, cfg)
+    cnn2 = CNN2(**kwargs)
+    if init_from is None:
+        _standardise_from(cnn2, train_data, sections["train"])
+    else:
+        cnn2.init_from(init_from)
+    return _fit(cnn2, "regression", train_data, val_data, sections, checkpoint_dir, logger,
+                {"init_from_cnn1": None if init_from is None else _weights_digest(init_from)})

@@ -1,0 +1,153 @@
+"""The AlexNet-shaped trunk shared by CNN1 and CNN2 (sec. 3.2), in two sizes.
+
+``paper``: the layers of sec. 3.2 for a 227 x 227 x 5 spherical histogram: conv 96 k11 s4
+-> ReLU -> LRN(5) -> maxpool 3 s2 -> conv 256 k5 (2 groups, so each kernel is 5 x 5 x 48 as
+the paper says) -> ReLU -> LRN(5) -> maxpool 3 s2 -> conv 384 k3 -> conv 384 k3 -> conv 256 k3
+-> maxpool -> FC1 -> FC2.
+
+``small``: the same structure scaled to a 64 x 64 x 5 input (conv1 k7 s3 instead of k11 s4,
+so the maps run 64 -> 21 -> 10 -> 5 -> 3 as the paper's run 227 -> 55 -> 27 -> 13 -> 6) with a
+quarter of the paper's channels, so it trains on a 2-core CPU in minutes.
+
+The two fixed pools use ``ceil_mode``, which changes nothing at the paper's sizes (55 -> 27
+-> 13) and keeps narrow inputs (a DFT histogram of a small N) from collapsing to nothing.
+
+The last max pool is adaptive (``AdaptiveMaxPool2d(pool_grid)``): at the paper's 13 x 13 map
+it picks exactly the windows of a 3 x 3 stride-2 pool, and it lets the trunk take rectangular
+inputs such as DFT histograms ``(5, N, N // 2 + 1)`` and other N.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import torch
+from torch import nn
+
+DESCRIPTOR_LAYERS: tuple[str, ...] = ("fc1", "fc2")
+
+
+@dataclass(frozen=True)
+class TrunkSpec:
+    """The shape of an AlexNet-style trunk.
+
+    Attributes:
+        conv_widths: output channels of conv1..conv5.
+        conv1_kernel, conv1_stride, conv1_padding: the first convolution (pixels).
+        conv2_groups: groups of conv2 (the paper's 5 x 5 x 48 kernels are 2 groups of 96 inputs).
+        pool_grid: output side of the adaptive max pool before FC1.
+        nominal_input: the square input side this size is designed for (bins).
+    """
+
+    conv_widths: tuple[int, int, int, int, int]
+    conv1_kernel: int
+    conv1_stride: int
+    conv1_padding: int
+    conv2_groups: int
+    pool_grid: int
+    nominal_input: int
+
+
+ARCHS: dict[str, TrunkSpec] = {
+    "paper": TrunkSpec((96, 256, 384, 384, 256), 11, 4, 0, 2, 6, 227),
+    "small": TrunkSpec((24, 64, 96, 96, 64), 7, 3, 2, 1, 3, 64),
+}
+
+
+def trunk_spec(arch: str, conv_widths: Sequence[int] | None = None) -> TrunkSpec:
+    """The named size, with its conv widths replaced by ``conv_widths`` when given."""
+    if arch not in ARCHS:
+        raise ValueError(f"unknown trunk arch {arch!r}; expected one of {sorted(ARCHS)}")
+    spec = ARCHS[arch]
+    if conv_widths is None:
+        return spec
+    widths = tuple(int(w) for w in conv_widths)
+    if len(widths) != 5 or min(widths) < 1:
+        raise ValueError(f"expected 5 positive conv widths, got {list(conv_widths)}")
+    if widths[0] % spec.conv2_groups or widths[1] % spec.conv2_groups:
+        raise ValueError(
+            f"conv1 and conv2 widths {widths[:2]} must be divisible by conv2_groups={spec.conv2_groups}"
+        )
+    return replace(spec, conv_widths=widths)
+
+
+def _lrn() -> nn.LocalResponseNorm:
+    # Krizhevsky et al.'s constants (size 5, alpha 1e-4, beta 0.75, k 2).
+    return nn.LocalResponseNorm(size=5, alpha=1e-4, beta=0.75, k=2.0)
+
+
+class AlexNetTrunk(nn.Module):
+    """Convolutions, pools and the two fully connected layers of CNN1/CNN2.
+
+    Args:
+        in_channels: histogram shells (5).
+        arch: ``"small"`` or ``"paper"`` (see the module docstring).
+        fc_width: width of FC1 and FC2 (1024 or 4096 in the paper).
+        conv_widths: the five conv widths, or None for the arch's own.
+        dropout: dropout probability before FC1 and before FC2 (training only).
+
+    ``forward(x)`` takes ``(B, in_channels, H, W)`` float32 and returns FC2's activations
+    ``(B, fc_width)`` (after its ReLU); ``layers(x)`` returns both FC activations by name.
+    """
+
+    def __init__(
+        self,
+        in_channels: int = 5,
+        arch: str = "small",
+        fc_width: int = 1024,
+        *,
+        conv_widths: Sequence[int] | None = None,
+        dropout: float = 0.5,
+    ) -> None:
+        super().__init__()
+        if fc_width < 1:
+            raise ValueError(f"fc_width must be positive, got {fc_width}")
+        if not 0.0 <= dropout < 1.0:
+            raise ValueError(f"dropout must be in [0, 1), got {dropout}")
+        self.spec = spec = trunk_spec(arch, conv_widths)
+        self.arch, self.in_channels, self.fc_width = arch, in_channels, fc_width
+        c1, c2, c3, c4, c5 = spec.conv_widths
+        self.features = nn.Sequential(
+            nn.Conv2d(in_channels, c1, spec.conv1_kernel, stride=spec.conv1_stride, padding=spec.conv1_padding),
+            nn.ReLU(inplace=True),
+            _lrn(),
+            nn.MaxPool2d(3, stride=2, ceil_mode=True),
+            nn.Conv2d(c1, c2, 5, padding=2, groups=spec.conv2_groups),
+            nn.ReLU(inplace=True),
+            _lrn(),
+            nn.MaxPool2d(3, stride=2, ceil_mode=True),
+            nn.Conv2d(c2, c3, 3, padding=1),
+            nn.ReLU(inplace=True),
+            nn.Conv2d(c3, c4, 3, padding=1),
+            nn.ReLU(inplace=True),
+            nn.Conv2d(c4, c5, 3, padding=1),
+            nn.ReLU(inplace=True),
+            nn.AdaptiveMaxPool2d(spec.pool_grid),
+        )
+        self.fc1 = nn.Sequential(nn.Dropout(dropout), nn.Linear(c5 * spec.pool_grid**2, fc_width), nn.ReLU(inplace=True))
+        self.fc2 = nn.Sequential(nn.Dropout(dropout), nn.Linear(fc_width, fc_width), nn.ReLU(inplace=True))
+
+    def min_input_size(self) -> int:
+        """The smallest input side (bins) the two fixed 3 x 3 stride-2 pools accept."""
+        s = self.spec
+        # conv1 output must be >= 4 so that pool1 -> >= 2 feeds pool2 (conv2 keeps the size).
+        return (4 - 1) * s.conv1_stride + s.conv1_kernel - 2 * s.conv1_padding
+
+    def _check_input(self, x: torch.Tensor) -> None:
+        if x.ndim != 4 or x.shape[1] != self.in_channels:
+            raise ValueError(f"expected histograms (B, {self.in_channels}, H, W), got {tuple(x.shape)}")
+        if min(x.shape[-2:]) < self.min_input_size():
+            raise ValueError(
+                f"histogram of {tuple(x.shape[-2:])} bins is too small for the {self.arch!r} trunk "
+                f"(each side needs >= {self.min_input_size()} bins)"
+            )
+
+    def layers(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
+        """FC activations by name: ``{"fc1": (B, fc_width), "fc2": (B, fc_width)}``, after ReLU."""
+        self._check_input(x)
+        fc1 = self.fc1(torch.flatten(self.features(x), 1))
+        return {"fc1": fc1, "fc2": self.fc2(fc1)}
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.layers(x)["fc2"]
