@@ -1,0 +1,35 @@
+# `mvvbench report [TRACKING_URI]`: Table 1, Table 2 and the figures, from the tracked MLflow runs alone.
+defaults:
+  - _self_
+  - profile: quick
+
+tracking_uri: ${oc.env:MLFLOW_TRACKING_URI,sqlite:///mlflow.db}
+out_dir: reports
+
+report:
+  # Profile of the runs to report; null = each table reports the profile of its newest sweep.
+  runs_profile: null
+  # true: a figure whose inputs are missing (no runs, no capture file) is an error, not an omission.
+  strict: false
+  # FC widths the tables expect (a width with no run shows as missing); null = the widths tracked.
+  table1_fc_widths: null
+  table2_fc_widths: null
+  number_formats:
+    percent: ".2f"
+    angle_deg: ".2f"
+    position_mm: ".1f"
+    variance: ".3g"
+  figures:
+    dpi: 120
+    # The Table 2 configuration of figs. 6 and 7 and the volume pictures; null = the best one
+    # (most methods tracked, then the lowest mean position error over them).
+    fc: null
+    dynthresh: null
+    fig7:
+      frames: 3
+      camera: 0
+      crop_margin_px: 24
+      bone_thickness_px: 2
+  volume_pictures:
+    # Section of the run's config.yaml artifact that is the representation config.
+    config_key: representation

@@ -1,0 +1,12 @@
+"""Reports: the paper's tables and figures, regenerated from the tracked MLflow runs alone.
+
+``write_report(tracking_uri, out_dir)`` reads the runs docs/tracking.md describes, picks one
+run per cell (rule: ``store``), and writes ``table1``/``table2`` as Markdown, LaTeX and CSV,
+figs. 4, 6 and 7, the volume pictures and ``index.md``. ``mvvbench report [TRACKING_URI]``
+is its command.
+"""
+
+from mvvbench.report.errors import ReportError
+from mvvbench.report.write import write_report
+
+__all__ = ["ReportError", "write_report"]

@@ -1,0 +1,25 @@
+"""``mvvbench report [TRACKING_URI]``: the Hydra entry point around ``write_report``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from omegaconf import DictConfig
+
+
+def _command_line() -> str:
+    """``mvvbench report`` and the user's overrides, as Hydra received them."""
+    from hydra.core.hydra_config import HydraConfig
+
+    overrides = HydraConfig.get().overrides.task if HydraConfig.initialized() else []
+    return " ".join(["mvvbench report", *overrides])
+
+
+def main(cfg: DictConfig) -> list[Path]:
+    """Write the report of ``cfg.tracking_uri`` into ``cfg.out_dir``; print where it is."""
+    from mvvbench.report.write import write_report
+
+    out_dir = Path(cfg.out_dir)
+    written = write_report(cfg.tracking_uri, out_dir, command=_command_line(), settings=cfg.report)
+    print(f"mvvbench report: wrote {len(written)} files; open {out_dir / 'index.md'}")
+    return written

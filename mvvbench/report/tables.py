@@ -1,0 +1,261 @@
+"""Table 1 and Table 2 as cell grids built from the selected runs (``store.select_cells``).
+
+A grid cell is a float (a tracked metric), a string, ``MISSING`` (the table expects a run
+there and the store holds no FINISHED one, or the run lacks the metric) or
+``NOT_APPLICABLE`` (e.g. the angle error of REG, which regresses positions only). Nothing
+is ever filled in. Rendering (Markdown, LaTeX, CSV) is ``formats``' job.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+from mvvbench.report.store import CellKey, CellRun
+
+
+class Marker(Enum):
+    MISSING = "missing"
+    NOT_APPLICABLE = "not applicable"
+
+
+MISSING, NOT_APPLICABLE = Marker.MISSING, Marker.NOT_APPLICABLE
+Value = float | str | Marker
+
+
+@dataclass(frozen=True)
+class Column:
+    """A column: ``md`` and ``tex`` header texts, a format spec for floats, alignment ``l``/``r``."""
+
+    name: str
+    md: str
+    tex: str
+    number_format: str | None = None
+    align: str = "r"
+    group: str | None = None  # LaTeX only: a header spanning the adjacent columns of the same group
+
+
+@dataclass
+class Table:
+    """A rendered-ready table: title, columns, rows of values, notes printed below it."""
+
+    name: str
+    title: str
+    columns: list[Column]
+    rows: list[list[Value]]
+    notes: list[str] = field(default_factory=list)
+
+    def markers(self) -> set[Marker]:
+        return {v for row in self.rows for v in row if isinstance(v, Marker)}
+
+
+# The paper's rows (sec. 4.2) and their published MAP % (Table 1, all at FC 4K).
+TABLE1_ROWS: dict[str, tuple[str, str, str]] = {  # row -> (descriptor, augment, classifier)
+    "DFT+SVM": ("DFT", "none", "SVM"),
+    "CNN1+DA1": ("CNN1", "da1", "softmax"),
+    "CNN1+DA2": ("CNN1", "da2", "softmax"),
+    "CNN1+DA2+SVM": ("CNN1", "da2", "SVM"),
+}
+PAPER_TABLE1_MAP_PCT: dict[str, float] = {
+    "DFT+SVM": 75.62, "CNN1+DA1": 77.55, "CNN1+DA2": 80.97, "CNN1+DA2+SVM": 87.99,
+}  # fmt: skip
+PAPER_FC = 4096
+TABLE2_METHODS: tuple[str, ...] = ("NN", "PLE", "GP", "GPLVM", "REG")
+GP_METHODS = frozenset({"GP", "GPLVM"})
+POSITION_ONLY_METHODS = frozenset({"REG"})
+# Table 2 metrics in the order of the extra-metrics table: name -> (Markdown, LaTeX, format key).
+TABLE2_EXTRA_METRICS: dict[str, tuple[str, str, str]] = {
+    "position_error_mm": ("MPJPE (mm)", "MPJPE (mm)", "position_mm"),
+    "position_error_cumulative_mm": ("cumulative (mm)", "cumul. (mm)", "position_mm"),
+    "pa_mpjpe_mm": ("PA-MPJPE (mm)", "PA-MPJPE (mm)", "position_mm"),
+    "pck150_pct": ("PCK@150mm (%)", r"PCK@150\,mm (\%)", "percent"),
+    "temporal_jitter_mm": ("jitter (mm)", "jitter (mm)", "position_mm"),
+    "mean_predictive_variance": ("GP variance", "GP var.", "variance"),
+}
+
+
+def fc_label(fc: int | None) -> str:
+    """1024 -> ``1K``, 4096 -> ``4K``, other widths as they are."""
+    if fc is None:
+        return ""
+    return f"{fc // 1024}K" if fc % 1024 == 0 else str(fc)
+
+
+def table1_row_label(row: str, fc: int | None) -> str:
+    """The displayed row label: the FC width before CNN1 rows (``4K CNN1+DA2``)."""
+    return f"{fc_label(fc)} {row}" if fc is not None else row
+
+
+def _metric(run: CellRun | None, name: str) -> float | Marker:
+    if run is None or name not in run.metrics:
+        return MISSING
+    return float(run.metrics[name])
+
+
+def table1_layout(cells: dict[CellKey, CellRun], fc_widths: list[int] | None) -> list[CellKey]:
+    """The row keys of Table 1: the paper's rows first, then any other tracked row.
+
+    CNN1 rows appear once per FC width (``fc_widths``, else those tracked, else the paper's 4K).
+    """
+    tracked_fcs = sorted({k.fc for k in cells if k.fc is not None})
+    widths = list(fc_widths) if fc_widths else (tracked_fcs or [PAPER_FC])
+    rows = list(TABLE1_ROWS) + sorted({k.row for k in cells} - set(TABLE1_ROWS))
+    keys = []
+    for row in rows:
+        tracked = {k.fc for k in cells if k.row == row}
+        if row not in TABLE1_ROWS:
+            fcs = sorted(tracked, key=lambda fc: -1 if fc is None else fc)
+        elif TABLE1_ROWS[row][0] == "DFT":
+            fcs = [None]
+        else:
+            fcs = sorted(set(widths) | (tracked - {None}))
+        keys += [CellKey("table1", row, fc, None) for fc in fcs]
+    return keys
+
+
+def build_table1(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_widths: list[int] | None = None) -> Table:
+    """Table 1 (classification of the 20 ROM pose classes): ours beside the paper's MAP."""
+    pct = formats["percent"]
+    columns = [
+        Column("row", "Row", "Row", align="l"),
+        Column("descriptor", "Descriptor", "Descriptor", align="l"),
+        Column("classifier", "Classifier", "Classifier", align="l"),
+        Column("map_pct", "MAP % (ours)", r"MAP \% (ours)", pct),
+        Column("accuracy_pct", "Accuracy % (ours)", r"Acc. \% (ours)", pct),
+        Column("paper_map_pct", "MAP % (paper, 4K)", r"MAP \% (paper, 4K)", pct),
+    ]
+    rows = []
+    for key in table1_layout(cells, fc_widths):
+        run = cells.get(key)
+        descriptor, augment, classifier = TABLE1_ROWS.get(key.row, ("", "", ""))
+        if run is not None:
+            descriptor = run.params.get("descriptor", descriptor)
+            augment = run.params.get("augment", augment)
+            classifier = run.params.get("classifier", classifier)
+        described = descriptor if key.fc is None else f"{descriptor} FC {fc_label(key.fc)}, {augment.upper()}"
+        rows.append([
+            table1_row_label(key.row, key.fc), described or key.row, classifier or "",
+            _metric(run, "map_pct"), _metric(run, "accuracy_pct"),
+            PAPER_TABLE1_MAP_PCT.get(key.row, NOT_APPLICABLE),
+        ])  # fmt: skip
+    notes = [
+        "The paper's MAP is its published Table 1, measured with FC 4K; rows at another FC width "
+        "are compared with the paper's 4K figure.",
+    ]
+    return Table("table1", "Table 1: pose classification on ROM (20 classes, split by performer)", columns, rows, notes)
+
+
+def table2_fc_widths(cells: dict[CellKey, CellRun], fc_widths: list[int] | None) -> list[int]:
+    """The FC widths shown in Table 2: as configured, else those tracked, else the paper's 1K and 4K."""
+    if fc_widths:
+        return sorted(fc_widths)
+    return sorted({k.fc for k in cells if k.fc is not None}) or [1024, 4096]
+
+
+def table2_methods(cells: dict[CellKey, CellRun]) -> list[str]:
+    """The paper's methods first, then any other tracked one."""
+    return list(TABLE2_METHODS) + sorted({k.row for k in cells} - set(TABLE2_METHODS))
+
+
+def _applicable(method: str, metric: str) -> bool:
+    if metric == "angle_error_deg":
+        return method not in POSITION_ONLY_METHODS
+    if metric == "mean_predictive_variance":
+        return method in GP_METHODS
+    return True
+
+
+def table2_value(run: CellRun | None, method: str, metric: str) -> float | Marker:
+    """A Table 2 value: the run's metric, ``NOT_APPLICABLE`` for that method, or ``MISSING``."""
+    return _metric(run, metric) if _applicable(method, metric) else NOT_APPLICABLE
+
+
+def build_table2(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_widths: list[int] | None = None) -> Table:
+    """Table 2's shape: methods x FC rows; angle and position error with DynThrs off and on."""
+    columns = [Column("method", "Method", "Method", align="l"), Column("fc", "FC", "FC", align="l")]
+    for metric, md, tex, fmt in (
+        ("angle_error_deg", "angle (°)", r"Angle error ($^\circ$)", formats["angle_deg"]),
+        ("position_error_mm", "position (mm)", "Position error (mm)", formats["position_mm"]),
+    ):
+        for dynthresh in (False, True):
+            state = "on" if dynthresh else "off"
+            columns.append(Column(f"{metric}/{state}", f"{md}, DynThrs {state}", f"DynThrs {state}", fmt, group=tex))
+    rows = []
+    for method in table2_methods(cells):
+        for fc in table2_fc_widths(cells, fc_widths):
+            row: list[Value] = [method, fc_label(fc)]
+            for metric in ("angle_error_deg", "position_error_mm"):
+                row += [table2_value(cells.get(CellKey("table2", method, fc, d)), method, metric) for d in (False, True)]
+            rows.append(row)
+    notes = [
+        "Position error is MPJPE, the mean over the 21 joints of the Euclidean joint error; angle error is "
+        "the mean over joints of the angle of q_est^-1 q_true.",
+        "The paper's Table 2 numbers are not in the text we have, so no published column is shown.",
+    ]
+    return Table("table2", "Table 2: pose estimation on the Ballet test sequence", columns, rows, notes)
+
+
+def build_table2_extras(
+    cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_widths: list[int] | None = None
+) -> Table:
+    """The further Table 2 metrics, one row per (method, FC, DynThrs) cell."""
+    columns = [
+        Column("method", "Method", "Method", align="l"),
+        Column("fc", "FC", "FC", align="l"),
+        Column("dynthresh", "DynThrs", "DynThrs", align="l"),
+    ]
+    columns += [Column(m, md, tex, formats[f]) for m, (md, tex, f) in TABLE2_EXTRA_METRICS.items()]
+    rows = []
+    for method in table2_methods(cells):
+        for fc in table2_fc_widths(cells, fc_widths):
+            for dynthresh in (False, True):
+                run = cells.get(CellKey("table2", method, fc, dynthresh))
+                rows.append(
+                    [method, fc_label(fc), "on" if dynthresh else "off"]
+                    + [table2_value(run, method, m) for m in TABLE2_EXTRA_METRICS]
+                )
+    notes = [
+        "Cumulative is the sum over the 21 joints (the paper's 'total cumulative' error); PCK counts joints "
+        "within 150 mm; jitter is the mean absolute frame-to-frame change of the estimate minus that of "
+        "the ground truth; GP variance is the mean predictive variance of the GP variants.",
+    ]
+    return Table("table2_extra", "Table 2 (continued): further pose metrics", columns, rows, notes)
+
+
+def table1_records(cells: dict[CellKey, CellRun], *, fc_widths: list[int] | None = None) -> list[dict[str, object]]:
+    """Table 1 as flat records for CSV, full precision, with the run each value came from."""
+    records = []
+    for key in table1_layout(cells, fc_widths):
+        run = cells.get(key)
+        descriptor, augment, classifier = TABLE1_ROWS.get(key.row, ("", "", ""))
+        params = run.params if run else {}
+        records.append({
+            "row": table1_row_label(key.row, key.fc), "descriptor": params.get("descriptor", descriptor),
+            "augment": params.get("augment", augment), "classifier": params.get("classifier", classifier),
+            "fc": key.fc, "map_pct": _metric(run, "map_pct"), "accuracy_pct": _metric(run, "accuracy_pct"),
+            "paper_map_pct": PAPER_TABLE1_MAP_PCT.get(key.row, NOT_APPLICABLE), **_provenance(run),
+        })  # fmt: skip
+    return records
+
+
+def table2_records(cells: dict[CellKey, CellRun], *, fc_widths: list[int] | None = None) -> list[dict[str, object]]:
+    """Table 2 as flat records for CSV (one per method, FC and DynThrs), full precision."""
+    metrics = ["angle_error_deg", *TABLE2_EXTRA_METRICS]
+    records = []
+    for method in table2_methods(cells):
+        for fc in table2_fc_widths(cells, fc_widths):
+            for dynthresh in (False, True):
+                run = cells.get(CellKey("table2", method, fc, dynthresh))
+                record: dict[str, object] = {"method": method, "fc": fc, "dynthresh": dynthresh}
+                record |= {m: table2_value(run, method, m) for m in metrics}
+                records.append(record | _provenance(run))
+    return records
+
+
+def _provenance(run: CellRun | None) -> dict[str, object]:
+    if run is None:
+        return {"status": "missing", "run_id": "", "run_name": "", "sweep": "", "profile": "", "git_commit": ""}
+    return {
+        "status": "finished", "run_id": run.run_id, "run_name": run.run_name,
+        "sweep": run.sweep.run_name if run.sweep else "", "profile": run.profile, "git_commit": run.git_commit,
+    }  # fmt: skip

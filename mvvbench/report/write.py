@@ -1,0 +1,290 @@
+"""``write_report``: read the store, pick the cells, write the tables, figures and ``index.md``."""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from mvvbench.report import formats, tables
+from mvvbench.report.artifacts import read_confusion_matrix, read_per_frame_errors, read_predictions
+from mvvbench.report.errors import ReportError
+from mvvbench.report.figures import Panel, plot_confusion_matrices, plot_per_frame_errors
+from mvvbench.report.index import write_index
+from mvvbench.report.label import ReportLabel
+from mvvbench.report.store import CellKey, CellRun, TrackedRuns, fetch_artifact, load_tracked_runs, select_cells
+
+CONF_FILE = Path(__file__).resolve().parents[2] / "conf" / "report.yaml"
+TABLE_FILES = ("table1.md", "table1.tex", "table1.csv", "table2.md", "table2.tex", "table2.csv")
+FIGURE_FILES = ("fig4_confusion.png", "fig6_per_frame_error.png", "fig7_skeletons.png")
+VOLUME_DIR = "volume"
+
+
+@dataclass(frozen=True)
+class Omission:
+    """A figure not drawn, and why (its inputs are not in the store or on disk)."""
+
+    figure: str
+    reason: str
+
+
+def default_settings() -> DictConfig:
+    """The ``report`` section of ``conf/report.yaml``."""
+    return OmegaConf.load(CONF_FILE).report
+
+
+@dataclass
+class _Context:
+    runs: TrackedRuns
+    settings: DictConfig
+    label: ReportLabel
+    out_dir: Path
+    scratch: Path
+    omissions: list[Omission]
+
+    def artifact(self, run: CellRun, name: str) -> Path | None:
+        return fetch_artifact(self.runs.tracking_uri, run, name, self.scratch)
+
+    def omit(self, figure: str, reason: str) -> None:
+        if self.settings.strict:
+            raise ReportError(f"{figure} cannot be drawn: {reason}")
+        print(f"mvvbench report: {figure} not drawn: {reason}", file=sys.stderr)
+        self.omissions.append(Omission(figure, reason))
+
+
+def write_report(
+    tracking_uri: str,
+    out_dir: Path,
+    *,
+    commit: str | None = None,
+    command: str | None = None,
+    settings: DictConfig | None = None,
+) -> list[Path]:
+    """Write Table 1, Table 2, figs. 4, 6, 7, the volume pictures and ``index.md`` into ``out_dir``.
+
+    Reads only the tracked runs at ``tracking_uri`` (selection rule: ``store`` module). ``commit``
+    and ``command`` label every output (default: this checkout's commit, ``sys.argv``);
+    ``settings`` is the ``report`` section of ``conf/report.yaml`` (its defaults if None).
+    Returns the files written.
+    """
+    from mvvbench.experiments.tracking import git_commit
+
+    settings = settings if settings is not None else default_settings()
+    runs = load_tracked_runs(tracking_uri)
+    selected = {t: select_cells(runs, t, profile=settings.runs_profile) for t in ("table1", "table2")}
+    cells = {t: chosen for t, (_, chosen) in selected.items()}
+    label = ReportLabel(
+        command=command or " ".join(["mvvbench", *sys.argv[1:]]),
+        commit=commit or git_commit(),
+        tracking_uri=tracking_uri,
+        profiles={t: profile for t, (profile, _) in selected.items()},
+        run_commits={t: sorted({c.git_commit for c in chosen.values() if c.git_commit}) for t, chosen in cells.items()},
+        sweeps={t: sorted({c.sweep.run_name for c in chosen.values() if c.sweep}) for t, chosen in cells.items()},
+        date_utc=ReportLabel.now(),
+    )
+    out_dir = Path(out_dir)
+    _clear_previous(out_dir)
+    written = _write_tables(cells, settings, label, out_dir)
+    with tempfile.TemporaryDirectory(prefix="mvvbench-report-") as scratch:
+        context = _Context(runs, settings, label, out_dir, Path(scratch), [])
+        figures = _write_figures(context, cells)
+    written += [path for path in figures.values() if isinstance(path, Path)]
+    written += figures.get("volume", [])
+    written.append(write_index(out_dir, label, runs, figures, context.omissions))
+    return written
+
+
+def _clear_previous(out_dir: Path) -> None:
+    """Remove the files a previous report wrote, so none is left that this one did not make."""
+    for name in (*TABLE_FILES, *FIGURE_FILES, "index.md"):
+        (out_dir / name).unlink(missing_ok=True)
+    shutil.rmtree(out_dir / VOLUME_DIR, ignore_errors=True)
+
+
+def _write_tables(cells: dict[str, dict[CellKey, CellRun]], settings: DictConfig, label: ReportLabel,
+                  out_dir: Path) -> list[Path]:  # fmt: skip
+    out_dir.mkdir(parents=True, exist_ok=True)
+    number_formats = dict(settings.number_formats)
+    fc1 = list(settings.table1_fc_widths) if settings.table1_fc_widths else None
+    fc2 = list(settings.table2_fc_widths) if settings.table2_fc_widths else None
+    table1 = tables.build_table1(cells["table1"], number_formats, fc_widths=fc1)
+    table2 = tables.build_table2(cells["table2"], number_formats, fc_widths=fc2)
+    table2_extra = tables.build_table2_extras(cells["table2"], number_formats, fc_widths=fc2)
+    contents = {
+        "table1.md": formats.to_markdown(table1, label=label.markdown("table1")),
+        "table1.tex": formats.to_latex(table1, label_lines=label.lines("table1")),
+        "table1.csv": formats.to_csv(tables.table1_records(cells["table1"], fc_widths=fc1)),
+        "table2.md": formats.to_markdown(table2, label=label.markdown("table2"))
+        + "\n"
+        + formats.to_markdown(table2_extra, label=label.markdown("table2")),
+        "table2.tex": formats.to_latex(table2, label_lines=label.lines("table2"))
+        + "\n"
+        + formats.to_latex(table2_extra, label_lines=[]),
+        "table2.csv": formats.to_csv(tables.table2_records(cells["table2"], fc_widths=fc2)),
+    }
+    paths = []
+    for name, text in contents.items():
+        (out_dir / name).write_text(text, encoding="utf-8")
+        paths.append(out_dir / name)
+    return paths
+
+
+def figure_configuration(cells: dict[CellKey, CellRun], *, fc: int | None, dynthresh: bool | None) -> tuple[int, bool] | None:
+    """The Table 2 (fc, dynthresh) the figures show: as asked, else most methods then lowest mean MPJPE."""
+    configs: dict[tuple[int, bool], list[CellRun]] = {}
+    for key, run in cells.items():
+        if (fc is None or key.fc == fc) and (dynthresh is None or key.dynthresh == dynthresh):
+            configs.setdefault((key.fc, key.dynthresh), []).append(run)
+    if not configs:
+        return None
+
+    def rank(item: tuple[tuple[int, bool], list[CellRun]]) -> tuple[int, float]:
+        errors = [r.metrics["position_error_mm"] for r in item[1] if "position_error_mm" in r.metrics]
+        return len(item[1]), -float(np.mean(errors)) if errors else -np.inf
+
+    return max(configs.items(), key=rank)[0]
+
+
+def _write_figures(context: _Context, cells: dict[str, dict[CellKey, CellRun]]) -> dict[str, object]:
+    figures: dict[str, object] = {"fig4": _fig4(context, cells["table1"])}
+    figure_settings = context.settings.figures
+    config = figure_configuration(cells["table2"], fc=figure_settings.fc, dynthresh=figure_settings.dynthresh)
+    if config is None:
+        for figure in ("fig6", "fig7", "volume"):
+            context.omit(figure, "no FINISHED Table 2 run matches the figure configuration")
+        return figures
+    fc, dynthresh = config
+    runs = {m: cells["table2"].get(CellKey("table2", m, fc, dynthresh)) for m in tables.table2_methods(cells["table2"])}
+    caption = f"FC {tables.fc_label(fc)}, DynThrs {'on' if dynthresh else 'off'}"
+    figures["config"] = caption
+    figures["fig6"] = _fig6(context, runs, caption)
+    fig7, frames, predictions = _fig7(context, runs, caption)
+    figures["fig7"] = fig7
+    figures["volume"] = _volume_pictures(context, runs, frames, predictions)
+    return figures
+
+
+def _fig4(context: _Context, cells: dict[CellKey, CellRun]) -> Path:
+    keys = tables.table1_layout(cells, list(context.settings.table1_fc_widths or []) or None)
+    by_row: dict[str, list[CellKey]] = {}
+    for key in keys:
+        by_row.setdefault(key.row, []).append(key)
+    # One panel per row: its widest tracked FC (the paper's figure is at 4K).
+    shown = [max(row_keys, key=lambda k: (k in cells, k.fc or 0)) for row_keys in by_row.values()]
+    panels = []
+    for key in shown:
+        title = tables.table1_row_label(key.row, key.fc)
+        run = cells.get(key)
+        if run is None:
+            panels.append(Panel(title, None, "no FINISHED run"))
+            continue
+        path = context.artifact(run, "confusion_matrix.csv")
+        if path is None:
+            panels.append(Panel(title, None, f"run {run.run_id[:8]} has no confusion_matrix.csv"))
+            continue
+        matrix = read_confusion_matrix(path)
+        map_pct = run.metrics.get("map_pct")
+        panels.append(Panel(f"{title}" + (f"  (MAP {map_pct:.2f}%)" if map_pct is not None else ""), matrix))
+    return plot_confusion_matrices(panels, context.out_dir / "fig4_confusion.png", footer=context.label.footer(),
+                                   dpi=context.settings.figures.dpi)  # fmt: skip
+
+
+def _fig6(context: _Context, runs: dict[str, CellRun | None], caption: str) -> Path:
+    series = []
+    for method, run in runs.items():
+        if run is None:
+            series.append(Panel(method, None, "no FINISHED run"))
+            continue
+        path = context.artifact(run, "per_frame_errors.csv")
+        series.append(Panel(method, read_per_frame_errors(path)) if path else Panel(method, None, "no per_frame_errors.csv"))
+    return plot_per_frame_errors(
+        series, context.out_dir / "fig6_per_frame_error.png",
+        title=f"Fig. 6: per-frame error on the test sequence ({caption})",
+        footer=context.label.footer(), dpi=context.settings.figures.dpi,
+    )  # fmt: skip
+
+
+def _fig7(context: _Context, runs: dict[str, CellRun | None], caption: str):
+    """-> (the figure's path or None, the frames drawn, method -> predictions)."""
+    from mvvbench.report.skeletons import common_frames, plot_skeleton_grid
+
+    settings = context.settings.figures.fig7
+    predictions, panels = {}, []
+    for method, run in runs.items():
+        path = context.artifact(run, "predictions.npz") if run is not None else None
+        predictions[method] = read_predictions(path) if path else None
+        reason = "no FINISHED run" if run is None else "no predictions.npz"
+        panels.append(Panel(method, predictions[method], "" if path else reason))
+    present = [p for p in predictions.values() if p is not None]
+    frames = common_frames(present, settings.frames)
+    capture_paths = {r.capture_path for r in runs.values() if r is not None and r.capture_path}
+    if not frames:
+        context.omit("fig7", "no predictions.npz with frames shared by the methods")
+        return None, frames, predictions
+    if len(capture_paths) != 1:
+        context.omit("fig7", f"expected one test capture (tag mvvbench.capture_path), got {sorted(capture_paths)}")
+        return None, frames, predictions
+    capture = _open_capture(context, "fig7", capture_paths.pop())
+    if capture is None:
+        return None, frames, predictions
+    with capture:
+        path = plot_skeleton_grid(
+            capture, panels, frames, context.out_dir / "fig7_skeletons.png",
+            camera_index=settings.camera, margin_px=settings.crop_margin_px, thickness_px=settings.bone_thickness_px,
+            footer=context.label.footer() + f"  |  {caption}", dpi=context.settings.figures.dpi,
+        )  # fmt: skip
+    return path, frames, predictions
+
+
+def _open_capture(context: _Context, figure: str, capture_path: str):
+    try:
+        from mvvbench.capture.errors import CaptureError
+        from mvvbench.capture.reader import open_capture
+    except ModuleNotFoundError as error:
+        if error.name != "mvvbench.capture.reader":
+            raise
+        context.omit(figure, "mvvbench.capture.reader is not available")
+        return None
+    if not Path(capture_path).is_file():
+        context.omit(figure, f"the test capture {capture_path} (tag mvvbench.capture_path) does not exist")
+        return None
+    try:
+        return open_capture(capture_path)
+    except CaptureError as error:
+        context.omit(figure, str(error))
+        return None
+
+
+def _volume_pictures(context: _Context, runs: dict[str, CellRun | None], frames: list[int], predictions) -> list[Path]:
+    run = next((r for r in runs.values() if r is not None and r.capture_path), None)
+    if run is None:
+        context.omit("volume", "no Table 2 run names its test capture")
+        return []
+    present = [p for p in predictions.values() if p is not None]
+    frame = frames[0] if frames else (int(present[0].frame_index[0]) if present else None)
+    if frame is None:
+        context.omit("volume", "no predictions.npz names a test frame")
+        return []
+    config_path = context.artifact(run, "config.yaml")
+    key = context.settings.volume_pictures.config_key
+    config = OmegaConf.load(config_path) if config_path else None
+    representation = OmegaConf.select(config, key) if config is not None else None
+    if representation is None:
+        context.omit("volume", f"run {run.run_id} has no config.yaml artifact with a {key!r} section")
+        return []
+    if not Path(run.capture_path).is_file():
+        context.omit("volume", f"the test capture {run.capture_path} (tag mvvbench.capture_path) does not exist")
+        return []
+    try:
+        from mvvbench.volume.pictures import write_volume_pictures
+    except ModuleNotFoundError as error:
+        if error.name != "mvvbench.volume.pictures":
+            raise
+        context.omit("volume", "mvvbench.volume.pictures is not available")
+        return []
+    return list(write_volume_pictures(Path(run.capture_path), frame, representation, context.out_dir / VOLUME_DIR))

@@ -1,0 +1,358 @@
+"""The report on a small fixture store logged exactly as docs/tracking.md says.
+
+The store: Table 1 in two sweeps (the older holds DFT+SVM, which the newer lacks; the newer
+holds two FINISHED runs of 4K CNN1+DA2, and a FAILED run of 4K CNN1+DA2+SVM with an absurd MAP
+that must be ignored; 4K CNN1+DA1 only FAILED, so missing). Table 2 at profile ``smoke`` with
+FC {1K, 4K} x DynThrs {off, on} x five methods, GPLVM 4K on missing, and one older run at
+profile ``paper`` (FC 2K) that a smoke table must not mix in. A tiny capture is the test sequence.
+"""
+
+from __future__ import annotations
+
+import csv
+import re
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("mlflow")
+
+from mlflow.entities import Metric, Param, RunTag  # noqa: E402
+from mlflow.tracking import MlflowClient  # noqa: E402
+
+from mvvbench.report import write_report  # noqa: E402
+from mvvbench.report.tables import PAPER_TABLE1_MAP_PCT, TABLE2_METHODS  # noqa: E402
+from mvvbench.skeleton.joints import NUM_JOINTS, Skeleton  # noqa: E402
+from mvvbench.skeleton.kinematics import forward_kinematics  # noqa: E402
+
+COMMIT = "0123456789abcdef0123456789abcdef01234567"
+COMMAND = "mvvbench report sqlite:///fixture.db"
+CLASS_NAMES = ["t_pose", "arms_up", "squat", "lunge", "kick"]
+TEST_FRAMES = 12
+MISSING_TABLE2 = ("GPLVM", 4096, True)
+
+
+def position_error(method: str, fc: int, dynthresh: bool) -> float:
+    """The fixture's MPJPE of a Table 2 cell (mm): distinct per cell, lower with DynThrs on."""
+    return 100.0 + 10.0 * TABLE2_METHODS.index(method) + (5.0 if fc == 4096 else 0.0) - (3.0 if dynthresh else 0.0) + 0.04
+
+
+def angle_error(method: str, fc: int, dynthresh: bool) -> float:
+    return 10.0 + TABLE2_METHODS.index(method) + (0.5 if fc == 4096 else 0.0) - (0.25 if dynthresh else 0.0) + 0.004
+
+
+class FixtureStore:
+    """Logs sweeps and cells with controlled start and end times (milliseconds)."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self.uri = f"sqlite:///{root / 'mlflow.db'}"
+        self.client = MlflowClient(tracking_uri=self.uri)
+        self.experiments = {
+            t: self.client.create_experiment(f"mvvbench-{t}", artifact_location=(root / "artifacts" / t).as_uri())
+            for t in ("table1", "table2")
+        }
+        self.files = root / "files"
+        self.files.mkdir()
+
+    def sweep(self, table: str, start_ms: int, profile: str) -> str:
+        run = self.client.create_run(
+            self.experiments[table], start_time=start_ms, run_name=f"{table}-sweep-{start_ms}",
+            tags={"mvvbench.role": "sweep", "mvvbench.table": table, "mvvbench.profile": profile},
+        )  # fmt: skip
+        return run.info.run_id
+
+    def cell(self, table: str, sweep_id: str, row: str, *, start_ms: int, end_ms: int, params: dict, metrics: dict,
+             artifacts: dict[str, bytes], profile: str = "smoke", status: str = "FINISHED",
+             capture_path: str = "") -> str:  # fmt: skip
+        tags = {
+            "mlflow.parentRunId": sweep_id, "mvvbench.role": "cell", "mvvbench.table": table, "mvvbench.row": row,
+            "mvvbench.cell_digest": f"{table}-{row}-{params}", "mvvbench.profile": profile,
+            "mvvbench.git_commit": "feedbeef" * 5, "mvvbench.capture_path": capture_path,
+        }  # fmt: skip
+        run = self.client.create_run(self.experiments[table], start_time=start_ms, run_name=f"{row}-{start_ms}")
+        run_id = run.info.run_id
+        config = {"representation": {"dynthresh": params.get("dynthresh", "false") == "true", "n_bins": 16}}
+        flat = {**params, "representation.n_bins": "16"}
+        self.client.log_batch(
+            run_id,
+            metrics=[Metric(k, v, end_ms, 0) for k, v in metrics.items()],
+            params=[Param(k, str(v)) for k, v in flat.items()],
+            tags=[RunTag(k, v) for k, v in tags.items()],
+        )
+        folder = self.files / run_id
+        folder.mkdir()
+        for name, content in {"config.yaml": yaml.safe_dump(config).encode(), **artifacts}.items():
+            (folder / name).write_bytes(content)
+        self.client.log_artifacts(run_id, str(folder))
+        if status == "FAILED":
+            self.client.set_tag(run_id, "mvvbench.error", "RuntimeError: out of memory")
+        self.client.set_terminated(run_id, status=status, end_time=end_ms)
+        return run_id
+
+
+def confusion_csv(diagonal: int) -> bytes:
+    n = len(CLASS_NAMES)
+    counts = np.full((n, n), 1, dtype=int) + np.eye(n, dtype=int) * (diagonal - 1)
+    counts[n - 1] = 0  # a class absent from the test set: its row stays 0 when normalised
+    lines = [",".join(CLASS_NAMES)] + [",".join(map(str, row)) for row in counts]
+    return ("\n".join(lines) + "\n").encode()
+
+
+def table1_cell(store: FixtureStore, sweep: str, row: str, fc: int, map_pct: float, *, start: int, end: int,
+                status: str = "FINISHED") -> str:  # fmt: skip
+    descriptor = "DFT" if row == "DFT+SVM" else "CNN1"
+    augment = {"DFT+SVM": "none", "CNN1+DA1": "da1"}.get(row, "da2")
+    classifier = "SVM" if row.endswith("SVM") else "softmax"
+    return store.cell(
+        "table1", sweep, row, start_ms=start, end_ms=end,
+        params={"descriptor": descriptor, "augment": augment, "classifier": classifier, "fc": fc},
+        metrics={"map_pct": map_pct, "accuracy_pct": map_pct - 1.0},
+        artifacts={"confusion_matrix.csv": confusion_csv(diagonal=int(map_pct) // 10)}, status=status,
+    )  # fmt: skip
+
+
+def ground_truth_positions() -> np.ndarray:
+    """(T, 21, 3) metres: the standard skeleton turning on the spot."""
+    angles = np.linspace(0.0, np.pi / 2, TEST_FRAMES)
+    rotations = np.zeros((TEST_FRAMES, NUM_JOINTS, 4))
+    rotations[..., 0] = 1.0
+    rotations[:, 0] = np.stack([np.cos(angles / 2), 0 * angles, 0 * angles, np.sin(angles / 2)], axis=1)
+    roots = np.tile([0.0, 0.0, 0.93], (TEST_FRAMES, 1))
+    return forward_kinematics(Skeleton.standard(), rotations, roots)[0]
+
+
+def write_test_capture(path: Path) -> None:
+    """A one-camera capture of TEST_FRAMES plain images, camera looking at the performer."""
+    from mvvbench.capture.camera import Camera
+    from mvvbench.capture.format import CaptureMetadata
+    from mvvbench.capture.writer import CaptureWriter
+
+    camera = Camera.look_at("cam0", np.array([0.0, -4.0, 1.2]), np.array([0.0, 0.0, 0.9]),
+                            focal_px=110.0, width=160, height=120)  # fmt: skip
+    metadata = CaptureMetadata(
+        dataset="ballet", generator="tests", generator_version="0", seed=0, volume_min=np.array([-1.5, -1.5, 0.0]),
+        volume_max=np.array([1.5, 1.5, 2.2]), frame_rate=25.0, camera_count=1, sequence="ballet_5",
+    )  # fmt: skip
+    ramp = np.linspace(60, 200, 160, dtype=np.uint8)
+    with CaptureWriter(path, metadata=metadata, cameras=[camera]) as writer:
+        for i in range(TEST_FRAMES):
+            image = np.zeros((120, 160, 3), np.uint8)
+            image[..., 0] = 180
+            image[..., 1] = ramp
+            writer.write_frame(i * 40_000_000, [image])
+
+
+def per_frame_artifacts(method: str, fc: int, dynthresh: bool, truth: np.ndarray) -> dict[str, bytes]:
+    rng = np.random.default_rng(abs(hash((method, fc, dynthresh))) % 2**32)
+    mean_mm = position_error(method, fc, dynthresh)
+    estimate = truth + rng.normal(0.0, mean_mm / 1000 / 1.6, truth.shape)
+    frames = np.arange(TEST_FRAMES)
+    per_frame_mm = np.linalg.norm(estimate - truth, axis=2).mean(axis=1) * 1000
+    angles = ["" if method == "REG" else f"{angle_error(method, fc, dynthresh) + np.sin(i):.4f}" for i in frames]
+    rows = ["frame_index,angle_error_deg,position_error_mm"]
+    rows += [f"{i},{a},{e:.4f}" for i, a, e in zip(frames, angles, per_frame_mm, strict=True)]
+    npz = Path(f"/tmp/{method}-{fc}-{dynthresh}-{id(truth)}.npz")
+    np.savez(npz, frame_index=frames, positions_est=estimate, positions_true=truth)
+    content = npz.read_bytes()
+    npz.unlink()
+    return {"per_frame_errors.csv": ("\n".join(rows) + "\n").encode(), "predictions.npz": content}
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory) -> FixtureStore:
+    root = tmp_path_factory.mktemp("report_store")
+    store = FixtureStore(root)
+    capture = root / "ballet_5.mcap"
+    write_test_capture(capture)
+
+    old1, new1 = store.sweep("table1", 1_000, "smoke"), store.sweep("table1", 5_000, "smoke")
+    table1_cell(store, old1, "DFT+SVM", 4096, 70.123, start=1_100, end=1_200)
+    table1_cell(store, old1, "CNN1+DA2", 4096, 60.0, start=1_300, end=1_400)
+    table1_cell(store, new1, "CNN1+DA2", 4096, 78.0, start=5_100, end=6_000)
+    table1_cell(store, new1, "CNN1+DA2", 4096, 81.456, start=5_200, end=7_000)
+    table1_cell(store, new1, "CNN1+DA2+SVM", 4096, 88.5, start=5_300, end=5_900)
+    table1_cell(store, new1, "CNN1+DA2+SVM", 4096, 99.99, start=5_400, end=9_000, status="FAILED")
+    table1_cell(store, new1, "CNN1+DA1", 4096, 99.98, start=5_500, end=9_100, status="FAILED")
+
+    truth = ground_truth_positions()
+    old2 = store.sweep("table2", 2_000, "paper")
+    store.cell("table2", old2, "NN", start_ms=2_100, end_ms=2_200, profile="paper",
+               params={"method": "NN", "fc": 2048, "dynthresh": "true"},
+               metrics={"angle_error_deg": 1.0, "position_error_mm": 1.0}, artifacts={})  # fmt: skip
+    sweep2 = store.sweep("table2", 8_000, "smoke")
+    t = 8_100
+    for method in TABLE2_METHODS:
+        for fc in (1024, 4096):
+            for dynthresh in (False, True):
+                if (method, fc, dynthresh) == MISSING_TABLE2:
+                    continue
+                metrics = {
+                    "position_error_mm": position_error(method, fc, dynthresh),
+                    "position_error_cumulative_mm": 21 * position_error(method, fc, dynthresh),
+                    "pa_mpjpe_mm": position_error(method, fc, dynthresh) - 20.0,
+                    "pck150_pct": 80.0, "temporal_jitter_mm": 4.0 + TABLE2_METHODS.index(method),
+                }  # fmt: skip
+                if method != "REG":
+                    metrics["angle_error_deg"] = angle_error(method, fc, dynthresh)
+                if method in ("GP", "GPLVM"):
+                    metrics["mean_predictive_variance"] = 0.0123
+                store.cell(
+                    "table2", sweep2, method, start_ms=t, end_ms=t + 50, capture_path=str(capture),
+                    params={"method": method, "fc": fc, "dynthresh": str(dynthresh).lower()}, metrics=metrics,
+                    artifacts=per_frame_artifacts(method, fc, dynthresh, truth),
+                )  # fmt: skip
+                t += 100
+    return store
+
+
+@pytest.fixture(scope="module")
+def report(store: FixtureStore) -> tuple[Path, list[Path]]:
+    out_dir = store.root / "reports"
+    return out_dir, write_report(store.uri, out_dir, commit=COMMIT, command=COMMAND)
+
+
+def markdown_rows(path: Path) -> dict[str, list[str]]:
+    """First table of a Markdown file: first cell (joined with the second for Table 2) -> cells."""
+    rows = {}
+    for line in path.read_text().split("\n\n## ")[0].splitlines():
+        if line.startswith("| ") and not line.startswith("| :") and not line.startswith("| ---"):
+            cells = [c.strip() for c in line.strip("|").split(" | ")]
+            rows[cells[0] if path.name == "table1.md" else f"{cells[0]} {cells[1]}"] = cells
+    return rows
+
+
+def test_table1_cells_follow_the_selection_rule(report):
+    rows = markdown_rows(report[0] / "table1.md")
+    assert rows["DFT+SVM"][3] == "70.12", "a cell the newest sweep lacks comes from the older sweep"
+    assert rows["4K CNN1+DA2"][3] == "81.46", "the newest sweep wins, and in it the run that ended last"
+    assert rows["4K CNN1+DA2"][4] == "80.46"
+    assert rows["4K CNN1+DA2+SVM"][3] == "88.50", "a FAILED run is never a cell"
+
+
+def test_table1_shows_the_papers_map_beside_ours(report):
+    rows = markdown_rows(report[0] / "table1.md")
+    assert rows["Row"][-1].startswith("MAP % (paper")
+    for row, published in PAPER_TABLE1_MAP_PCT.items():
+        label = row if row == "DFT+SVM" else f"4K {row}"
+        assert rows[label][-1] == f"{published:.2f}"
+
+
+def test_missing_cell_is_marked_with_a_footnote_never_filled(report):
+    text = (report[0] / "table1.md").read_text()
+    rows = markdown_rows(report[0] / "table1.md")
+    assert rows["4K CNN1+DA1"][3:5] == ["—", "—"]
+    assert "- **—** no FINISHED run" in text
+    with open(report[0] / "table1.csv") as f:
+        record = {r["row"]: r for r in csv.DictReader(f)}["4K CNN1+DA1"]
+    assert (record["status"], record["map_pct"], record["run_id"]) == ("missing", "", "")
+    assert "99.9" not in text and "99.9" not in (report[0] / "table1.csv").read_text()
+
+
+def test_table2_cells_and_markers(report):
+    rows = markdown_rows(report[0] / "table2.md")
+    nn_1k = rows["NN 1K"]
+    assert nn_1k[2:] == ["10.00", "9.75", "100.0", "97.0"]
+    assert rows["REG 4K"][2:4] == ["n/a", "n/a"], "REG regresses positions only"
+    assert rows["REG 4K"][4:] == [f"{position_error('REG', 4096, False):.1f}", f"{position_error('REG', 4096, True):.1f}"]
+    assert rows["GPLVM 4K"][3] == "—" and rows["GPLVM 4K"][5] == "—"
+    assert rows["GPLVM 4K"][2] == f"{angle_error('GPLVM', 4096, False):.2f}"
+    text = (report[0] / "table2.md").read_text()
+    assert "Table 2 numbers are not in the text we have" in text
+
+
+def test_table2_reports_one_profile_only(report):
+    rows = markdown_rows(report[0] / "table2.md")
+    assert {key.split()[1] for key in rows if key != "Method FC"} == {"1K", "4K"}, "the paper-profile 2K run leaks in"
+    assert "2K" not in (report[0] / "table2.csv").read_text()
+
+
+def test_table2_extra_metrics_and_csv(report):
+    with open(report[0] / "table2.csv") as f:
+        records = list(csv.DictReader(f))
+    assert len(records) == len(TABLE2_METHODS) * 2 * 2
+    reg = next(r for r in records if (r["method"], r["fc"], r["dynthresh"]) == ("REG", "1024", "True"))
+    assert reg["angle_error_deg"] == "n/a" and reg["mean_predictive_variance"] == "n/a"
+    assert float(reg["position_error_mm"]) == pytest.approx(position_error("REG", 1024, True))
+    gp = next(r for r in records if (r["method"], r["fc"], r["dynthresh"]) == ("GP", "4096", "False"))
+    assert float(gp["mean_predictive_variance"]) == pytest.approx(0.0123)
+    assert "| NN | 1K | off | 100.0 | 2100.8 | 80.0 | 80.00 | 4.0 | n/a |" in (report[0] / "table2.md").read_text()
+
+
+def _check_latex(text: str) -> None:
+    body = re.sub(r"(?<!\\)%.*", "", text)
+    depth = 0
+    for ch in re.sub(r"\\[{}]", "", body):
+        depth += {"{": 1, "}": -1}.get(ch, 0)
+        assert depth >= 0, "a closing brace without its opening one"
+    assert depth == 0, "unbalanced braces"
+    assert body.count(r"\begin{tabular}") == body.count(r"\end{tabular}") >= 1
+    assert body.count(r"\begin{table}") == body.count(r"\end{table}")
+    for tabular in re.findall(r"\\begin\{tabular\}\{(\w+)\}(.*?)\\end\{tabular\}", body, re.S):
+        columns = len(tabular[0])
+        for line in tabular[1].splitlines():
+            if line.endswith(r"\\") and r"\multicolumn" not in line:
+                assert len(re.findall(r"(?<!\\)&", line)) == columns - 1, line
+    assert not re.search(r"(?<!\\)[%_#&](?![^\n]*\\\\)", "".join(l for l in body.splitlines() if "&" not in l
+                                                                    and not l.startswith("\\")))  # fmt: skip
+
+
+def test_latex_tables_are_balanced_tabulars(report):
+    for name in ("table1.tex", "table2.tex"):
+        _check_latex((report[0] / name).read_text())
+    assert r"MAP \% (paper, 4K)" in (report[0] / "table1.tex").read_text()
+    assert "---" in (report[0] / "table2.tex").read_text()
+
+
+def png_size(path: Path) -> tuple[int, int]:
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", f"{path} is not a PNG"
+    return struct.unpack(">II", data[16:24])
+
+
+@pytest.mark.parametrize("name", ["fig4_confusion.png", "fig6_per_frame_error.png"])
+def test_figures_are_sensible_pngs(report, name):
+    path = report[0] / name
+    assert path in report[1]
+    width, height = png_size(path)
+    assert 600 <= width <= 4000 and 400 <= height <= 4000
+    assert path.stat().st_size > 20_000
+
+
+def test_skeleton_figure_is_drawn_over_the_capture(report):
+    pytest.importorskip("mvvbench.capture.reader", reason="fig. 7 reads the capture through the capture reader")
+    path = report[0] / "fig7_skeletons.png"
+    width, height = png_size(path)
+    assert 600 <= width <= 4000 and 400 <= height <= 4000
+
+
+def test_label_names_command_commit_store_and_profile(report, store):
+    for name in ("table1.md", "table2.md", "table1.tex", "index.md"):
+        text = (report[0] / name).read_text()
+        assert COMMIT in text and COMMAND in text and store.uri in text, name
+    assert "table2: profile smoke" in (report[0] / "table2.md").read_text()
+    assert COMMIT[:12].encode() in (report[0] / "fig4_confusion.png").read_bytes(), "PNG metadata carries the label"
+
+
+def test_index_links_every_table_and_figure(report):
+    text = (report[0] / "index.md").read_text()
+    for name in ("table1.md", "table1.tex", "table1.csv", "table2.md", "table2.tex", "table2.csv"):
+        assert f"({name})" in text
+    for path in report[1]:
+        if path.suffix == ".png":
+            assert f"({path.relative_to(report[0]).as_posix()})" in text
+    assert "FC 1K, DynThrs on" in text, "the figure configuration is the one with the lowest error"
+    assert "did not finish: 2 FAILED" in text
+
+
+def test_cli_positional_tracking_uri_writes_the_report(store, tmp_path, monkeypatch):
+    from mvvbench.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    main(["report", store.uri, "out_dir=cli_reports", "report.figures.dpi=40", "report.figures.fig7.frames=1"])
+    text = (tmp_path / "cli_reports" / "table1.md").read_text()
+    assert f"tracking_uri={store.uri}" in text
+    assert "81.46" in text
