@@ -21,6 +21,7 @@ report:
     variance: ".3g"
   figures:
     dpi: 120
+    fig4_columns: 2        # confusion matrices per row of fig. 4 (4: all four side by side in one row)
     # The Table 2 configuration of figs. 6 and 7 and the volume pictures; null = the best one
     # (most methods tracked, then the lowest mean position error over them).
     fc: null
@@ -28,8 +29,9 @@ report:
     fig7:
       frames: 3
       camera: 0
-      crop_margin_px: 24
-      bone_thickness_px: 2
+      crop_margin: 0.15       # padding around the skeletons, as a fraction of their box's size
+      panel_height_px: 360    # each crop is resampled to this height before the bones are drawn
+      bone_thickness_px: 3
   volume_pictures:
     # Section of the run's config.yaml artifact that is the representation config.
     config_key: representation

@@ -32,46 +32,63 @@ class Panel:
 
 def save(fig, path: Path, *, footer: str, dpi: int) -> Path:
     """Write ``fig`` as PNG with the report label as a footer line and in the PNG metadata."""
-    fig.text(0.5, 0.005, footer, ha="center", va="bottom", fontsize=7, color="0.35")
+    fig.text(0.5, 0.004, footer, ha="center", va="bottom", fontsize=7, color="0.35")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi, metadata={"Description": footer})
     pyplot().close(fig)
     return path
 
 
+def constrained(fig, *, bottom: float = 0.025) -> None:
+    """Constrained layout that leaves a strip at the bottom for the footer."""
+    fig.set_layout_engine("constrained", rect=(0.0, bottom, 1.0, 1.0 - bottom / 2))
+
+
 def _missing(ax, reason: str) -> None:
-    ax.text(0.5, 0.5, f"missing\n{reason}", ha="center", va="center", wrap=True, fontsize=11, color="0.3")
+    ax.text(0.5, 0.5, f"missing\n{reason}", ha="center", va="center", wrap=True, fontsize=11, color="0.3",
+            transform=ax.transAxes)  # fmt: skip
     ax.set_xticks([])
     ax.set_yticks([])
 
 
-def plot_confusion_matrices(panels: list[Panel], path: Path, *, footer: str, dpi: int) -> Path:
-    """Fig. 4: row-normalised confusion matrices side by side (two per row), class names on the axes."""
+def _annotate(ax, fractions: np.ndarray, fontsize: float) -> None:
+    """Print each non-negligible fraction in its cell, dark on light cells and light on dark ones."""
+    for (i, j), value in np.ndenumerate(fractions):
+        if value >= 0.005:
+            colour = "black" if value > 0.6 else "white"
+            ax.text(j, i, f"{value:.2f}".lstrip("0"), ha="center", va="center", fontsize=fontsize, color=colour)
+
+
+def plot_confusion_matrices(panels: list[Panel], path: Path, *, columns: int, footer: str, dpi: int) -> Path:
+    """Fig. 4: row-normalised confusion matrices side by side, ``columns`` per row, class names on the axes."""
     plt = pyplot()
-    columns = min(2, len(panels))
+    columns = max(1, min(columns, len(panels)))
     rows = math.ceil(len(panels) / columns)
     classes = max((len(p.data.class_names) for p in panels if p.data is not None), default=10)
-    side = max(5.0, 0.32 * classes + 2.0)
-    fig, axes = plt.subplots(rows, columns, figsize=(side * columns + 1.0, side * rows + 0.6), squeeze=False)
+    side = max(4.5, 0.34 * classes + 2.2)
+    fig, axes = plt.subplots(rows, columns, figsize=(side * columns + 1.2, side * rows + 0.9), squeeze=False)
+    constrained(fig)
     image = None
     for ax, panel in zip(axes.flat, panels, strict=False):
         ax.set_title(panel.title, fontsize=12)
+        ax.set_box_aspect(1)
         matrix: ConfusionMatrix | None = panel.data
         if matrix is None:
             _missing(ax, panel.missing_reason)
             continue
-        image = ax.imshow(matrix.row_normalised(), cmap="viridis", vmin=0.0, vmax=1.0)
+        fractions = matrix.row_normalised()
+        image = ax.imshow(fractions, cmap="viridis", vmin=0.0, vmax=1.0)
+        _annotate(ax, fractions, fontsize=min(9.0, 130.0 / len(matrix.class_names)))
         ticks = np.arange(len(matrix.class_names))
-        ax.set_xticks(ticks, matrix.class_names, rotation=90, fontsize=7)
-        ax.set_yticks(ticks, matrix.class_names, fontsize=7)
+        ax.set_xticks(ticks, matrix.class_names, rotation=90, fontsize=8)
+        ax.set_yticks(ticks, matrix.class_names, fontsize=8)
         ax.set_xlabel("predicted class")
         ax.set_ylabel("true class")
     for ax in list(axes.flat)[len(panels) :]:
         ax.set_axis_off()
-    fig.suptitle("Fig. 4: confusion matrices of the Table 1 descriptors (rows normalised)", fontsize=14)
-    fig.tight_layout(rect=(0, 0.02, 0.93, 0.97))
+    fig.suptitle("Fig. 4: confusion matrices of the Table 1 descriptors (each row normalised)", fontsize=14)
     if image is not None:
-        fig.colorbar(image, cax=fig.add_axes((0.945, 0.15, 0.015, 0.7)), label="fraction of the true class")
+        fig.colorbar(image, ax=axes.ravel().tolist(), shrink=0.6, label="fraction of the true class")
     return save(fig, path, footer=footer, dpi=dpi)
 
 
@@ -79,6 +96,7 @@ def plot_per_frame_errors(series: list[Panel], path: Path, *, title: str, footer
     """Fig. 6: per-frame position error (mm) and angle error (deg) of each method over the test sequence."""
     plt = pyplot()
     fig, (ax_pos, ax_ang) = plt.subplots(2, 1, figsize=(11, 7.5), sharex=True)
+    constrained(fig)
     missing = []
     for panel in series:
         errors: PerFrameErrors | None = panel.data
@@ -98,12 +116,11 @@ def plot_per_frame_errors(series: list[Panel], path: Path, *, title: str, footer
     for ax in (ax_pos, ax_ang):
         ax.grid(alpha=0.3)
         if ax.get_lines():
-            ax.legend(fontsize=8, loc="upper right", ncol=2)
+            ax.legend(fontsize=8, loc="best", ncol=2)
         else:
             ax.text(0.5, 0.5, "no per-frame errors tracked", ha="center", va="center", transform=ax.transAxes)
     if missing:
         ax_ang.text(0.01, 0.97, "missing: " + "; ".join(missing), transform=ax_ang.transAxes, fontsize=8,
                     va="top", color="0.3")  # fmt: skip
     fig.suptitle(title, fontsize=13)
-    fig.tight_layout(rect=(0, 0.02, 1, 1))
     return save(fig, path, footer=footer, dpi=dpi)

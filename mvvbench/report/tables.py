@@ -142,7 +142,7 @@ def build_table1(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_w
         "The paper's MAP is its published Table 1, measured with FC 4K; rows at another FC width "
         "are compared with the paper's 4K figure.",
     ]
-    return Table("table1", "Table 1: pose classification on ROM (20 classes, split by performer)", columns, rows, notes)
+    return Table("table1", "Table 1: pose classification on ROM (test performers held out)", columns, rows, notes)
 
 
 def table2_fc_widths(cells: dict[CellKey, CellRun], fc_widths: list[int] | None) -> list[int]:
@@ -189,7 +189,7 @@ def build_table2(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_w
             rows.append(row)
     notes = [
         "Position error is MPJPE, the mean over the 21 joints of the Euclidean joint error; angle error is "
-        "the mean over joints of the angle of q_est^-1 q_true.",
+        "the mean over joints of the angle of the rotation from the estimated to the true joint rotation.",
         "The paper's Table 2 numbers are not in the text we have, so no published column is shown.",
     ]
     return Table("table2", "Table 2: pose estimation on the Ballet test sequence", columns, rows, notes)

@@ -190,8 +190,10 @@ def _fig4(context: _Context, cells: dict[CellKey, CellRun]) -> Path:
         matrix = read_confusion_matrix(path)
         map_pct = run.metrics.get("map_pct")
         panels.append(Panel(f"{title}" + (f"  (MAP {map_pct:.2f}%)" if map_pct is not None else ""), matrix))
-    return plot_confusion_matrices(panels, context.out_dir / "fig4_confusion.png", footer=context.label.footer(),
-                                   dpi=context.settings.figures.dpi)  # fmt: skip
+    return plot_confusion_matrices(
+        panels, context.out_dir / "fig4_confusion.png", columns=context.settings.figures.fig4_columns,
+        footer=context.label.footer(), dpi=context.settings.figures.dpi,
+    )  # fmt: skip
 
 
 def _fig6(context: _Context, runs: dict[str, CellRun | None], caption: str) -> Path:
@@ -235,7 +237,8 @@ def _fig7(context: _Context, runs: dict[str, CellRun | None], caption: str):
     with capture:
         path = plot_skeleton_grid(
             capture, panels, frames, context.out_dir / "fig7_skeletons.png",
-            camera_index=settings.camera, margin_px=settings.crop_margin_px, thickness_px=settings.bone_thickness_px,
+            camera_index=settings.camera, margin=settings.crop_margin, panel_height_px=settings.panel_height_px,
+            thickness_px=settings.bone_thickness_px,
             footer=context.label.footer() + f"  |  {caption}", dpi=context.settings.figures.dpi,
         )  # fmt: skip
     return path, frames, predictions
