@@ -25,7 +25,7 @@ from mlflow.tracking import MlflowClient  # noqa: E402
 
 from mvvbench.report import write_report  # noqa: E402
 from mvvbench.report.tables import PAPER_TABLE1_MAP_PCT, TABLE2_METHODS  # noqa: E402
-from mvvbench.skeleton.joints import NUM_JOINTS, Skeleton  # noqa: E402
+from mvvbench.skeleton.joints import NUM_JOINTS, PARENTS, Skeleton  # noqa: E402
 from mvvbench.skeleton.kinematics import forward_kinematics  # noqa: E402
 
 COMMIT = "0123456789abcdef0123456789abcdef01234567"
@@ -75,8 +75,10 @@ class FixtureStore:
         }  # fmt: skip
         run = self.client.create_run(self.experiments[table], start_time=start_ms, run_name=f"{row}-{start_ms}")
         run_id = run.info.run_id
-        config = {"representation": {"dynthresh": params.get("dynthresh", "false") == "true", "n_bins": 16}}
-        flat = {**params, "representation.n_bins": "16"}
+        representation = {"name": "spatial", "kind": "spatial", "voxel_size_m": 0.1, "bins": 16,
+                          "dynthresh": params.get("dynthresh", "false") == "true"}  # fmt: skip
+        config = {"representation": representation}
+        flat = {**params, **{f"representation.{k}": str(v) for k, v in representation.items()}}
         self.client.log_batch(
             run_id,
             metrics=[Metric(k, v, end_ms, 0) for k, v in metrics.items()],
@@ -125,25 +127,34 @@ def ground_truth_positions() -> np.ndarray:
     return forward_kinematics(Skeleton.standard(), rotations, roots)[0]
 
 
-def write_test_capture(path: Path) -> None:
-    """A one-camera capture of TEST_FRAMES plain images, camera looking at the performer."""
+def write_test_capture(path: Path, truth: np.ndarray) -> None:
+    """A two-camera chroma-key capture of TEST_FRAMES: blue backdrop, the true skeleton painted thick in red."""
+    import cv2
+
     from mvvbench.capture.camera import Camera
     from mvvbench.capture.format import CaptureMetadata
     from mvvbench.capture.writer import CaptureWriter
 
-    camera = Camera.look_at("cam0", np.array([0.0, -4.0, 1.2]), np.array([0.0, 0.0, 0.9]),
-                            focal_px=110.0, width=160, height=120)  # fmt: skip
+    cameras = [
+        Camera.look_at(f"cam{i}", eye, np.array([0.0, 0.0, 0.9]), focal_px=110.0, width=160, height=120)
+        for i, eye in enumerate([np.array([0.0, -4.0, 1.2]), np.array([4.0, 0.0, 1.2])])
+    ]
     metadata = CaptureMetadata(
         dataset="ballet", generator="tests", generator_version="0", seed=0, volume_min=np.array([-1.5, -1.5, 0.0]),
-        volume_max=np.array([1.5, 1.5, 2.2]), frame_rate=25.0, camera_count=1, sequence="ballet_5",
+        volume_max=np.array([1.5, 1.5, 2.2]), frame_rate=25.0, camera_count=len(cameras), sequence="ballet_5",
     )  # fmt: skip
-    ramp = np.linspace(60, 200, 160, dtype=np.uint8)
-    with CaptureWriter(path, metadata=metadata, cameras=[camera]) as writer:
+    with CaptureWriter(path, metadata=metadata, cameras=cameras) as writer:
         for i in range(TEST_FRAMES):
-            image = np.zeros((120, 160, 3), np.uint8)
-            image[..., 0] = 180
-            image[..., 1] = ramp
-            writer.write_frame(i * 40_000_000, [image])
+            images = []
+            for camera in cameras:
+                image = np.zeros((120, 160, 3), np.uint8)
+                image[...] = (200, 60, 30)  # BGR: a blue backdrop
+                pixels = camera.project(truth[i]).round().astype(int)
+                for joint, parent in enumerate(PARENTS):
+                    if parent >= 0:
+                        cv2.line(image, tuple(pixels[joint]), tuple(pixels[parent]), (70, 90, 190), 7)
+                images.append(image)
+            writer.write_frame(i * 40_000_000, images)
 
 
 def per_frame_artifacts(method: str, fc: int, dynthresh: bool, truth: np.ndarray) -> dict[str, bytes]:
@@ -166,8 +177,9 @@ def per_frame_artifacts(method: str, fc: int, dynthresh: bool, truth: np.ndarray
 def store(tmp_path_factory) -> FixtureStore:
     root = tmp_path_factory.mktemp("report_store")
     store = FixtureStore(root)
+    truth = ground_truth_positions()
     capture = root / "ballet_5.mcap"
-    write_test_capture(capture)
+    write_test_capture(capture, truth)
 
     old1, new1 = store.sweep("table1", 1_000, "smoke"), store.sweep("table1", 5_000, "smoke")
     table1_cell(store, old1, "DFT+SVM", 4096, 70.123, start=1_100, end=1_200)
@@ -178,7 +190,6 @@ def store(tmp_path_factory) -> FixtureStore:
     table1_cell(store, new1, "CNN1+DA2+SVM", 4096, 99.99, start=5_400, end=9_000, status="FAILED")
     table1_cell(store, new1, "CNN1+DA1", 4096, 99.98, start=5_500, end=9_100, status="FAILED")
 
-    truth = ground_truth_positions()
     old2 = store.sweep("table2", 2_000, "paper")
     store.cell("table2", old2, "NN", start_ms=2_100, end_ms=2_200, profile="paper",
                params={"method": "NN", "fc": 2048, "dynthresh": "true"},
@@ -356,3 +367,14 @@ def test_cli_positional_tracking_uri_writes_the_report(store, tmp_path, monkeypa
     text = (tmp_path / "cli_reports" / "table1.md").read_text()
     assert f"tracking_uri={store.uri}" in text
     assert "81.46" in text
+
+
+def test_strict_report_refuses_a_figure_it_cannot_draw(store, tmp_path):
+    from mvvbench.report import ReportError
+    from mvvbench.report.write import default_settings
+
+    settings = default_settings()
+    settings.strict = True
+    settings.figures.fc = 2048  # no smoke-profile Table 2 run has this width
+    with pytest.raises(ReportError, match="fig6 cannot be drawn"):
+        write_report(store.uri, tmp_path / "strict", commit=COMMIT, command=COMMAND, settings=settings)
