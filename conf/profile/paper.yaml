@@ -1,3 +1,24 @@
 # @package _global_
 # Profile "paper". Each section belongs to one stage; edit only your own.
 profile_name: paper
+
+# CNN1/CNN2 training (mvvbench.models.train): the paper's sizes (sec. 3.2.1), for a GPU.
+train:
+  arch: paper
+  conv_widths: null
+  fc_widths: [1024, 4096]
+  epochs: 100
+  batch_size: 200
+  lr: 3.0e-4
+  seed: 0
+  optimizer: adamw          # adamw | sgd (momentum)
+  momentum: 0.9             # sgd only
+  weight_decay: 1.0e-4
+  scheduler: cosine         # cosine | none
+  accelerator: auto         # cpu here; cuda on a GPU machine, unchanged code
+  devices: 1
+  precision: 32-true
+  deterministic: warn       # deterministic algorithms; warn (not fail) for ops CUDA lacks them for
+  num_workers: 0            # loader processes (the joblib launcher has crashed with more)
+  stats_frames: 2048        # frames sampled for the per-shell input standardisation
+  enable_progress_bar: true

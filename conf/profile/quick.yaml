@@ -1,3 +1,24 @@
 # @package _global_
 # Profile "quick". Each section belongs to one stage; edit only your own.
 profile_name: quick
+
+# CNN1/CNN2 training (mvvbench.models.train): a few minutes per network on a 2-core CPU.
+train:
+  arch: small
+  conv_widths: null         # the small arch's quarter-width convs
+  fc_widths: [256, 1024]    # the paper's 1K and 4K, scaled down by 4 as the convs are
+  epochs: 20
+  batch_size: 64
+  lr: 1.0e-3
+  seed: 0
+  optimizer: adamw          # adamw | sgd (momentum)
+  momentum: 0.9             # sgd only
+  weight_decay: 1.0e-4
+  scheduler: cosine         # cosine | none
+  accelerator: auto         # cpu here; cuda on a GPU machine, unchanged code
+  devices: 1
+  precision: 32-true
+  deterministic: warn       # deterministic algorithms; warn (not fail) for ops CUDA lacks them for
+  num_workers: 0            # loader processes (the joblib launcher has crashed with more)
+  stats_frames: 2048        # frames sampled for the per-shell input standardisation
+  enable_progress_bar: true

@@ -104,11 +104,14 @@ class HistogramNetwork(L.LightningModule):
 
     # Lightning does not keep RNG states in checkpoints; keeping them makes a resumed run
     # draw the same shuffles, dropout masks and augmentations as an uninterrupted one.
+    # Stored as tensors and builtins so that checkpoints load with torch.load(weights_only=True).
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        _, keys, pos, has_gauss, cached_gaussian = np.random.get_state()
+        checkpoint["mvvbench_model"] = type(self).__name__
         checkpoint["mvvbench_rng"] = {
             "torch": torch.get_rng_state(),
             "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
-            "numpy": np.random.get_state(),
+            "numpy": (torch.from_numpy(keys.astype(np.int64)), int(pos), int(has_gauss), float(cached_gaussian)),
             "python": random.getstate(),
         }
 
@@ -119,5 +122,6 @@ class HistogramNetwork(L.LightningModule):
         torch.set_rng_state(state["torch"])
         if state["cuda"] and torch.cuda.is_available() and len(state["cuda"]) == torch.cuda.device_count():
             torch.cuda.set_rng_state_all(state["cuda"])
-        np.random.set_state(state["numpy"])
+        keys, pos, has_gauss, cached_gaussian = state["numpy"]
+        np.random.set_state(("MT19937", keys.numpy().astype(np.uint32), pos, has_gauss, cached_gaussian))
         random.setstate(state["python"])

@@ -22,12 +22,13 @@ from __future__ import annotations
 import hashlib
 import json
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
 import lightning as L
-from lightning.pytorch.callbacks import ModelCheckpoint
+import torch
+from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 from lightning.pytorch.loggers import Logger
 from omegaconf import DictConfig, OmegaConf
 
@@ -89,7 +90,7 @@ def _check_or_record_config(checkpoint_dir: Path, record: dict[str, Any]) -> Non
 
 def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: HistogramSet | None,
          sections: dict[str, dict[str, Any]], checkpoint_dir: Path | str, logger: Logger | None,
-         extra_record: dict[str, Any]) -> Network:
+         callbacks: Sequence[Callback], extra_record: dict[str, Any]) -> Network:
     train = sections["train"]
     checkpoint_dir = Path(checkpoint_dir)
     checkpoint_dir.mkdir(parents=True, exist_ok=True)
@@ -111,7 +112,7 @@ def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: Histogr
         precision=train.get("precision", "32-true"),
         deterministic=train.get("deterministic", "warn"),
         logger=logger if logger is not None else False,
-        callbacks=[ModelCheckpoint(dirpath=checkpoint_dir, save_last=True, save_top_k=0)],
+        callbacks=[*callbacks, ModelCheckpoint(dirpath=checkpoint_dir, filename="{epoch:03d}", save_last="link", save_top_k=1)],
         enable_progress_bar=bool(train.get("enable_progress_bar", True)),
         enable_model_summary=False,
         num_sanity_val_steps=0,
@@ -119,10 +120,18 @@ def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: Histogr
         default_root_dir=checkpoint_dir,
     )
     resume = "last" if (checkpoint_dir / "last.ckpt").exists() else None
+    # The trainer switches deterministic algorithms on for the whole process; put it back after.
+    deterministic_before = (torch.are_deterministic_algorithms_enabled(),
+                            torch.is_deterministic_algorithms_warn_only_enabled())
     with warnings.catch_warnings():
         # num_workers=0 is deliberate (see HistogramDataModule); Lightning's hint about it is noise.
         warnings.filterwarnings("ignore", message=r".*does not have many workers.*")
-        trainer.fit(model, datamodule=datamodule, ckpt_path=resume)
+        # fit_config.json lives beside the checkpoints on purpose.
+        warnings.filterwarnings("ignore", message=r".*exists and is not empty.*")
+        try:
+            trainer.fit(model, datamodule=datamodule, ckpt_path=resume)
+        finally:
+            torch.use_deterministic_algorithms(deterministic_before[0], warn_only=deterministic_before[1])
     return model.eval()
 
 
@@ -154,7 +163,7 @@ def _standardise_from(model: HistogramNetwork, data: HistogramSet, train: dict[s
 
 
 def fit_cnn1(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mapping[str, Any] | DictConfig, *,
-             checkpoint_dir: Path | str, logger: Logger | None = None) -> CNN1:
+             checkpoint_dir: Path | str, logger: Logger | None = None, callbacks: Sequence[Callback] = ()) -> CNN1:
     """Train CNN1 on the labelled frames (``pose_class >= 0``) of ``train_data``.
 
     Args:
@@ -162,6 +171,7 @@ def fit_cnn1(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mappi
         cfg: the ``model``, ``augment`` and ``train`` sections (module docstring).
         checkpoint_dir: where ``last.ckpt`` goes, and is resumed from.
         logger: a Lightning logger (e.g. MLFlowLogger) for the per-epoch metrics, or None.
+        callbacks: extra Lightning callbacks (the checkpoint callback is always added).
 
     Returns:
         The trained CNN1 in eval mode (on the device it trained on).
@@ -172,11 +182,12 @@ def fit_cnn1(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mappi
     model = sections["model"]
     cnn1 = CNN1(int(model.get("num_classes", 20)), descriptor_layer=model.get("descriptor_layer", "fc2"), **kwargs)
     _standardise_from(cnn1, train_data, sections["train"])
-    return _fit(cnn1, "classification", train_data, val_data, sections, checkpoint_dir, logger, {})
+    return _fit(cnn1, "classification", train_data, val_data, sections, checkpoint_dir, logger, callbacks, {})
 
 
 def fit_cnn2(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mapping[str, Any] | DictConfig, *,
-             checkpoint_dir: Path | str, logger: Logger | None = None, init_from: CNN1 | None = None) -> CNN2:
+             checkpoint_dir: Path | str, logger: Logger | None = None, init_from: CNN1 | None = None,
+             callbacks: Sequence[Callback] = ()) -> CNN2:
     """Train CNN2 to regress joint positions relative to the centroid.
 
     Args:
@@ -184,6 +195,7 @@ def fit_cnn2(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mappi
         cfg: the ``model``, ``augment`` and ``train`` sections (module docstring).
         checkpoint_dir: where ``last.ckpt`` goes, and is resumed from.
         logger: a Lightning logger for the per-epoch metrics, or None.
+        callbacks: extra Lightning callbacks (the checkpoint callback is always added).
         init_from: a trained CNN1 of the same trunk shape: its conv and FC weights and input
             standardisation start CNN2 (the head starts fresh); None trains from scratch.
 
@@ -196,5 +208,35 @@ def fit_cnn2(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mappi
         _standardise_from(cnn2, train_data, sections["train"])
     else:
         cnn2.init_from(init_from)
-    return _fit(cnn2, "regression", train_data, val_data, sections, checkpoint_dir, logger,
+    return _fit(cnn2, "regression", train_data, val_data, sections, checkpoint_dir, logger, callbacks,
                 {"init_from_cnn1": None if init_from is None else _weights_digest(init_from)})
+
+
+_MODEL_CLASSES: dict[str, type[HistogramNetwork]] = {"CNN1": CNN1, "CNN2": CNN2}
+
+
+def save_model(model: CNN1 | CNN2, path: Path | str) -> Path:
+    """Write the weights, input standardisation and hyperparameters (no optimiser state) to ``path``.
+
+    The file loads with ``load_model`` or ``CNN1.load_from_checkpoint`` / ``CNN2.load_from_checkpoint``.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save({
+        "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+        "hyper_parameters": dict(model.hparams),
+        "mvvbench_model": type(model).__name__,
+        "pytorch-lightning_version": L.__version__,
+    }, path)
+    return path
+
+
+def load_model(path: Path | str, *, map_location: str | torch.device = "cpu") -> CNN1 | CNN2:
+    """A CNN1 or CNN2 from ``save_model``'s file or a training checkpoint (``last.ckpt``), in eval mode."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such model file")
+    kind = torch.load(path, map_location="cpu", weights_only=True).get("mvvbench_model")
+    if kind not in _MODEL_CLASSES:
+        raise ValueError(f"{path}: not a CNN1/CNN2 checkpoint (model kind {kind!r})")
+    return _MODEL_CLASSES[kind].load_from_checkpoint(path, map_location=map_location).eval()  # type: ignore[return-value]
