@@ -29,6 +29,7 @@ class VoxelGrid:
         shape: (3,) voxels per axis; cell_shape: (3,) cells per axis.
         slot_voxel: (S,) int64 flat voxel index of each slot, -1 for padding, S = n_cells * cell**3.
         slot_centres: (S, 3) float32 voxel centres in world metres (padding slots: NaN).
+        has_padding: whether any slot is padding.
     """
 
     volume_min: np.ndarray
@@ -39,6 +40,7 @@ class VoxelGrid:
     cell_shape: tuple[int, int, int] = field(init=False)
     slot_voxel: np.ndarray = field(init=False, repr=False)
     slot_centres: np.ndarray = field(init=False, repr=False)
+    has_padding: bool = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         lo = np.asarray(self.volume_min, dtype=np.float64).reshape(-1)
@@ -65,6 +67,7 @@ class VoxelGrid:
         valid = slot_voxel >= 0
         centres[valid] = self.voxel_centres(slot_voxel[valid])
         object.__setattr__(self, "slot_centres", centres)
+        object.__setattr__(self, "has_padding", bool((slot_voxel < 0).any()))
 
     def _slot_layout(self) -> np.ndarray:
         b = self.cell

@@ -14,8 +14,9 @@ A voxel that projects outside a view (or behind the camera) is outside the captu
 
 Coarse to fine (``product`` only): a cell's occupancy is at most ``prod_c max`` of the matte over
 the pixels its voxels sample, read from a max pyramid. Cells whose bound is below
-``min_occupancy`` are not enumerated; each of their voxels has an occupancy below that bound, so
-the carved hull equals the dense one to within ``min_occupancy`` per voxel. ``paper_eq5`` is
+``min_occupancy`` are not enumerated, and of the voxels of the other cells only those with
+``p >= min_occupancy`` are kept. Every voxel left out has ``p < min_occupancy``, so the carved
+hull equals the dense one to within ``min_occupancy`` per voxel. ``paper_eq5`` is
 largest on empty voxels, so nothing could be carved: it is always computed densely.
 """
 
@@ -35,23 +36,20 @@ OUTSIDE_POLICIES = ("zero", "ignore")
 
 @dataclass(frozen=True)
 class Hull:
-    """A PVH over the voxels it enumerates; every other voxel of ``grid`` has occupancy 0
-    (below ``min_occupancy`` when carved coarse to fine).
+    """A PVH over the voxels it enumerates; every other voxel of ``grid`` counts as empty
+    (its occupancy is below ``min_occupancy`` when carved coarse to fine, else exactly 0).
 
     Attributes:
         grid: the voxel grid.
         slots: (M,) int64 grid slots of the enumerated voxels (never padding).
         occupancy: (M,) float32 occupancy p(V_i) in [0, 1].
+        positions: (M, 3) float32 voxel centres, world metres.
     """
 
     grid: VoxelGrid
     slots: np.ndarray
     occupancy: np.ndarray
-
-    @property
-    def positions(self) -> np.ndarray:
-        """(M, 3) float32 voxel centres, world metres."""
-        return self.grid.slot_centres[self.slots]
+    positions: np.ndarray
 
     @property
     def unlisted_count(self) -> int:
@@ -120,13 +118,25 @@ def probabilistic_visual_hull(
     if coarse_to_fine and fusion == "product":
         pyramid = pyramid or BoundPyramid.empty(projection)
         pyramid.fill(projection, stack, sentinel)
-        bounds = np.prod(pyramid.buffer[projection.bound_index(sentinel)], axis=0, dtype=np.float32)
-        slots = grid.slots_of_cells(np.flatnonzero(bounds >= min_occupancy))
-        slots = slots[projection.valid_slot[slots]]
-    else:
-        slots = np.flatnonzero(projection.valid_slot)
-    samples = stack.buffer[projection.slot_pixel[:, slots]]
-    return Hull(grid, slots, fuse(samples, fusion=fusion, outside=outside))
+        cells = pyramid.surviving_cells(projection, sentinel, min_occupancy)
+        slots = grid.slots_of_cells(cells)
+        if grid.has_padding:
+            slots = slots[projection.valid_slot[slots]]
+        return _carve_voxels(stack.buffer, projection.slot_pixel, slots, grid, min_occupancy)
+    slots = np.flatnonzero(projection.valid_slot)
+    occupancy = fuse(stack.buffer[projection.slot_pixel[:, slots]], fusion=fusion, outside=outside)
+    return Hull(grid, slots, occupancy, grid.slot_centres[slots])
+
+
+def _carve_voxels(buffer: np.ndarray, slot_pixel: np.ndarray, slots: np.ndarray, grid: VoxelGrid, min_occupancy: float) -> Hull:
+    """Product fusion camera by camera over ``slots``, dropping a voxel once its running product
+    is below ``min_occupancy`` (later factors are <= 1, so it can only fall further)."""
+    occupancy = np.ones(slots.size, dtype=np.float32)
+    for camera_pixels in slot_pixel:
+        occupancy *= buffer[camera_pixels[slots]]
+        keep = occupancy >= min_occupancy
+        slots, occupancy = slots[keep], occupancy[keep]
+    return Hull(grid, slots, occupancy, grid.slot_centres[slots])
 
 
 def weighted_centroid(positions: np.ndarray, occupancy: np.ndarray) -> np.ndarray:

@@ -9,9 +9,13 @@ falls in reduced pixel ``floor((x + 0.5) / reduction)``, and a reduced image is
 
 For coarse-to-fine carving the map also stores, per camera and coarse cell, the pixel bounding
 box of the cell's voxel samples, answered per frame by one lookup in a max pyramid
-(:class:`BoundPyramid`): the smallest level ``k`` at which the box spans at most 2 x 2 blocks of
-``2**k`` pixels, read from that level dilated by a 2 x 2 max. The lookup is an upper bound of
-the matte over every pixel any voxel of the cell samples.
+(:class:`BoundPyramid`). The pyramid is built on one *canvas*: every camera's matte, quantised
+up to uint8 (``ceil``-like rounding keeps it an upper bound), stacked vertically, so a frame's
+pyramid is one ``cv2.dilate`` per level rather than one per camera and level. A box is read at
+the smallest level ``k`` at which it spans at most 2 x 2 blocks of ``2**k`` canvas pixels, from
+that level dilated by a 2 x 2 max. Blocks may reach into a neighbouring camera's rows or into
+unused canvas columns; that only loosens the bound, which stays an upper bound of the matte
+over every pixel any voxel of the cell samples.
 """
 
 from __future__ import annotations
@@ -74,9 +78,12 @@ class ProjectionMap:
         slot_pixel: (C, S) int32 index of each slot's sample in ``MatteStack.buffer``;
             out of view, behind the camera and padding slots read the sentinel.
         valid_slot: (S,) bool, False for padding slots.
-        cell_box_index: (C, n_cells) int32 index of the cell's bound in ``BoundPyramid.buffer``,
+        cell_box_index: (C, n_cells) int32 index of the cell's bound in ``BoundPyramid.levels``,
             -1 when no voxel of the cell is in view of camera c.
         cell_partly_outside: (C, n_cells) bool, some voxel of the cell is outside camera c's view.
+        canvas_rows: (C,) first canvas row of each camera; canvas_shape: (rows, columns).
+        level_layout: per pyramid level (offset, width, height) in ``BoundPyramid.levels``, up to
+            the highest level any cell reads.
     """
 
     grid: VoxelGrid
@@ -86,8 +93,9 @@ class ProjectionMap:
     valid_slot: np.ndarray
     cell_box_index: np.ndarray
     cell_partly_outside: np.ndarray
-    pyramid_layout: list[list[tuple[int, int, int]]] = field(repr=False)
-    pyramid_size: int = 0
+    canvas_rows: np.ndarray
+    canvas_shape: tuple[int, int]
+    level_layout: list[tuple[int, int, int]] = field(repr=False)
     _bound_index: dict[float, np.ndarray] = field(default_factory=dict, repr=False)
 
     @classmethod
@@ -102,21 +110,25 @@ class ProjectionMap:
         sentinel = int(offsets[-1])
         if sentinel >= np.iinfo(np.int32).max:
             raise ValueError(f"{sentinel} matte pixels overflow int32 indices; use a larger reduction")
+        canvas_rows = np.concatenate([[0], np.cumsum([h for _, h in sizes])])
+        canvas_shape = (int(canvas_rows[-1]), max(w for w, _ in sizes))
+        levels = _levels(*canvas_shape[::-1])
         valid = grid.slot_voxel >= 0
         centres = grid.slot_centres[valid].astype(np.float64)
         n_slots, n_cells, per = grid.slot_voxel.size, grid.cell_count, grid.slots_per_cell
         slot_pixel = np.full((len(cameras), n_slots), sentinel, dtype=np.int32)
-        box_index = np.full((len(cameras), n_cells), -1, dtype=np.int32)
+        level = np.zeros((len(cameras), n_cells), dtype=np.int64)
+        box_x = np.zeros((len(cameras), n_cells), dtype=np.int64)
+        box_y = np.zeros((len(cameras), n_cells), dtype=np.int64)
+        has_view = np.zeros((len(cameras), n_cells), dtype=bool)
         partly_outside = np.zeros((len(cameras), n_cells), dtype=bool)
-        layout: list[list[tuple[int, int, int]]] = []
-        pyramid_offset = 0
         for c, (camera, (w, h)) in enumerate(zip(cameras, sizes)):
             pixels = camera.project(centres)
             inside_full = (
                 np.isfinite(pixels).all(axis=1)
                 & (pixels[:, 0] >= -0.5) & (pixels[:, 0] < camera.width - 0.5)
                 & (pixels[:, 1] >= -0.5) & (pixels[:, 1] < camera.height - 0.5)
-            )
+            )  # fmt: skip
             col = np.zeros(n_slots, dtype=np.int64)
             row = np.zeros(n_slots, dtype=np.int64)
             in_view = np.zeros(n_slots, dtype=bool)
@@ -127,46 +139,47 @@ class ProjectionMap:
             slot_pixel[c, in_view] = offsets[c] + row[in_view] * w + col[in_view]
 
             cell_in = in_view.reshape(n_cells, per)
-            cell_out = (valid & ~in_view).reshape(n_cells, per)
-            partly_outside[c] = cell_out.any(axis=1)
-            has_view = cell_in.any(axis=1)
+            partly_outside[c] = (valid & ~in_view).reshape(n_cells, per).any(axis=1)
+            has_view[c] = cell_in.any(axis=1)
             big = np.iinfo(np.int64).max
+            canvas_row = row.reshape(n_cells, per) + canvas_rows[c]
             x0 = np.where(cell_in, col.reshape(n_cells, per), big).min(axis=1)
-            y0 = np.where(cell_in, row.reshape(n_cells, per), big).min(axis=1)
+            y0 = np.where(cell_in, canvas_row, big).min(axis=1)
             x1 = np.where(cell_in, col.reshape(n_cells, per), -1).max(axis=1)
-            y1 = np.where(cell_in, row.reshape(n_cells, per), -1).max(axis=1)
-            levels = _levels(w, h)
-            level = np.full(n_cells, len(levels) - 1, dtype=np.int64)
+            y1 = np.where(cell_in, canvas_row, -1).max(axis=1)
+            level[c] = len(levels) - 1
             for k in range(len(levels) - 1, -1, -1):
-                fits = has_view & ((x1 >> k) - (x0 >> k) <= 1) & ((y1 >> k) - (y0 >> k) <= 1)
-                level[fits] = k
-            camera_layout = []
-            for lw, lh in levels:
-                camera_layout.append((pyramid_offset, lw, lh))
-                pyramid_offset += lw * lh
-            level_offset = np.array([o for o, _, _ in camera_layout])
-            level_width = np.array([lw for _, lw, _ in camera_layout])
-            lx, ly = np.where(has_view, x0, 0) >> level, np.where(has_view, y0, 0) >> level
-            index = level_offset[level] + ly * level_width[level] + lx
-            box_index[c] = np.where(has_view, index, -1)
-            layout.append(camera_layout)
-        return cls(grid, sizes, reduction, slot_pixel, valid, box_index, partly_outside, layout, pyramid_offset)
+                fits = has_view[c] & ((x1 >> k) - (x0 >> k) <= 1) & ((y1 >> k) - (y0 >> k) <= 1)
+                level[c, fits] = k
+            box_x[c], box_y[c] = np.where(has_view[c], x0, 0), np.where(has_view[c], y0, 0)
+        top = int(level[has_view].max(initial=0))
+        layout, start = [], 0
+        for lw, lh in levels[: top + 1]:
+            layout.append((start, lw, lh))
+            start += lw * lh
+        level_offset = np.array([o for o, _, _ in layout])
+        level_width = np.array([lw for _, lw, _ in layout])
+        index = level_offset[level.clip(max=top)] + (box_y >> level) * level_width[level.clip(max=top)] + (box_x >> level)
+        box_index = np.where(has_view, index, -1).astype(np.int32)
+        return cls(grid, sizes, reduction, slot_pixel, valid, box_index, partly_outside, canvas_rows[:-1], canvas_shape, layout)
 
     @property
     def camera_count(self) -> int:
         return len(self.image_sizes)
 
+    @property
+    def pyramid_size(self) -> int:
+        offset, w, h = self.level_layout[-1]
+        return offset + w * h
+
     def new_matte_stack(self) -> MatteStack:
         """An empty packed buffer with one (H_c, W_c) view per camera to write mattes into."""
-        buffer = np.zeros(self._matte_total() + 1, np.float32)
+        buffer = np.zeros(sum(w * h for w, h in self.image_sizes) + 1, np.float32)
         views, start = [], 0
         for w, h in self.image_sizes:
             views.append(buffer[start : start + w * h].reshape(h, w))
             start += w * h
         return MatteStack(buffer, views)
-
-    def _matte_total(self) -> int:
-        return sum(w * h for w, h in self.image_sizes)
 
     def pack(self, mattes: Sequence[np.ndarray], stack: MatteStack | None = None) -> MatteStack:
         """Copy per-camera (H_c, W_c) mattes, float in [0, 1], into a :class:`MatteStack`."""
@@ -183,7 +196,7 @@ class ProjectionMap:
         return stack
 
     def bound_index(self, outside_value: float) -> np.ndarray:
-        """(C, n_cells) int32 index into ``BoundPyramid.buffer`` of each cell's matte upper bound,
+        """(C, n_cells) int32 index into ``BoundPyramid.levels`` of each cell's matte upper bound,
         given the matte value ``outside_value`` that out-of-view samples read."""
         key = float(outside_value)
         if key not in self._bound_index:
@@ -204,29 +217,57 @@ def _levels(width: int, height: int) -> list[tuple[int, int]]:
     return levels
 
 
+# uint8 level value -> its matte upper bound in [0, 1].
+_LEVEL_VALUE = (np.arange(256, dtype=np.float32) / np.float32(255.0))
+
+
 @dataclass
 class BoundPyramid:
-    """Per-frame max pyramid of every camera's matte, laid out as ``ProjectionMap.pyramid_layout``.
+    """Per-frame max pyramid of the matte canvas (module docstring), uint8.
 
-    ``buffer`` (pyramid_size + 2,) float32: level k of camera c holds, at block (by, bx), the
-    matte's max over blocks (by..by+1, bx..bx+1) of 2**k pixels; then two sentinels, the
-    outside value and 1.
+    Attributes:
+        canvas: (rows, columns) uint8, each camera's matte times 255 rounded up.
+        levels: (pyramid_size + 2,) uint8, level k at block (by, bx) holding the max over canvas
+            blocks (by..by+1, bx..bx+1) of 2**k pixels, laid out as ``ProjectionMap.level_layout``;
+            then two sentinels, the outside value and 255 (a bound of 1).
     """
 
-    buffer: np.ndarray
+    canvas: np.ndarray
+    levels: np.ndarray
 
     @classmethod
     def empty(cls, projection: ProjectionMap) -> BoundPyramid:
-        return cls(np.zeros(projection.pyramid_size + 2, dtype=np.float32))
+        return cls(np.zeros(projection.canvas_shape, np.uint8), np.zeros(projection.pyramid_size + 2, np.uint8))
 
     def fill(self, projection: ProjectionMap, stack: MatteStack, outside_value: float) -> None:
-        """Recompute every level from ``stack``'s mattes (cv2.dilate with a 2 x 2 kernel, anchor 0)."""
-        buf = self.buffer
-        for view, camera_layout in zip(stack.views, projection.pyramid_layout):
-            pooled = view
-            for offset, w, h in camera_layout:
-                level = buf[offset : offset + w * h].reshape(h, w)
-                cv2.dilate(pooled, _KERNEL_2X2, dst=level, anchor=(0, 0), borderType=cv2.BORDER_REPLICATE)
-                pooled = np.ascontiguousarray(level[::2, ::2])
-        buf[-2] = outside_value
-        buf[-1] = 1.0
+        """Recompute the levels from ``stack``'s mattes."""
+        rows, columns = self.canvas.shape
+        # |255 m + 0.5| rounded to the nearest integer is >= 255 m: the quantised value bounds m.
+        if all(w == columns for w, _ in projection.image_sizes):  # the packed mattes are the canvas
+            cv2.convertScaleAbs(stack.buffer[:-1].reshape(rows, columns), dst=self.canvas, alpha=255.0, beta=0.5)
+        else:
+            for view, row in zip(stack.views, projection.canvas_rows):
+                h, w = view.shape
+                self.canvas[row : row + h, :w] = cv2.convertScaleAbs(view, alpha=255.0, beta=0.5)
+        pooled = self.canvas
+        for offset, w, h in projection.level_layout:
+            level = self.levels[offset : offset + w * h].reshape(h, w)
+            cv2.dilate(pooled, _KERNEL_2X2, dst=level, anchor=(0, 0), borderType=cv2.BORDER_REPLICATE)
+            pooled = np.ascontiguousarray(level[::2, ::2])
+        self.levels[-2] = 0 if not outside_value > 0 else 255
+        self.levels[-1] = 255
+
+    def surviving_cells(self, projection: ProjectionMap, outside_value: float, min_occupancy: float) -> np.ndarray:
+        """(K,) int64 cells whose product-fused occupancy bound is at least ``min_occupancy``.
+
+        Camera by camera: a cell leaves as soon as the running product of its bounds drops
+        below ``min_occupancy`` (a later factor <= 1 cannot raise it), so later cameras only
+        look at the few cells still alive."""
+        index = projection.bound_index(outside_value)
+        alive = np.arange(index.shape[1])
+        bound = np.ones(alive.size, dtype=np.float32)
+        for camera_index in index:
+            bound *= _LEVEL_VALUE[self.levels[camera_index[alive]]]
+            keep = bound >= min_occupancy
+            alive, bound = alive[keep], bound[keep]
+        return alive

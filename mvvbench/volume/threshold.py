@@ -26,6 +26,7 @@ grid would merge that mode with the empty one. ``grid="linear"`` is the literal 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
@@ -52,17 +53,21 @@ class ThresholdResult:
     smoothed: np.ndarray
 
 
+@lru_cache(maxsize=16)
 def threshold_levels(levels: int, grid: str, log_min: float) -> np.ndarray:
-    """(levels,) float64 tau grid from 0 to 1 (``grid`` linear, or log from ``log_min``)."""
+    """(levels,) float64 read-only tau grid from 0 to 1 (``grid`` linear, or log from ``log_min``)."""
     if levels < 4:
         raise ValueError(f"the dynamic threshold needs at least 4 levels, got {levels}")
     if grid == "linear":
-        return np.linspace(0.0, 1.0, levels)
-    if grid == "log":
+        taus = np.linspace(0.0, 1.0, levels)
+    elif grid == "log":
         if not 0 < log_min < 1:
             raise ValueError(f"log_min must lie in (0, 1), got {log_min}")
-        return np.concatenate([[0.0], np.geomspace(log_min, 1.0, levels - 1)])
-    raise ValueError(f"grid must be one of {GRIDS}, got {grid!r}")
+        taus = np.concatenate([[0.0], np.geomspace(log_min, 1.0, levels - 1)])
+    else:
+        raise ValueError(f"grid must be one of {GRIDS}, got {grid!r}")
+    taus.flags.writeable = False
+    return taus
 
 
 def dynamic_threshold(
