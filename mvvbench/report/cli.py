@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from omegaconf import DictConfig
@@ -17,9 +18,14 @@ def _command_line() -> str:
 
 def main(cfg: DictConfig) -> list[Path]:
     """Write the report of ``cfg.tracking_uri`` into ``cfg.out_dir``; print where it is."""
+    from mvvbench.report.errors import ReportError
     from mvvbench.report.write import write_report
 
     out_dir = Path(cfg.out_dir)
-    written = write_report(cfg.tracking_uri, out_dir, command=_command_line(), settings=cfg.report)
+    try:
+        written = write_report(cfg.tracking_uri, out_dir, command=_command_line(), settings=cfg.report)
+    except ReportError as error:
+        print(f"mvvbench report: {error}", file=sys.stderr)
+        raise SystemExit(1) from None
     print(f"mvvbench report: wrote {len(written)} files; open {out_dir / 'index.md'}")
     return written

@@ -39,11 +39,12 @@ def format_value(value: Value, number_format: str | None, marks: dict[Marker, st
     return str(value)
 
 
-def to_markdown(table: Table, *, label: str) -> str:
-    """GitHub-flavoured Markdown: the label, a heading, the table and its footnotes."""
+def to_markdown(table: Table, *, label: str, heading: str = "##") -> str:
+    """GitHub-flavoured Markdown: a heading, the label (if any), the table and its footnotes."""
     header = [c.md for c in table.columns]
     align = [":---" if c.align == "l" else "---:" for c in table.columns]
-    lines = [f"## {table.title}", "", label, "", "| " + " | ".join(header) + " |", "| " + " | ".join(align) + " |"]
+    lines = [f"{heading} {table.title}", ""] + ([label, ""] if label else [])
+    lines += ["| " + " | ".join(header) + " |", "| " + " | ".join(align) + " |"]
     for row in table.rows:
         cells = [format_value(v, c.number_format, MARKDOWN_MARKS) for v, c in zip(row, table.columns, strict=True)]
         lines.append("| " + " | ".join(cell.replace("|", r"\|") for cell in cells) + " |")

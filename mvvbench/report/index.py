@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from mvvbench.report.formats import to_markdown
 from mvvbench.report.label import ReportLabel
 from mvvbench.report.store import TrackedRuns
+from mvvbench.report.tables import Table
 
 SELECTION_RULE = (
     "Each cell is one tracked child run (`mvvbench.role=cell`) with status FINISHED, keyed by "
@@ -22,8 +24,10 @@ FIGURES = {
 }
 
 
-def write_index(out_dir: Path, label: ReportLabel, runs: TrackedRuns, figures: dict[str, object], omissions) -> Path:
-    """Write ``out_dir/index.md`` linking the tables, the figures drawn, and why any was not drawn."""
+def write_index(out_dir: Path, label: ReportLabel, runs: TrackedRuns, tables: list[Table], figures: dict[str, object],
+                omissions) -> Path:  # fmt: skip
+    """Write ``out_dir/index.md``: the label, the rule, the tables inline with links to their files,
+    the figures drawn, and why any was not drawn."""
     lines = ["# mvvbench report", "", label.markdown(), "", "## How cells are chosen", "", SELECTION_RULE, ""]
     ignored = ", ".join(f"{n} {status}" for status, n in sorted(runs.ignored.items()))
     if ignored:
@@ -32,7 +36,9 @@ def write_index(out_dir: Path, label: ReportLabel, runs: TrackedRuns, figures: d
     for name, title in (("table1", "Table 1: pose classification (MAP, accuracy; the paper's MAP beside ours)"),
                         ("table2", "Table 2: pose estimation errors, and further metrics")):  # fmt: skip
         lines.append(f"- {title}: [Markdown]({name}.md), [LaTeX]({name}.tex), [CSV]({name}.csv)")
-    lines += ["", "## Figures", ""]
+    lines.append("")
+    lines += [to_markdown(table, label="", heading="###") for table in tables]
+    lines += ["## Figures", ""]
     if "config" in figures:
         lines += [f"Figs. 6 and 7 and the volume pictures show the Table 2 configuration {figures['config']}.", ""]
     for key, (filename, title) in FIGURES.items():

@@ -89,13 +89,14 @@ def write_report(
     )
     out_dir = Path(out_dir)
     _clear_previous(out_dir)
-    written = _write_tables(cells, settings, label, out_dir)
+    built = _build_tables(cells, settings)
+    written = _write_tables(built, cells, settings, label, out_dir)
     with tempfile.TemporaryDirectory(prefix="mvvbench-report-") as scratch:
         context = _Context(runs, settings, label, out_dir, Path(scratch), [])
         figures = _write_figures(context, cells)
     written += [path for path in figures.values() if isinstance(path, Path)]
     written += figures.get("volume", [])
-    written.append(write_index(out_dir, label, runs, figures, context.omissions))
+    written.append(write_index(out_dir, label, runs, list(built.values()), figures, context.omissions))
     return written
 
 
@@ -106,22 +107,32 @@ def _clear_previous(out_dir: Path) -> None:
     shutil.rmtree(out_dir / VOLUME_DIR, ignore_errors=True)
 
 
-def _write_tables(cells: dict[str, dict[CellKey, CellRun]], settings: DictConfig, label: ReportLabel,
-                  out_dir: Path) -> list[Path]:  # fmt: skip
-    out_dir.mkdir(parents=True, exist_ok=True)
+def _fc_widths(widths) -> list[int] | None:
+    return [int(w) for w in widths] if widths else None
+
+
+def _build_tables(cells: dict[str, dict[CellKey, CellRun]], settings: DictConfig) -> dict[str, tables.Table]:
     number_formats = dict(settings.number_formats)
-    fc1 = list(settings.table1_fc_widths) if settings.table1_fc_widths else None
-    fc2 = list(settings.table2_fc_widths) if settings.table2_fc_widths else None
-    table1 = tables.build_table1(cells["table1"], number_formats, fc_widths=fc1)
-    table2 = tables.build_table2(cells["table2"], number_formats, fc_widths=fc2)
-    table2_extra = tables.build_table2_extras(cells["table2"], number_formats, fc_widths=fc2)
+    fc1, fc2 = _fc_widths(settings.table1_fc_widths), _fc_widths(settings.table2_fc_widths)
+    return {
+        "table1": tables.build_table1(cells["table1"], number_formats, fc_widths=fc1),
+        "table2": tables.build_table2(cells["table2"], number_formats, fc_widths=fc2),
+        "table2_extra": tables.build_table2_extras(cells["table2"], number_formats, fc_widths=fc2),
+    }
+
+
+def _write_tables(built: dict[str, tables.Table], cells: dict[str, dict[CellKey, CellRun]], settings: DictConfig,
+                  label: ReportLabel, out_dir: Path) -> list[Path]:  # fmt: skip
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fc1, fc2 = _fc_widths(settings.table1_fc_widths), _fc_widths(settings.table2_fc_widths)
+    table1, table2, table2_extra = built["table1"], built["table2"], built["table2_extra"]
     contents = {
         "table1.md": formats.to_markdown(table1, label=label.markdown("table1")),
         "table1.tex": formats.to_latex(table1, label_lines=label.lines("table1")),
         "table1.csv": formats.to_csv(tables.table1_records(cells["table1"], fc_widths=fc1)),
         "table2.md": formats.to_markdown(table2, label=label.markdown("table2"))
         + "\n"
-        + formats.to_markdown(table2_extra, label=label.markdown("table2")),
+        + formats.to_markdown(table2_extra, label=""),
         "table2.tex": formats.to_latex(table2, label_lines=label.lines("table2"))
         + "\n"
         + formats.to_latex(table2_extra, label_lines=[]),
@@ -170,7 +181,7 @@ def _write_figures(context: _Context, cells: dict[str, dict[CellKey, CellRun]]) 
 
 
 def _fig4(context: _Context, cells: dict[CellKey, CellRun]) -> Path:
-    keys = tables.table1_layout(cells, list(context.settings.table1_fc_widths or []) or None)
+    keys = tables.table1_layout(cells, _fc_widths(context.settings.table1_fc_widths))
     by_row: dict[str, list[CellKey]] = {}
     for key in keys:
         by_row.setdefault(key.row, []).append(key)
