@@ -283,3 +283,58 @@ def test_failed_cell_ends_failed_with_its_error_and_the_rerun_resumes_training(w
     assert uninterrupted.metrics["w"] == resumed.metrics["w"]
     statuses = sorted(r.info.status for r in runs(workspace))
     assert statuses == ["FAILED", "FINISHED"] and not any(r.info.status == "RUNNING" for r in runs(workspace, "sweep"))
+
+
+# ---- sweeps through Hydra's launchers (subprocesses) -----------------------------------------
+
+
+def _sweep_args(workspace: Path, scales: str, **tiny: object) -> list[str]:
+    return tiny_overrides(workspace, scale=scales, epochs=4, **tiny)
+
+
+def _assert_sweep_tracked(workspace: Path, scales: list[float]) -> None:
+    cells = [r for r in runs(workspace) if r.info.status == "FINISHED"]
+    assert sorted(float(r.data.params["scale"]) for r in cells) == scales
+    parents = {r.info.run_id: r for r in runs(workspace, "sweep")}
+    assert all(r.data.tags["mlflow.parentRunId"] in parents for r in cells)
+    assert not [r for r in [*runs(workspace), *parents.values()] if r.info.status == "RUNNING"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("launcher", ["joblib", "submitit_local"])
+def test_sweep_runs_cells_in_parallel_workers_under_one_parent(workspace, launcher):
+    args = _sweep_args(workspace, "1.0,2.0", kill_at_epoch=-1, marker=workspace / "marker")
+    extra = ["hydra.launcher.n_jobs=2"] if launcher == "joblib" else ["hydra.launcher.timeout_min=5"]
+    result = sweep(workspace, [*args, f"hydra/launcher={launcher}", *extra])
+    assert result.returncode == 0, result.stderr[-3000:]
+    _assert_sweep_tracked(workspace, [1.0, 2.0])
+    assert len(runs(workspace, "sweep")) == 1
+    assert runs(workspace, "sweep")[0].info.status == "FINISHED"
+
+
+@pytest.mark.slow
+def test_sweep_killed_mid_cell_resumes_to_the_results_of_an_uninterrupted_one(workspace):
+    # Only the scale-2 cell has an untripped marker: it SIGKILLs the whole sweep at its epoch 2.
+    for scale in ("1.0", "3.0"):
+        (workspace / f"marker-{scale}").write_text("already tripped")
+    args = _sweep_args(workspace, "1.0,2.0,3.0", kill_at_epoch=2, marker=f"{workspace}/marker-${{tiny.scale}}")
+    killed = sweep(workspace, args, sweep_dir="killed")
+    assert killed.returncode == -signal.SIGKILL, killed.stderr[-3000:]
+    assert [r.info.status for r in runs(workspace)] == ["RUNNING", "FINISHED"]  # newest first
+
+    resumed = sweep(workspace, args, sweep_dir="resumed")
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert "reusing finished run" in resumed.stdout
+    _assert_sweep_tracked(workspace, [1.0, 2.0, 3.0])
+    orphan = [r for r in runs(workspace) if r.info.status == "FAILED"]
+    assert len(orphan) == 1 and "worker died" in orphan[0].data.tags["mvvbench.error"]
+    statuses = sorted(r.info.status for r in runs(workspace, "sweep"))
+    assert statuses == ["FAILED", "FINISHED"], "the killed sweep's parent is marked FAILED, not left RUNNING"
+    epochs = (workspace / "cache" / "checkpoints" / "tiny_train" / "epochs.log").read_text().split()
+    assert len(epochs) == 3 * 4, "no epoch ran twice: the killed training resumed from its checkpoint"
+
+    finished = {float(r.data.params["scale"]): r.data.metrics["w"] for r in runs(workspace) if r.info.status == "FINISHED"}
+    for scale, w in finished.items():
+        clean = compose_run(tiny_overrides(workspace, store="clean-", scale=scale, epochs=4, kill_at_epoch=2,
+                                           marker=f"{workspace}/marker-{scale}"))  # fmt: skip
+        assert run_cell(clean).metrics["w"] == w

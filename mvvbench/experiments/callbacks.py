@@ -28,6 +28,10 @@ class SweepTracking(Callback):
     def __init__(self) -> None:
         self._open: tuple[str, list[str], str, Any] | None = None
 
+    def __getstate__(self) -> dict[str, Any]:
+        # Launchers pickle the callbacks into each job; the sweep's lock stays with the launcher.
+        return {"_open": None}
+
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         tracking_uri = str(config.tracking_uri)
         cache = StageCache(config.cache_dir)

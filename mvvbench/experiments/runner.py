@@ -124,6 +124,7 @@ def run_cell(cfg: DictConfig, *, sweep: SweepContext | None = None) -> CellResul
     if sweep.single:
         sweep_lock.acquire()
     cell_lock = cache.lock(f"cell-{cell.digest}")
+    cell_lock_path = str(Path(cell_lock.lock_file).resolve())
     error: BaseException | None = None
     try:
         with cell_lock:
@@ -132,14 +133,15 @@ def run_cell(cfg: DictConfig, *, sweep: SweepContext | None = None) -> CellResul
                 print(f"[mvvbench] {cell.table} {cell.run_name}: reusing finished run {done.info.run_id}")
                 return CellResult(done.info.run_id, dict(done.data.metrics), reused=True)
             tracking.fail_orphaned_runs(
-                client, experiment_id, f"tags.`{tracking.TAG_CELL_DIGEST}` = '{cell.digest}'"
+                client, experiment_id, f"tags.`{tracking.TAG_CELL_DIGEST}` = '{cell.digest}'",
+                held_lock=cell_lock_path,
             )
             with cache.lock(f"sweep-{key}-parent"):
                 parent = tracking.sweep_run(
                     client, experiment_id, table=cell.table, sweep_dir=sweep.sweep_dir,
                     lock_path=str(Path(sweep_lock.lock_file).resolve()), profile=profile,
                 )  # fmt: skip
-            return _tracked(cfg, cell, cache, client, tracking_uri, experiment_id, parent, cell_lock.lock_file)
+            return _tracked(cfg, cell, cache, client, tracking_uri, experiment_id, parent, cell_lock_path)
     except BaseException as raised:
         error = raised
         raise
@@ -171,7 +173,7 @@ def _tracked(
     print(f"[mvvbench] {cell.table} {cell.run_name}: running (cell {cell.digest[:12]})")
     with tracking.cell_run(
         client, tracking_uri, experiment_id, run_name=cell.run_name, parent_run_id=parent_run_id,
-        tags=tags, lock_path=str(Path(lock_path).resolve()),
+        tags=tags, lock_path=lock_path,
     ) as run:  # fmt: skip
         container = resolved_container(cfg)
         run.log_params({**tracking.flatten(container), **{k: _param_text(v) for k, v in cell.params.items()}})

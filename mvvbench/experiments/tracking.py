@@ -151,13 +151,20 @@ def fail_run(client: MlflowClient, run_id: str, error: str) -> None:
     client.set_terminated(run_id, status="FAILED")
 
 
-def fail_orphaned_runs(client: MlflowClient, experiment_id: str, filter_string: str) -> list[str]:
-    """Mark FAILED the RUNNING runs matching ``filter_string`` whose recorded lock is free."""
+def fail_orphaned_runs(
+    client: MlflowClient, experiment_id: str, filter_string: str, *, held_lock: str | None = None
+) -> list[str]:
+    """Mark FAILED the RUNNING runs matching ``filter_string`` whose recorded lock is free.
+
+    ``held_lock``: a lock path the caller holds; a run recorded with it cannot have a live owner.
+    """
     orphaned = []
     runs = client.search_runs([experiment_id], filter_string=f"attributes.status = 'RUNNING' and {filter_string}")
     for run in runs:
         tags = run.data.tags
-        if _lock_is_free(tags.get(TAG_LOCK, ""), tags.get(TAG_HOST, "")):
+        lock, host = tags.get(TAG_LOCK, ""), tags.get(TAG_HOST, "")
+        owned_by_us = held_lock is not None and lock == held_lock and host == socket.gethostname()
+        if owned_by_us or _lock_is_free(lock, host):
             fail_run(client, run.info.run_id, "worker died before ending this run (found RUNNING, lock free)")
             orphaned.append(run.info.run_id)
     return orphaned
