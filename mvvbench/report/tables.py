@@ -113,6 +113,15 @@ def table1_layout(cells: dict[CellKey, CellRun], fc_widths: list[int] | None) ->
     return keys
 
 
+def table1_row_axes(key: CellKey, run: CellRun | None) -> tuple[str, str, str]:
+    """(descriptor, augment, classifier) of a Table 1 row: the run's params, else the paper row's."""
+    descriptor, augment, classifier = TABLE1_ROWS.get(key.row, ("", "", ""))
+    if run is None:
+        return descriptor, augment, classifier
+    params = run.params
+    return params.get("descriptor", descriptor), params.get("augment", augment), params.get("classifier", classifier)
+
+
 def build_table1(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_widths: list[int] | None = None) -> Table:
     """Table 1 (classification of the 20 ROM pose classes): ours beside the paper's MAP."""
     pct = formats["percent"]
@@ -127,11 +136,7 @@ def build_table1(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_w
     rows = []
     for key in table1_layout(cells, fc_widths):
         run = cells.get(key)
-        descriptor, augment, classifier = TABLE1_ROWS.get(key.row, ("", "", ""))
-        if run is not None:
-            descriptor = run.params.get("descriptor", descriptor)
-            augment = run.params.get("augment", augment)
-            classifier = run.params.get("classifier", classifier)
+        descriptor, augment, classifier = table1_row_axes(key, run)
         described = descriptor if key.fc is None else f"{descriptor} FC {fc_label(key.fc)}, {augment.upper()}"
         rows.append([
             table1_row_label(key.row, key.fc), described or key.row, classifier or "",
@@ -227,11 +232,10 @@ def table1_records(cells: dict[CellKey, CellRun], *, fc_widths: list[int] | None
     records = []
     for key in table1_layout(cells, fc_widths):
         run = cells.get(key)
-        descriptor, augment, classifier = TABLE1_ROWS.get(key.row, ("", "", ""))
-        params = run.params if run else {}
+        descriptor, augment, classifier = table1_row_axes(key, run)
         records.append({
-            "row": table1_row_label(key.row, key.fc), "descriptor": params.get("descriptor", descriptor),
-            "augment": params.get("augment", augment), "classifier": params.get("classifier", classifier),
+            "row": table1_row_label(key.row, key.fc), "descriptor": descriptor, "augment": augment,
+            "classifier": classifier,
             "fc": key.fc, "map_pct": _metric(run, "map_pct"), "accuracy_pct": _metric(run, "accuracy_pct"),
             "paper_map_pct": PAPER_TABLE1_MAP_PCT.get(key.row, NOT_APPLICABLE), **_provenance(run),
         })  # fmt: skip

@@ -19,7 +19,6 @@ from mvvbench.report.index import write_index
 from mvvbench.report.label import ReportLabel
 from mvvbench.report.store import CellKey, CellRun, TrackedRuns, fetch_artifact, load_tracked_runs, select_cells
 
-CONF_FILE = Path(__file__).resolve().parents[2] / "conf" / "report.yaml"
 TABLE_FILES = ("table1.md", "table1.tex", "table1.csv", "table2.md", "table2.tex", "table2.csv")
 FIGURE_FILES = ("fig4_confusion.png", "fig6_per_frame_error.png", "fig7_skeletons.png")
 VOLUME_DIR = "volume"
@@ -34,8 +33,10 @@ class Omission:
 
 
 def default_settings() -> DictConfig:
-    """The ``report`` section of ``conf/report.yaml``."""
-    return OmegaConf.load(CONF_FILE).report
+    """The ``report`` section of ``conf/report.yaml`` (``MVVBENCH_CONF`` moves ``conf/``)."""
+    from mvvbench.cli import CONF_DIR
+
+    return OmegaConf.load(CONF_DIR / "report.yaml").report
 
 
 @dataclass
