@@ -22,3 +22,17 @@ train:
   num_workers: 0            # loader processes (the joblib launcher has crashed with more)
   stats_frames: 2048        # frames sampled for the per-shell input standardisation
   enable_progress_bar: true
+
+# Synthetic studio (mvvbench synth): the paper's sizes, full HD. ROM: 25 performers x 20 poses
+# x 50 repetitions = 25,000 frames; Ballet: 9434 frames in 5 sequences (1887 each, ~75 s at 25 fps).
+studio:
+  image_width: 1920
+  image_height: 1080
+  jpeg_quality: 90
+  workers: auto
+  progress: true
+  rom:
+    performers: 25
+    repetitions: 50
+  ballet:
+    frames_per_sequence: 1887

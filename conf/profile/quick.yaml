@@ -22,3 +22,17 @@ train:
   num_workers: 0            # loader processes (the joblib launcher has crashed with more)
   stats_frames: 2048        # frames sampled for the per-shell input standardisation
   enable_progress_bar: true
+
+# Synthetic studio (mvvbench synth): ROM 600 frames x 8 views and Ballet 5 x 80 frames x 9 views
+# at 320x240, both within 2 minutes on 2 CPU cores.
+studio:
+  image_width: 320
+  image_height: 240
+  jpeg_quality: 90
+  workers: auto
+  progress: true
+  rom:
+    performers: 10
+    repetitions: 3
+  ballet:
+    frames_per_sequence: 80

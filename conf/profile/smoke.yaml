@@ -22,3 +22,16 @@ train:
   num_workers: 0            # loader processes (the joblib launcher has crashed with more)
   stats_frames: 2048        # frames sampled for the per-shell input standardisation
   enable_progress_bar: false
+
+# Synthetic studio (mvvbench synth): seconds, for tests.
+studio:
+  image_width: 160
+  image_height: 120
+  jpeg_quality: 90
+  workers: 0
+  progress: false
+  rom:
+    performers: 3
+    repetitions: 1
+  ballet:
+    frames_per_sequence: 12

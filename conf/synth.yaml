@@ -1,0 +1,51 @@
+# mvvbench synth dataset=rom|ballet profile=smoke|quick|paper output=PATH
+# A synthetic multi-view capture of the chosen dataset, written in the MCAP capture format.
+# Sizes (performers, frames, resolution) come from the profile's `studio:` section.
+defaults:
+  - dataset: rom
+  - _self_
+  - profile: quick
+
+output: ???          # ROM: a .mcap file (or a directory, holding rom.mcap); Ballet: a directory
+seed: 0
+
+studio:              # sizes: overridden by the profile
+  workers: auto      # render processes; 0 = in this process; auto = one per CPU core
+  progress: true     # tqdm bar over frames
+  image_width: 320
+  image_height: 240
+  jpeg_quality: 90
+  rom:
+    performers: 10
+    repetitions: 3
+  ballet:
+    frames_per_sequence: 80
+
+performers:          # who stands in the studio; a dataset may override parts (dataset.performers)
+  height_m: [1.50, 1.95]
+  limb_scale: [0.94, 1.06]
+  girth: [0.85, 1.3]
+  bottom: {shorts: 0.3, trousers: 0.45, dress: 0.25}
+  sleeves: {short: 0.5, long: 0.5}
+  skin_bgr: [[60, 85, 120], [90, 125, 170], [120, 160, 205], [150, 185, 225], [45, 60, 85]]
+  # garments, BGR 0-255; navy, denim and black ones weaken the chroma matte on purpose
+  garment_bgr: [[40, 40, 190], [60, 160, 60], [200, 200, 200], [30, 160, 220], [120, 60, 130],
+                [90, 30, 20], [150, 100, 55], [35, 30, 30], [170, 120, 80], [70, 70, 70]]
+  shoe_bgr: [[35, 35, 35], [200, 200, 200], [40, 60, 110]]
+
+backdrop:            # the blue screen and its imperfections (see mvvbench.studio.backdrop)
+  screen_bgr: [185, 95, 35]
+  floor_bgr: [150, 90, 45]
+  ceiling_bgr: [45, 45, 50]
+  wall_margin_m: 1.5   # screen radius beyond the camera ring
+  wall_height_m: 4.5
+  lamps: 5
+  lamp_strength: 0.35
+  falloff: 0.3
+  vignetting: 0.35
+  shadow_strength: 0.5
+  shadow_sigma_m: 0.18
+  spill: 0.25          # blue spill on the performer (rim and floor bounce), fraction of the screen colour
+  noise_sigma: 2.5     # sensor noise, grey levels
+  ambient: 0.4
+  key_light: [0.3, -0.5, 1.0]
