@@ -378,3 +378,20 @@ def test_strict_report_refuses_a_figure_it_cannot_draw(store, tmp_path):
     settings.figures.fc = 2048  # no smoke-profile Table 2 run has this width
     with pytest.raises(ReportError, match="fig6 cannot be drawn"):
         write_report(store.uri, tmp_path / "strict", commit=COMMIT, command=COMMAND, settings=settings)
+
+
+def test_a_profile_without_runs_gives_all_missing_cells_and_says_what_was_not_drawn(store, tmp_path):
+    from mvvbench.report.write import default_settings
+
+    settings = default_settings()
+    settings.runs_profile = "paper-profile-never-run"
+    out_dir = tmp_path / "empty"
+    written = write_report(store.uri, out_dir, commit=COMMIT, command=COMMAND, settings=settings)
+    for name in ("table1.md", "table2.md"):
+        rows = markdown_rows(out_dir / name)
+        values = [v for key, cells in rows.items() if key not in ("Row", "Method FC") for v in cells[2:]]
+        assert not [v for v in values if re.fullmatch(r"\d+\.\d+", v) and v not in
+                    {f"{p:.2f}" for p in PAPER_TABLE1_MAP_PCT.values()}], f"{name} holds a value without a run"  # fmt: skip
+    assert {p.name for p in written if p.suffix == ".png"} == {"fig4_confusion.png"}
+    index = (out_dir / "index.md").read_text()
+    assert "- fig6: no FINISHED Table 2 run" in index and "- fig7: no FINISHED Table 2 run" in index
