@@ -1,0 +1,1 @@
+"""Import real captures: per-camera videos or image folders, calibration files, BVH ground truth."""
