@@ -63,8 +63,8 @@ def rotate(q: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     q = _check(q)
     vectors = np.asarray(vectors, dtype=np.float64)
     shape = np.broadcast_shapes(q.shape[:-1], vectors.shape[:-1])
-    q_full = np.broadcast_to(q, (*shape, 4)).reshape(-1, 4)
-    v_full = np.broadcast_to(vectors, (*shape, 3)).reshape(-1, 3)
+    q_full = np.array(np.broadcast_to(q, (*shape, 4))).reshape(-1, 4)
+    v_full = np.array(np.broadcast_to(vectors, (*shape, 3))).reshape(-1, 3)
     return Rotation.from_quat(q_full, scalar_first=True).apply(v_full).reshape(*shape, 3)
 
 
