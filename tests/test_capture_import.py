@@ -1,0 +1,187 @@
+"""Import of real captures: export a capture to videos/images + calibration + BVH, import it back."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from capture_support import random_poses, write_small_capture
+from hydra import compose, initialize_config_dir
+
+from mvvbench.capture import CaptureError, open_capture
+from mvvbench.capture.export import export_capture
+from mvvbench.capture.importers import cli
+from mvvbench.capture.importers.calibration import load_calibration
+from mvvbench.capture.importers.importer import GroundTruthSource, ImportSpec, import_capture
+from mvvbench.skeleton.bvh import MotionClip, save_bvh
+from mvvbench.skeleton.joints import Skeleton
+
+CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+
+
+@pytest.fixture(scope="module")
+def source(tmp_path_factory):
+    return write_small_capture(tmp_path_factory.mktemp("src") / "source.mcap", frames=5, cameras=3)
+
+
+def assert_same_cameras(a, b):
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x.K, y.K)
+        np.testing.assert_array_equal(x.dist, y.dist)
+        np.testing.assert_allclose(x.R, y.R, atol=1e-12)
+        np.testing.assert_allclose(x.t, y.t, atol=1e-12)
+        assert (x.width, x.height) == (y.width, y.height)
+
+
+def import_back(exported: Path, output: Path, calibration: str, views: list[Path], **changes) -> Path:
+    fields = dict(
+        output=output, views=views, calibration=exported / calibration, frame_rate=25.0,
+        ground_truth=GroundTruthSource(exported / "ground_truth.bvh", joint_map="mvvbench"), performer="p0",
+        progress=False,
+    )  # fmt: skip
+    return import_capture(ImportSpec(**{**fields, **changes}))
+
+
+def test_image_folders_and_json_calibration_round_trip_exactly(source, tmp_path):
+    exported = export_capture(source.path, tmp_path / "layout", calibration_format="json")
+    imported = import_back(exported, tmp_path / "back.mcap", "calibration.json", [exported / f"cam{c}" for c in range(3)])
+    with open_capture(source.path) as original, open_capture(imported) as back:
+        assert_same_cameras(original.cameras, back.cameras)
+        assert back.frame_count == 5
+        np.testing.assert_array_equal(back.timestamps_ns, np.arange(5) * 40_000_000)
+        for k in range(5):
+            assert back.encoded_images(k) == original.encoded_images(k)
+        for ours, theirs in zip(original.poses(), back.poses(), strict=True):
+            np.testing.assert_allclose(ours, theirs, atol=1e-6)  # BVH stores 6 decimals (cm, degrees)
+        assert {label.performer for label in back.labels()} == {"p0"}
+        assert back.metadata.generator == "mvvbench.import" and back.metadata.seed is None
+        assert back.validate().ok
+
+
+def test_videos_and_opencv_calibration_round_trip_within_compression(source, tmp_path):
+    exported = export_capture(source.path, tmp_path / "layout", calibration_format="opencv", views="video")
+    spec_views = [exported / f"cam{c}.avi" for c in range(3)]
+    imported = import_back(exported, tmp_path / "back.mcap", "calibration.yaml", spec_views, frame_rate=None, image_format="png")
+    with open_capture(imported) as back:
+        assert back.metadata.frame_rate == pytest.approx(25.0)
+        assert_same_cameras(source.cameras, back.cameras)
+        for k in (0, 4):
+            for c in range(3):
+                difference = np.abs(back.frame(k).images[c].astype(int) - source.images[k][c])
+                assert difference.mean() < 8, (k, c)
+
+
+def test_bvh_time_offset_and_rate_conversion_pick_the_right_instants(tmp_path, source):
+    # A 50 Hz clip whose odd frames are the slerp midpoints of their neighbours: a 25 Hz video
+    # offset by one 50 Hz frame must land on the odd frames.
+    poses = random_poses(9, seed=5)
+    skeleton = Skeleton(poses[0].bone_offsets)
+    clip = MotionClip(skeleton, np.stack([p.local_rotations for p in poses]), np.stack([p.root_position for p in poses]), 50.0)
+    save_bvh(tmp_path / "gt.bvh", clip)
+    exported = export_capture(source.path, tmp_path / "layout")
+    spec = ImportSpec(
+        output=tmp_path / "offset.mcap", views=[exported / f"cam{c}" for c in range(3)], calibration=exported / "calibration.json",
+        frame_rate=25.0, ground_truth=GroundTruthSource(tmp_path / "gt.bvh", joint_map="mvvbench", time_offset_s=0.02),
+        max_frames=4, progress=False,
+    )  # fmt: skip
+    with open_capture(import_capture(spec)) as imported:
+        rotations, positions, roots, _ = imported.poses()
+    expected = [1, 3, 5, 7]
+    np.testing.assert_allclose(roots, clip.root_positions[expected], atol=1e-6)
+    np.testing.assert_allclose(positions, clip.positions()[expected], atol=1e-5)
+
+
+def test_frames_outside_the_bvh_span_are_an_error_or_dropped(tmp_path, source):
+    poses = random_poses(3, seed=2)
+    clip = MotionClip(Skeleton(poses[0].bone_offsets), np.stack([p.local_rotations for p in poses]), np.stack([p.root_position for p in poses]), 25.0)
+    save_bvh(tmp_path / "short.bvh", clip)
+    exported = export_capture(source.path, tmp_path / "layout")
+    spec = dict(
+        views=[exported / f"cam{c}" for c in range(3)], calibration=exported / "calibration.json", frame_rate=25.0,
+        progress=False,
+    )  # fmt: skip
+    with pytest.raises(CaptureError, match="2 video frames fall outside the BVH's time span"):
+        import_capture(ImportSpec(output=tmp_path / "a.mcap", ground_truth=GroundTruthSource(tmp_path / "short.bvh", joint_map="mvvbench"), **spec))
+    dropping = GroundTruthSource(tmp_path / "short.bvh", joint_map="mvvbench", outside="drop")
+    with pytest.warns(UserWarning, match="dropped"):
+        path = import_capture(ImportSpec(output=tmp_path / "b.mcap", ground_truth=dropping, **spec))
+    with open_capture(path) as capture:
+        assert capture.frame_count == 3
+
+
+def test_import_refuses_mismatched_views(tmp_path, source):
+    exported = export_capture(source.path, tmp_path / "layout")
+    (exported / "cam2" / "000004.png").unlink()
+    base = dict(calibration=exported / "calibration.json", frame_rate=25.0, progress=False)
+    with pytest.raises(CaptureError, match="2 views for 3 calibrated cameras"):
+        import_capture(ImportSpec(output=tmp_path / "x.mcap", views=[exported / "cam0", exported / "cam1"], **base))
+    with pytest.raises(CaptureError, match=r"different lengths \(cam0: 5, cam1: 5, cam2: 4\)"):
+        import_capture(ImportSpec(output=tmp_path / "x.mcap", views=[exported / f"cam{c}" for c in range(3)], **base))
+    with pytest.raises(CaptureError, match="image folders carry no frame rate"):
+        import_capture(ImportSpec(output=tmp_path / "x.mcap", views=[exported / f"cam{c}" for c in range(3)], calibration=base["calibration"], max_frames=4, progress=False))
+    assert not (tmp_path / "x.mcap").exists()
+
+
+QCA = """<QTM_Parameters_Ver_1.25><calibration><cameras>
+<camera active="1" serial="101" model="Miqus Video" viewrotation="0">
+ <fov_video left="0" top="0" right="639" bottom="479"/>
+ <transform x="1000" y="2000" z="3000" r11="1" r12="0" r13="0" r21="0" r22="1" r23="0" r31="0" r32="0" r33="1"/>
+ <intrinsic focallength="8" sensorMinU="0" sensorMaxU="40959" sensorMinV="0" sensorMaxV="30719"
+  focalLengthU="64000" focalLengthV="64640" centerPointU="20480" centerPointV="15360" skew="0"
+  radialDistortion1="-0.05" radialDistortion2="0.01" radialDistortion3="0.002"
+  tangentalDistortion1="0.0006" tangentalDistortion2="-0.0004"/>
+</camera>
+<camera active="0" serial="102"><transform/><intrinsic/></camera>
+<camera active="1" serial="103" viewrotation="0">
+ <fov_video left="64" top="32" right="703" bottom="511"/>
+ <transform x="0" y="-3000" z="1500" r11="1" r12="0" r13="0" r21="0" r22="0.0000001" r23="1" r31="0" r32="-1" r33="0"/>
+ <intrinsic sensorMinU="0" sensorMaxU="49151" sensorMinV="0" sensorMaxV="36863"
+  focalLengthU="64000" focalLengthV="64000" centerPointU="24576" centerPointV="17408" skew="0"
+  radialDistortion1="0" radialDistortion2="0" radialDistortion3="0" tangentalDistortion1="0" tangentalDistortion2="0"/>
+</camera>
+</cameras></calibration></QTM_Parameters_Ver_1.25>"""
+
+
+def test_qualisys_calibration_gives_opencv_cameras(tmp_path):
+    path = tmp_path / "studio.qca.txt"
+    path.write_text(QCA)
+    first, second = load_calibration(path)
+    assert (first.name, first.width, first.height) == ("cam0", 640, 480)
+    np.testing.assert_allclose(first.K, [[1000, 0, 320], [0, 1010, 240], [0, 0, 1]])
+    np.testing.assert_allclose(first.dist, [-0.05, 0.01, 0.0006, -0.0004, 0.002])
+    np.testing.assert_allclose(first.centre, [1.0, 2.0, 3.0], atol=1e-12)
+    # Identity rows: a Qualisys camera looks along its -z, so this one looks straight down.
+    below = np.array([[1.0, 2.0, 2.0]])
+    np.testing.assert_allclose(first.project(below), [[320, 240]], atol=1e-9)
+    assert first.project(below + [0.1, 0, 0])[0, 0] > 320  # world +x is image right
+    assert first.project(below + [0, 0.1, 0])[0, 1] < 240  # world +y is image up
+    # The second camera (the inactive one is skipped) stands at y = -3 m looking towards +y,
+    # with a video window offset by (64, 32) pixels from the sensor's corner.
+    assert (second.name, second.width, second.height) == ("cam1", 640, 480)
+    np.testing.assert_allclose(second.K[:2, 2], [384 - 64, 272 - 32])
+    np.testing.assert_allclose(second.project(np.array([[0.0, 0.0, 1.5]])), [[320, 240]], atol=1e-4)
+    assert second.project(np.array([[0.0, 0.0, 1.7]]))[0, 1] < 240  # world up is image up
+    assert second.project(np.array([[0.2, 0.0, 1.5]]))[0, 0] > 320  # facing +y, world +x is image right
+
+
+def test_qualisys_camera_without_intrinsics_is_named(tmp_path):
+    path = tmp_path / "broken.qca.txt"
+    path.write_text('<calibration><cameras><camera serial="7"><transform x="0"/></camera></cameras></calibration>')
+    with pytest.raises(CaptureError, match="Qualisys camera 7 lacks"):
+        load_calibration(path)
+
+
+def test_import_command_runs_from_the_hydra_config(tmp_path, source):
+    exported = export_capture(source.path, tmp_path / "layout")
+    overrides = [
+        f"output={tmp_path / 'cli.mcap'}", f"views=[{','.join(str(exported / f'cam{c}') for c in range(3))}]",
+        f"calibration={exported / 'calibration.json'}", "frame_rate=25", f"bvh.path={exported / 'ground_truth.bvh'}",
+        "bvh.joint_map=mvvbench", "metadata.dataset=studio_take", "progress=false", "profile=smoke",
+    ]  # fmt: skip
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="import", overrides=overrides)
+    path = cli.run(cfg)
+    with open_capture(path) as capture:
+        assert capture.metadata.dataset == "studio_take" and capture.metadata.sequence == "cli"
+        assert capture.frame_count == 5 and capture.has_poses
