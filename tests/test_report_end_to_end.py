@@ -10,6 +10,7 @@ profile ``paper`` (FC 2K) that a smoke table must not mix in. A tiny capture is 
 from __future__ import annotations
 
 import csv
+import io
 import re
 import struct
 from pathlib import Path
@@ -158,7 +159,7 @@ def write_test_capture(path: Path, truth: np.ndarray) -> None:
 
 
 def per_frame_artifacts(method: str, fc: int, dynthresh: bool, truth: np.ndarray) -> dict[str, bytes]:
-    rng = np.random.default_rng(abs(hash((method, fc, dynthresh))) % 2**32)
+    rng = np.random.default_rng(4 * TABLE2_METHODS.index(method) + 2 * (fc == 4096) + dynthresh)
     mean_mm = position_error(method, fc, dynthresh)
     estimate = truth + rng.normal(0.0, mean_mm / 1000 / 1.6, truth.shape)
     frames = np.arange(TEST_FRAMES)
@@ -166,10 +167,9 @@ def per_frame_artifacts(method: str, fc: int, dynthresh: bool, truth: np.ndarray
     angles = ["" if method == "REG" else f"{angle_error(method, fc, dynthresh) + np.sin(i):.4f}" for i in frames]
     rows = ["frame_index,angle_error_deg,position_error_mm"]
     rows += [f"{i},{a},{e:.4f}" for i, a, e in zip(frames, angles, per_frame_mm, strict=True)]
-    npz = Path(f"/tmp/{method}-{fc}-{dynthresh}-{id(truth)}.npz")
+    npz = io.BytesIO()
     np.savez(npz, frame_index=frames, positions_est=estimate, positions_true=truth)
-    content = npz.read_bytes()
-    npz.unlink()
+    content = npz.getvalue()
     return {"per_frame_errors.csv": ("\n".join(rows) + "\n").encode(), "predictions.npz": content}
 
 

@@ -41,7 +41,7 @@ def save(fig, path: Path, *, footer: str, dpi: int) -> Path:
 
 def constrained(fig, *, bottom: float = 0.025) -> None:
     """Constrained layout that leaves a strip at the bottom for the footer."""
-    fig.set_layout_engine("constrained", rect=(0.0, bottom, 1.0, 1.0 - bottom / 2))
+    fig.set_layout_engine("constrained", rect=(0.0, bottom, 1.0, 1.0 - bottom))  # left, bottom, width, height
 
 
 def _missing(ax, reason: str) -> None:
@@ -95,7 +95,7 @@ def plot_confusion_matrices(panels: list[Panel], path: Path, *, columns: int, fo
 def plot_per_frame_errors(series: list[Panel], path: Path, *, title: str, footer: str, dpi: int) -> Path:
     """Fig. 6: per-frame position error (mm) and angle error (deg) of each method over the test sequence."""
     plt = pyplot()
-    fig, (ax_pos, ax_ang) = plt.subplots(2, 1, figsize=(11, 7.5), sharex=True)
+    fig, (ax_pos, ax_ang) = plt.subplots(2, 1, figsize=(12, 7.5), sharex=True)
     constrained(fig)
     missing = []
     for panel in series:
@@ -116,7 +116,7 @@ def plot_per_frame_errors(series: list[Panel], path: Path, *, title: str, footer
     for ax in (ax_pos, ax_ang):
         ax.grid(alpha=0.3)
         if ax.get_lines():
-            ax.legend(fontsize=8, loc="best", ncol=2)
+            ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         else:
             ax.text(0.5, 0.5, "no per-frame errors tracked", ha="center", va="center", transform=ax.transAxes)
     if missing:
