@@ -1,0 +1,30 @@
+"""Descriptor -> pose embeddings (sec. 3.3) and the SVM classifier (sec. 4.2).
+
+``make_embedding(cfg)`` builds NN, PLE, GP or GP-LVM from ``conf/embedding/*.yaml``; every
+embedding follows ``PoseEmbedding`` (``fit(descriptors (N, D), poses (N, 21, 4) wxyz)``,
+``predict(descriptors) -> (M, 21, 4)``), the GP variants also ``ProbabilisticPoseEmbedding``.
+``joint_positions_from_rotations`` turns estimated rotations into joint positions.
+Heavy modules (torch, gpytorch) load only when a GP embedding is built.
+"""
+
+from mvvbench.embeddings.base import NotFittedError, PoseEmbedding, ProbabilisticPoseEmbedding
+from mvvbench.embeddings.factory import EMBEDDING_METHODS, make_classifier, make_embedding
+from mvvbench.embeddings.nearest import DescriptorIndex, NearestNeighbourEmbedding
+from mvvbench.embeddings.piecewise_linear import PiecewiseLinearEmbedding
+from mvvbench.embeddings.positions import joint_positions_from_rotations, mean_root_offset
+from mvvbench.embeddings.svm import SVMClassifier
+
+__all__ = [
+    "EMBEDDING_METHODS",
+    "DescriptorIndex",
+    "NearestNeighbourEmbedding",
+    "NotFittedError",
+    "PiecewiseLinearEmbedding",
+    "PoseEmbedding",
+    "ProbabilisticPoseEmbedding",
+    "SVMClassifier",
+    "joint_positions_from_rotations",
+    "make_classifier",
+    "make_embedding",
+    "mean_root_offset",
+]
