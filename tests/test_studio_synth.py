@@ -1,0 +1,141 @@
+"""`mvvbench synth` at the smoke size: files, labels, metadata, and the Done-when silhouette check."""
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+
+from mvvbench.capture import open_capture
+from mvvbench.cli import CONF_DIR
+from mvvbench.skeleton.joints import NUM_JOINTS
+from mvvbench.studio import synthesise
+from mvvbench.studio.studio import Studio, rng_for
+
+CMU = Path("/usr/share/assimp/models/BVH/01_01.bvh")
+
+
+def synth_config(*overrides: str):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose("synth", overrides=["profile=smoke", "output=unused", *overrides])
+
+
+@pytest.fixture(scope="module")
+def rom(tmp_path_factory):
+    cfg = synth_config("dataset=rom")
+    (path,) = synthesise(cfg, tmp_path_factory.mktemp("rom") / "rom.mcap")
+    return cfg, path
+
+
+@pytest.fixture(scope="module")
+def ballet(tmp_path_factory):
+    cfg = synth_config("dataset=ballet")
+    return cfg, synthesise(cfg, tmp_path_factory.mktemp("ballet"))
+
+
+def test_rom_labels_every_frame_with_class_performer_and_sequence(rom):
+    cfg, path = rom
+    with open_capture(path) as capture:
+        labels = capture.labels()
+        assert capture.frame_count == 3 * 20 * 1 == len(labels)
+        assert {lab.pose_class for lab in labels} == set(range(20))
+        assert {lab.performer for lab in labels} == {"p00", "p01", "p02"}
+        assert all(lab.pose_name and lab.sequence for lab in labels)
+        names = {lab.pose_name for lab in labels}
+        assert {n.replace("left_", "right_") for n in names if n.startswith("left_")} <= names
+        assert capture.metadata.camera_count == 8 and capture.skeleton is None
+        assert capture.validate().ok
+
+
+def test_rom_performers_differ_in_proportions(rom):
+    _, path = rom
+    with open_capture(path) as capture:
+        poses, labels = capture.poses(), capture.labels()
+    heights = {lab.performer: offsets[0, 2] for lab, offsets in zip(labels, poses.bone_offsets)}
+    assert len(set(np.round(list(heights.values()), 4))) == 3
+
+
+def test_ground_truth_joints_project_inside_the_silhouette_in_every_view(rom):
+    cfg, path = rom
+    studio = Studio.from_config(cfg)
+    with open_capture(path) as capture:
+        poses, labels = capture.poses(), capture.labels()
+        performer_index = {p.name: i for i, p in enumerate(studio.performers)}
+        for i in range(0, capture.frame_count, 7):
+            frame = capture.frame(i)
+            # the exact silhouettes: re-render the frame from its stored pose
+            rendered, masks = studio.render(performer_index[labels[i].performer], poses.local_rotations[i],
+                                            poses.root_positions[i], rng_for(cfg.seed, "noise", 0, i))  # fmt: skip
+            for camera, image, ours, mask in zip(capture.cameras, frame.images, rendered, masks, strict=True):
+                assert np.abs(image.astype(int) - ours).mean() < 3, "stored image is the rendered one, JPEG aside"
+                uv = np.round(camera.project(poses.positions[i])).astype(int)
+                assert np.all((uv >= 0) & (uv < [camera.width, camera.height])), f"frame {i}: a joint outside {camera.name}"
+                assert mask[uv[:, 1], uv[:, 0]].all(), f"frame {i}, {camera.name}: joints outside the silhouette"
+
+
+def test_silhouette_shows_in_the_stored_images(rom):
+    cfg, path = rom
+    studio = Studio.from_config(cfg)
+    with open_capture(path) as capture:
+        frame = capture.frame(0)
+        for image, backdrop, camera in zip(frame.images, studio.backdrops, capture.cameras, strict=True):
+            changed = np.abs(image.astype(np.float32) - backdrop.image).max(-1) > 30
+            changed = cv2.dilate(changed.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+            uv = np.round(camera.project(frame.pose.positions)).astype(int)
+            assert changed[uv[:, 1], uv[:, 0]].mean() > 0.8
+
+
+def test_same_seed_same_bytes_other_seed_other_bytes(rom, tmp_path):
+    cfg, path = rom
+    again = synthesise(cfg, tmp_path / "again.mcap")[0]
+    other = synthesise(synth_config("dataset=rom", "seed=1"), tmp_path / "other.mcap")[0]
+    with open_capture(path) as a, open_capture(again) as b, open_capture(other) as c:
+        assert a.digest == b.digest != c.digest
+        assert a.encoded_images(5) == b.encoded_images(5)
+
+
+def test_ballet_writes_five_sequences_in_the_papers_volume(ballet):
+    cfg, paths = ballet
+    assert [p.stem for p in paths] == ["plie", "arabesque", "releve", "port_de_bras", "turns"]
+    for path in paths:
+        with open_capture(path) as capture:
+            meta = capture.metadata
+            assert meta.frame_rate == 25.0 and meta.camera_count == 9 and meta.sequence == path.stem
+            np.testing.assert_allclose(meta.volume_max - meta.volume_min, [8.0, 4.0, 2.0])
+            assert capture.frame_count == 12 and capture.skeleton is not None
+            positions = capture.poses().positions
+            assert positions.shape == (12, NUM_JOINTS, 3)
+            step = np.linalg.norm(np.diff(positions, axis=0), axis=-1).max()
+            assert step < 0.25, f"{path.stem}: continuous motion at 25 fps, got a {step:.2f} m jump"
+            assert np.all(positions[..., 2] > 0.0)
+
+
+def test_ballet_turns_rotate_the_dancer(ballet):
+    cfg, paths = ballet
+    turns = next(p for p in paths if p.stem == "turns")
+    cfg2 = synth_config("dataset=ballet", "studio.ballet.frames_per_sequence=60")
+    from mvvbench.studio.poses import ballet_motion
+
+    seq = next(s for s in cfg2.dataset.sequences if s.name == "turns")
+    q, _ = ballet_motion(seq, cfg2.dataset.base_pose, Studio.from_config(cfg2).performers[0].skeleton, 60, 25.0, np.zeros(3))
+    from mvvbench.skeleton.quaternion import to_euler
+
+    yaw = np.unwrap(to_euler(q[:, 0], "zyx")[:, 0])
+    assert yaw.max() - yaw.min() > 2 * np.pi, "a pirouette turns more than once"
+    assert turns.is_file()
+
+
+@pytest.mark.skipif(not CMU.is_file(), reason="Debian package assimp-testmodels is not installed")
+def test_ballet_from_a_bvh_recording(tmp_path):
+    cfg = synth_config("dataset=ballet", f"dataset.motion.source=bvh", f"dataset.motion.bvh_files=[{CMU}]",
+                       "studio.ballet.frames_per_sequence=4")  # fmt: skip
+    (path,) = synthesise(cfg, tmp_path)
+    with open_capture(path) as capture:
+        assert path.stem == "01_01" and capture.frame_count == 4
+        assert capture.metadata.extra["motion_source"] == "bvh"
+
+
+def test_ballet_refuses_a_single_file_output(tmp_path):
+    with pytest.raises(ValueError, match="give a directory"):
+        synthesise(synth_config("dataset=ballet"), tmp_path / "ballet.mcap")
