@@ -1,7 +1,12 @@
 # `mvvbench run experiment=table1|table2 [-m]`: one table cell per job, a sweep per table.
 # The experiment file picks the table and carries its sweep; the profile sizes everything.
 defaults:
+  - model: cnn1
+  - model@regression_model: cnn2      # REG (Table 2): CNN2, same FC width as model.fc
+  - augment: da2
+  - optional representation: spatial  # the volume stage's group (spatial | dft)
   - _self_
+  - table1_row: null                  # Table 1 rows (conf/table1_row/); its sweep picks them
   - experiment: null
   - profile: quick
 
@@ -12,9 +17,45 @@ cache_dir: .mvvbench_cache
 # Captures written by `mvvbench synth` (the main job writes them here).
 data_dir: data
 
+regression_model:
+  fc: ${model.fc}
+
 experiment:
   table: null
-  cell_builder: null  # module:function building the cell (the experiment file sets it)
+  cell_builder: null                # module:function building the cell (the experiment file sets it)
+  rom_capture: rom.mcap             # under data_dir
+  ballet_captures: ballet           # under data_dir: one .mcap per sequence
+  rom_test_performers: 5            # ROM split by performer (paper: 20 train / 5 test); the profile sizes it
+  ballet_test_sequences: 1          # Ballet: 4 sequences train, the last one (sorted by name) tests
+  progress: true                    # tqdm bars inside stages
+  svm:                              # SVM on DFT histograms / CNN1 descriptors (scaled inputs, RBF)
+    C: 10.0
+    gamma: scale
+    seed: 0
+
+table1:                             # set by conf/table1_row/<row>.yaml
+  row: null
+  descriptor: null                  # DFT | CNN1
+  classifier: null                  # SVM | softmax
+
+table2:
+  method: NN                        # NN | PLE | GP | GPLVM | REG
+  root: centroid                    # FK root of embedded poses: centroid | centroid_plus_train_offset
+  methods:                          # target (module:Class) and its keyword arguments
+    NN:
+      target: mvvbench.embeddings.nearest:NearestNeighbourEmbedding
+      algorithm: brute
+    PLE:
+      target: mvvbench.embeddings.piecewise_linear:PiecewiseLinearEmbedding
+      neighbours: 5
+    GP:
+      target: mvvbench.embeddings.gp_regression:GaussianProcessEmbedding
+      variant: sparse
+      pca_dims: 32
+      inducing_points: 256
+      iterations: 100
+    GPLVM:
+      target: mvvbench.embeddings.gplvm:GPLVMEmbedding
 
 hydra:
   job:

@@ -36,3 +36,13 @@ studio:
     repetitions: 50
   ballet:
     frames_per_sequence: 1887
+
+# Experiments (mvvbench run, the main job): the paper's ROM split (20 train / 5 test performers),
+# Ballet 4 / 1 sequences.
+experiment:
+  rom_test_performers: 5
+  ballet_test_sequences: 1
+  progress: true
+table2:
+  methods:
+    GP: {inducing_points: 512, iterations: 200, pca_dims: 64}

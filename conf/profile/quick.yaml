@@ -36,3 +36,12 @@ studio:
     repetitions: 3
   ballet:
     frames_per_sequence: 80
+
+# Experiments (mvvbench run, the main job): ROM 8 train / 2 test performers; Ballet 4 / 1 sequences.
+experiment:
+  rom_test_performers: 2
+  ballet_test_sequences: 1
+  progress: true
+table2:
+  methods:
+    GP: {inducing_points: 128, iterations: 60, pca_dims: 32}

@@ -35,3 +35,12 @@ studio:
     repetitions: 1
   ballet:
     frames_per_sequence: 12
+
+# Experiments (mvvbench run, the main job): ROM 2 train / 1 test performers; Ballet 4 / 1 sequences.
+experiment:
+  rom_test_performers: 1
+  ballet_test_sequences: 1
+  progress: false
+table2:
+  methods:
+    GP: {inducing_points: 32, iterations: 20, pca_dims: 8}

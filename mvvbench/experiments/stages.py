@@ -44,6 +44,8 @@ class StageInputs:
 class Stage:
     """One step of a cell's pipeline; see the module docstring.
 
+    ``compute`` sees ``config`` merged with ``display`` (settings that do not change the output).
+
     ``compute(inputs)`` writes into ``inputs.work.out_dir`` and may return a JSON-able summary
     (kept in the store's manifest); for ``stored=False`` it returns the owner's output path.
     """
@@ -55,6 +57,7 @@ class Stage:
     compute: Callable[[StageInputs], Any]
     stored: bool = True
     trains: bool = False  # a training stage: gets the logger and a checkpoint folder
+    display: Mapping[str, Any] = field(default_factory=dict)  # given to compute, not in the key (progress bars)
 
     @functools.cached_property
     def digest(self) -> str:
@@ -110,14 +113,14 @@ class Pipeline:
                 node.name,
                 node.digest,
                 lambda work: node.compute(
-                    StageInputs(node.config, paths, work, self.logger() if node.trains and self.logger else None)
+                    StageInputs({**node.config, **node.display}, paths, work, self.logger() if node.trains and self.logger else None)
                 ),
                 describe={"config": dict(node.config), "inputs": {k: v.digest for k, v in node.inputs.items()}},
             )
             path, computed = output.path, output.computed
         else:
             work = StageWork(out_dir=self.cache.root / "external", checkpoint_dir=self.cache.root / "external")
-            path, computed = Path(node.compute(StageInputs(node.config, paths, work, None))), False
+            path, computed = Path(node.compute(StageInputs({**node.config, **node.display}, paths, work, None))), False
         self.resolutions.append(Resolution(node.name, node.digest, path, computed, node.stored, node.trains))
         self._done[key] = path
         return path

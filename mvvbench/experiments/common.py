@@ -1,0 +1,181 @@
+"""Stages both tables use: captured datasets, spherical-histogram features, CNN1, descriptors.
+
+Every builder returns a :class:`~mvvbench.experiments.stages.Stage` (nothing runs until a
+pipeline resolves it). Config subsets are plain resolved containers, so a stage's key changes
+exactly when something that changes its output changes (progress bars and loader processes
+are left out of training keys).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from mvvbench.experiments.stages import Dataset, Stage, StageInputs
+
+FEATURE_ARRAYS = (
+    "histograms", "centroids", "thresholds", "pose_class", "performer", "sequence", "frame_index",
+    "joint_positions", "local_rotations", "bone_offsets",
+)  # fmt: skip
+# Training settings that change how a run looks, not what it computes.
+_PRESENTATION_KEYS = ("enable_progress_bar", "num_workers")
+
+
+def container(node: Any) -> Any:
+    """A resolved plain copy of a config node (dicts and lists), for keys and stage configs."""
+    return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
+
+
+def capture_files(path: str | Path) -> list[Path]:
+    """The capture files of a dataset: ``path`` itself, or the sorted ``*.mcap`` in a directory."""
+    path = Path(path).expanduser().resolve()
+    if path.is_dir():
+        files = sorted(path.glob("*.mcap"))
+        if not files:
+            raise FileNotFoundError(f"{path}: no .mcap captures in this directory")
+        return files
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such capture (run `mvvbench synth` or the main job first)")
+    return [path]
+
+
+def capture_datasets(name: str, path: str | Path) -> list[Dataset]:
+    """One :class:`Dataset` per capture file, with the capture's content digest."""
+    from mvvbench.capture.reader import open_capture
+
+    datasets = []
+    for file in capture_files(path):
+        capture = open_capture(file)
+        label = name if file == Path(path).expanduser().resolve() else f"{name}/{file.stem}"
+        datasets.append(Dataset(label, file, capture.digest))
+    return datasets
+
+
+def _extract(inputs: StageInputs) -> Path:
+    from mvvbench.volume.features import extract_features
+
+    return Path(
+        extract_features(
+            inputs.paths["capture"], inputs.config["representation"], cache_dir=Path(inputs.config["cache_dir"])
+        )
+    )
+
+
+def features_stage(dataset: Dataset, representation: Mapping[str, Any], cache_dir: Path) -> Stage:
+    """Histograms of one capture; the volume stage caches them itself (by capture and config)."""
+    return Stage(
+        "features",
+        "1",
+        {"representation": dict(representation)},
+        {"capture": dataset},
+        _extract,
+        stored=False,
+        display={"cache_dir": str(cache_dir)},
+    )
+
+
+def _concatenate(inputs: StageInputs) -> dict[str, int]:
+    from mvvbench.volume.features import FeatureSet
+
+    parts = [FeatureSet.load(inputs.paths[f"part{i:03d}"]) for i in range(len(inputs.paths))]
+    out = inputs.work.out_dir
+    frames = 0
+    for name in FEATURE_ARRAYS:
+        arrays = [np.asarray(getattr(part, name)) for part in parts]
+        total = sum(len(a) for a in arrays)
+        target = np.lib.format.open_memmap(out / f"{name}.npy", mode="w+", dtype=arrays[0].dtype,
+                                           shape=(total, *arrays[0].shape[1:]))  # fmt: skip
+        start = 0
+        for array in arrays:
+            target[start : start + len(array)] = array
+            start += len(array)
+        target.flush()
+        frames = total
+    meta = {"parts": [str(inputs.paths[f"part{i:03d}"]) for i in range(len(parts))], "frames": frames}
+    (out / "meta.json").write_text(json.dumps(meta, indent=2))
+    return {"frames": frames}
+
+
+def dataset_features(
+    datasets: list[Dataset], representation: Mapping[str, Any], cache_dir: Path
+) -> Stage:
+    """The features of a dataset; several captures (Ballet's sequences) are joined in frame order."""
+    parts = [features_stage(d, representation, cache_dir / "features") for d in datasets]
+    if len(parts) == 1:
+        return parts[0]
+    return Stage("features_joined", "1", {}, {f"part{i:03d}": p for i, p in enumerate(parts)}, _concatenate)
+
+
+def load_features(path: Path) -> Any:
+    """A feature folder as an object with the contract's arrays (memory-mapped where stored)."""
+    from mvvbench.volume.features import FeatureSet
+
+    meta = path / "meta.json"
+    if meta.is_file() and "parts" in json.loads(meta.read_text()):
+        return _JoinedFeatures(path)
+    return FeatureSet.load(path)
+
+
+class _JoinedFeatures:
+    """The arrays :func:`_concatenate` wrote, with the FeatureSet attribute names."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        for name in FEATURE_ARRAYS:
+            setattr(self, name, np.load(path / f"{name}.npy", mmap_mode="r", allow_pickle=False))
+
+
+def training_config(cfg: DictConfig, model_key: str = "model") -> dict[str, Any]:
+    """The ``model``, ``augment`` and ``train`` sections ``fit_cnn1``/``fit_cnn2`` take."""
+    train = {k: v for k, v in container(cfg.train).items() if k not in _PRESENTATION_KEYS}
+    return {"model": container(cfg[model_key]), "augment": container(cfg.augment), "train": train}
+
+
+def _fit_cnn1(inputs: StageInputs) -> dict[str, Any]:
+    from mvvbench.models.data import HistogramSet, split_by_performer
+    from mvvbench.models.train import fit_cnn1, save_model
+
+    config = inputs.config
+    features = load_features(inputs.paths["features"])
+    data = HistogramSet.from_features(features, source=str(inputs.paths["features"]))
+    train, _ = split_by_performer(data, int(config["test_performers"]))
+    presentation = {"enable_progress_bar": config["progress"], "num_workers": 0}
+    fit_cfg = {**config["fit"], "train": {**config["fit"]["train"], **presentation}}
+    model = fit_cnn1(train, None, fit_cfg, checkpoint_dir=inputs.work.checkpoint_dir, logger=inputs.logger)
+    save_model(model, inputs.work.out_dir / "model.ckpt")
+    return {"train_frames": len(train.labelled())}
+
+
+def cnn1_stage(cfg: DictConfig, rom_features: Stage) -> Stage:
+    """CNN1 trained on the ROM training performers (``experiment.rom_test_performers`` held out)."""
+    config = {"fit": training_config(cfg), "test_performers": int(cfg.experiment.rom_test_performers)}
+    display = {"progress": bool(cfg.experiment.progress)}
+    return Stage("cnn1", "1", config, {"features": rom_features}, _fit_cnn1, trains=True, display=display)
+
+
+def _descriptors(inputs: StageInputs) -> dict[str, Any]:
+    from mvvbench.models.descriptors import extract
+    from mvvbench.models.train import load_model
+
+    model = load_model(inputs.paths["cnn1"] / "model.ckpt")
+    features = load_features(inputs.paths["features"])
+    descriptors = extract(model, features.histograms, inputs.config["layer"], progress=inputs.config["progress"])
+    np.save(inputs.work.out_dir / "descriptors.npy", descriptors.astype(np.float32))
+    return {"shape": list(descriptors.shape)}
+
+
+def descriptors_stage(cfg: DictConfig, cnn1: Stage, features: Stage) -> Stage:
+    """CNN1's descriptors (``model.descriptor_layer``) of every frame of ``features``."""
+    config = {"layer": str(cfg.model.descriptor_layer)}
+    display = {"progress": bool(cfg.experiment.progress)}
+    return Stage("descriptors", "1", config, {"cnn1": cnn1, "features": features}, _descriptors, display=display)
+
+
+def write_metrics(out_dir: Path, metrics: Mapping[str, float]) -> None:
+    """The evaluation stage's ``metrics.json`` (floats only)."""
+    (out_dir / "metrics.json").write_text(json.dumps({k: float(v) for k, v in metrics.items()}, indent=2))
