@@ -1,0 +1,105 @@
+"""``mvvbench`` with no arguments: datasets, both table sweeps, the report, in one command.
+
+1. Synthesise ROM and Ballet at the profile's sizes under ``data_dir`` (skipped when the files
+   are there, valid, and were written by the same synth config: a stamp file remembers it).
+2. Run ``mvvbench run -m experiment=table1`` and then ``experiment=table2`` (subprocesses, so
+   each sweep is exactly what a user would run; their progress streams to this console).
+3. Write the report from the tracked runs and say where it is and how to open the MLflow UI.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from mvvbench.cli import CONF_DIR
+
+DATASETS = {"rom": "rom_capture", "ballet": "ballet_captures"}
+TABLES = ("table1", "table2")
+
+
+def _compose(config_name: str, overrides: Sequence[str]) -> DictConfig:
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name, overrides=list(overrides))
+
+
+def _stamp_path(output: Path) -> Path:
+    return output.parent / f".{output.name}.synth.json"
+
+
+def _valid_existing(output: Path, config_digest: str) -> bool:
+    """True when ``output`` holds captures that validate and were written by this synth config."""
+    from mvvbench.capture.errors import CaptureError
+    from mvvbench.capture.reader import open_capture
+    from mvvbench.experiments.common import capture_files
+
+    stamp = _stamp_path(output)
+    if not stamp.is_file() or json.loads(stamp.read_text()).get("config_digest") != config_digest:
+        return False
+    try:
+        return all(open_capture(path).validate().ok for path in capture_files(output))
+    except (CaptureError, FileNotFoundError, OSError):
+        return False
+
+
+def synthesise_datasets(run_cfg: DictConfig, profile: str) -> dict[str, Path]:
+    """ROM and Ballet under ``run_cfg.data_dir`` at ``profile``; returns ``{dataset: path}``."""
+    from mvvbench.studio import synthesise
+
+    data_dir = Path(run_cfg.data_dir)
+    paths = {}
+    for dataset, key in DATASETS.items():
+        output = (data_dir / run_cfg.experiment[key]).resolve()
+        synth_cfg = _compose("synth", [f"dataset={dataset}", f"profile={profile}", f"output={output}"])
+        digest = hashlib.sha256(OmegaConf.to_yaml(synth_cfg, resolve=True).encode()).hexdigest()
+        if _valid_existing(output, digest):
+            print(f"[mvvbench] {dataset}: {output} is there and valid; not synthesised again")
+        else:
+            started = time.time()
+            print(f"[mvvbench] synthesising {dataset} ({profile} profile) into {output}")
+            synthesise(synth_cfg, output)
+            _stamp_path(output).write_text(json.dumps({"config_digest": digest, "profile": profile}))
+            print(f"[mvvbench] {dataset}: done in {time.time() - started:.0f} s")
+        paths[dataset] = output
+    return paths
+
+
+def run_sweep(table: str, overrides: Sequence[str]) -> None:
+    """``mvvbench run -m experiment=<table> <overrides>`` in a subprocess; raises if it fails."""
+    command = [sys.executable, "-m", "mvvbench.cli", "run", "-m", f"experiment={table}", *overrides]
+    print(f"[mvvbench] {table}: {' '.join(command[2:])}", flush=True)
+    started = time.time()
+    subprocess.run(command, check=True)
+    print(f"[mvvbench] {table}: sweep finished in {time.time() - started:.0f} s", flush=True)
+
+
+def main(overrides: Sequence[str] | None = None) -> Path:
+    """The main job; ``overrides`` are Hydra overrides of ``conf/run.yaml`` (default profile quick)."""
+    overrides = list(overrides or [])
+    run_cfg = _compose("run", overrides)
+    profile = str(run_cfg.profile_name)
+    started = time.time()
+    synthesise_datasets(run_cfg, profile)
+    for table in TABLES:
+        run_sweep(table, overrides)
+    from mvvbench.report import write_report
+
+    tracking_uri = str(run_cfg.tracking_uri)
+    report_cfg = _compose("report", [f"profile={profile}"])
+    out_dir = Path(report_cfg.out_dir).resolve()
+    command = " ".join(["mvvbench", *overrides])
+    write_report(tracking_uri, out_dir, command=command, settings=report_cfg.report)
+    minutes = (time.time() - started) / 60
+    print(f"\n[mvvbench] main job finished in {minutes:.1f} min")
+    print(f"[mvvbench] report: {out_dir / 'index.md'}")
+    print(f"[mvvbench] MLflow UI: mlflow ui --backend-store-uri {tracking_uri}  (then open http://127.0.0.1:5000)")
+    return out_dir

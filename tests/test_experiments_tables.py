@@ -1,0 +1,147 @@
+"""Both tables end to end at the smoke profile: real captures, real stages, tracked in MLflow.
+
+One module-scoped workspace: smoke ROM and Ballet captures, then ``mvvbench run -m
+experiment=table1`` and ``experiment=table2`` as a user runs them (subprocesses), then the
+checks on what docs/tracking.md promises, a rerun that must compute nothing, and the report.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mvvbench.experiments import tracking
+from mvvbench.experiments.cache import StageCache
+
+pytestmark = pytest.mark.slow
+
+REPO = Path(__file__).resolve().parents[1]
+TABLE1_ROWS = {"DFT+SVM", "CNN1+DA1", "CNN1+DA2", "CNN1+DA2+SVM"}
+TABLE2_METHODS = {"NN", "PLE", "GP", "GPLVM", "REG"}
+
+
+def _overrides(root: Path) -> list[str]:
+    return [
+        "profile=smoke",
+        f"data_dir={root}/data",
+        f"cache_dir={root}/cache",
+        f"tracking_uri=sqlite:///{root}/mlflow.db",
+    ]
+
+
+def _sweep(root: Path, table: str, name: str) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k not in ("MLFLOW_TRACKING_URI", "MLFLOW_RUN_ID")}
+    command = [sys.executable, "-m", "mvvbench.cli", "run", "-m", f"experiment={table}",
+               f"hydra.sweep.dir={root}/sweeps/{name}", *_overrides(root)]  # fmt: skip
+    result = subprocess.run(command, cwd=root, env=env, capture_output=True, text=True, timeout=900)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-4000:]
+    return result
+
+
+@pytest.fixture(scope="module")
+def workspace(tmp_path_factory) -> Path:
+    from mvvbench.experiments.main_job import _compose, synthesise_datasets
+
+    root = tmp_path_factory.mktemp("tables")
+    synthesise_datasets(_compose("run", _overrides(root)), "smoke")
+    for table in ("table1", "table2"):
+        _sweep(root, table, f"{table}-first")
+    return root
+
+
+def _client(root: Path):
+    return tracking.client_for(f"sqlite:///{root}/mlflow.db")
+
+
+def _cells(root: Path, table: str) -> list:
+    client = _client(root)
+    experiment = client.get_experiment_by_name(f"mvvbench-{table}")
+    return client.search_runs([experiment.experiment_id], filter_string="tags.`mvvbench.role` = 'cell'")
+
+
+def _artifact_text(root: Path, run_id: str, name: str) -> str:
+    path = _client(root).download_artifacts(run_id, name, str(root / "downloads" / run_id))
+    return Path(path).read_text()
+
+
+def test_table1_cells_are_tracked_as_the_contract_says(workspace):
+    cells = _cells(workspace, "table1")
+    assert {c.data.tags["mvvbench.row"] for c in cells} == TABLE1_ROWS
+    for cell in cells:
+        tags, params, metrics = cell.data.tags, cell.data.params, cell.data.metrics
+        assert cell.info.status == "FINISHED"
+        assert tags["mvvbench.table"] == "table1" and tags["mvvbench.profile"] == "smoke"
+        assert tags["mvvbench.capture_path"] == str(workspace / "data" / "rom.mcap")
+        assert params["descriptor"] in ("DFT", "CNN1") and params["classifier"] in ("SVM", "softmax")
+        assert int(params["fc"]) > 0 and params["augment"] in ("none", "da1", "da2")
+        assert 0.0 <= metrics["map_pct"] <= 100.0 and 0.0 <= metrics["accuracy_pct"] <= 100.0
+        matrix_csv = _artifact_text(workspace, cell.info.run_id, "confusion_matrix.csv")
+        rows = list(csv.reader(io.StringIO(matrix_csv)))
+        assert len(rows[0]) == 20 and len(rows) == 21, "header of class names, then 20 x 20 counts"
+        counts = np.array(rows[1:], dtype=int)
+        accuracy = 100.0 * np.trace(counts) / counts.sum()
+        assert accuracy == pytest.approx(metrics["accuracy_pct"]), "the matrix is the one the metric came from"
+        names = {a.path for a in _client(workspace).list_artifacts(cell.info.run_id)}
+        assert {"confusion_matrix.csv", "confusion_matrix.png", "config.yaml"} <= names
+    by_row = {c.data.tags["mvvbench.row"]: c for c in cells}
+    assert by_row["CNN1+DA2"].data.tags["mvvbench.stage.cnn1"].split(":")[1] == (
+        by_row["CNN1+DA2+SVM"].data.tags["mvvbench.stage.cnn1"].split(":")[1]
+    ), "CNN1+DA2 and CNN1+DA2+SVM share one trained CNN1"
+
+
+def test_table2_grid_is_complete_and_each_cnn1_is_trained_once(workspace):
+    cells = _cells(workspace, "table2")
+    widths = {int(c.data.params["fc"]) for c in cells}
+    keys = {(c.data.params["method"], int(c.data.params["fc"]), c.data.params["dynthresh"]) for c in cells}
+    assert len(widths) == 2
+    assert keys == {(m, w, d) for m in TABLE2_METHODS for w in widths for d in ("false", "true")}
+    for cell in cells:
+        metrics = cell.data.metrics
+        assert cell.info.status == "FINISHED" and cell.data.tags["mvvbench.row"] == cell.data.params["method"]
+        assert metrics["position_error_mm"] > 0 and metrics["position_error_cumulative_mm"] == pytest.approx(
+            21 * metrics["position_error_mm"], rel=1e-6)  # fmt: skip
+        assert ("angle_error_deg" in metrics) == (cell.data.params["method"] != "REG")
+        assert ("mean_predictive_variance" in metrics) == (cell.data.params["method"] in ("GP", "GPLVM"))
+        per_frame = _artifact_text(workspace, cell.info.run_id, "per_frame_errors.csv").splitlines()
+        assert per_frame[0] == "frame_index,angle_error_deg,position_error_mm"
+        errors = np.array([float(line.split(",")[2]) for line in per_frame[1:]])
+        assert errors.mean() == pytest.approx(metrics["position_error_mm"], rel=1e-4)
+        names = {a.path for a in _client(workspace).list_artifacts(cell.info.run_id)}
+        assert {"per_frame_errors.csv", "per_frame_errors.png", "predictions.npz"} <= names
+    trainings = [e for e in StageCache(workspace / "cache").events() if e["event"] == "computed"]
+    cnn1 = [e["digest"] for e in trainings if e["stage"] == "cnn1"]
+    assert len(cnn1) == len(set(cnn1)), "no CNN1 is trained twice"
+    table2_cnn1 = {c.data.tags["mvvbench.stage.cnn1"].split(":")[1] for c in cells if "mvvbench.stage.cnn1" in c.data.tags}
+    assert len(table2_cnn1) == 4, "one CNN1 per FC width and threshold setting, shared by NN, PLE, GP, GPLVM"
+
+
+def test_rerunning_finished_sweeps_trains_nothing_and_logs_no_cell(workspace):
+    cache = StageCache(workspace / "cache")
+    before = len(cache.events())
+    counts = {table: len(_cells(workspace, table)) for table in ("table1", "table2")}
+    for table in ("table1", "table2"):
+        result = _sweep(workspace, table, f"{table}-again")
+        assert "running (cell" not in result.stdout
+    assert {table: len(_cells(workspace, table)) for table in counts} == counts
+    assert not [e for e in cache.events()[before:] if e["event"] == "computed"]
+
+
+def test_report_fills_every_cell_from_the_tracked_runs(workspace):
+    from mvvbench.report import write_report
+
+    out = workspace / "reports"
+    write_report(f"sqlite:///{workspace}/mlflow.db", out)
+    table1 = (out / "table1.md").read_text()
+    table2 = (out / "table2.md").read_text()
+    assert "\u2014" not in table1 and "\u2014" not in table2, "no cell shown as missing"
+    for cell in _cells(workspace, "table1"):
+        assert f"{cell.data.metrics['map_pct']:.2f}" in table1
+    for cell in _cells(workspace, "table2"):
+        assert f"{cell.data.metrics['position_error_mm']:.1f}" in table2
