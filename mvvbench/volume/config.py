@@ -45,6 +45,7 @@ class RepresentationConfig:
     threshold_grid: str = "log"
     threshold_log_min: float = 1e-4
     threshold_smooth_bins: float = 2.0
+    threshold_min_prominence: float = 0.1
 
     def __post_init__(self) -> None:
         choices = {
@@ -121,4 +122,5 @@ _NESTED = {
     ("dynthresh", "grid"): "threshold_grid",
     ("dynthresh", "log_min"): "threshold_log_min",
     ("dynthresh", "smooth_bins"): "threshold_smooth_bins",
+    ("dynthresh", "min_prominence"): "threshold_min_prominence",
 }

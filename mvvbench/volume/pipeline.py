@@ -133,6 +133,7 @@ class FrontEnd:
             grid=cfg.threshold_grid,
             log_min=cfg.threshold_log_min,
             smooth_bins=cfg.threshold_smooth_bins,
+            min_prominence=cfg.threshold_min_prominence,
             fallback=cfg.fixed_threshold,
         )
         use_dynamic = cfg.dynthresh if dynamic is None else dynamic

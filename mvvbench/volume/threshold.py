@@ -12,10 +12,13 @@ the brightest voxel, so we search the *valley between the two modes*:
    voxels below ``tau_1`` when its ``min_occupancy <= tau_1``). Voxels with ``p = 0`` never
    count in ``s``, as in eq. 8.
 3. The interior counts are smoothed by a Gaussian of ``smooth_bins`` steps.
-4. The occupied mode is the peak of the *occupancy-weighted* smoothed histogram (each voxel
-   weighs p, which mutes the long tail of nearly empty voxels); ``D`` is the level at the
-   minimum of the smoothed counts between the first interior step and that peak (the middle
-   of the minimum when it is flat), at the step's centre (geometric centre on a log grid).
+4. Modes are the peaks of the smoothed counts whose prominence is at least ``min_prominence``
+   of the largest one's (``scipy.signal.find_peaks``; a mode may sit at either end of the
+   grid). The occupied mode is the highest-occupancy mode; the empty mode is the most
+   prominent one below it (the first interior step when there is none, i.e. the empty mode
+   lies wholly below ``tau_1``). ``D`` is the level at the minimum of the smoothed counts
+   between the two (the middle of the minimum when it is flat), at the step's centre
+   (geometric centre on a log grid).
 
 ``grid="log"`` spaces ``tau_1..tau_{L-1}`` geometrically from ``log_min`` to 1, so
 ``ds/dtau`` becomes ``ds/dlog(tau)``: product fusion over many views spreads occupancy over
@@ -30,6 +33,7 @@ from functools import lru_cache
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
+from scipy.signal import find_peaks
 
 GRIDS = ("linear", "log")
 
@@ -77,6 +81,7 @@ def dynamic_threshold(
     grid: str = "log",
     log_min: float = 1e-4,
     smooth_bins: float = 2.0,
+    min_prominence: float = 0.1,
     fallback: float = 0.5,
 ) -> ThresholdResult:
     """D for one frame from its voxel occupancies.
@@ -86,6 +91,8 @@ def dynamic_threshold(
             and p = 0 never counts in s(tau)).
         levels, grid, log_min: the tau grid (:func:`threshold_levels`).
         smooth_bins: Gaussian smoothing of the counts, in grid steps (0: none).
+        min_prominence: a peak of the smoothed counts is a mode when its prominence is at least
+            this fraction of the most prominent peak's.
         fallback: D when there is no interior occupancy.
     Returns:
         :class:`ThresholdResult`.
@@ -101,9 +108,20 @@ def dynamic_threshold(
     if interior.sum() == 0:
         return ThresholdResult(float(fallback), False, taus, survivors, smoothed)
     centres = np.sqrt(taus[1:-1] * taus[2:]) if grid == "log" else 0.5 * (taus[1:-1] + taus[2:])
-    weighted = gaussian_filter1d(interior * centres, smooth_bins, mode="nearest") if smooth_bins > 0 else interior * centres
-    peak = int(np.argmax(weighted))
-    search = smoothed[1 : peak + 2]
-    lowest = np.flatnonzero(search <= search.min() * (1 + 1e-9) + 1e-12)
-    valley = int(lowest[len(lowest) // 2])
+    valley = _valley(smoothed[1:], min_prominence)
     return ThresholdResult(float(centres[valley]), True, taus, survivors, smoothed)
+
+
+def _valley(counts: np.ndarray, min_prominence: float) -> int:
+    """Index of the minimum of ``counts`` between its empty and its occupied mode (docstring)."""
+    # Zero padding lets a mode at either end of the grid count as a peak.
+    peaks, properties = find_peaks(np.concatenate([[0.0], counts, [0.0]]), prominence=0)
+    peaks = peaks - 1
+    prominence = properties["prominences"]
+    significant = prominence >= min_prominence * prominence.max()
+    occupied = int(peaks[significant].max())
+    lower = significant & (peaks < occupied)
+    empty = int(peaks[lower][np.argmax(prominence[lower])]) if lower.any() else 0
+    search = counts[empty : occupied + 1]
+    lowest = np.flatnonzero(search <= search.min() * (1 + 1e-9) + 1e-12)
+    return empty + int(lowest[len(lowest) // 2])
