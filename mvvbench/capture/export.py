@@ -29,6 +29,7 @@ def export_capture(
     *,
     calibration_format: str = "json",
     views: str = "images",
+    ground_truth: bool = True,
     progress: bool = False,
 ) -> Path:
     """Write the layout described in the module docstring; returns ``out_dir``.
@@ -38,6 +39,7 @@ def export_capture(
         out_dir: created if absent.
         calibration_format: ``json`` (plain JSON) or ``opencv`` (FileStorage YAML).
         views: ``images`` (one folder of image files per camera) or ``video`` (one .avi per camera).
+        ground_truth: write ``ground_truth.bvh`` when the capture has poses (one performer only).
         progress: show a tqdm bar over frames.
     """
     out_dir = Path(out_dir)
@@ -70,7 +72,7 @@ def export_capture(
                     (out_dir / f"cam{c}" / f"{frame.index:06d}{_SUFFIX[read_header(data).format]}").write_bytes(data)
         for writer in writers:
             writer.release()
-        if capture.has_poses:
+        if ground_truth and capture.has_poses:
             _write_ground_truth(capture, out_dir / "ground_truth.bvh")
     return out_dir
 

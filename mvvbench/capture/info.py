@@ -18,7 +18,7 @@ def describe(capture: Capture) -> str:
     lines = [
         f"file        {capture.path} ({capture.size / 1e6:.1f} MB){'  [RECOVERED]' if capture.recovered else ''}",
         f"dataset     {meta.dataset}   sequence {meta.sequence}",
-        f"generator   {meta.generator} {meta.generator_version}   seed {meta.seed}",
+        f"generator   {meta.generator} {meta.generator_version}   seed {'none' if meta.seed is None else meta.seed}",
         f"frames      {capture.frame_count} at {meta.frame_rate:g} Hz, duration {capture.duration_s:.3f} s",
         f"volume      {np.round(meta.volume_min, 3).tolist()} .. {np.round(meta.volume_max, 3).tolist()} m",
         f"skeleton    {'stored (' + str(len(capture.skeleton.names)) + ' joints)' if capture.skeleton else 'none'}",

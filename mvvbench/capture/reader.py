@@ -98,6 +98,7 @@ class Capture:
     def __init__(self, path: str | Path, *, recover: bool = False) -> None:
         self.path = Path(path)
         self.recovered = False
+        self._frame_of_time: dict[int, int] = {}
         try:
             self._file = open(self.path, "rb")
         except OSError as error:
@@ -241,20 +242,21 @@ class Capture:
         for _, channel, message in self._iter_raw(topics, log_time_order=False):
             views[message.log_time].add(fmt.camera_index(channel.topic))
         complete = sorted(t for t, cams in views.items() if len(cams) == len(self.cameras))
-        if self.recovered and len(complete) < len(views):
+        if len(complete) < len(views):
             warnings.warn(
-                f"{self.path}: recovery drops {len(views) - len(complete)} frames whose views were not all intact",
+                f"{self.path}: no {fmt.TIMESTAMPS_ATTACHMENT!r} attachment; {len(views) - len(complete)} of"
+                f" {len(views)} frame times lack a view from some camera and are left out",
                 stacklevel=4,
             )
         return np.asarray(complete, dtype=np.int64)
 
     def _parse_timestamps(self, data: bytes) -> np.ndarray:
-        where = dict(path=self.path, topic=None)
+        name = fmt.TIMESTAMPS_ATTACHMENT
         if len(data) % 8:
-            raise CaptureError(f"attachment {fmt.TIMESTAMPS_ATTACHMENT!r} is {len(data)} bytes, not whole int64s", **where)
+            raise CaptureError(f"attachment {name!r} is {len(data)} bytes, not whole int64s", path=self.path)
         times = np.frombuffer(data, dtype="<i8").astype(np.int64)
         if len(times) == 0 or np.any(np.diff(times) <= 0):
-            raise CaptureError(f"attachment {fmt.TIMESTAMPS_ATTACHMENT!r} does not hold increasing frame times", **where)
+            raise CaptureError(f"attachment {name!r} does not hold increasing frame times", path=self.path)
         return times
 
     # ---- reading messages ----------------------------------------------------------------
@@ -270,7 +272,7 @@ class Capture:
             except StopIteration:
                 return
             except READ_ERRORS as error:
-                frame = self._frame_of_time.get(at) if at is not None and hasattr(self, "_frame_of_time") else None
+                frame = self._frame_of_time.get(at) if at is not None else None
                 raise CaptureError(f"damaged data while reading: {error!r}", path=self.path, frame=frame) from None
             yield item
 
@@ -290,7 +292,7 @@ class Capture:
                 f"message does not decode as {cls.DESCRIPTOR.full_name}: {error}",
                 path=self.path,
                 topic=topic,
-                frame=self._frame_of_time.get(message.log_time) if hasattr(self, "_frame_of_time") else None,
+                frame=self._frame_of_time.get(message.log_time),
             ) from None
 
     def chunk_records(self, chunk_index: ChunkIndex, *, validate_crc: bool = False) -> list[McapRecord]:
