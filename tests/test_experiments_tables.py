@@ -38,6 +38,7 @@ def _overrides(root: Path) -> list[str]:
 
 def _sweep(root: Path, table: str, name: str) -> subprocess.CompletedProcess:
     env = {k: v for k, v in os.environ.items() if k not in ("MLFLOW_TRACKING_URI", "MLFLOW_RUN_ID")}
+    env["PYTHONPATH"] = str(REPO)
     command = [sys.executable, "-m", "mvvbench.cli", "run", "-m", f"experiment={table}",
                f"hydra.sweep.dir={root}/sweeps/{name}", *_overrides(root)]  # fmt: skip
     result = subprocess.run(command, cwd=root, env=env, capture_output=True, text=True, timeout=900)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import subprocess
 import sys
 import time
@@ -78,7 +79,9 @@ def run_sweep(table: str, overrides: Sequence[str]) -> None:
     command = [sys.executable, "-m", "mvvbench.cli", "run", "-m", f"experiment={table}", *overrides]
     print(f"[mvvbench] {table}: {' '.join(command[2:])}", flush=True)
     started = time.time()
-    subprocess.run(command, check=True)
+    package_root = str(Path(__file__).resolve().parents[2])  # so the child imports this very package
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [package_root, os.environ.get("PYTHONPATH")]))}
+    subprocess.run(command, check=True, env=env)
     print(f"[mvvbench] {table}: sweep finished in {time.time() - started:.0f} s", flush=True)
 
 
