@@ -106,14 +106,16 @@ def rewrite_capture(
     edit: MessageEdit | None = None,
     schema_names: dict[str, str] | None = None,
     finish: bool = True,
+    keep_metadata: bool = True,
 ) -> None:
     """Copy ``source`` to ``target`` message by message through mcap's own writer, editing or
-    dropping messages, renaming the schema of some topics, or leaving the writer unfinished."""
+    dropping messages, renaming the schema of some topics, dropping the metadata records, or
+    leaving the writer unfinished."""
     schema_names = schema_names or {}
     with open(source, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
-        metadata_records = [(m.name, dict(m.metadata)) for m in reader.iter_metadata()]
+        metadata_records = [(m.name, dict(m.metadata)) for m in reader.iter_metadata()] if keep_metadata else []
         attachments = list(reader.iter_attachments())
         out = open(target, "wb")
         writer = Writer(out, chunk_size=1 << 14, compression=CompressionType.ZSTD)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from capture_support import rewrite_capture, write_small_capture
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
+from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 
 from mvvbench.capture import CaptureError, open_capture
 
@@ -165,3 +166,23 @@ def test_a_file_that_is_not_mcap(tmp_path):
 def test_a_missing_file(tmp_path):
     with pytest.raises(CaptureError, match="cannot open"):
         open_capture(tmp_path / "absent.mcap")
+
+
+def test_camera_without_extrinsics(source, tmp_path):
+    def drop_cam1_transform(topic: str, t: int, data: bytes) -> bytes | None:
+        if topic == "/tf" and FrameTransform.FromString(data).child_frame_id == "cam1":
+            return None
+        return data
+
+    target = tmp_path / "notf.mcap"
+    rewrite_capture(source.path, target, edit=drop_cam1_transform)
+    with pytest.raises(CaptureError) as caught:
+        open_capture(target)
+    assert str(caught.value) == f"{target}: topic /tf: camera cam1 has no extrinsics (no transform world -> cam1)"
+
+
+def test_capture_without_its_metadata_record(source, tmp_path):
+    target = tmp_path / "nometa.mcap"
+    rewrite_capture(source.path, target, keep_metadata=False)
+    with pytest.raises(CaptureError, match="no MCAP metadata record named 'mvvbench'"):
+        open_capture(target)
