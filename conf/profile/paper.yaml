@@ -46,3 +46,4 @@ experiment:
 table2:
   methods:
     GP: {inducing_points: 512, iterations: 200, pca_dims: 64}
+    GPLVM: {iterations: 1000, inference_steps: 100, inducing_points: 128, pca_dims: 32}

@@ -45,3 +45,4 @@ experiment:
 table2:
   methods:
     GP: {inducing_points: 128, iterations: 60, pca_dims: 32}
+    GPLVM: {iterations: 300, inference_steps: 50, inducing_points: 64, pca_dims: 16}

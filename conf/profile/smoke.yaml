@@ -44,3 +44,4 @@ experiment:
 table2:
   methods:
     GP: {inducing_points: 32, iterations: 20, pca_dims: 8}
+    GPLVM: {iterations: 40, inference_steps: 20, inducing_points: 16, pca_dims: 8}

@@ -143,7 +143,7 @@ def _evaluate(inputs: StageInputs) -> None:
 
 
 def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
-    """The Table 2 cell of ``table2.method``, ``model.fc`` and ``representation.dynthresh``."""
+    """The Table 2 cell of ``table2.method``, ``model.fc`` and ``representation.dynthresh.enabled``."""
     method = str(cfg.table2.method)
     if method not in METHODS:
         raise ValueError(f"table2.method must be one of {METHODS}, got {method!r}")
@@ -170,7 +170,7 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
         embed_config = {**split, "method": container(cfg.table2.methods[method]), "root": str(cfg.table2.root)}
         estimate = Stage("embedding", "1", embed_config, {"descriptors": descriptors, "features": ballet_features},
                          _embed)  # fmt: skip
-    dynthresh = bool(representation["dynthresh"])
+    dynthresh = bool(representation["dynthresh"]["enabled"])
     title = f"{method}, FC {fc}, dynamic threshold {'on' if dynthresh else 'off'}"
     evaluate = Stage("table2_evaluate", "1", {"title": title}, {"estimate": estimate, "features": ballet_features},
                      _evaluate)  # fmt: skip
