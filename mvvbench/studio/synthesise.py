@@ -24,7 +24,7 @@ import mvvbench
 from mvvbench.capture.format import CaptureMetadata, FrameLabel, FramePose
 from mvvbench.capture.writer import CaptureWriter
 from mvvbench.skeleton.bvh import load_bvh
-from mvvbench.skeleton.kinematics import forward_kinematics
+from mvvbench.skeleton.kinematics import forward_kinematics_per_frame
 from mvvbench.studio.poses import ballet_motion, grounded_roots, rom_pose_classes, vary, with_yaw
 from mvvbench.studio.studio import Studio, rng_for
 
@@ -232,13 +232,13 @@ def _write_sequence(cfg: DictConfig, studio: Studio, seq: SequencePlan, frames: 
     performers = set(seq.performer.tolist())
     single = skeletons[performers.pop()] if len(performers) == 1 else None
     rate = float(cfg.dataset.frame_rate)
+    offsets = np.stack([skeletons[p].offsets for p in seq.performer])
+    all_positions = forward_kinematics_per_frame(offsets, seq.local_rotations, seq.root_positions)[0]
     with CaptureWriter(seq.path, metadata=capture_metadata(cfg, studio, seq), cameras=studio.cameras,
                        skeleton=single, image_format="jpeg",
                        jpeg_quality=int(cfg.studio.jpeg_quality)) as writer:  # fmt: skip
         for i, images in enumerate(frames):
-            skeleton = skeletons[int(seq.performer[i])]
             q, root = seq.local_rotations[i], seq.root_positions[i]
-            positions = forward_kinematics(skeleton, q[None], root[None])[0][0]
-            pose = FramePose(local_rotations=q, positions=positions, root_position=root, bone_offsets=skeleton.offsets)
+            pose = FramePose(local_rotations=q, positions=all_positions[i], root_position=root, bone_offsets=offsets[i])
             writer.write_frame(int(round(i * 1e9 / rate)), images, pose=pose, label=seq.labels[i])
             progress.update(1)
