@@ -13,6 +13,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +61,7 @@ def _train(inputs: StageInputs) -> dict:
             raise RuntimeError(f"injected failure at epoch {epoch}")
         if epoch == config["kill_at_epoch"] and _first_time(Path(config["marker"])):
             os.kill(os.getpid(), signal.SIGKILL)
+        time.sleep(config["sleep_s"])
         grad = float(np.mean((state["w"] * x - y) * x))
         state = {"epoch": epoch + 1, "w": state["w"] - config["lr"] * grad}
         last.write_text(json.dumps(state))
@@ -94,6 +96,7 @@ def build_tiny_cell(cfg: DictConfig, cache: StageCache) -> Cell:
         "raise_at_epoch": int(tiny.raise_at_epoch),
         "kill_at_epoch": int(tiny.kill_at_epoch),
         "marker": str(tiny.marker),
+        "sleep_s": float(tiny.get("sleep_s", 0.0)),
     }
     train = Stage("tiny_train", "1", train_config, {"features": features}, _train, trains=True)
     evaluate = Stage("tiny_eval", "1", {}, {"model": train, "features": features}, _evaluate)
@@ -137,11 +140,15 @@ def runs(workspace: Path, role: str = "cell") -> list:
     return client.search_runs([experiment.experiment_id], filter_string=f"tags.`mvvbench.role` = '{role}'")
 
 
-def sweep(workspace: Path, args: list[str], *, sweep_dir: str = "sweep") -> subprocess.CompletedProcess:
+def _env() -> dict[str, str]:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), str(REPO)])}
     env.pop("MLFLOW_TRACKING_URI", None)
+    return env
+
+
+def sweep(workspace: Path, args: list[str], *, sweep_dir: str = "sweep") -> subprocess.CompletedProcess:
     command = [sys.executable, "-m", "mvvbench.cli", "run", "-m", f"hydra.sweep.dir={workspace}/{sweep_dir}", *args]
-    return subprocess.run(command, cwd=workspace, env=env, capture_output=True, text=True, timeout=300)
+    return subprocess.run(command, cwd=workspace, env=_env(), capture_output=True, text=True, timeout=300)
 
 
 # ---- the stage store -------------------------------------------------------------------------
@@ -338,3 +345,25 @@ def test_sweep_killed_mid_cell_resumes_to_the_results_of_an_uninterrupted_one(wo
         clean = compose_run(tiny_overrides(workspace, store="clean-", scale=scale, epochs=4, kill_at_epoch=2,
                                            marker=f"{workspace}/marker-{scale}"))  # fmt: skip
         assert run_cell(clean).metrics["w"] == w
+
+
+@pytest.mark.slow
+def test_sigterm_ends_the_cell_and_its_sweep_failed_not_running(workspace):
+    args = tiny_overrides(workspace, epochs=200, sleep_s=0.5)
+    command = [sys.executable, "-m", "mvvbench.cli", "run", f"hydra.run.dir={workspace}/single", *args]
+    process = subprocess.Popen(command, cwd=workspace, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and not (workspace / "cache" / "checkpoints" / "tiny_train" / "epochs.log").exists():
+            assert process.poll() is None, process.stdout.read().decode()[-3000:]
+            time.sleep(0.5)
+        process.send_signal(signal.SIGTERM)
+        process.wait(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode != 0
+    (cell,) = runs(workspace)
+    (parent,) = runs(workspace, "sweep")
+    assert (cell.info.status, parent.info.status) == ("FAILED", "FAILED")
+    assert "SIGTERM" in cell.data.tags["mvvbench.error"]
