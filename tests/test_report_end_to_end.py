@@ -76,10 +76,10 @@ class FixtureStore:
         }  # fmt: skip
         run = self.client.create_run(self.experiments[table], start_time=start_ms, run_name=f"{row}-{start_ms}")
         run_id = run.info.run_id
-        representation = {"name": "spatial", "kind": "spatial", "voxel_size_m": 0.1, "bins": 16,
-                          "dynthresh": params.get("dynthresh", "false") == "true"}  # fmt: skip
+        representation = {"name": "spatial", "kind": "spatial", "voxel_size_m": 0.1, "histogram": {"bins": 16},
+                          "dynthresh": {"enabled": params.get("dynthresh", "false") == "true"}}  # fmt: skip
         config = {"representation": representation}
-        flat = {**params, **{f"representation.{k}": str(v) for k, v in representation.items()}}
+        flat = {**params, "representation.histogram.bins": "16", "representation.voxel_size_m": "0.1"}
         self.client.log_batch(
             run_id,
             metrics=[Metric(k, v, end_ms, 0) for k, v in metrics.items()],
