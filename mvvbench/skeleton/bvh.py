@@ -23,8 +23,9 @@ does (so identity rotations mean the same pose for every performer), bones out o
 branching joint keep the file's rest direction (pelvis and shoulder-girdle shape).
 Error: joint positions reproduce the file's mapped joints exactly along rigid chains; they
 deviate where the file has extra joints that bend between two mapped ones (CMU's
-LowerBack between Hips and Spine), at the branching joints' least-squares residual; the
-tests bound it on CMU recordings (:func:`retarget_position_error` measures it).
+LowerBack between Hips and Spine), at the branching joints' least-squares residual:
+on CMU 01_01 the mean joint error is 17 mm (max 40 mm), on 01_03 21 mm (max 65 mm), and on
+assimp's Boxing_Toes (no extra joints) zero; :func:`retarget_position_error` measures it.
 
 Writing (:func:`save_bvh`): our hierarchy with our joint names, Y up / +Z forward,
 centimetres, ``Zrotation Xrotation Yrotation`` channels, so Blender and MotionBuilder open
