@@ -28,6 +28,7 @@ experiment:
   rom_test_performers: 5            # ROM split by performer (paper: 20 train / 5 test); the profile sizes it
   ballet_test_sequences: 1          # Ballet: 4 sequences train, the last one (sorted by name) tests
   progress: true                    # tqdm bars inside stages
+  feature_workers: auto             # feature extraction processes (auto: one per core for long captures)
   svm:                              # SVM on DFT histograms / CNN1 descriptors (scaled inputs, RBF)
     C: 10.0
     gamma: scale

@@ -50,23 +50,28 @@ def capture_datasets(name: str, path: str | Path) -> list[Dataset]:
 
     datasets = []
     for file in capture_files(path):
-        capture = open_capture(file)
+        with open_capture(file) as capture:
+            digest = capture.digest
         label = name if file == Path(path).expanduser().resolve() else f"{name}/{file.stem}"
-        datasets.append(Dataset(label, file, capture.digest))
+        datasets.append(Dataset(label, file, digest))
     return datasets
 
 
 def _extract(inputs: StageInputs) -> Path:
     from mvvbench.volume.features import extract_features
 
+    config = inputs.config
     return Path(
         extract_features(
-            inputs.paths["capture"], inputs.config["representation"], cache_dir=Path(inputs.config["cache_dir"])
-        )
+            inputs.paths["capture"], config["representation"], cache_dir=Path(config["cache_dir"]),
+            workers=config["workers"], progress=config["progress"],
+        )  # fmt: skip
     )
 
 
-def features_stage(dataset: Dataset, representation: Mapping[str, Any], cache_dir: Path) -> Stage:
+def features_stage(
+    dataset: Dataset, representation: Mapping[str, Any], cache_dir: Path, *, workers: int | str, progress: bool
+) -> Stage:
     """Histograms of one capture; the volume stage caches them itself (by capture and config)."""
     return Stage(
         "features",
@@ -75,7 +80,7 @@ def features_stage(dataset: Dataset, representation: Mapping[str, Any], cache_di
         {"capture": dataset},
         _extract,
         stored=False,
-        display={"cache_dir": str(cache_dir)},
+        display={"cache_dir": str(cache_dir), "workers": workers, "progress": progress},
     )
 
 
@@ -101,11 +106,12 @@ def _concatenate(inputs: StageInputs) -> dict[str, int]:
     return {"frames": frames}
 
 
-def dataset_features(
-    datasets: list[Dataset], representation: Mapping[str, Any], cache_dir: Path
-) -> Stage:
-    """The features of a dataset; several captures (Ballet's sequences) are joined in frame order."""
-    parts = [features_stage(d, representation, cache_dir / "features") for d in datasets]
+def dataset_features(cfg: DictConfig, datasets: list[Dataset], cache_dir: Path) -> Stage:
+    """The features of a dataset (``cfg.representation``); several captures (Ballet's
+    sequences) are joined in file order."""
+    representation = container(cfg.representation)
+    workers, progress = cfg.experiment.feature_workers, bool(cfg.experiment.progress)
+    parts = [features_stage(d, representation, cache_dir, workers=workers, progress=progress) for d in datasets]
     if len(parts) == 1:
         return parts[0]
     return Stage("features_joined", "1", {}, {f"part{i:03d}": p for i, p in enumerate(parts)}, _concatenate)

@@ -82,7 +82,8 @@ def class_names(capture_path: Path, num_classes: int) -> list[str]:
     """Pose names by class index, from the capture's labels (``class_<k>`` where a class is unseen)."""
     from mvvbench.capture.reader import open_capture
 
-    names = {label.pose_class: label.pose_name for label in open_capture(capture_path).labels() if label.pose_class >= 0}
+    with open_capture(capture_path) as capture:
+        names = {label.pose_class: label.pose_name for label in capture.labels() if label.pose_class >= 0}
     return [names.get(k) or f"class_{k}" for k in range(num_classes)]
 
 
@@ -120,7 +121,7 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     if representation["kind"] != ("dft" if row.descriptor == "DFT" else "spatial"):
         raise ValueError(f"table1 row {row.row}: descriptor {row.descriptor} needs representation kind "
                          f"{'dft' if row.descriptor == 'DFT' else 'spatial'}, got {representation['kind']!r}")  # fmt: skip
-    features = dataset_features([rom], representation, cache.root)
+    features = dataset_features(cfg, [rom], cache.root)
     split = {"test_performers": int(cfg.experiment.rom_test_performers), "num_classes": int(cfg.model.num_classes)}
     display = {"progress": bool(cfg.experiment.progress)}
     svm_config = {**split, "svm": container(cfg.experiment.svm)}

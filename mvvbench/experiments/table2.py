@@ -152,7 +152,7 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
         raise ValueError(f"table2 needs spatial histograms (representation kind 'spatial'), got {representation['kind']!r}")
     data_dir = Path(cfg.data_dir)
     ballet = capture_datasets("ballet", data_dir / cfg.experiment.ballet_captures)
-    ballet_features = dataset_features(ballet, representation, cache.root)
+    ballet_features = dataset_features(cfg, ballet, cache.root)
     split = {"test_sequences": int(cfg.experiment.ballet_test_sequences)}
     display = {"progress": bool(cfg.experiment.progress)}
     fc = int(cfg.model.fc)
@@ -165,7 +165,7 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     else:
         (rom,) = capture_datasets("rom", data_dir / cfg.experiment.rom_capture)
         datasets.append((rom, "train (CNN1)"))
-        cnn1 = cnn1_stage(cfg, dataset_features([rom], representation, cache.root))
+        cnn1 = cnn1_stage(cfg, dataset_features(cfg, [rom], cache.root))
         descriptors = descriptors_stage(cfg, cnn1, ballet_features)
         embed_config = {**split, "method": container(cfg.table2.methods[method]), "root": str(cfg.table2.root)}
         estimate = Stage("embedding", "1", embed_config, {"descriptors": descriptors, "features": ballet_features},
