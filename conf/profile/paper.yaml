@@ -21,6 +21,7 @@ train:
   deterministic: warn       # deterministic algorithms; warn (not fail) for ops CUDA lacks them for
   num_workers: 0            # loader processes (the joblib launcher has crashed with more)
   stats_frames: 2048        # frames sampled for the per-shell input standardisation
+  cpu_threads: null         # torch CPU threads while training; null: torch's default
   enable_progress_bar: true
 
 # Synthetic studio (mvvbench synth): the paper's sizes, full HD. ROM: 25 performers x 20 poses
@@ -47,3 +48,8 @@ table2:
   methods:
     GP: {inducing_points: 512, iterations: 200, pca_dims: 64}
     GPLVM: {iterations: 1000, inference_steps: 100, inducing_points: 128, pca_dims: 32}
+
+# Volume stage (mvvbench.volume): spherical histogram size N; the rest is conf/representation/.
+representation:
+  histogram:
+    bins: 227

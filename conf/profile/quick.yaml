@@ -21,6 +21,7 @@ train:
   deterministic: warn       # deterministic algorithms; warn (not fail) for ops CUDA lacks them for
   num_workers: 0            # loader processes (the joblib launcher has crashed with more)
   stats_frames: 2048        # frames sampled for the per-shell input standardisation
+  cpu_threads: null         # torch CPU threads while training; null: torch's default
   enable_progress_bar: true
 
 # Synthetic studio (mvvbench synth): ROM 600 frames x 8 views and Ballet 5 x 80 frames x 9 views
@@ -46,3 +47,8 @@ table2:
   methods:
     GP: {inducing_points: 128, iterations: 60, pca_dims: 32}
     GPLVM: {iterations: 300, inference_steps: 50, inducing_points: 64, pca_dims: 16}
+
+# Volume stage (mvvbench.volume): spherical histogram size N; the rest is conf/representation/.
+representation:
+  histogram:
+    bins: 64

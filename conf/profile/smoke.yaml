@@ -21,6 +21,7 @@ train:
   deterministic: warn       # deterministic algorithms; warn (not fail) for ops CUDA lacks them for
   num_workers: 0            # loader processes (the joblib launcher has crashed with more)
   stats_frames: 2048        # frames sampled for the per-shell input standardisation
+  cpu_threads: null         # torch CPU threads while training; null: torch's default
   enable_progress_bar: false
 
 # Synthetic studio (mvvbench synth): seconds, for tests.
@@ -45,3 +46,8 @@ table2:
   methods:
     GP: {inducing_points: 32, iterations: 20, pca_dims: 8}
     GPLVM: {iterations: 40, inference_steps: 20, inducing_points: 16, pca_dims: 8}
+
+# Volume stage (mvvbench.volume): spherical histogram size N; the rest is conf/representation/.
+representation:
+  histogram:
+    bins: 32

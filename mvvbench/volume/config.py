@@ -27,7 +27,7 @@ class RepresentationConfig:
     background_frames: int = 25
     difference_scale: float = 25.0
     decode_reduction: int | str = "auto"
-    min_pixels_per_voxel: float = 2.0
+    min_pixels_per_voxel: float = 1.0
     fusion: str = "product"
     outside: str = "zero"
     coarse_to_fine: bool = True

@@ -46,8 +46,8 @@ class FrontEnd:
         cameras: the capture's cameras, in image order.
         volume_min, volume_max: (3,) capture volume, world metres.
         config: the representation.
-        backgrounds: per camera a (H, W, 3) uint8 background image at full resolution
-            (required for ``matte.source: background``).
+        backgrounds: per camera a (H, W, 3) uint8 background image, full or reduced size
+            (``matte.source: background`` needs them, here or through :meth:`set_backgrounds`).
     """
 
     def __init__(
@@ -69,11 +69,15 @@ class FrontEnd:
         self.edges = shell_edges(config.r_max_m, shells=config.shells, spacing=config.spacing, log_inner_fraction=config.log_inner_fraction)
         self._stack = self.projection.new_matte_stack()
         self._pyramid = BoundPyramid.empty(self.projection)
-        self.backgrounds = None
-        if config.matte_source == "background":
-            if backgrounds is None or len(backgrounds) != len(self.cameras):
-                raise ValueError("matte.source 'background' needs one background image per camera")
-            self.backgrounds = [self._shrink(b, c) for c, b in enumerate(backgrounds)]
+        self.backgrounds: list[np.ndarray] | None = None
+        if backgrounds is not None:
+            self.set_backgrounds(backgrounds)
+
+    def set_backgrounds(self, backgrounds: Sequence[np.ndarray]) -> None:
+        """Per camera a (H, W, 3) uint8 background image (full or reduced size) for ``matte.source: background``."""
+        if len(backgrounds) != len(self.cameras):
+            raise ValueError(f"expected {len(self.cameras)} background images (one per camera), got {len(backgrounds)}")
+        self.backgrounds = [self._shrink(b, c) for c, b in enumerate(backgrounds)]
 
     @property
     def reduction(self) -> int:
@@ -93,8 +97,10 @@ class FrontEnd:
             raise ValueError(f"expected {len(self.cameras)} images (one per camera), got {len(images)}")
         for c, (image, view) in enumerate(zip(images, self._stack.views)):
             image = self._shrink(image, c)
-            if self.backgrounds is None:
+            if self.config.matte_source == "blue_dominance":
                 blue_dominance(image, out=view)
+            elif self.backgrounds is None:
+                raise ValueError("matte.source 'background' needs background images: call set_backgrounds first")
             else:
                 difference_matte(image, self.backgrounds[c], scale=self.config.difference_scale, out=view)
         return self._stack

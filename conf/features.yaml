@@ -1,0 +1,11 @@
+# mvvbench features CAPTURE output=PATH [overrides]: spherical histograms of a whole capture.
+defaults:
+  - representation: spatial
+  - profile: quick
+  - _self_
+
+capture: ???          # path of the MCAP capture (the positional argument)
+output: ???           # an .npz file, or a directory that receives one .npy per array
+cache_dir: .mvvbench_cache
+workers: auto         # processes over frames: auto (one per CPU core, one for short captures) or a number
+chunk_frames: 16      # frames per task handed to a worker

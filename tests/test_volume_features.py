@@ -1,0 +1,144 @@
+"""Whole-capture features: the FeatureSet contract, the cache, the CLI, mattes and decoding."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from mvvbench.capture import format as fmt
+from mvvbench.capture.writer import CaptureWriter
+from mvvbench.skeleton.joints import Skeleton
+from mvvbench.skeleton.kinematics import forward_kinematics
+from mvvbench.volume import FrontEnd, RepresentationConfig, blue_dominance, difference_matte, fit_background
+from mvvbench.volume.analytic import camera_ring, mannequin, render_studio_image
+from mvvbench.volume.features import FeatureSet, extract_features
+
+VOLUME_MIN, VOLUME_MAX = np.array([-1.0, -1.0, 0.0]), np.array([1.0, 1.0, 2.0])
+FRAMES = 6
+SMALL = {"histogram": {"bins": 16}, "decode": {"reduction": 2}}
+
+
+def studio_frames(count: int) -> tuple[list, list[list[np.ndarray]]]:
+    """A 5-camera blue-screen studio and ``count`` frames of a mannequin walking +X and turning."""
+    cameras = camera_ring(5, radius=4.0, target=(0.0, 0.0, 1.0), focal_px=200.0, width=160, height=120)
+    return cameras, [[render_studio_image(c, mannequin((0.1 * i - 0.2, 0.0, 0.0), heading=0.5 * i)) for c in cameras] for i in range(count)]
+
+
+@pytest.fixture(scope="module")
+def capture_path(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("capture") / "studio.mcap"
+    cameras, frames = studio_frames(FRAMES)
+    skeleton = Skeleton.standard()
+    metadata = fmt.CaptureMetadata(dataset="test", generator="tests", generator_version="1", seed=0, volume_min=VOLUME_MIN,
+                                   volume_max=VOLUME_MAX, frame_rate=25.0, camera_count=len(cameras), sequence="walk")  # fmt: skip
+    rotations = np.tile([1.0, 0.0, 0.0, 0.0], (FRAMES, 21, 1))
+    roots = np.stack([[0.1 * i - 0.2, 0.0, 0.95] for i in range(FRAMES)])
+    positions, _ = forward_kinematics(skeleton, rotations, roots)
+    with CaptureWriter(path, metadata=metadata, cameras=cameras, skeleton=skeleton) as writer:
+        for i, images in enumerate(frames):
+            pose = fmt.FramePose(rotations[i], positions[i], roots[i], skeleton.offsets)
+            label = fmt.FrameLabel(pose_class=i % 3, pose_name=f"pose{i % 3}", performer="p1", sequence="walk")
+            writer.write_frame(i * 40_000_000, images, pose=pose, label=label)
+    return path
+
+
+def test_extract_features_writes_the_feature_set_and_serves_a_second_call_from_the_cache(capture_path, tmp_path) -> None:
+    from mvvbench.experiments.cache import StageCache
+
+    stored = extract_features(capture_path, SMALL, cache_dir=tmp_path, progress=False)
+    features = FeatureSet.load(stored)
+    assert features.histograms.shape == (FRAMES, 5, 16, 16) and features.histograms.dtype == np.float32
+    assert isinstance(features.histograms, np.memmap)
+    assert features.centroids.shape == (FRAMES, 3) and np.all(np.isfinite(features.centroids))
+    # The hull's centroid follows the performer's hips (which walk +X), within the body's lean.
+    assert np.abs(features.centroids[:, :2] - features.joint_positions[:, 0, :2]).max() < 0.15
+    assert features.joint_positions.shape == (FRAMES, 21, 3) and features.local_rotations.shape == (FRAMES, 21, 4)
+    np.testing.assert_array_equal(features.pose_class, np.arange(FRAMES) % 3)
+    assert list(features.performer) == ["p1"] * FRAMES and list(features.frame_index) == list(range(FRAMES))
+    assert features.histograms.max() > 0 and np.all(features.thresholds > 0)
+    assert features.meta["decode_reduction"] == 2
+    again = extract_features(capture_path, SMALL, cache_dir=tmp_path, progress=False)
+    assert again == stored
+    assert [e["event"] for e in StageCache(tmp_path).events()] == ["computed", "hit"]
+    other = extract_features(capture_path, {**SMALL, "kind": "dft"}, cache_dir=tmp_path, progress=False)
+    assert other != stored and FeatureSet.load(other).histograms.shape == (FRAMES, 5, 16, 9)
+
+
+def test_worker_processes_give_the_same_features(capture_path, tmp_path) -> None:
+    alone = FeatureSet.load(extract_features(capture_path, SMALL, cache_dir=tmp_path / "a", workers=1, progress=False))
+    pooled = FeatureSet.load(extract_features(capture_path, SMALL, cache_dir=tmp_path / "b", workers=2, chunk_frames=2, progress=False))
+    np.testing.assert_array_equal(alone.histograms, pooled.histograms)
+
+
+def test_cli_writes_npz_and_npy_directory(capture_path, tmp_path, monkeypatch) -> None:
+    from mvvbench.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    main(["features", str(capture_path), "output=out.npz", "profile=smoke", "representation.histogram.bins=16", "cache_dir=cache"])
+    with np.load(tmp_path / "out.npz") as npz:
+        assert npz["histograms"].shape == (FRAMES, 5, 16, 16)
+        assert json.loads(str(npz["meta"]))["capture_digest"]
+    main(["features", str(capture_path), "output=out_dir", "representation=dft", "profile=smoke", "cache_dir=cache"])
+    assert FeatureSet.load(tmp_path / "out_dir").histograms.shape == (FRAMES, 5, 32, 17)
+
+
+def test_blue_dominance_is_eq1_and_black_is_background() -> None:
+    image = np.array([[[255, 0, 0], [0, 0, 255], [100, 50, 50], [0, 0, 0]]], np.uint8)  # BGR
+    np.testing.assert_allclose(blue_dominance(image)[0], [0.0, 1.0, 0.5, 0.0], atol=1e-6)
+
+
+def test_background_subtraction_matte_separates_a_moving_performer() -> None:
+    camera = camera_ring(6, radius=4.0, target=(0.0, 0.0, 1.0), focal_px=240.0, width=192, height=144)[0]  # on +X
+    rng = np.random.default_rng(7)
+    backdrop = rng.integers(60, 200, (camera.height, camera.width, 3), dtype=np.uint8)  # a cluttered room, no blue screen
+    frames = []
+    for y in np.linspace(-1.2, 1.2, 9):  # the performer crosses the view, so each pixel is mostly background
+        image = render_studio_image(camera, mannequin((0.0, y, 0.0)), performer_bgr=(30, 30, 30), screen_bgr=(0, 0, 0))
+        frames.append(np.where(image.any(axis=2, keepdims=True), image, backdrop))
+    performer = np.any(frames[4] != backdrop, axis=2)
+    # MOG2's background is a running mean that 9 frames do not fully converge: a looser bound.
+    for model, background_level in (("median", 0.05), ("mog2", 0.25)):
+        matte = difference_matte(frames[4], fit_background(frames, model=model), scale=25.0)
+        assert matte[performer].mean() > 0.9 and matte[~performer].mean() < background_level
+
+
+def test_failed_extraction_leaves_no_cache_entry(capture_path, tmp_path, monkeypatch) -> None:
+    from mvvbench.experiments.cache import StageCache
+    from mvvbench.volume import features
+
+    def broken(frames: tuple[int, int]):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(features, "_process_chunk", broken)
+    with pytest.raises(RuntimeError, match="disk full"):
+        extract_features(capture_path, SMALL, cache_dir=tmp_path, workers=1, progress=False)
+    assert not list((tmp_path / "objects").rglob("*.npy")) and not list((tmp_path / "tmp").iterdir())
+    monkeypatch.undo()
+    extract_features(capture_path, SMALL, cache_dir=tmp_path, workers=1, progress=False)
+    assert [e["event"] for e in StageCache(tmp_path).events()] == ["failed", "computed"]
+
+
+def test_reduced_decode_gives_the_same_hull_as_full_decode() -> None:
+    """At 320 x 240 a 5 cm voxel spans 5 pixels at the volume centre, 2.5 decoded at 1/2 (the
+    reduction ``auto`` picks here) and 1.25 at 1/4. A reduced pixel averages its block, so
+    only voxels on the silhouette's edge change: IoU >= 0.85 (>= 0.8 at 1/4, where a pixel
+    nears a voxel), centroid within 1 cm (2 cm)."""
+    cameras = camera_ring(5, radius=4.0, target=(0.0, 0.0, 1.0), focal_px=400.0, width=320, height=240)
+    images = [render_studio_image(c, mannequin((-0.2, 0.0, 0.0))) for c in cameras]
+    encoded = [cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for image in images]
+    volumes = {}
+    for reduction in (1, 2, 4):
+        front = FrontEnd(cameras, VOLUME_MIN, VOLUME_MAX, RepresentationConfig(decode_reduction=reduction, bins=16))
+        assert front.decode(encoded)[0].shape == (240 // reduction, 320 // reduction, 3)
+        volumes[reduction] = front.process_encoded(encoded)
+    assert FrontEnd(cameras, VOLUME_MIN, VOLUME_MAX, RepresentationConfig(bins=16)).reduction == 2
+    for reduction, min_iou, max_drift in ((2, 0.85, 0.01), (4, 0.8, 0.02)):
+        for level in (0.05, 0.1):
+            full = volumes[1].hull.dense() >= level
+            reduced = volumes[reduction].hull.dense() >= level
+            assert (full & reduced).sum() / (full | reduced).sum() >= min_iou
+        assert np.linalg.norm(volumes[reduction].centroid - volumes[1].centroid) < max_drift
