@@ -62,6 +62,8 @@ class HistogramNetwork(L.LightningModule):
             raise ValueError(f"unknown scheduler {scheduler!r}; expected one of {SCHEDULERS}")
         self.trunk = AlexNetTrunk(in_channels, arch, fc_width, conv_widths=conv_widths, dropout=dropout)
         self.head = nn.Linear(fc_width, out_features)
+        nn.init.normal_(self.head.weight, std=0.01)  # outputs start near zero: uniform softmax, zero offsets
+        nn.init.zeros_(self.head.bias)
         self.augmentation = Augmentation(augment, noise_std, blur_sigma_min_deg, blur_sigma_max_deg)  # type: ignore[arg-type]
         # Kept here, not read from hparams: subclasses save only the arguments they were given.
         self.optimizer_name, self.lr, self.momentum, self.weight_decay = optimizer, lr, momentum, weight_decay

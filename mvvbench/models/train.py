@@ -9,7 +9,8 @@
   ``blur_sigma_max_deg``;
 - ``train``: ``seed``, ``epochs``, ``batch_size``, ``optimizer``, ``lr``, ``momentum``,
   ``weight_decay``, ``scheduler``, ``accelerator``, ``devices``, ``precision``,
-  ``deterministic``, ``num_workers``, ``stats_frames``, ``enable_progress_bar``.
+  ``deterministic``, ``num_workers``, ``stats_frames``, ``cpu_threads`` (null: torch's default),
+  ``enable_progress_bar``.
 
 Every epoch writes ``last.ckpt`` in ``checkpoint_dir``; calling again with the same directory
 resumes from it (``ckpt_path="last"``), so a killed run continues from its last epoch and a
@@ -41,7 +42,7 @@ from mvvbench.models.network import HistogramNetwork
 Network = TypeVar("Network", bound=HistogramNetwork)
 _CONFIG_FILE = "fit_config.json"
 # Settings that change how a run looks, not what it computes.
-_PRESENTATION_KEYS = ("enable_progress_bar", "num_workers")
+_PRESENTATION_KEYS = ("enable_progress_bar", "num_workers", "cpu_threads")
 
 
 def _sections(cfg: Mapping[str, Any] | DictConfig) -> dict[str, dict[str, Any]]:
@@ -116,6 +117,7 @@ def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: Histogr
         enable_progress_bar=bool(train.get("enable_progress_bar", True)),
         enable_model_summary=False,
         num_sanity_val_steps=0,
+        limit_val_batches=None if val_data is not None and len(val_data) else 0,
         log_every_n_steps=1,
         default_root_dir=checkpoint_dir,
     )
@@ -123,6 +125,9 @@ def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: Histogr
     # The trainer switches deterministic algorithms on for the whole process; put it back after.
     deterministic_before = (torch.are_deterministic_algorithms_enabled(),
                             torch.is_deterministic_algorithms_warn_only_enabled())
+    threads_before = torch.get_num_threads()
+    if train.get("cpu_threads"):
+        torch.set_num_threads(int(train["cpu_threads"]))
     with warnings.catch_warnings():
         # num_workers=0 is deliberate (see HistogramDataModule); Lightning's hint about it is noise.
         warnings.filterwarnings("ignore", message=r".*does not have many workers.*")
@@ -132,6 +137,7 @@ def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: Histogr
             trainer.fit(model, datamodule=datamodule, ckpt_path=resume)
         finally:
             torch.use_deterministic_algorithms(deterministic_before[0], warn_only=deterministic_before[1])
+            torch.set_num_threads(threads_before)
     return model.eval()
 
 

@@ -127,6 +127,12 @@ class AlexNetTrunk(nn.Module):
         )
         self.fc1 = nn.Sequential(nn.Dropout(dropout), nn.Linear(c5 * spec.pool_grid**2, fc_width), nn.ReLU(inplace=True))
         self.fc2 = nn.Sequential(nn.Dropout(dropout), nn.Linear(fc_width, fc_width), nn.ReLU(inplace=True))
+        # He initialisation: PyTorch's default (uniform, a = sqrt(5)) shrinks the signal through
+        # this ReLU/LRN stack so much that even a handful of samples takes hundreds of steps to fit.
+        for module in self.modules():
+            if isinstance(module, (nn.Conv2d, nn.Linear)):
+                nn.init.kaiming_normal_(module.weight, nonlinearity="relu")
+                nn.init.zeros_(module.bias)
 
     def min_input_size(self) -> int:
         """The smallest input side (bins) the two fixed 3 x 3 stride-2 pools accept."""

@@ -1,0 +1,186 @@
+"""CNN1/CNN2 training: learning, seeding, resuming, descriptors, CNN1 -> CNN2 initialisation."""
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from lightning.pytorch.callbacks import Callback
+from lightning.pytorch.loggers import CSVLogger
+from omegaconf import OmegaConf
+
+from mvvbench.models import descriptors
+from mvvbench.models.cnn1 import CNN1
+from mvvbench.models.cnn2 import CNN2
+from mvvbench.models.data import HistogramSet
+from mvvbench.models.inference import predict_class_scores, predict_positions
+from mvvbench.models.train import fit_cnn1, fit_cnn2, load_model, save_model
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+
+
+def config(epochs=2, augment="none", seed=0, lr=3e-3, dropout=0.0, **train):
+    return OmegaConf.create({
+        "model": {"arch": "small", "conv_widths": [8, 16, 16, 16, 16], "fc": 64, "dropout": dropout,
+                  "num_classes": 20, "descriptor_layer": "fc2"},
+        "augment": {"name": augment, "noise_std": 0.1, "blur_sigma_min_deg": 0.0, "blur_sigma_max_deg": 10.0},
+        "train": {"seed": seed, "epochs": epochs, "batch_size": 16, "optimizer": "adamw", "lr": lr,
+                  "weight_decay": 0.0, "scheduler": "none", "accelerator": "cpu", "deterministic": True,
+                  "enable_progress_bar": False, "cpu_threads": 1, **train},
+    })
+
+
+def frames(F=32, width=32, seed=0):
+    """(F, 5, 32, width) histograms whose class shows as a bright patch (shell, row, column set by
+    the class) on noise, with random joint positions and centroids."""
+    rng = np.random.default_rng(seed)
+    classes = np.arange(F) % 20
+    histograms = 0.2 * rng.random((F, 5, 32, width), dtype=np.float32)
+    for i, c in enumerate(classes):
+        row, col = 8 * (c % 4), (c * 5) % (width - 5)
+        histograms[i, c % 5, row:row + 6, col:col + 6] += 1.0
+    return HistogramSet(histograms, pose_class=classes, centroids=rng.normal(size=(F, 3)),
+                        joint_positions=rng.normal(scale=0.3, size=(F, 21, 3)))
+
+
+def logged(logger: CSVLogger) -> list[dict[str, str]]:
+    with open(Path(logger.log_dir) / "metrics.csv") as f:
+        return list(csv.DictReader(f))
+
+
+class StopAfterEpoch(Callback):
+    """Simulates a killed job: fails at the end of ``epoch`` before it is checkpointed."""
+
+    def __init__(self, epoch):
+        self.epoch = epoch
+
+    def on_train_epoch_end(self, trainer, pl_module):
+        if trainer.current_epoch == self.epoch:
+            raise RuntimeError("killed")
+
+
+def test_cnn1_overfits_a_tiny_batch(tmp_path):
+    data = frames(F=16)
+    model = fit_cnn1(data, None, config(epochs=30), checkpoint_dir=tmp_path)
+    scores = predict_class_scores(model, data.histograms, progress=False)
+    assert scores.shape == (16, 20) and np.allclose(scores.sum(axis=1), 1.0, atol=1e-5)
+    assert (scores.argmax(axis=1) == data.pose_class).all()
+
+
+def test_cnn2_overfits_a_tiny_batch_in_centroid_relative_metres(tmp_path):
+    data = frames(F=16)
+    model = fit_cnn2(data, None, config(epochs=60), checkpoint_dir=tmp_path)
+    relative = data.joint_positions - data.centroids[:, None]
+    estimate = predict_positions(model, data.histograms, progress=False)
+    assert estimate.shape == (16, 21, 3)
+    assert np.linalg.norm(estimate - relative, axis=-1).mean() < 0.3 * np.linalg.norm(relative, axis=-1).mean()
+    world = predict_positions(model, data.histograms, centroids=data.centroids, progress=False)
+    np.testing.assert_allclose(world, estimate + data.centroids[:, None].astype(np.float32), atol=1e-6)
+
+
+def test_same_seed_gives_the_same_metrics_and_another_seed_does_not(tmp_path):
+    data, val = frames(), frames(F=16, seed=1)
+    runs = {}
+    for name, seed in [("a", 0), ("b", 0), ("c", 1)]:
+        logger = CSVLogger(tmp_path / "logs", name=name)
+        fit_cnn1(data, val, config(augment="da2", seed=seed, dropout=0.5), checkpoint_dir=tmp_path / name, logger=logger)
+        runs[name] = logged(logger)
+    assert {"train_loss", "train_acc", "val_loss", "val_acc"} <= set(runs["a"][0])
+    assert runs["a"] == runs["b"]
+    assert runs["a"] != runs["c"]
+
+
+def test_a_killed_run_resumes_from_its_last_epoch_and_ends_as_an_uninterrupted_run(tmp_path):
+    data, val, cfg = frames(), frames(F=16, seed=1), config(epochs=3, augment="da2", dropout=0.5)
+    uninterrupted = fit_cnn1(data, val, cfg, checkpoint_dir=tmp_path / "straight")
+    with pytest.raises(RuntimeError, match="killed"):
+        fit_cnn1(data, val, cfg, checkpoint_dir=tmp_path / "killed", callbacks=[StopAfterEpoch(1)])
+    logger = CSVLogger(tmp_path / "logs", name="resumed")
+    resumed = fit_cnn1(data, val, cfg, checkpoint_dir=tmp_path / "killed", logger=logger)
+    assert sorted({int(row["epoch"]) for row in logged(logger)}) == [1, 2]  # epoch 0 was not redone
+    for (name, a), b in zip(uninterrupted.state_dict().items(), resumed.state_dict().values()):
+        assert torch.equal(a, b), name
+
+
+def test_a_checkpoint_dir_of_another_config_is_refused(tmp_path):
+    fit_cnn1(frames(), None, config(epochs=1), checkpoint_dir=tmp_path)
+    with pytest.raises(ValueError, match="trained with a different config .*'train'"):
+        fit_cnn1(frames(), None, config(epochs=1, lr=1e-2), checkpoint_dir=tmp_path)
+
+
+def test_validation_sees_no_augmentation(tmp_path):
+    data = frames()
+    logger = CSVLogger(tmp_path / "logs")
+    model = fit_cnn1(data, data, config(epochs=1, augment="da2", noise_std=1.0), checkpoint_dir=tmp_path / "c",
+                     logger=logger)
+    val_loss = float(next(row["val_loss"] for row in logged(logger) if row["val_loss"]))
+    with torch.no_grad():
+        logits = model(torch.from_numpy(data.histograms))
+        loss = torch.nn.functional.cross_entropy(logits, torch.from_numpy(data.pose_class)).item()
+    assert val_loss == pytest.approx(loss, rel=1e-5)
+
+
+def test_descriptor_layer_choice_and_batching(tmp_path):
+    data = frames(F=20)
+    model = fit_cnn1(data, None, config(epochs=1, dropout=0.5), checkpoint_dir=tmp_path)
+    with torch.no_grad():
+        layers = model.trunk.layers(model.standardise(torch.from_numpy(data.histograms)))
+    fc2 = descriptors.extract(model, data.histograms, batch_size=7, progress=False)
+    fc1 = descriptors.extract(model, data.histograms, layer="fc1", batch_size=20, progress=False)
+    assert fc2.dtype == np.float32 and fc2.shape == fc1.shape == (20, 64)
+    np.testing.assert_allclose(fc2, layers["fc2"].numpy(), atol=1e-6)  # default layer fc2, eval mode
+    np.testing.assert_allclose(fc1, layers["fc1"].numpy(), atol=1e-6)
+    model.descriptor_layer = "fc1"
+    np.testing.assert_allclose(descriptors.extract(model, data.histograms, progress=False), fc1, atol=1e-6)
+    with pytest.raises(ValueError, match="unknown descriptor layer 'fc3'"):
+        descriptors.extract(model, data.histograms, layer="fc3")
+
+
+def test_cnn2_starts_from_cnn1s_trunk_and_refuses_another_shape(tmp_path):
+    data = frames()
+    cnn1 = fit_cnn1(data, None, config(epochs=1), checkpoint_dir=tmp_path / "cnn1")
+    cnn2 = CNN2(arch="small", fc_width=64, conv_widths=[8, 16, 16, 16, 16])
+    cnn2.init_from(cnn1)
+    for a, b in zip(cnn1.trunk.state_dict().values(), cnn2.trunk.state_dict().values()):
+        assert torch.equal(a, b)
+    assert torch.equal(cnn2.input_std, cnn1.input_std) and cnn2.head.out_features == 63
+    with pytest.raises(ValueError, match="cannot initialise CNN2"):
+        CNN2(arch="small", fc_width=32, conv_widths=[8, 16, 16, 16, 16]).init_from(cnn1)
+    trained = fit_cnn2(data, None, config(epochs=1), checkpoint_dir=tmp_path / "cnn2", init_from=cnn1)
+    assert isinstance(trained, CNN2)
+
+
+def test_dft_histograms_train_with_da1_skipped(tmp_path):
+    data = frames(width=17)
+    with pytest.warns(UserWarning, match="DA1's roll is skipped"):
+        model = fit_cnn1(data, None, config(epochs=1, augment="da1"), checkpoint_dir=tmp_path)
+    assert descriptors.extract(model, data.histograms, progress=False).shape == (32, 64)
+
+
+def test_saved_model_loads_back_with_its_standardisation(tmp_path):
+    data = frames()
+    model = fit_cnn1(data, None, config(epochs=1), checkpoint_dir=tmp_path / "c")
+    loaded = load_model(save_model(model, tmp_path / "model.ckpt"))
+    assert isinstance(loaded, CNN1) and torch.equal(loaded.input_mean, model.input_mean)
+    np.testing.assert_array_equal(descriptors.extract(loaded, data.histograms, progress=False),
+                                  descriptors.extract(model, data.histograms, progress=False))
+    assert isinstance(load_model(tmp_path / "c" / "last.ckpt"), CNN1)
+
+
+@pytest.mark.parametrize("profile", ["smoke", "quick", "paper"])
+@pytest.mark.parametrize("model", ["cnn1", "cnn2"])
+def test_profile_and_group_configs_compose_into_a_network(profile, model):
+    from mvvbench.models.train import network_kwargs
+
+    cfg = OmegaConf.merge(
+        {"model": OmegaConf.load(CONF / "model" / f"{model}.yaml"),
+         "augment": OmegaConf.load(CONF / "augment" / "da2.yaml")},
+        OmegaConf.load(CONF / "profile" / f"{profile}.yaml"),
+    )
+    sections = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("model", "augment", "train")}
+    kwargs = network_kwargs(sections, in_channels=5)
+    assert kwargs["fc_width"] == cfg.train.fc_widths[1]
+    assert kwargs["arch"] == ("paper" if profile == "paper" else "small")
+    net = (CNN1 if model == "cnn1" else CNN2)(**kwargs)
+    assert net.trunk.spec.nominal_input in (64, 227)

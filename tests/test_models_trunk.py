@@ -1,0 +1,61 @@
+"""The AlexNet trunk: layer shapes of both sizes, rectangular (DFT) inputs, clear size errors."""
+
+import pytest
+import torch
+from torch import nn
+
+from mvvbench.models.trunk import AlexNetTrunk, trunk_spec
+
+
+def test_paper_trunk_has_the_layers_of_section_3_2_and_maps_227_input_to_fc_width():
+    trunk = AlexNetTrunk(5, "paper", 4096).eval()
+    convs = [m for m in trunk.features if isinstance(m, nn.Conv2d)]
+    assert [c.out_channels for c in convs] == [96, 256, 384, 384, 256]
+    assert tuple(convs[0].weight.shape) == (96, 5, 11, 11) and convs[0].stride == (4, 4)
+    assert tuple(convs[1].weight.shape) == (256, 48, 5, 5)  # the paper's 5 x 5 x 48 kernels
+    assert sum(isinstance(m, nn.LocalResponseNorm) and m.size == 5 for m in trunk.features) == 2
+    x = torch.rand(1, 5, 227, 227)
+    with torch.no_grad():
+        assert tuple(trunk.features(x).shape) == (1, 256, 6, 6)
+        layers = trunk.layers(x)
+    assert tuple(layers["fc1"].shape) == tuple(layers["fc2"].shape) == (1, 4096)
+
+
+def test_adaptive_last_pool_equals_a_3x3_stride_2_pool_at_the_paper_size():
+    x = torch.randn(2, 7, 13, 13)
+    assert torch.equal(nn.AdaptiveMaxPool2d(6)(x), nn.MaxPool2d(3, stride=2)(x))
+
+
+@pytest.mark.parametrize("fc_width", [1024, 4096])
+def test_small_trunk_takes_spatial_and_dft_histograms(fc_width):
+    trunk = AlexNetTrunk(5, "small", fc_width).eval()
+    with torch.no_grad():
+        for shape in [(64, 64), (64, 33), (32, 17), (227, 114)]:
+            assert tuple(trunk(torch.rand(3, 5, *shape)).shape) == (3, fc_width)
+
+
+def test_fc_activations_are_after_relu_and_fc2_follows_fc1():
+    trunk = AlexNetTrunk(5, "small", 64, conv_widths=[4, 8, 8, 8, 8]).eval()
+    with torch.no_grad():
+        layers = trunk.layers(torch.randn(4, 5, 40, 40))
+        assert (layers["fc1"] >= 0).all() and (layers["fc2"] >= 0).all()
+        assert torch.allclose(layers["fc2"], trunk.fc2(layers["fc1"]))
+
+
+def test_conv_widths_override_the_arch_widths_and_bad_widths_are_refused():
+    trunk = AlexNetTrunk(5, "small", 32, conv_widths=[4, 6, 8, 10, 12])
+    assert [m.out_channels for m in trunk.features if isinstance(m, nn.Conv2d)] == [4, 6, 8, 10, 12]
+    with pytest.raises(ValueError, match="5 positive conv widths"):
+        trunk_spec("small", [4, 6, 8])
+    with pytest.raises(ValueError, match="divisible by conv2_groups=2"):
+        trunk_spec("paper", [95, 256, 384, 384, 256])
+    with pytest.raises(ValueError, match="unknown trunk arch 'huge'"):
+        trunk_spec("huge")
+
+
+def test_too_small_histogram_names_the_minimum_size():
+    trunk = AlexNetTrunk(5, "small", 32)
+    with pytest.raises(ValueError, match=r"each side needs >= 12 bins"):
+        trunk(torch.rand(1, 5, 16, 9))
+    with pytest.raises(ValueError, match=r"expected histograms \(B, 5, H, W\)"):
+        trunk(torch.rand(1, 3, 64, 64))
