@@ -142,3 +142,14 @@ def test_reduced_decode_gives_the_same_hull_as_full_decode() -> None:
             reduced = volumes[reduction].hull.dense() >= level
             assert (full & reduced).sum() / (full | reduced).sum() >= min_iou
         assert np.linalg.norm(volumes[reduction].centroid - volumes[1].centroid) < max_drift
+
+
+def test_volume_pictures_are_written(capture_path, tmp_path) -> None:
+    from mvvbench.volume.pictures import write_volume_pictures
+
+    paths = write_volume_pictures(capture_path, 2, {**SMALL, "kind": "dft"}, tmp_path)
+    assert [p.name for p in paths] == ["pvh_frame2.png", "shells_frame2.png", "occupancy_frame2.png"]
+    for path in paths:
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
+    with pytest.raises(ValueError, match="frame 99"):
+        write_volume_pictures(capture_path, 99, SMALL, tmp_path)

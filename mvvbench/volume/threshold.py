@@ -12,8 +12,8 @@ the brightest voxel, so we search the *valley between the two modes*:
    voxels below ``tau_1`` when its ``min_occupancy <= tau_1``). Voxels with ``p = 0`` never
    count in ``s``, as in eq. 8.
 3. The interior counts are smoothed by a Gaussian of ``smooth_bins`` steps.
-4. Modes are the peaks of the smoothed counts whose prominence is at least ``min_prominence``
-   of the largest one's (``scipy.signal.find_peaks``; a mode may sit at either end of the
+4. Modes are the peaks of the smoothed counts whose prominence, in ``log(1 + count)``, is at
+   least ``min_prominence`` of the largest one's (``scipy.signal.find_peaks``; a mode may sit at either end of the
    grid). The occupied mode is the highest-occupancy mode; the empty mode is the most
    prominent one below it (the first interior step when there is none, i.e. the empty mode
    lies wholly below ``tau_1``). ``D`` is the level at the minimum of the smoothed counts
@@ -114,8 +114,10 @@ def dynamic_threshold(
 
 def _valley(counts: np.ndarray, min_prominence: float) -> int:
     """Index of the minimum of ``counts`` between its empty and its occupied mode (docstring)."""
-    # Zero padding lets a mode at either end of the grid count as a peak.
-    peaks, properties = find_peaks(np.concatenate([[0.0], counts, [0.0]]), prominence=0)
+    # Prominence on log counts: the occupied mode is often orders of magnitude smaller than the
+    # piles of nearly empty voxels, yet just as distinct. Zero padding lets a mode at either
+    # end of the grid count as a peak.
+    peaks, properties = find_peaks(np.log1p(np.concatenate([[0.0], counts, [0.0]])), prominence=0)
     peaks = peaks - 1
     prominence = properties["prominences"]
     significant = prominence >= min_prominence * prominence.max()
