@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 from urllib.parse import urlparse
 
 from mvvbench.experiments.tracking import EXPERIMENTS
@@ -72,6 +73,7 @@ class TrackedRuns:
     tracking_uri: str
     cells: tuple[CellRun, ...]
     ignored: Counter  # status -> number of cell runs that did not finish
+    client: Any = field(default=None, repr=False, compare=False)  # the MlflowClient that read them
 
 
 def check_store_exists(tracking_uri: str) -> None:
@@ -135,7 +137,7 @@ def load_tracked_runs(tracking_uri: str) -> TrackedRuns:
     client = MlflowClient(tracking_uri=tracking_uri)
     experiment_ids = [e.experiment_id for name in EXPERIMENTS.values() if (e := client.get_experiment_by_name(name))]
     if not experiment_ids:
-        return TrackedRuns(tracking_uri, (), Counter())
+        return TrackedRuns(tracking_uri, (), Counter(), client)
     sweeps = {
         run.info.run_id: SweepRun(
             run.info.run_id, run.info.run_name or run.info.run_id, run.data.tags.get("mvvbench.table", ""),
@@ -167,7 +169,7 @@ def load_tracked_runs(tracking_uri: str) -> TrackedRuns:
                 metrics=dict(run.data.metrics),
             )
         )
-    return TrackedRuns(tracking_uri, tuple(cells), ignored)
+    return TrackedRuns(tracking_uri, tuple(cells), ignored, client)
 
 
 def table_profile(cells: list[CellRun], table: str) -> str | None:
@@ -192,15 +194,14 @@ def select_cells(runs: TrackedRuns, table: str, *, profile: str | None = None) -
     return profile, chosen
 
 
-def fetch_artifact(tracking_uri: str, run: CellRun, artifact: str, dst: Path) -> Path | None:
-    """Download ``artifact`` of ``run`` under ``dst``; None when the run has no such artifact."""
+def fetch_artifact(client, run: CellRun, artifact: str, dst: Path) -> Path | None:
+    """Download ``artifact`` of ``run`` under ``dst`` with ``client``; None when the run has no such artifact."""
     from mlflow.exceptions import MlflowException
-    from mlflow.tracking import MlflowClient
 
     target = dst / run.run_id
     target.mkdir(parents=True, exist_ok=True)
     try:
-        path = Path(MlflowClient(tracking_uri=tracking_uri).download_artifacts(run.run_id, artifact, str(target)))
+        path = Path(client.download_artifacts(run.run_id, artifact, str(target)))
     except (MlflowException, OSError):
         return None
     return path if path.is_file() else None

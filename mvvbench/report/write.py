@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import sys
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -49,7 +52,7 @@ class _Context:
     omissions: list[Omission]
 
     def artifact(self, run: CellRun, name: str) -> Path | None:
-        return fetch_artifact(self.runs.tracking_uri, run, name, self.scratch)
+        return fetch_artifact(self.runs.client, run, name, self.scratch)
 
     def omit(self, figure: str, reason: str) -> None:
         if self.settings.strict:
@@ -92,13 +95,28 @@ def write_report(
     _clear_previous(out_dir)
     built = _build_tables(cells, settings)
     written = _write_tables(built, cells, settings, label, out_dir)
-    with tempfile.TemporaryDirectory(prefix="mvvbench-report-") as scratch:
+    with tempfile.TemporaryDirectory(prefix="mvvbench-report-") as scratch, _without_download_bars():
         context = _Context(runs, settings, label, out_dir, Path(scratch), [])
         figures = _write_figures(context, cells)
     written += [path for path in figures.values() if isinstance(path, Path)]
     written += figures.get("volume", [])
     written.append(write_index(out_dir, label, runs, list(built.values()), figures, context.omissions))
     return written
+
+
+@contextmanager
+def _without_download_bars() -> Iterator[None]:
+    """Silence MLflow's per-artifact progress bars (dozens of one-file downloads) while the figures are drawn."""
+    name = "MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR"
+    previous = os.environ.get(name)
+    os.environ[name] = "false"
+    try:
+        yield
+    finally:
+        if previous is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = previous
 
 
 def _clear_previous(out_dir: Path) -> None:
