@@ -363,10 +363,12 @@ def test_cli_positional_tracking_uri_writes_the_report(store, tmp_path, monkeypa
     from mvvbench.cli import main
 
     monkeypatch.chdir(tmp_path)
-    main(["report", store.uri, "out_dir=cli_reports", "report.figures.dpi=40", "report.figures.fig7.frames=1"])
+    # A profile with no runs keeps this a test of the wiring: no figure beyond fig. 4 is drawn.
+    main(["report", store.uri, "out_dir=cli_reports", "report.runs_profile=none-run", "report.figures.dpi=40"])
     text = (tmp_path / "cli_reports" / "table1.md").read_text()
-    assert f"tracking_uri={store.uri}" in text
-    assert "81.46" in text
+    assert f"> Command: mvvbench report tracking_uri={store.uri} out_dir=cli_reports" in text
+    assert f"> Tracking URI: {store.uri}" in text
+    assert "table1: profile none-run" in text
 
 
 def test_strict_report_refuses_a_figure_it_cannot_draw(store, tmp_path):
@@ -395,3 +397,12 @@ def test_a_profile_without_runs_gives_all_missing_cells_and_says_what_was_not_dr
     assert {p.name for p in written if p.suffix == ".png"} == {"fig4_confusion.png"}
     index = (out_dir / "index.md").read_text()
     assert "- fig6: no FINISHED Table 2 run" in index and "- fig7: no FINISHED Table 2 run" in index
+
+
+def test_volume_pictures_of_a_test_frame(report):
+    pytest.importorskip("mvvbench.volume.pictures", reason="the volume pictures are the volume stage's")
+    pictures = [p for p in report[1] if p.parent.name == "volume"]
+    assert pictures, "no PVH or histogram picture written"
+    for path in pictures:
+        width, height = png_size(path)
+        assert width >= 300 and height >= 200

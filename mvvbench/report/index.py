@@ -47,7 +47,8 @@ def write_index(out_dir: Path, label: ReportLabel, runs: TrackedRuns, tables: li
     volume = figures.get("volume") or []
     if volume:
         lines += ["### Volume: PVH and spherical histograms of one test frame", ""]
-        lines += [f"![{p.stem}]({p.relative_to(out_dir).as_posix()})" for p in volume] + [""]
+        for picture in volume:
+            lines += [f"![{picture.stem}]({picture.relative_to(out_dir).as_posix()})", ""]
     if omissions:
         lines += ["## Not drawn", ""] + [f"- {o.figure}: {o.reason}" for o in omissions] + [""]
     path = out_dir / "index.md"
