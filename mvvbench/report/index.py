@@ -2,12 +2,22 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 from mvvbench.report.formats import to_markdown
 from mvvbench.report.label import ReportLabel
 from mvvbench.report.store import TrackedRuns
 from mvvbench.report.tables import Table
+
+@dataclass(frozen=True)
+class Omission:
+    """A figure not drawn, and why (its inputs are not in the store or on disk)."""
+
+    figure: str
+    reason: str
+
 
 SELECTION_RULE = (
     "Each cell is one tracked child run (`mvvbench.role=cell`) with status FINISHED, keyed by "
@@ -25,7 +35,7 @@ FIGURES = {
 
 
 def write_index(out_dir: Path, label: ReportLabel, runs: TrackedRuns, tables: list[Table], figures: dict[str, object],
-                omissions) -> Path:  # fmt: skip
+                omissions: Sequence[Omission]) -> Path:  # fmt: skip
     """Write ``out_dir/index.md``: the label, the rule, the tables inline with links to their files,
     the figures drawn, and why any was not drawn."""
     lines = ["# mvvbench report", "", label.markdown(), "", "## How cells are chosen", "", SELECTION_RULE, ""]

@@ -18,21 +18,13 @@ from mvvbench.report import formats, tables
 from mvvbench.report.artifacts import read_confusion_matrix, read_per_frame_errors, read_predictions
 from mvvbench.report.errors import ReportError
 from mvvbench.report.figures import Panel, plot_confusion_matrices, plot_per_frame_errors
-from mvvbench.report.index import write_index
+from mvvbench.report.index import Omission, write_index
 from mvvbench.report.label import ReportLabel
 from mvvbench.report.store import CellKey, CellRun, TrackedRuns, fetch_artifact, load_tracked_runs, select_cells
 
 TABLE_FILES = ("table1.md", "table1.tex", "table1.csv", "table2.md", "table2.tex", "table2.csv")
 FIGURE_FILES = ("fig4_confusion.png", "fig6_per_frame_error.png", "fig7_skeletons.png")
 VOLUME_DIR = "volume"
-
-
-@dataclass(frozen=True)
-class Omission:
-    """A figure not drawn, and why (its inputs are not in the store or on disk)."""
-
-    figure: str
-    reason: str
 
 
 def default_settings() -> DictConfig:
