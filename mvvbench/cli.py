@@ -79,14 +79,23 @@ def _load(target: str):
     return getattr(importlib.import_module(module), function)
 
 
+# Hydra's flags that take the next argument as their value.
+_HYDRA_VALUE_FLAGS = frozenset({"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
+                                "--config-dir", "-cd", "--info", "-i", "--experimental-rerun"})
+
+
 def _as_overrides(sub: Subcommand, args: list[str]) -> list[str]:
-    """Turn leading positional arguments into ``name=value`` overrides."""
+    """Turn positional arguments into ``name=value`` overrides, leaving Hydra's flags and their values alone."""
     overrides, names = [], list(sub.positionals)
+    takes_value = False
     for arg in args:
-        if names and "=" not in arg and not arg.startswith("-"):
-            overrides.append(f"{names.pop(0)}={arg}")
-        else:
-            overrides.append(arg)
+        if takes_value:
+            takes_value = False
+        elif arg.startswith("-"):
+            takes_value = arg in _HYDRA_VALUE_FLAGS
+        elif names and "=" not in arg:
+            arg = f"{names.pop(0)}={arg}"
+        overrides.append(arg)
     return overrides
 
 
