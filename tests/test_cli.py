@@ -1,0 +1,34 @@
+"""The `mvvbench` command: subcommands, help, positional arguments."""
+
+import subprocess
+import sys
+
+from mvvbench.cli import SUBCOMMANDS, _as_overrides
+
+
+def test_help_lists_every_subcommand_without_heavy_imports():
+    code = (
+        "import sys; from mvvbench.cli import main; main(['--help']); "
+        "heavy = [m for m in ('torch', 'mlflow', 'hydra', 'cv2', 'lightning') if m in sys.modules]; "
+        "print('HEAVY', heavy)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    for name in ("synth", "import", "info", "features", "run", "report"):
+        assert f"  {name} " in out
+    assert "HEAVY []" in out
+
+
+def test_unknown_subcommand_exits_with_usage():
+    proc = subprocess.run([sys.executable, "-m", "mvvbench.cli", "frobnicate"], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "unknown subcommand 'frobnicate'" in proc.stderr
+
+
+def test_positional_arguments_become_named_overrides():
+    assert _as_overrides(SUBCOMMANDS["features"], ["rom.mcap", "output=f.npz"]) == ["capture=rom.mcap", "output=f.npz"]
+    assert _as_overrides(SUBCOMMANDS["report"], ["sqlite:///m.db"]) == ["tracking_uri=sqlite:///m.db"]
+
+
+def test_hydra_flag_values_are_not_taken_as_positionals():
+    assert _as_overrides(SUBCOMMANDS["report"], ["--cfg", "job"]) == ["--cfg", "job"]
+    assert _as_overrides(SUBCOMMANDS["features"], ["-m", "a.mcap"]) == ["-m", "capture=a.mcap"]
