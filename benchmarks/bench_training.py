@@ -1,0 +1,125 @@
+"""Training throughput of CNN1-small: ``fit_cnn1`` (Lightning) against a plain PyTorch loop.
+
+Both train the same network (same initial weights, DA, optimiser) on the same batches from the
+same loader; Lightning's run includes what ``fit_cnn1`` really does (per-epoch checkpoints and
+logging). The first epoch of each run is a warm-up and is not timed. Runs alternate, and the
+median over repeats is reported, so load from other processes hits both sides alike.
+
+    .venv/bin/python benchmarks/bench_training.py [--frames 2048] [--epochs 2] [--repeats 5] [--threads 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from lightning.pytorch.callbacks import Callback
+from omegaconf import OmegaConf
+
+from mvvbench.models.cnn1 import CNN1
+from mvvbench.models.data import HistogramSet, make_loader, shell_statistics
+from mvvbench.models.train import fit_cnn1, network_kwargs
+
+
+class EpochClock(Callback):
+    """Wall-clock time from each training epoch's start to the next one's (checkpointing included)."""
+
+    def __init__(self) -> None:
+        self.starts: list[float] = []
+
+    def on_train_epoch_start(self, trainer, pl_module) -> None:
+        self.starts.append(time.perf_counter())
+
+    def on_train_end(self, trainer, pl_module) -> None:
+        self.starts.append(time.perf_counter())
+
+    def timed_seconds(self) -> float:
+        return self.starts[-1] - self.starts[1]  # epoch 0 is the warm-up
+
+
+def plain_loop_seconds(data: HistogramSet, cfg, seed: int) -> float:
+    """Seconds for epochs 1..E of a hand-written loop equivalent to CNN1.training_step."""
+    torch.manual_seed(seed)
+    sections = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("model", "augment", "train")}
+    model = CNN1(20, **network_kwargs(sections, in_channels=5))
+    model.set_input_statistics(*shell_statistics(data))
+    device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    model.to(device).train()
+    optimiser = torch.optim.AdamW(model.parameters(), lr=cfg.train.lr, weight_decay=cfg.train.weight_decay)
+    loader = make_loader(data, "classification", batch_size=cfg.train.batch_size, shuffle=True)
+    # The same deterministic-algorithms setting that fit_cnn1's trainer uses ("warn").
+    torch.use_deterministic_algorithms(True, warn_only=True)
+    start = 0.0
+    for epoch in range(cfg.train.epochs):
+        if epoch == 1:
+            if device.type == "cuda":
+                torch.cuda.synchronize()
+            start = time.perf_counter()
+        for histograms, classes in loader:
+            histograms, classes = histograms.to(device), classes.to(device)
+            x, _ = model.augmentation(model.standardise(histograms))
+            loss = F.cross_entropy(model.head(model.trunk(x)), classes)
+            optimiser.zero_grad(set_to_none=True)
+            loss.backward()
+            optimiser.step()
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+    elapsed = time.perf_counter() - start
+    torch.use_deterministic_algorithms(False)
+    return elapsed
+
+
+def lightning_seconds(data: HistogramSet, cfg) -> float:
+    clock = EpochClock()
+    with tempfile.TemporaryDirectory() as checkpoint_dir:
+        fit_cnn1(data, None, cfg, checkpoint_dir=checkpoint_dir, callbacks=[clock])
+    return clock.timed_seconds()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=2048)
+    parser.add_argument("--size", type=int, default=64, help="histogram side N (the small arch's nominal 64)")
+    parser.add_argument("--epochs", type=int, default=2, help="epochs per run, the first untimed")
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--batch-size", type=int, default=64)
+    parser.add_argument("--fc", type=int, default=1024)
+    parser.add_argument("--augment", default="da2", choices=["none", "da1", "da2"])
+    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    args = parser.parse_args()
+    if args.epochs < 2:
+        parser.error("--epochs must be >= 2 (the first is a warm-up)")
+    if args.threads:
+        torch.set_num_threads(args.threads)
+
+    rng = np.random.default_rng(0)
+    data = HistogramSet(rng.random((args.frames, 5, args.size, args.size), dtype=np.float32),
+                        pose_class=rng.integers(0, 20, args.frames))
+    cfg = OmegaConf.create({
+        "model": {"arch": "small", "conv_widths": None, "fc": args.fc, "dropout": 0.5},
+        "augment": {"name": args.augment, "noise_std": 0.1, "blur_sigma_min_deg": 0.0, "blur_sigma_max_deg": 5.0},
+        "train": {"seed": 0, "epochs": args.epochs, "batch_size": args.batch_size, "optimizer": "adamw", "lr": 1e-3,
+                  "weight_decay": 1e-4, "scheduler": "none", "accelerator": "auto", "deterministic": "warn",
+                  "enable_progress_bar": False},
+    })
+    timed_samples = args.frames * (args.epochs - 1)
+    plain, lightning = [], []
+    for repeat in range(args.repeats):
+        plain.append(timed_samples / plain_loop_seconds(data, cfg, seed=repeat))
+        lightning.append(timed_samples / lightning_seconds(data, cfg))
+        print(f"repeat {repeat}: plain {plain[-1]:8.1f} samples/s   lightning {lightning[-1]:8.1f} samples/s")
+    p, lt = statistics.median(plain), statistics.median(lightning)
+    device = "cuda" if torch.cuda.is_available() else f"cpu ({torch.get_num_threads()} threads)"
+    print(f"CNN1-small, {args.size}x{args.size}x5, fc {args.fc}, batch {args.batch_size}, {args.augment}, {device}")
+    print(f"median plain PyTorch loop: {p:.1f} samples/s")
+    print(f"median fit_cnn1 (Lightning): {lt:.1f} samples/s")
+    print(f"ratio lightning / plain: {lt / p:.3f} ({'within' if lt / p >= 0.9 else 'NOT within'} 10%)")
+
+
+if __name__ == "__main__":
+    main()
