@@ -52,3 +52,8 @@ table2:
 representation:
   histogram:
     bins: 64
+
+# Embeddings (mvvbench.embeddings, conf/embedding/): a minute or two per fit on a 2-core CPU; overrides embedding.<method>.*.
+embedding:
+  gp: {pca_dims: 32, inducing_points: 128, iterations: 60}
+  gplvm: {pca_dims: 16, latent_dims: 8, inducing_points: 64, iterations: 300, inference_steps: 50}

@@ -79,7 +79,7 @@ class GPLVMEmbedding:
         inducing_points: int = 64,
         iterations: int = 1000,
         batch_size: int = 256,
-        learning_rate: float = 0.01,
+        learning_rate: float = 0.03,
         inference_steps: int = 100,
         inference_learning_rate: float = 0.05,
         inference_batch: int = 256,

@@ -1,0 +1,14 @@
+# @package _group_
+# GP regression (eq. 15 as METHOD.md reads it): reduced descriptors -> 84 quaternion components.
+method: gp
+description: GP regression descriptors -> quaternions (eq. 15), exact or sparse
+gp:
+  variant: sparse           # sparse (SGPR, inducing points) | exact (Cholesky, N <= a few thousand)
+  pca_dims: 32              # PCA of the descriptors before the GP; null = raw (centred) descriptors
+  inducing_points: 256      # sparse only
+  iterations: 100           # L-BFGS iterations on the marginal likelihood
+  ard: false                # one length scale (eq. 12's gamma) or one per input dimension
+  predict_batch: 2048
+  device: auto              # auto = CUDA when available
+  dtype: float64
+  seed: 0
