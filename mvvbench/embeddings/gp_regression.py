@@ -161,10 +161,11 @@ class SharedKernelGP(torch.nn.Module):
         self.train()
         optimiser.step(closure)
         progress.close()
-        self._cache_posterior()
+        self.cache_posterior()
 
     @torch.no_grad()
-    def _cache_posterior(self) -> None:
+    def cache_posterior(self) -> None:
+        """Factor the fitted model once for ``posterior`` (called by ``fit``)."""
         if self.variant == "exact":
             self._chol = torch.linalg.cholesky(self._training_covariance())
             self._alpha = torch.cholesky_solve(self.Y, self._chol)
