@@ -5,6 +5,8 @@ defaults:
   - model@regression_model: cnn2      # REG (Table 2): CNN2, same FC width as model.fc
   - augment: da2
   - optional representation: spatial  # the volume stage's group (spatial | dft)
+  - embedding@embedding: [nn, ple, gp, gplvm]  # every method's options in one node; table2.method picks one
+  - classifier@classifier: svm        # Table 1's SVM
   - _self_
   - table1_row: null                  # Table 1 rows (conf/table1_row/); its sweep picks them
   - experiment: null
@@ -20,6 +22,10 @@ data_dir: data
 regression_model:
   fc: ${model.fc}
 
+embedding:                          # conf/embedding/{nn,ple,gp,gplvm}.yaml merged; table2.method picks one
+  method: null
+  description: options of every embedding method (table2.method picks the one a cell uses)
+
 experiment:
   table: null
   cell_builder: null                # module:function building the cell (the experiment file sets it)
@@ -29,10 +35,6 @@ experiment:
   ballet_test_sequences: 1          # Ballet: 4 sequences train, the last one (sorted by name) tests
   progress: true                    # tqdm bars inside stages
   feature_workers: auto             # feature extraction processes (auto: one per core for long captures)
-  svm:                              # SVM on DFT histograms / CNN1 descriptors (scaled inputs, RBF)
-    C: 10.0
-    gamma: scale
-    seed: 0
 
 table1:                             # set by conf/table1_row/<row>.yaml
   row: null
@@ -42,21 +44,6 @@ table1:                             # set by conf/table1_row/<row>.yaml
 table2:
   method: NN                        # NN | PLE | GP | GPLVM | REG
   root: centroid                    # FK root of embedded poses: centroid | centroid_plus_train_offset
-  methods:                          # target (module:Class) and its keyword arguments
-    NN:
-      target: mvvbench.embeddings.nearest:NearestNeighbourEmbedding
-      algorithm: brute
-    PLE:
-      target: mvvbench.embeddings.piecewise_linear:PiecewiseLinearEmbedding
-      neighbours: 5
-    GP:
-      target: mvvbench.embeddings.gp_regression:GaussianProcessEmbedding
-      variant: sparse
-      pca_dims: 32
-      inducing_points: 256
-      iterations: 100
-    GPLVM:
-      target: mvvbench.embeddings.gplvm:GPLVMEmbedding
 
 hydra:
   job:

@@ -28,8 +28,11 @@ TABLE2_METHODS = {"NN", "PLE", "GP", "GPLVM", "REG"}
 
 
 def _overrides(root: Path) -> list[str]:
+    # 10 cm voxels: the smoke captures' 8 x 4 x 2 m Ballet volume at 5 cm costs ~10 s per capture to set up.
     return [
         "profile=smoke",
+        "representation.voxel_size_m=0.1",
+        "experiment.feature_workers=1",
         f"data_dir={root}/data",
         f"cache_dir={root}/cache",
         f"tracking_uri=sqlite:///{root}/mlflow.db",

@@ -44,10 +44,6 @@ experiment:
   rom_test_performers: 5
   ballet_test_sequences: 1
   progress: true
-table2:
-  methods:
-    GP: {inducing_points: 512, iterations: 200, pca_dims: 64}
-    GPLVM: {iterations: 1000, inference_steps: 100, inducing_points: 128, pca_dims: 32}
 
 # Volume stage (mvvbench.volume): spherical histogram size N; the rest is conf/representation/.
 representation:

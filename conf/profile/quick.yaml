@@ -43,10 +43,6 @@ experiment:
   rom_test_performers: 2
   ballet_test_sequences: 1
   progress: true
-table2:
-  methods:
-    GP: {inducing_points: 128, iterations: 60, pca_dims: 32}
-    GPLVM: {iterations: 300, inference_steps: 50, inducing_points: 64, pca_dims: 16}
 
 # Volume stage (mvvbench.volume): spherical histogram size N; the rest is conf/representation/.
 representation:

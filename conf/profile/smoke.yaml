@@ -42,10 +42,6 @@ experiment:
   rom_test_performers: 1
   ballet_test_sequences: 1
   progress: false
-table2:
-  methods:
-    GP: {inducing_points: 32, iterations: 20, pca_dims: 8}
-    GPLVM: {iterations: 40, inference_steps: 20, inducing_points: 16, pca_dims: 8}
 
 # Volume stage (mvvbench.volume): spherical histogram size N; the rest is conf/representation/.
 representation:

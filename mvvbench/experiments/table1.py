@@ -42,7 +42,7 @@ def _split(features_path: Path, test_performers: int) -> tuple[np.ndarray, np.nd
 
 
 def _svm_scores(inputs: StageInputs) -> dict[str, int]:
-    from mvvbench.embeddings.svm import SVMClassifier
+    from mvvbench.embeddings import make_classifier
 
     config = inputs.config
     train, test, classes = _split(inputs.paths["features"], config["test_performers"])
@@ -50,7 +50,7 @@ def _svm_scores(inputs: StageInputs) -> dict[str, int]:
         X = np.load(inputs.paths["descriptors"] / "descriptors.npy", mmap_mode="r")
     else:
         X = load_features(inputs.paths["features"]).histograms
-    svm = SVMClassifier(num_classes=config["num_classes"], **config["svm"])
+    svm = make_classifier(config["svm"], num_classes=config["num_classes"])
     svm.fit(np.asarray(X[np.sort(train)]), classes[np.sort(train)])
     test = np.sort(test)
     _save_scores(inputs.work.out_dir, svm.decision_function(np.asarray(X[test])), classes[test], test)
@@ -124,7 +124,8 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     features = dataset_features(cfg, [rom], cache.root)
     split = {"test_performers": int(cfg.experiment.rom_test_performers), "num_classes": int(cfg.model.num_classes)}
     display = {"progress": bool(cfg.experiment.progress)}
-    svm_config = {**split, "svm": container(cfg.experiment.svm)}
+    svm = {k: v for k, v in container(cfg.classifier).items() if k != "description"}
+    svm_config = {**split, "svm": svm}
     if row.descriptor == "DFT":
         scores = Stage("svm", "1", svm_config, {"features": features}, _svm_scores)
     else:

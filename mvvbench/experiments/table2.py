@@ -10,7 +10,6 @@ test sequence: angle (deg; not REG), position (mm), per-frame curves and tempora
 
 from __future__ import annotations
 
-import importlib
 import pickle
 from pathlib import Path
 from typing import Any
@@ -46,12 +45,6 @@ def _split(features: Any, test_sequences: int, source: str) -> tuple[np.ndarray,
     return np.sort(train.frames), test.frames[order]
 
 
-def _embedding(method: dict[str, Any]) -> Any:
-    module, _, name = str(method["target"]).partition(":")
-    kwargs = {k: v for k, v in method.items() if k != "target"}
-    return getattr(importlib.import_module(module), name)(**kwargs)
-
-
 def _embed(inputs: StageInputs) -> dict[str, Any]:
     from mvvbench.embeddings.positions import joint_positions_from_rotations, mean_root_offset
 
@@ -60,7 +53,9 @@ def _embed(inputs: StageInputs) -> dict[str, Any]:
     train, test = _split(features, config["test_sequences"], str(inputs.paths["features"]))
     descriptors = np.load(inputs.paths["descriptors"] / "descriptors.npy", mmap_mode="r")
     rotations = np.asarray(features.local_rotations)
-    embedding = _embedding(config["method"]).fit(np.asarray(descriptors[train]), rotations[train])
+    from mvvbench.embeddings import make_embedding
+
+    embedding = make_embedding(config["embedding"]).fit(np.asarray(descriptors[train]), rotations[train])
     variance = None
     if hasattr(embedding, "predict_with_variance"):
         q_est, variance = embedding.predict_with_variance(np.asarray(descriptors[test]))
@@ -167,7 +162,9 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
         datasets.append((rom, "train (CNN1)"))
         cnn1 = cnn1_stage(cfg, dataset_features(cfg, [rom], cache.root))
         descriptors = descriptors_stage(cfg, cnn1, ballet_features)
-        embed_config = {**split, "method": container(cfg.table2.methods[method]), "root": str(cfg.table2.root)}
+        name = method.lower()
+        embedding = {"method": name, name: container(cfg.embedding[name])}  # conf/embedding/<name>.yaml
+        embed_config = {**split, "embedding": embedding, "root": str(cfg.table2.root)}
         estimate = Stage("embedding", "1", embed_config, {"descriptors": descriptors, "features": ballet_features},
                          _embed)  # fmt: skip
     dynthresh = bool(representation["dynthresh"]["enabled"])
