@@ -1,0 +1,50 @@
+"""GP-LVM embedding: a latent space over C x Q that explains new descriptors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mvvbench.embeddings import NearestNeighbourEmbedding, ProbabilisticPoseEmbedding
+from mvvbench.embeddings.gplvm import GPLVMEmbedding
+from mvvbench.embeddings.synthetic import smooth_pose_mapping
+from mvvbench.evaluation import joint_angle_error_deg
+
+
+@pytest.fixture(scope="module")
+def fitted() -> tuple[GPLVMEmbedding, np.ndarray, np.ndarray]:
+    descriptors, poses = smooth_pose_mapping(400, descriptor_dims=16, latent_dims=2, seed=0)
+    model = GPLVMEmbedding(pca_dims=6, latent_dims=2, inducing_points=32, iterations=250, batch_size=200,
+                           inference_steps=40, device="cpu")  # fmt: skip
+    return model.fit(descriptors, poses), descriptors, poses
+
+
+def test_gplvm_recovers_a_smooth_mapping_better_than_nearest_neighbour(fitted):
+    model, descriptors, poses = fitted
+    queries, truth = smooth_pose_mapping(80, descriptor_dims=16, latent_dims=2, seed=1)
+    estimate = model.predict(queries)
+    np.testing.assert_allclose(np.linalg.norm(estimate, axis=-1), 1.0, atol=1e-6)
+    nn_error = joint_angle_error_deg(NearestNeighbourEmbedding().fit(descriptors, poses).predict(queries), truth).mean()
+    assert joint_angle_error_deg(estimate, truth).mean() < nn_error
+    assert isinstance(model, ProbabilisticPoseEmbedding)
+
+
+def test_gplvm_latent_inference_improves_on_its_nearest_neighbour_start(fitted):
+    model, _, _ = fitted
+    queries, truth = smooth_pose_mapping(80, descriptor_dims=16, latent_dims=2, seed=2)
+    inferred = joint_angle_error_deg(model.predict(queries), truth).mean()
+    steps = model.inference_steps
+    model.inference_steps = 0  # decode the nearest training latent as it is
+    try:
+        start = joint_angle_error_deg(model.predict(queries), truth).mean()
+    finally:
+        model.inference_steps = steps
+    assert inferred < start
+
+
+def test_gplvm_variance_is_larger_for_descriptors_unlike_any_training_one(fitted):
+    model, descriptors, _ = fitted
+    _, seen = model.predict_with_variance(descriptors[:40])
+    _, unseen = model.predict_with_variance(descriptors[:40] + 3.0)
+    assert np.median(unseen) > 2 * np.median(seen)
+    assert (seen >= 0).all()
