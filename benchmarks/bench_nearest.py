@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
 
 import numpy as np
 from sklearn.neighbors import NearestNeighbors
@@ -19,7 +20,7 @@ from mvvbench.embeddings.nearest import DescriptorIndex
 from mvvbench.embeddings.synthetic import smooth_pose_mapping
 
 
-def _timed(search) -> tuple[float, np.ndarray]:  # noqa: ANN001
+def _timed(search: Callable[[], np.ndarray]) -> tuple[float, np.ndarray]:
     start = time.perf_counter()
     indices = search()
     return time.perf_counter() - start, indices

@@ -28,7 +28,8 @@ def test_shared_output_likelihood_gradient_matches_autograd():
     distances = torch.cdist(X, X)
 
     def covariance(log_lengthscale: torch.Tensor, log_noise: torch.Tensor) -> torch.Tensor:
-        return torch.exp(-0.5 * distances**2 / torch.exp(2 * log_lengthscale)) + torch.exp(log_noise) * torch.eye(12, dtype=torch.float64)
+        rbf = torch.exp(-0.5 * distances**2 / torch.exp(2 * log_lengthscale))
+        return rbf + torch.exp(log_noise) * torch.eye(12, dtype=torch.float64)
 
     theta = (torch.tensor(0.1, dtype=torch.float64, requires_grad=True),
              torch.tensor(-2.0, dtype=torch.float64, requires_grad=True))  # fmt: skip
@@ -111,6 +112,7 @@ def test_sparse_gp_fits_ten_thousand_pairs():
 
 def test_fitted_gp_survives_pickling():
     descriptors, poses = smooth_pose_mapping(100, descriptor_dims=8, seed=5)
-    gp = GaussianProcessEmbedding(variant="sparse", pca_dims=4, inducing_points=16, iterations=5).fit(descriptors, poses)
+    gp = GaussianProcessEmbedding(variant="sparse", pca_dims=4, inducing_points=16, iterations=5)
+    gp.fit(descriptors, poses)
     restored = pickle.loads(pickle.dumps(gp))
     np.testing.assert_array_equal(restored.predict(descriptors[:10]), gp.predict(descriptors[:10]))

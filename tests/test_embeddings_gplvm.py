@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
@@ -48,3 +50,9 @@ def test_gplvm_variance_is_larger_for_descriptors_unlike_any_training_one(fitted
     _, unseen = model.predict_with_variance(descriptors[:40] + 3.0)
     assert np.median(unseen) > 2 * np.median(seen)
     assert (seen >= 0).all()
+
+
+def test_fitted_gplvm_survives_pickling(fitted):
+    model, descriptors, _ = fitted
+    restored = pickle.loads(pickle.dumps(model))
+    np.testing.assert_allclose(restored.predict(descriptors[:8]), model.predict(descriptors[:8]), atol=1e-6)

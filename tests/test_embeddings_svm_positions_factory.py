@@ -57,8 +57,9 @@ def test_identity_rotations_give_the_rest_pose_rooted_at_the_centroid_plus_offse
     skeleton = Skeleton.standard(1.8)
     identity = np.tile([1.0, 0.0, 0.0, 0.0], (3, 21, 1))
     centroids = np.array([[0.0, 0.0, 1.0], [1.0, 2.0, 1.0], [-1.0, 0.5, 0.9]])
-    positions = joint_positions_from_rotations(identity, skeleton.offsets, centroids, root_offset=np.array([0, 0, -0.1]))
-    np.testing.assert_allclose(positions[:, 0], centroids + [0, 0, -0.1])
+    lowered = np.array([0.0, 0.0, -0.1])
+    positions = joint_positions_from_rotations(identity, skeleton.offsets, centroids, root_offset=lowered)
+    np.testing.assert_allclose(positions[:, 0], centroids + lowered)
     rest, _ = forward_kinematics(skeleton, identity[:1], np.zeros((1, 3)))
     np.testing.assert_allclose(positions - positions[:, :1], np.broadcast_to(rest - rest[:, :1], positions.shape))
 
@@ -70,7 +71,8 @@ def test_positions_follow_per_frame_skeletons_and_rotations():
     centroids = rng.normal(size=(2, 3))
     positions = joint_positions_from_rotations(rotations, offsets, centroids)
     for frame in range(2):
-        expected, _ = forward_kinematics(Skeleton(offsets[frame]), rotations[frame : frame + 1], centroids[frame : frame + 1])
+        one = slice(frame, frame + 1)
+        expected, _ = forward_kinematics(Skeleton(offsets[frame]), rotations[one], centroids[one])
         np.testing.assert_allclose(positions[frame], expected[0])
     assert mean_root_offset(positions, centroids) == pytest.approx(np.zeros(3))
 

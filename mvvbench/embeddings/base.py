@@ -55,7 +55,8 @@ def check_training_pairs(descriptors: np.ndarray, poses: np.ndarray) -> tuple[np
     off = np.abs(norms - 1.0) > UNIT_NORM_TOLERANCE
     if off.any():
         frame, joint = (int(i) for i in np.argwhere(off)[0])
-        raise ValueError(f"poses must be unit quaternions: frame {frame}, joint {joint} has norm {norms[frame, joint]:.4g}")
+        norm = norms[frame, joint]
+        raise ValueError(f"poses must be unit quaternions: frame {frame}, joint {joint} has norm {norm:.4g}")
     return descriptors, poses / norms[..., None]
 
 

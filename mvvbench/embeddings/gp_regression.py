@@ -25,7 +25,7 @@ same for all outputs and grows towards the amplitude away from the training desc
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Any, Literal
 
 import gpytorch
 import numpy as np
@@ -64,7 +64,7 @@ class _SharedOutputGaussianNLL(torch.autograd.Function):
     """
 
     @staticmethod
-    def forward(ctx, covariance: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:  # noqa: ANN001
+    def forward(ctx: Any, covariance: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
         chol = torch.linalg.cholesky(covariance)
         alpha = torch.cholesky_solve(targets, chol)
         ctx.save_for_backward(chol, alpha)
@@ -72,7 +72,7 @@ class _SharedOutputGaussianNLL(torch.autograd.Function):
         return 0.5 * (targets * alpha).sum() + ctx.outputs * torch.log(torch.diagonal(chol)).sum()
 
     @staticmethod
-    def backward(ctx, grad_output: torch.Tensor) -> tuple[torch.Tensor, None]:  # noqa: ANN001
+    def backward(ctx: Any, grad_output: torch.Tensor) -> tuple[torch.Tensor, None]:
         chol, alpha = ctx.saved_tensors
         grad = ctx.outputs * torch.cholesky_inverse(chol) - alpha @ alpha.T
         return 0.5 * grad_output * grad, None
@@ -119,7 +119,8 @@ class SharedKernelGP(torch.nn.Module):
         """SGPR terms: L_u = chol(k(Z, Z)), A = L_u^-1 k(Z, X) / s, L_B = chol(I + A A^T), c = L_B^-1 A Y / s."""
         m = self.inducing.shape[0]
         noise_sd = self.noise.sqrt()
-        chol_u = torch.linalg.cholesky(self._k(self.inducing, self.inducing) + _JITTER * self.kernel.outputscale * self._eye(m))
+        inducing_covariance = self._k(self.inducing, self.inducing) + _JITTER * self.kernel.outputscale * self._eye(m)
+        chol_u = torch.linalg.cholesky(inducing_covariance)
         A = torch.linalg.solve_triangular(chol_u, self._k(self.inducing, self.X), upper=False) / noise_sd
         chol_b = torch.linalg.cholesky(self._eye(m) + A @ A.T)
         c = torch.linalg.solve_triangular(chol_b, A @ self.Y, upper=False) / noise_sd
@@ -223,13 +224,13 @@ class GaussianProcessEmbedding:
     def fit(self, descriptors: np.ndarray, poses: np.ndarray) -> GaussianProcessEmbedding:
         """Fit kernel, amplitude and noise on ``descriptors`` (N, D) and ``poses`` (N, 21, 4) unit wxyz."""
         descriptors, poses = check_training_pairs(descriptors, poses)
-        torch.manual_seed(self.seed)
         self._dimension = descriptors.shape[1]
         self._reducer = DescriptorReducer(self.pca_dims, seed=self.seed)
         self._poses = PoseStandardiser()
         X = self._tensor(self._reducer.fit_transform(descriptors))
         Y = self._tensor(self._poses.fit_transform(poses))
-        gp = SharedKernelGP(X, Y, variant=self.variant, inducing_points=self.inducing_points, ard=self.ard, seed=self.seed)
+        gp = SharedKernelGP(X, Y, variant=self.variant, inducing_points=self.inducing_points, ard=self.ard,
+                            seed=self.seed)  # fmt: skip
         gp.fit(self.iterations)
         self._gp = gp
         return self

@@ -114,7 +114,7 @@ class GPLVMEmbedding:
     def fit(self, descriptors: np.ndarray, poses: np.ndarray) -> GPLVMEmbedding:
         """Learn latents and decoders from ``descriptors`` (N, D) and ``poses`` (N, 21, 4) unit wxyz."""
         descriptors, poses = check_training_pairs(descriptors, poses)
-        torch.manual_seed(self.seed)
+        torch.manual_seed(self.seed)  # q(u)'s start and the ELBO's latent samples draw from torch's generator
         self._dimension = descriptors.shape[1]
         self._reducer = DescriptorReducer(self.pca_dims, seed=self.seed)
         reduced = self._reducer.fit_transform(descriptors)
@@ -126,7 +126,8 @@ class GPLVMEmbedding:
         joint = np.concatenate([c, q], axis=1)
         Y = self._tensor(joint)
         latent_init = self._tensor(_pca_scores(joint, self.latent_dims))
-        model = JointSpaceGPLVM(latent_init, joint.shape[1], self.inducing_points, self.seed).to(self.device, self.dtype)
+        model = JointSpaceGPLVM(latent_init, joint.shape[1], self.inducing_points, self.seed)
+        model = model.to(self.device, self.dtype)
         likelihood = gpytorch.likelihoods.GaussianLikelihood(batch_shape=torch.Size([joint.shape[1]]))
         likelihood = likelihood.to(self.device, self.dtype)
         elbo = gpytorch.mlls.VariationalELBO(likelihood, model, num_data=len(Y))

@@ -42,10 +42,6 @@ class DescriptorReducer:
             return self._pca.transform(descriptors)
         return descriptors - self._mean
 
-    @property
-    def output_dims(self) -> int:
-        return self._pca.n_components_ if self._pca is not None else self._mean.shape[0]
-
 
 class PoseStandardiser:
     """Poses (N, 21, 4) wxyz <-> standardised sign-aligned (N, 84) targets."""
