@@ -4,10 +4,11 @@ Synthetic smooth mapping 64-D descriptors -> 21 joint quaternions (mvvbench.embe
 targets prepared identically (sign-aligned, standardised components; kernel amplitude x RBF +
 noise, one kernel for all 84 outputs in both). At 2k pairs: our exact and sparse GP against
 scikit-learn's exact GP with its L-BFGS-B capped at ``--sklearn-maxiter`` iterations. At 8k
-pairs: our sparse GP (full hyperparameter fit) against scikit-learn's exact GP with the
-hyperparameters it found at 2k (its optimizer off: one O(N^3) factorisation; fitting them at
-8k would take far more than a few minutes on a CPU). Error = mean joint angle error on held-out
-pairs, degrees. Ratios are against scikit-learn in the same run.
+pairs, fitting scikit-learn's hyperparameters would take far more than a few minutes on a CPU,
+so its row conditions on all 8k pairs with the hyperparameters of its 2k fit (time: that fit
+plus one factorisation); ours does the same (``hyperparameter_subset``), and our sparse GP
+fits its hyperparameters on all 8k. Error = mean joint angle error on held-out pairs, degrees.
+Ratios are against scikit-learn in the same run.
 
     .venv/bin/python benchmarks/bench_gp.py [--sizes 2000 8000] [--test 500] [--exact-at-8k]
 """
@@ -105,7 +106,10 @@ def main() -> None:
 
     X, poses = smooth_pose_mapping(large, descriptor_dims=args.dims, seed=0)
     large_reference = _sklearn(X.astype(np.float64), poses, queries64, reference["kernel"], None)
-    report(large, "sklearn exact (2k hyperparameters, no optimizer)", large_reference, large_reference)
+    large_reference["fit"] += reference["fit"]  # its hyperparameters cost the 2k fit
+    report(large, f"sklearn exact (hyperparameters fit on {small})", large_reference, large_reference)
+    subset = _ours(X, poses, queries, **_options(args, "exact", None), hyperparameter_subset=small)
+    report(large, f"ours exact (hyperparameters fit on {small})", subset, large_reference)
     for variant, inducing in [("sparse", args.inducing[1])] + ([("exact", None)] if args.exact_at_8k else []):
         result = _ours(X, poses, queries, **_options(args, variant, inducing))
         report(large, _label(variant, inducing), result, large_reference)

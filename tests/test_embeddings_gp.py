@@ -116,3 +116,13 @@ def test_fitted_gp_survives_pickling():
     gp.fit(descriptors, poses)
     restored = pickle.loads(pickle.dumps(gp))
     np.testing.assert_array_equal(restored.predict(descriptors[:10]), gp.predict(descriptors[:10]))
+
+
+def test_hyperparameters_from_a_subset_then_a_posterior_over_every_pair():
+    descriptors, poses = smooth_pose_mapping(400, descriptor_dims=8, seed=6)
+    queries, truth = smooth_pose_mapping(100, descriptor_dims=8, seed=7)
+    options = {"variant": "exact", "pca_dims": None, "iterations": 10}
+    all_pairs = GaussianProcessEmbedding(**options, hyperparameter_subset=80).fit(descriptors, poses)
+    subset_only = GaussianProcessEmbedding(**options).fit(descriptors[:80], poses[:80])
+    error_all = joint_angle_error_deg(all_pairs.predict(queries), truth).mean()
+    assert error_all < 0.8 * joint_angle_error_deg(subset_only.predict(queries), truth).mean()

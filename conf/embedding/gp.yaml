@@ -8,6 +8,7 @@ gp:
   inducing_points: 256      # sparse only
   iterations: 100           # L-BFGS iterations on the marginal likelihood
   ard: false                # one length scale (eq. 12's gamma) or one per input dimension
+  hyperparameter_subset: null  # fit hyperparameters on this many random pairs, then condition on all; null = all
   predict_batch: 2048
   device: auto              # auto = CUDA when available
   dtype: float64

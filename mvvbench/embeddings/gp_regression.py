@@ -17,6 +17,8 @@ Variants:
 - ``exact``: Cholesky of the N x N kernel matrix, O(N^3) time, O(N^2) memory.
 - ``sparse``: Titsias' collapsed variational bound (SGPR) with M learnt inducing inputs,
   O(N M^2) time and O(N M) memory, so 10k+ training pairs fit in memory and minutes.
+``hyperparameter_subset`` fits the hyperparameters on that many random pairs and then
+conditions on all of them: for the exact variant one O(N^3) factorisation replaces dozens.
 
 The predictive variance returned is that of the latent function (noise excluded): it is the
 same for all outputs and grows towards the amplitude away from the training descriptors.
@@ -201,6 +203,7 @@ class GaussianProcessEmbedding:
         inducing_points: int = 256,
         iterations: int = 100,
         ard: bool = False,
+        hyperparameter_subset: int | None = None,
         predict_batch: int = 2048,
         device: str = "auto",
         dtype: str = "float64",
@@ -215,6 +218,7 @@ class GaussianProcessEmbedding:
         self.inducing_points = inducing_points
         self.iterations = iterations
         self.ard = ard
+        self.hyperparameter_subset = hyperparameter_subset
         self.predict_batch = predict_batch
         self.device = resolve_device(device)
         self.dtype = getattr(torch, dtype)
@@ -229,9 +233,16 @@ class GaussianProcessEmbedding:
         self._poses = PoseStandardiser()
         X = self._tensor(self._reducer.fit_transform(descriptors))
         Y = self._tensor(self._poses.fit_transform(poses))
-        gp = SharedKernelGP(X, Y, variant=self.variant, inducing_points=self.inducing_points, ard=self.ard,
-                            seed=self.seed)  # fmt: skip
+        subset = slice(None)
+        if self.hyperparameter_subset is not None and self.hyperparameter_subset < len(X):
+            generator = torch.Generator().manual_seed(self.seed)
+            subset = torch.randperm(len(X), generator=generator)[: self.hyperparameter_subset].to(self.device)
+        gp = SharedKernelGP(X[subset], Y[subset], variant=self.variant, inducing_points=self.inducing_points,
+                            ard=self.ard, seed=self.seed)  # fmt: skip
         gp.fit(self.iterations)
+        # Hyperparameters from the subset, posterior over every pair (an O(N^3) factorisation once).
+        gp.X, gp.Y = X, Y
+        gp.cache_posterior()
         self._gp = gp
         return self
 
