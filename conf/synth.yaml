@@ -34,9 +34,9 @@ performers:          # who stands in the studio; a dataset may override parts (d
   shoe_bgr: [[35, 35, 35], [200, 200, 200], [40, 60, 110]]
 
 backdrop:            # the blue screen and its imperfections (see mvvbench.studio.backdrop)
-  screen_bgr: [185, 95, 35]
-  floor_bgr: [150, 90, 45]
-  ceiling_bgr: [45, 45, 50]
+  screen_bgr: [200, 75, 20]     # a chroma-key blue (eq. 1 scores it ~0.3)
+  floor_bgr: [180, 85, 35]
+  ceiling_bgr: [22, 22, 25]     # the unlit grid above the screen
   wall_margin_m: 1.5   # screen radius beyond the camera ring
   wall_height_m: 4.5
   lamps: 5

@@ -125,8 +125,9 @@ def test_failed_extraction_leaves_no_cache_entry(capture_path, tmp_path, monkeyp
 def test_reduced_decode_gives_the_same_hull_as_full_decode() -> None:
     """At 320 x 240 a 5 cm voxel spans 5 pixels at the volume centre, 2.5 decoded at 1/2 (the
     reduction ``auto`` picks here) and 1.25 at 1/4. A reduced pixel averages its block, so
-    only voxels on the silhouette's edge change: IoU >= 0.85 (>= 0.8 at 1/4, where a pixel
-    nears a voxel), centroid within 1 cm (2 cm)."""
+    only voxels on the silhouette's edge change: IoU >= 0.85 at the keyed hull's surface levels
+    (>= 0.8 at 1/4, where a pixel nears a voxel), centroid within 1 cm (at 1/4 an edge can move
+    by half a voxel: 3 cm)."""
     cameras = camera_ring(5, radius=4.0, target=(0.0, 0.0, 1.0), focal_px=400.0, width=320, height=240)
     images = [render_studio_image(c, mannequin((-0.2, 0.0, 0.0))) for c in cameras]
     encoded = [cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for image in images]
@@ -136,8 +137,8 @@ def test_reduced_decode_gives_the_same_hull_as_full_decode() -> None:
         assert front.decode(encoded)[0].shape == (240 // reduction, 320 // reduction, 3)
         volumes[reduction] = front.process_encoded(encoded)
     assert FrontEnd(cameras, VOLUME_MIN, VOLUME_MAX, RepresentationConfig(bins=16)).reduction == 2
-    for reduction, min_iou, max_drift in ((2, 0.85, 0.01), (4, 0.8, 0.02)):
-        for level in (0.05, 0.1):
+    for reduction, min_iou, max_drift in ((2, 0.85, 0.01), (4, 0.8, 0.03)):
+        for level in (0.25, 0.5):
             full = volumes[1].hull.dense() >= level
             reduced = volumes[reduction].hull.dense() >= level
             assert (full & reduced).sum() / (full | reduced).sum() >= min_iou
@@ -153,3 +154,21 @@ def test_volume_pictures_are_written(capture_path, tmp_path) -> None:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
     with pytest.raises(ValueError, match="frame 99"):
         write_volume_pictures(capture_path, 99, SMALL, tmp_path)
+
+
+def test_keyed_matte_empties_a_dull_blue_screen_so_the_centroid_follows_the_performer() -> None:
+    """A lit blue screen scores ~0.4 under eq. 1 alone; over 9 views of a 6 x 4 m volume the
+    product leaves ~3e-4 in each of ~400k empty voxels, which outweighs the performer and pulls
+    the literal centroid towards the middle. The keyer's clip levels empty the screen."""
+    volume_min, volume_max = np.array([-3.0, -2.0, 0.0]), np.array([3.0, 2.0, 2.0])
+    cameras = camera_ring(9, radius=6.0, target=(0.0, 0.0, 1.0), focal_px=300.0, width=320, height=240)
+    root = np.array([2.0, 0.5, 0.0])
+    images = [render_studio_image(c, mannequin(tuple(root)), screen_bgr=(185, 95, 35)) for c in cameras]
+    mannequin_centre = root + (0.0, 0.0, 0.95)
+    errors = {}
+    for black in ("auto", None):
+        front = FrontEnd(cameras, volume_min, volume_max, RepresentationConfig(bins=16, key_black=black))
+        centroid = front.process_mattes(front.mattes_from_images(images)).centroid
+        errors[black] = np.linalg.norm(centroid[:2] - mannequin_centre[:2])
+    assert errors["auto"] < 0.1
+    assert errors[None] > 0.5

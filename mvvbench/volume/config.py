@@ -23,6 +23,11 @@ class RepresentationConfig:
     kind: str = "spatial"
     voxel_size_m: float = 0.05
     matte_source: str = "blue_dominance"
+    key_black: float | str | None = "auto"
+    key_softness: float = 0.25
+    key_quantile: float = 0.75
+    key_margin: float = 0.03
+    key_dark: float = 90.0
     background_model: str = "median"
     background_frames: int = 25
     difference_scale: float = 25.0
@@ -62,7 +67,11 @@ class RepresentationConfig:
                 raise ValueError(f"representation.{key} must be one of {allowed}, got {getattr(self, key)!r}")
         if self.decode_reduction != "auto" and self.decode_reduction not in REDUCTIONS:
             raise ValueError(f"representation.decode_reduction must be 'auto' or one of {REDUCTIONS}, got {self.decode_reduction!r}")
-        for key in ("voxel_size_m", "r_max_m", "steepness", "difference_scale", "min_pixels_per_voxel"):
+        if not (self.key_black is None or self.key_black == "auto" or 0 <= float(self.key_black) < 1):
+            raise ValueError(f"representation.matte.key.black must be 'auto', null or in [0, 1), got {self.key_black!r}")
+        if not 0 < self.key_quantile < 1:
+            raise ValueError(f"representation.matte.key.quantile must lie in (0, 1), got {self.key_quantile}")
+        for key in ("voxel_size_m", "r_max_m", "steepness", "difference_scale", "min_pixels_per_voxel", "key_softness"):
             if not getattr(self, key) > 0:
                 raise ValueError(f"representation.{key} must be positive, got {getattr(self, key)}")
         if not 0 <= self.fixed_threshold <= 1:
@@ -84,6 +93,9 @@ class RepresentationConfig:
         for key, value in dict(cfg).items():
             if isinstance(value, Mapping):
                 for sub, sub_value in value.items():
+                    if (key, sub) == ("matte", "key"):
+                        flat.update(_key_fields(sub_value))
+                        continue
                     flat[_NESTED.get((key, sub), f"{key}_{sub}")] = sub_value
             else:
                 flat[key] = value
@@ -95,6 +107,13 @@ class RepresentationConfig:
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+
+def _key_fields(key: Mapping[str, Any] | None) -> dict[str, Any]:
+    """``matte.key`` (a mapping, or null for the literal eq. 1) -> the ``key_*`` fields."""
+    if key is None:
+        return {"key_black": None}
+    return {f"key_{name}": value for name, value in dict(key).items()}
 
 
 # Nested YAML keys -> dataclass fields where the flat name would read badly.

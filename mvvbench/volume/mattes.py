@@ -2,6 +2,15 @@
 
 - Blue dominance (eq. 1): ``B(I) = 1 - B / (R + G + B) = (R + G) / (R + G + B)``. A black pixel
   (R + G + B = 0) carries no evidence and gets 0: an unlit region is not called foreground.
+- Key clip levels, as any chroma keyer has: eq. 1 alone scores a lit blue screen 0.3-0.5 (its
+  red and green are not zero), and the product over C views of such values leaves ~0.4^C in
+  every empty voxel; summed over ~10^5 empty voxels that outweighs the performer and drags
+  the centroid to the middle of the volume. ``key_levels`` maps ``[black, black + softness]``
+  linearly onto [0, 1] (clipped), with ``black`` the screen's level in this view: a fixed
+  value, or ``auto``, a high quantile of the view's matte (the screen fills most of a view)
+  plus a margin. Pixels darker than ``dark`` (R + G + B, 8-bit units) get 0 first: eq. 1 is a
+  ratio, and on an unlit region (the grid above the screen) it is sensor noise.
+  ``key: null`` in the config keeps the literal eq. 1.
 - Background subtraction, for footage without a blue screen: a per-camera background image
   (the per-pixel median over sampled frames, or OpenCV's MOG2 trained on them and read back
   with ``getBackgroundImage``), and ``matte = 1 - exp(-(d / scale)^2)`` with ``d`` the
@@ -65,6 +74,31 @@ def blue_dominance(image: np.ndarray, *, out: np.ndarray | None = None) -> np.nd
         return cv2.divide(not_blue, total)
     cv2.divide(not_blue, total, dst=out)
     return out
+
+
+def screen_level(matte: np.ndarray, *, quantile: float, margin: float, stride: int = 3) -> float:
+    """The blue screen's level in one view: the ``quantile`` of a (H, W) matte (every ``stride``-th pixel) + ``margin``."""
+    sample = np.ascontiguousarray(matte[::stride, ::stride]).reshape(-1)
+    k = min(int(quantile * sample.size), sample.size - 1)
+    return float(np.partition(sample, k)[k]) + margin
+
+
+def gate_dark(matte: np.ndarray, image: np.ndarray, *, dark: float) -> np.ndarray:
+    """In place: zero the (H, W) ``matte`` where the (H, W, 3) uint8 BGR ``image`` sums below ``dark``."""
+    if dark > 0:
+        total = cv2.transform(image.astype(np.float32), _SUM_BGR[:, :3])
+        matte[total < dark] = 0.0
+    return matte
+
+
+def key_levels(matte: np.ndarray, *, black: float, softness: float) -> np.ndarray:
+    """In place: (H, W) float32 matte -> ``clip((m - black) / softness, 0, 1)``; returns ``matte``."""
+    if softness <= 0:
+        raise ValueError(f"key softness must be positive, got {softness}")
+    cv2.subtract(matte, float(black), dst=matte)
+    cv2.multiply(matte, 1.0 / softness, dst=matte)
+    np.clip(matte, 0.0, 1.0, out=matte)
+    return matte
 
 
 def difference_matte(image: np.ndarray, background: np.ndarray, *, scale: float, out: np.ndarray | None = None) -> np.ndarray:

@@ -17,7 +17,7 @@ from mvvbench.volume.config import RepresentationConfig
 from mvvbench.volume.grid import VoxelGrid
 from mvvbench.volume.histogram import dft_histogram, shell_edges, spherical_histogram
 from mvvbench.volume.hull import Hull, probabilistic_visual_hull, weighted_centroid
-from mvvbench.volume.mattes import blue_dominance, decode_image, difference_matte
+from mvvbench.volume.mattes import blue_dominance, decode_image, difference_matte, gate_dark, key_levels, screen_level
 from mvvbench.volume.projection import BoundPyramid, MatteStack, ProjectionMap, choose_reduction
 from mvvbench.volume.threshold import ThresholdResult, dynamic_threshold
 
@@ -99,11 +99,23 @@ class FrontEnd:
             image = self._shrink(image, c)
             if self.config.matte_source == "blue_dominance":
                 blue_dominance(image, out=view)
+                self._key(view, image)
             elif self.backgrounds is None:
                 raise ValueError("matte.source 'background' needs background images: call set_backgrounds first")
             else:
                 difference_matte(image, self.backgrounds[c], scale=self.config.difference_scale, out=view)
         return self._stack
+
+    def _key(self, matte: np.ndarray, image: np.ndarray) -> None:
+        """Apply the chroma key's dark gate and clip levels to one view's eq. 1 matte, in place."""
+        cfg = self.config
+        if cfg.key_black is None:
+            return
+        gate_dark(matte, image, dark=cfg.key_dark)
+        black = cfg.key_black
+        if black == "auto":
+            black = screen_level(matte, quantile=cfg.key_quantile, margin=cfg.key_margin)
+        key_levels(matte, black=float(black), softness=cfg.key_softness)
 
     def decode(self, encoded: Sequence[bytes]) -> list[np.ndarray]:
         """Encoded images, one per camera -> BGR uint8 at the projection map's reduced size."""
