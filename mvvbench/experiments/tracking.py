@@ -124,7 +124,13 @@ def raise_on_sigterm() -> None:
     if threading.current_thread() is not threading.main_thread():
         return
 
+    owner = os.getpid()
+
     def _handler(signum: int, _frame: Any) -> None:
+        if os.getpid() != owner:
+            # A forked worker (e.g. the features pool) inherits this handler; it holds no run
+            # of its own, so it just ends as SIGTERM would end it.
+            os._exit(128 + signum)
         raise KeyboardInterrupt(f"signal {signum} (SIGTERM)")
 
     signal.signal(signal.SIGTERM, _handler)
