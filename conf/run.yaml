@@ -43,7 +43,7 @@ table1:                             # set by conf/table1_row/<row>.yaml
 
 table2:
   method: NN                        # NN | PLE | GP | GPLVM | REG
-  root: centroid                    # FK root of embedded poses: centroid | centroid_plus_train_offset
+  root: centroid_plus_train_offset  # FK root of embedded poses: centroid | centroid_plus_train_offset (mean hips-centroid offset of the training frames)
 
 hydra:
   job:

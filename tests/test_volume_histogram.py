@@ -85,7 +85,8 @@ def _translated(solid: Union, offset: np.ndarray) -> Union:
     return Union(tuple(parts))
 
 
-def test_rotating_a_performer_about_the_vertical_axis_shifts_the_histogram_by_as_many_columns() -> None:
+@pytest.mark.parametrize("sampling", ["resample", "scatter"])
+def test_rotating_a_performer_about_the_vertical_axis_shifts_the_histogram_by_as_many_columns(sampling: str) -> None:
     """The whole studio (performer and cameras) turns by k longitude bins about the vertical
     axis, so the visual hull turns rigidly and only the fixed voxel grid resamples it.
 
@@ -93,10 +94,12 @@ def test_rotating_a_performer_about_the_vertical_axis_shifts_the_histogram_by_as
     sub-voxel *translation* (no rotation at all). The rotated histogram must match the
     k-column roll as well as that (x 1.5), and much better than any other roll. 2.5 cm voxels
     keep the floor near 0.3 (relative L1); at 5 cm a thin-limbed performer resamples with
-    ~0.6 relative change per sub-voxel shift, which would hide the property being tested."""
+    ~0.6 relative change per sub-voxel shift, which would hide the property being tested.
+    The DFT variant is held to the same 1.5 x floor: its change is that resampling noise."""
     root = np.array([0.05, -0.05, 0.1])
     performer = mannequin(tuple(root), heading=0.2)
-    config = RepresentationConfig(voxel_size_m=0.025, bins=N, r_max_m=1.0, decode_reduction=1, dynthresh=False, fixed_threshold=0.05)
+    config = RepresentationConfig(voxel_size_m=0.025, bins=N, r_max_m=1.0, decode_reduction=1, dynthresh=False,
+                                  fixed_threshold=0.05, histogram_sampling=sampling)  # fmt: skip
 
     def frame(solid: Union, *, phase: float = 0.0, offset: np.ndarray = np.zeros(3)) -> np.ndarray:
         cameras = camera_ring(8, radius=4.0, target=(root[0] + offset[0], root[1] + offset[1], 1.0), focal_px=300.0,
@@ -117,7 +120,7 @@ def test_rotating_a_performer_about_the_vertical_axis_shifts_the_histogram_by_as
     errors = np.array([change(np.roll(before, shift, axis=-1), after) for shift in range(N)])
     assert errors[k] <= 1.5 * noise_floor
     assert errors[k] < 0.6 * np.delete(errors, k).min()
-    assert change(dft_histogram(before), dft_histogram(after)) <= noise_floor
+    assert change(dft_histogram(before), dft_histogram(after)) <= 1.5 * noise_floor
 
 
 def bimodal(empty_log10: float, occupied_log10: float, rng: np.random.Generator) -> np.ndarray:
@@ -154,3 +157,23 @@ def test_dynamic_threshold_on_a_linear_grid_and_with_unlisted_empty_voxels() -> 
 def test_dynamic_threshold_falls_back_without_occupancy() -> None:
     result = dynamic_threshold(np.zeros(100), fallback=0.4)
     assert not result.found and result.value == 0.4
+
+
+def test_resampled_histogram_spreads_the_same_voxel_terms_over_every_bin_they_overlap() -> None:
+    """A solid ball of 5 cm voxels about the centre: resampling sums (nearly) the same eq. 7
+    terms per shell as scattering voxel centres, and fills every bin inside the ball, where
+    scattering leaves most of the 5 x 32 x 32 bins empty."""
+    from mvvbench.volume.histogram import SphericalSampler, resampled_spherical_histogram, shell_edges, spherical_histogram
+
+    voxel, centre = 0.05, np.array([0.012, -0.007, 1.003])
+    axis = np.arange(-0.6, 0.6, voxel) + voxel / 2
+    positions = np.stack(np.meshgrid(axis, axis, axis + 1.0, indexing="ij"), -1).reshape(-1, 3)
+    occupancy = (np.linalg.norm(positions - centre, axis=1) < 0.5).astype(np.float32)
+    edges = shell_edges(0.6, shells=5)
+    scattered = spherical_histogram(positions, occupancy, centre, bins=32, edges=edges, steepness=20.0, threshold=0.5)
+    sampler = SphericalSampler.build(bins=32, edges=edges, voxel_size=voxel, radial_samples=4)
+    resampled = resampled_spherical_histogram(positions, occupancy, centre, volume_min=np.array([-0.6, -0.6, 0.4]),
+                                              voxel_size=voxel, sampler=sampler, steepness=20.0, threshold=0.5)  # fmt: skip
+    np.testing.assert_allclose(resampled.sum(axis=(1, 2))[1:4], scattered.sum(axis=(1, 2))[1:4], rtol=0.05)
+    assert (resampled[:4] > 0).all()
+    assert (scattered[:4] > 0).mean() < 0.5

@@ -29,6 +29,8 @@ histogram:
   r_max_m: 1.2               # outer radius about the centroid, metres
   spacing: linear            # linear: {0, .2, ..., 1} R_max | log: 0, then doubling radii up to R_max
   log_inner_fraction: 0.0625 # log spacing: first nonzero edge / R_max
+  sampling: resample         # resample: bins sampled into V (dense, smooth) | scatter: each voxel to its bin
+  radial_samples: 4          # resample: samples per bin along the radius, equal-volume
   steepness: 20.0            # k in sigmoid(k (p - D)); k = 1 is the paper's literal (nearly flat) choice
 dynthresh:
   enabled: true              # D from the valley of the occupancy histogram (eqs. 8-9); false: D = fixed

@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-from mvvbench.volume.histogram import SPACINGS
+from mvvbench.volume.histogram import SAMPLINGS, SPACINGS
 from mvvbench.volume.hull import FUSIONS, OUTSIDE_POLICIES
 from mvvbench.volume.mattes import BACKGROUND_MODELS, MATTE_SOURCES
 from mvvbench.volume.projection import REDUCTIONS
@@ -44,6 +44,8 @@ class RepresentationConfig:
     spacing: str = "linear"
     log_inner_fraction: float = 0.0625
     steepness: float = 20.0
+    histogram_sampling: str = "resample"
+    histogram_radial_samples: int = 4
     dynthresh: bool = True
     fixed_threshold: float = 0.5
     threshold_levels: int = 128
@@ -60,6 +62,7 @@ class RepresentationConfig:
             "fusion": FUSIONS,
             "outside": OUTSIDE_POLICIES,
             "spacing": SPACINGS,
+            "histogram_sampling": SAMPLINGS,
             "threshold_grid": GRIDS,
         }
         for key, allowed in choices.items():
@@ -76,6 +79,8 @@ class RepresentationConfig:
                 raise ValueError(f"representation.{key} must be positive, got {getattr(self, key)}")
         if not 0 <= self.fixed_threshold <= 1:
             raise ValueError(f"representation.fixed_threshold must lie in [0, 1], got {self.fixed_threshold}")
+        if self.histogram_radial_samples < 1:
+            raise ValueError(f"representation.histogram.radial_samples must be >= 1, got {self.histogram_radial_samples}")
         if self.bins < 2 or self.shells < 1 or self.cell < 1 or self.background_frames < 1:
             raise ValueError("representation: bins >= 2, shells >= 1, cell >= 1 and background_frames >= 1 are required")
 

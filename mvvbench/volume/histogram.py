@@ -14,13 +14,29 @@ its volume, not with the performer. We subtract that baseline by definition:
 which is eq. 7 minus ``n_bin * sigmoid(-k D)``. Empty voxels then add exactly 0, so only the
 enumerated voxels of a hull need visiting (coarse-to-fine carving skips the empty ones), and
 every bin is >= 0. A voxel with ``p < min_occupancy`` adds less than ``k * min_occupancy / 4``.
+
+Two ways to fill the bins (``histogram.sampling``):
+
+- ``scatter``: each voxel centre adds its term to the one bin it falls in (eq. 7 read literally).
+  A person is a few hundred 5 cm voxels, while 5 x N x N bins number 20k at N = 64 and 258k at
+  the paper's N = 227, so most bins stay empty and a voxel's contribution jumps between
+  neighbouring bins as the centroid moves by a millimetre.
+- ``resample`` (default): the sec. 3.1.1 "resampling" of V into log-polar form. Each bin is
+  sampled at its centre direction and ``radial_samples`` radii splitting its shell into equal
+  volumes; a sample takes the occupancy of the voxel it lies in, and the bin is the mean term
+  times the bin's volume in voxels, so a bin sums the same voxel terms as eq. 7, each spread
+  over the bins it overlaps. Inner bins are smaller than a voxel and outer ones about its size,
+  so the histogram is dense and moves smoothly with the performer.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 SPACINGS = ("linear", "log")
+SAMPLINGS = ("resample", "scatter")
 
 
 def shell_edges(r_max: float, *, shells: int = 5, spacing: str = "linear", log_inner_fraction: float = 1 / 16) -> np.ndarray:
@@ -90,6 +106,99 @@ def spherical_histogram(
     weight = _sigmoid(steepness * (p - np.float32(threshold))) - _sigmoid(np.float32(-steepness * threshold))
     out += np.bincount((shell * bins + row) * bins + col, weights=weight, minlength=out.size)
     return out.reshape(shells, bins, bins).astype(np.float32)
+
+
+@dataclass(frozen=True)
+class SphericalSampler:
+    """Sample points of the ``resample`` histogram (module docstring), built once per config.
+
+    Attributes:
+        offsets: (K * N * N * M, 3) float32 sample points relative to the centre, metres,
+            bin-major (shell, latitude row, longitude column, radial sample).
+        bin_voxels: (K * N * N,) float32 each bin's volume in voxels, divided by M.
+        shape: (K, N, N).
+        radius: outer radius R_max, metres.
+    """
+
+    offsets: np.ndarray
+    bin_voxels: np.ndarray
+    shape: tuple[int, int, int]
+    radius: float
+
+    @classmethod
+    def build(cls, *, bins: int, edges: np.ndarray, voxel_size: float, radial_samples: int) -> SphericalSampler:
+        """Bin centres of an N x N latitude x longitude grid on each shell of ``edges`` (metres)."""
+        if bins < 1 or radial_samples < 1:
+            raise ValueError(f"bins and radial_samples must be positive, got {bins} and {radial_samples}")
+        edges = np.asarray(edges, dtype=np.float64)
+        shells, m = edges.size - 1, radial_samples
+        latitude = -np.pi / 2 + (np.arange(bins) + 0.5) * np.pi / bins
+        longitude = (np.arange(bins) + 0.5) * 2 * np.pi / bins
+        cube_lo, cube_hi = edges[:-1] ** 3, edges[1:] ** 3
+        fractions = (np.arange(m) + 0.5) / m
+        radii = np.cbrt(cube_lo[:, None] + fractions[None, :] * (cube_hi - cube_lo)[:, None])  # (K, M)
+        direction = np.stack(
+            np.broadcast_arrays(
+                np.cos(latitude)[:, None] * np.cos(longitude)[None, :],
+                np.cos(latitude)[:, None] * np.sin(longitude)[None, :],
+                np.sin(latitude)[:, None] + 0 * longitude[None, :],
+            ),
+            axis=-1,
+        )  # (N, N, 3)
+        offsets = radii[:, None, None, :, None] * direction[None, :, :, None, :]  # (K, N, N, M, 3)
+        lat_edges = np.linspace(-np.pi / 2, np.pi / 2, bins + 1)
+        band = np.diff(np.sin(lat_edges))  # (N,) solid-angle factor of each latitude row
+        volume = (cube_hi - cube_lo)[:, None] / 3 * band[None, :] * (2 * np.pi / bins)  # (K, N)
+        bin_voxels = np.broadcast_to((volume / voxel_size**3 / m)[:, :, None], (shells, bins, bins))
+        return cls(
+            offsets.reshape(-1, 3).astype(np.float32),
+            np.ascontiguousarray(bin_voxels, dtype=np.float32).reshape(-1),
+            (shells, bins, bins),
+            float(edges[-1]),
+        )
+
+
+def resampled_spherical_histogram(
+    positions: np.ndarray,
+    occupancy: np.ndarray,
+    centre: np.ndarray,
+    *,
+    volume_min: np.ndarray,
+    voxel_size: float,
+    sampler: SphericalSampler,
+    steepness: float,
+    threshold: float,
+) -> np.ndarray:
+    """Baseline-subtracted eq. 7 by resampling (module docstring) of one frame.
+
+    Args:
+        positions: (M, 3) voxel centres of a grid starting at ``volume_min``, world metres.
+        occupancy: (M,) occupancy in [0, 1]; voxels not given count as empty.
+        centre: (3,) mu, world metres; non-finite (an empty frame): all zero.
+        volume_min: (3,) the grid's lower corner, metres; voxel_size: its edge, metres.
+        sampler: sample points for the (K, N, N) histogram.
+        steepness: k of the sigmoid; threshold: D.
+    Returns:
+        (K, N, N) float32: shells, latitude rows (south to north), longitude columns.
+    """
+    centre = np.asarray(centre, dtype=np.float64)
+    if not np.all(np.isfinite(centre)) or len(occupancy) == 0:
+        return np.zeros(sampler.shape, np.float32)
+    origin = np.asarray(volume_min, dtype=np.float64)
+    # A local cube of voxels around the centre holds every voxel a sample can land in.
+    lo = np.floor((centre - sampler.radius - origin) / voxel_size).astype(np.int64) - 1
+    side = int(np.ceil(2 * sampler.radius / voxel_size)) + 3
+    cube = np.zeros((side, side, side), np.float32)
+    index = np.floor((np.asarray(positions, np.float64) - origin) / voxel_size).astype(np.int64) - lo
+    inside = np.all((index >= 0) & (index < side), axis=1)
+    index = index[inside]
+    cube[index[:, 0], index[:, 1], index[:, 2]] = np.asarray(occupancy, np.float32)[inside]
+    samples = np.floor((sampler.offsets + (centre - origin).astype(np.float32)) / np.float32(voxel_size)).astype(np.int64) - lo
+    np.clip(samples, 0, side - 1, out=samples)
+    p = cube[samples[:, 0], samples[:, 1], samples[:, 2]]
+    term = _sigmoid(steepness * (p - np.float32(threshold))) - _sigmoid(np.float32(-steepness * threshold))
+    sums = term.reshape(sampler.bin_voxels.size, -1).sum(axis=1, dtype=np.float64)
+    return (sums * sampler.bin_voxels).reshape(sampler.shape).astype(np.float32)
 
 
 def dft_histogram(histogram: np.ndarray) -> np.ndarray:

@@ -15,7 +15,13 @@ import numpy as np
 from mvvbench.capture.camera import Camera
 from mvvbench.volume.config import RepresentationConfig
 from mvvbench.volume.grid import VoxelGrid
-from mvvbench.volume.histogram import dft_histogram, shell_edges, spherical_histogram
+from mvvbench.volume.histogram import (
+    SphericalSampler,
+    dft_histogram,
+    resampled_spherical_histogram,
+    shell_edges,
+    spherical_histogram,
+)
 from mvvbench.volume.hull import Hull, probabilistic_visual_hull, weighted_centroid
 from mvvbench.volume.mattes import blue_dominance, decode_image, difference_matte, gate_dark, key_levels, screen_level
 from mvvbench.volume.projection import BoundPyramid, MatteStack, ProjectionMap, choose_reduction
@@ -67,6 +73,9 @@ class FrontEnd:
             reduction = choose_reduction(self.cameras, self.grid, config.min_pixels_per_voxel)
         self.projection = ProjectionMap.build(self.grid, self.cameras, reduction=int(reduction))
         self.edges = shell_edges(config.r_max_m, shells=config.shells, spacing=config.spacing, log_inner_fraction=config.log_inner_fraction)
+        self._sampler = SphericalSampler.build(
+            bins=config.bins, edges=self.edges, voxel_size=config.voxel_size_m, radial_samples=config.histogram_radial_samples
+        )
         self._stack = self.projection.new_matte_stack()
         self._pyramid = BoundPyramid.empty(self.projection)
         self.backgrounds: list[np.ndarray] | None = None
@@ -162,6 +171,17 @@ class FrontEnd:
     def spatial_histogram(self, hull: Hull, centroid: np.ndarray, threshold: float) -> np.ndarray:
         """(K, N, N) float32 eq. 7 histogram of ``hull`` about ``centroid`` with D = ``threshold``."""
         cfg = self.config
+        if cfg.histogram_sampling == "resample":
+            return resampled_spherical_histogram(
+                hull.positions,
+                hull.occupancy,
+                centroid,
+                volume_min=hull.grid.volume_min,
+                voxel_size=hull.grid.voxel_size,
+                sampler=self._sampler,
+                steepness=cfg.steepness,
+                threshold=threshold,
+            )
         return spherical_histogram(
             hull.positions, hull.occupancy, centroid, bins=cfg.bins, edges=self.edges, steepness=cfg.steepness, threshold=threshold
         )
