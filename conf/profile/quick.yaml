@@ -7,7 +7,7 @@ train:
   arch: small
   conv_widths: null         # the small arch's quarter-width convs
   fc_widths: [256, 1024]    # the paper's 1K and 4K, scaled down by 4 as the convs are
-  epochs: 20
+  epochs: 30
   batch_size: 64
   lr: 1.0e-3
   seed: 0
@@ -24,7 +24,7 @@ train:
   cpu_threads: null         # torch CPU threads while training; null: torch's default
   enable_progress_bar: true
 
-# Synthetic studio (mvvbench synth): ROM 600 frames x 8 views and Ballet 5 x 80 frames x 9 views
+# Synthetic studio (mvvbench synth): ROM 960 frames x 8 views and Ballet 5 x 80 frames x 9 views
 # at 320x240, both within 2 minutes on 2 CPU cores.
 studio:
   image_width: 320
@@ -33,12 +33,12 @@ studio:
   workers: auto
   progress: true
   rom:
-    performers: 10
-    repetitions: 3
+    performers: 12
+    repetitions: 4
   ballet:
     frames_per_sequence: 80
 
-# Experiments (mvvbench run, the main job): ROM 8 train / 2 test performers; Ballet 4 / 1 sequences.
+# Experiments (mvvbench run, the main job): ROM 10 train / 2 test performers; Ballet 4 / 1 sequences.
 experiment:
   rom_test_performers: 2
   ballet_test_sequences: 1
