@@ -44,7 +44,7 @@ ARRAYS = (
     "joint_positions", "local_rotations", "bone_offsets",
 )  # fmt: skip
 # A worker process pays for itself only over this many frames (start-up and projection map).
-MIN_FRAMES_PER_WORKER = 48
+MIN_FRAMES_PER_WORKER = 100
 
 
 @dataclass(frozen=True)
@@ -130,14 +130,15 @@ def capture_front_end(capture: Any, config: RepresentationConfig) -> FrontEnd:
     return front
 
 
-# Per-process state of the extraction workers (set before the pool forks, or in the initializer).
+# Per-process state of the extraction workers (set in the initializer, or in-process for one worker).
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(capture_path: str) -> None:
+def _init_worker(capture_path: str, front: FrontEnd) -> None:
     from mvvbench.capture.reader import open_capture
 
     cv2.setNumThreads(1)  # parallelism is over frames
+    _WORKER["front"] = front
     _WORKER["capture"] = open_capture(capture_path)
 
 
@@ -180,9 +181,10 @@ def _write_features(capture: Any, front: FrontEnd, out: Path, *, workers: int, c
             _WORKER["capture"] = capture
             results = map(_process_chunk, chunks)
         else:
-            # Fork shares the projection map copy-on-write; each worker opens its own file handle.
-            context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
-            pool = context.Pool(workers, initializer=_init_worker, initargs=(str(capture.path),))
+            # Spawn, not fork: a child forked from a process whose OpenCV thread pool has run can
+            # deadlock. Each worker receives the front end (projection map included) once.
+            context = multiprocessing.get_context("spawn")
+            pool = context.Pool(workers, initializer=_init_worker, initargs=(str(capture.path), front))
             results = pool.imap(_process_chunk, chunks)
         for start, h, c, t in results:
             stop = start + len(h)

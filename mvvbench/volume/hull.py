@@ -16,7 +16,10 @@ Coarse to fine (``product`` only): a cell's occupancy is at most ``prod_c max`` 
 the pixels its voxels sample, read from a max pyramid. Cells whose bound is below
 ``min_occupancy`` are not enumerated, and of the voxels of the other cells only those with
 ``p >= min_occupancy`` are kept. Every voxel left out has ``p < min_occupancy``, so the carved
-hull equals the dense one to within ``min_occupancy`` per voxel. ``paper_eq5`` is
+hull equals the dense one to within ``min_occupancy`` per voxel. Downstream (centroid,
+threshold, histogram) those voxels are empty: product fusion leaves a floor on background
+voxels (a screen that eq. 1 scores 0.41 fuses to 0.41^9 = 3e-4 over 9 views), and summed over
+half a million voxels that floor would pull the centroid towards the volume's centre. ``paper_eq5`` is
 largest on empty voxels, so nothing could be carved: it is always computed densely.
 """
 

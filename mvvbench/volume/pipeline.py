@@ -88,6 +88,15 @@ class FrontEnd:
             raise ValueError(f"expected {len(self.cameras)} background images (one per camera), got {len(backgrounds)}")
         self.backgrounds = [self._shrink(b, c) for c, b in enumerate(backgrounds)]
 
+    def __getstate__(self) -> dict:
+        # The matte stack's views alias its buffer, which pickling would break: rebuild them.
+        return {k: v for k, v in self.__dict__.items() if k not in ("_stack", "_pyramid")}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._stack = self.projection.new_matte_stack()
+        self._pyramid = BoundPyramid.empty(self.projection)
+
     @property
     def reduction(self) -> int:
         return self.projection.reduction
