@@ -113,14 +113,14 @@ class SphericalSampler:
     """Sample points of the ``resample`` histogram (module docstring), built once per config.
 
     Attributes:
-        offsets: (K * N * N * M, 3) float32 sample points relative to the centre, metres,
-            bin-major (shell, latitude row, longitude column, radial sample).
+        offsets_in_voxels: (K * N * N * M, 3) float32 sample points relative to the centre, in
+            voxel edges, bin-major (shell, latitude row, longitude column, radial sample).
         bin_voxels: (K * N * N,) float32 each bin's volume in voxels, divided by M.
         shape: (K, N, N).
         radius: outer radius R_max, metres.
     """
 
-    offsets: np.ndarray
+    offsets_in_voxels: np.ndarray
     bin_voxels: np.ndarray
     shape: tuple[int, int, int]
     radius: float
@@ -151,7 +151,7 @@ class SphericalSampler:
         volume = (cube_hi - cube_lo)[:, None] / 3 * band[None, :] * (2 * np.pi / bins)  # (K, N)
         bin_voxels = np.broadcast_to((volume / voxel_size**3 / m)[:, :, None], (shells, bins, bins))
         return cls(
-            offsets.reshape(-1, 3).astype(np.float32),
+            (offsets.reshape(-1, 3) / voxel_size).astype(np.float32),
             np.ascontiguousarray(bin_voxels, dtype=np.float32).reshape(-1),
             (shells, bins, bins),
             float(edges[-1]),
@@ -185,19 +185,24 @@ def resampled_spherical_histogram(
     if not np.all(np.isfinite(centre)) or len(occupancy) == 0:
         return np.zeros(sampler.shape, np.float32)
     origin = np.asarray(volume_min, dtype=np.float64)
-    # A local cube of voxels around the centre holds every voxel a sample can land in.
+    # A local cube of voxels around the centre holds every voxel a sample can land in. It holds
+    # each voxel's eq. 7 term, which is exactly 0 for an empty voxel, so samples gather terms.
     lo = np.floor((centre - sampler.radius - origin) / voxel_size).astype(np.int64) - 1
     side = int(np.ceil(2 * sampler.radius / voxel_size)) + 3
-    cube = np.zeros((side, side, side), np.float32)
+    cube = np.zeros(side**3, np.float32)
     index = np.floor((np.asarray(positions, np.float64) - origin) / voxel_size).astype(np.int64) - lo
     inside = np.all((index >= 0) & (index < side), axis=1)
-    index = index[inside]
-    cube[index[:, 0], index[:, 1], index[:, 2]] = np.asarray(occupancy, np.float32)[inside]
-    samples = np.floor((sampler.offsets + (centre - origin).astype(np.float32)) / np.float32(voxel_size)).astype(np.int64) - lo
-    np.clip(samples, 0, side - 1, out=samples)
-    p = cube[samples[:, 0], samples[:, 1], samples[:, 2]]
-    term = _sigmoid(steepness * (p - np.float32(threshold))) - _sigmoid(np.float32(-steepness * threshold))
-    sums = term.reshape(sampler.bin_voxels.size, -1).sum(axis=1, dtype=np.float64)
+    index, p = index[inside], np.asarray(occupancy, np.float32)[inside]
+    cube[(index[:, 0] * side + index[:, 1]) * side + index[:, 2]] = _sigmoid(steepness * (p - np.float32(threshold))) - _sigmoid(
+        np.float32(-steepness * threshold)
+    )
+    # Sample coordinates relative to the cube's corner are positive, so truncation is floor.
+    shift = ((centre - origin) / voxel_size - lo).astype(np.float32)
+    cells = sampler.offsets_in_voxels + shift
+    cells = cells.astype(np.int32)
+    np.clip(cells, 0, side - 1, out=cells)
+    flat = (cells[:, 0] * side + cells[:, 1]) * side + cells[:, 2]
+    sums = cube[flat].reshape(sampler.bin_voxels.size, -1).sum(axis=1, dtype=np.float64)
     return (sums * sampler.bin_voxels).reshape(sampler.shape).astype(np.float32)
 
 
