@@ -86,7 +86,10 @@ def screen_level(matte: np.ndarray, *, quantile: float, margin: float, stride: i
 def gate_dark(matte: np.ndarray, image: np.ndarray, *, dark: float) -> np.ndarray:
     """In place: zero the (H, W) ``matte`` where the (H, W, 3) uint8 BGR ``image`` sums below ``dark``."""
     if dark > 0:
-        total = cv2.transform(image.astype(np.float32), _SUM_BGR[:, :3])
+        # On uint8 the sum saturates at 255, which leaves the comparison with dark < 255 exact.
+        if not 0 < dark < 255:
+            raise ValueError(f"key dark level must lie in (0, 255), got {dark}")
+        total = cv2.transform(image, _SUM_BGR[:, :3])
         matte[total < dark] = 0.0
     return matte
 
