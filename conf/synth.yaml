@@ -28,9 +28,12 @@ performers:          # who stands in the studio; a dataset may override parts (d
   bottom: {shorts: 0.3, trousers: 0.45, dress: 0.25}
   sleeves: {short: 0.5, long: 0.5}
   skin_bgr: [[60, 85, 120], [90, 125, 170], [120, 160, 205], [150, 185, 225], [45, 60, 85]]
-  # garments, BGR 0-255; navy, denim and black ones weaken the chroma matte on purpose
+  # garments, BGR 0-255. As on a real chroma-key stage, none is the key colour: navy
+  # [90, 30, 20], denim [150, 100, 55] or light blue [170, 120, 80] score like the screen on
+  # eq. 1 and vanish from the matte (add them back to study that failure). Black and grey
+  # ones are kept: they are dark, not blue, and test the key's unlit-pixel gate.
   garment_bgr: [[40, 40, 190], [60, 160, 60], [200, 200, 200], [30, 160, 220], [120, 60, 130],
-                [90, 30, 20], [150, 100, 55], [35, 30, 30], [170, 120, 80], [70, 70, 70]]
+                [35, 30, 30], [70, 70, 70], [40, 90, 150]]
   shoe_bgr: [[35, 35, 35], [200, 200, 200], [40, 60, 110]]
 
 backdrop:            # the blue screen and its imperfections (see mvvbench.studio.backdrop)

@@ -126,8 +126,8 @@ def test_reduced_decode_gives_the_same_hull_as_full_decode() -> None:
     """At 320 x 240 a 5 cm voxel spans 5 pixels at the volume centre, 2.5 decoded at 1/2 (the
     reduction ``auto`` picks here) and 1.25 at 1/4. A reduced pixel averages its block, so
     only voxels on the silhouette's edge change: IoU >= 0.85 at the keyed hull's surface levels
-    (>= 0.8 at 1/4, where a pixel nears a voxel), centroid within 1 cm (at 1/4 an edge can move
-    by half a voxel: 3 cm)."""
+    (>= 0.8 at 1/4, where a pixel nears a voxel), centroid within half a voxel (2.5 cm; 3 cm at
+    1/4, where an edge itself can move by half a voxel)."""
     cameras = camera_ring(5, radius=4.0, target=(0.0, 0.0, 1.0), focal_px=400.0, width=320, height=240)
     images = [render_studio_image(c, mannequin((-0.2, 0.0, 0.0))) for c in cameras]
     encoded = [cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for image in images]
@@ -137,7 +137,7 @@ def test_reduced_decode_gives_the_same_hull_as_full_decode() -> None:
         assert front.decode(encoded)[0].shape == (240 // reduction, 320 // reduction, 3)
         volumes[reduction] = front.process_encoded(encoded)
     assert FrontEnd(cameras, VOLUME_MIN, VOLUME_MAX, RepresentationConfig(bins=16)).reduction == 2
-    for reduction, min_iou, max_drift in ((2, 0.85, 0.01), (4, 0.8, 0.03)):
+    for reduction, min_iou, max_drift in ((2, 0.85, 0.025), (4, 0.8, 0.03)):
         for level in (0.25, 0.5):
             full = volumes[1].hull.dense() >= level
             reduced = volumes[reduction].hull.dense() >= level

@@ -6,11 +6,10 @@ voxel_size_m: 0.05           # the paper's 5 cm voxels
 matte:
   source: blue_dominance     # blue_dominance (eq. 1) | background (footage without a blue screen)
   key:                       # keyer clip levels on eq. 1 (null: the literal eq. 1, see mattes.py)
-    black: auto              # the screen's level per view: auto (quantile + margin) or a value in [0, 1)
-    softness: 0.25           # matte rises from 0 at `black` to 1 at `black + softness`
-    quantile: 0.75           # auto: the screen fills at least this fraction of every view
-    margin: 0.03             # auto: above the screen's level, for sensor noise
-    dark: 90.0               # R + G + B below this (8-bit units) is unlit: matte 0
+    black: auto              # the screen's level per view: auto (the mode of eq. 1 + margin) or a value in [0, 1)
+    softness: 0.12           # matte rises from 0 at `black` to 1 at `black + softness`
+    margin: 0.05             # auto: above the screen's level, for sensor noise and the lamps' falloff
+    dark: 30.0               # R + G + B below this (8-bit units) is unlit: matte 0 (dark skin in shade sums ~70)
   background_model: median   # median | mog2: the per-camera background for `source: background`
   background_frames: 25      # frames sampled evenly over the capture to fit the background
   difference_scale: 25.0     # BGR distance (8-bit units) at which the difference matte reaches 0.63

@@ -131,6 +131,30 @@ def split_by(data: HistogramSet, field_name: Literal["performer", "sequence"],
     return data.subset(~is_test), data.subset(is_test)
 
 
+def held_out_names(names: Sequence[str], fold: int | str, folds: int, paper_count: int) -> list[str]:
+    """The names a fold holds out for testing.
+
+    Args:
+        names: every performer (ROM) or sequence (Ballet) name.
+        fold: ``"paper"`` (the paper's single split: the last ``paper_count`` names in sorted
+            order) or a fold number in ``[0, folds)``: the names, sorted, cut into ``folds``
+            contiguous groups of near-equal size, and group ``fold`` held out.
+        folds: k of k-fold cross-validation (``len(names)``: leave one out).
+        paper_count: how many names the paper's split holds out.
+    """
+    ordered = sorted(set(map(str, names)))
+    if str(fold) == "paper":
+        if not 0 < paper_count < len(ordered):
+            raise ValueError(f"cannot hold out {paper_count} of {len(ordered)} names {ordered}")
+        return ordered[-paper_count:]
+    if not 2 <= folds <= len(ordered):
+        raise ValueError(f"{folds} folds need between 2 and {len(ordered)} names, have {ordered}")
+    index = int(fold)
+    if not 0 <= index < folds:
+        raise ValueError(f"fold must be 'paper' or in [0, {folds}), got {fold!r}")
+    return [str(n) for n in np.array_split(np.array(ordered), folds)[index]]
+
+
 def split_by_performer(data: HistogramSet, test_performers: Sequence[str] | int) -> tuple[HistogramSet, HistogramSet]:
     """ROM split: (train, test) with ``test_performers`` (names, or a count) held out."""
     return split_by(data, "performer", test_performers)

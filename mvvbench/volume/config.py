@@ -24,10 +24,9 @@ class RepresentationConfig:
     voxel_size_m: float = 0.05
     matte_source: str = "blue_dominance"
     key_black: float | str | None = "auto"
-    key_softness: float = 0.25
-    key_quantile: float = 0.75
-    key_margin: float = 0.03
-    key_dark: float = 90.0
+    key_softness: float = 0.12
+    key_margin: float = 0.05
+    key_dark: float = 30.0
     background_model: str = "median"
     background_frames: int = 25
     difference_scale: float = 25.0
@@ -72,8 +71,6 @@ class RepresentationConfig:
             raise ValueError(f"representation.decode_reduction must be 'auto' or one of {REDUCTIONS}, got {self.decode_reduction!r}")
         if not (self.key_black is None or self.key_black == "auto" or 0 <= float(self.key_black) < 1):
             raise ValueError(f"representation.matte.key.black must be 'auto', null or in [0, 1), got {self.key_black!r}")
-        if not 0 < self.key_quantile < 1:
-            raise ValueError(f"representation.matte.key.quantile must lie in (0, 1), got {self.key_quantile}")
         for key in ("voxel_size_m", "r_max_m", "steepness", "difference_scale", "min_pixels_per_voxel", "key_softness"):
             if not getattr(self, key) > 0:
                 raise ValueError(f"representation.{key} must be positive, got {getattr(self, key)}")

@@ -7,8 +7,8 @@
   every empty voxel; summed over ~10^5 empty voxels that outweighs the performer and drags
   the centroid to the middle of the volume. ``key_levels`` maps ``[black, black + softness]``
   linearly onto [0, 1] (clipped), with ``black`` the screen's level in this view: a fixed
-  value, or ``auto``, a high quantile of the view's matte (the screen fills most of a view)
-  plus a margin. Pixels darker than ``dark`` (R + G + B, 8-bit units) get 0 first: eq. 1 is a
+  value, or ``auto``, the mode of the view's matte (the screen fills most of a view) plus a
+  margin. Pixels darker than ``dark`` (R + G + B, 8-bit units) get 0 first: eq. 1 is a
   ratio, and on an unlit region (the grid above the screen) it is sensor noise.
   ``key: null`` in the config keeps the literal eq. 1.
 - Background subtraction, for footage without a blue screen: a per-camera background image
@@ -27,6 +27,7 @@ from collections.abc import Sequence
 
 import cv2
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 
 from mvvbench.volume.projection import reduced_size
 
@@ -76,11 +77,23 @@ def blue_dominance(image: np.ndarray, *, out: np.ndarray | None = None) -> np.nd
     return out
 
 
-def screen_level(matte: np.ndarray, *, quantile: float, margin: float, stride: int = 3) -> float:
-    """The blue screen's level in one view: the ``quantile`` of a (H, W) matte (every ``stride``-th pixel) + ``margin``."""
+def screen_level(matte: np.ndarray, *, margin: float, bins: int = 200, smooth_bins: float = 3.0, stride: int = 3) -> float:
+    """The blue screen's level in one view: the mode of the (H, W) eq. 1 matte's smoothed
+    histogram (every ``stride``-th pixel; unlit pixels, gated to exactly 0, left out) + ``margin``.
+
+    The screen fills most of a view, so its eq. 1 value is the density's peak whatever else the
+    view holds (a quantile would move with how much of it the unlit grid or a performer takes).
+    The smoothing (``smooth_bins`` histogram bins) keeps a grey region, which eq. 1 scores at
+    exactly 2/3, from outweighing the screen's wider spread of values.
+    """
     sample = np.ascontiguousarray(matte[::stride, ::stride]).reshape(-1)
-    k = min(int(quantile * sample.size), sample.size - 1)
-    return float(np.partition(sample, k)[k]) + margin
+    sample = sample[sample > 0]
+    if sample.size == 0:
+        return margin
+    counts, edges = np.histogram(sample, bins=bins, range=(0.0, 1.0))
+    density = gaussian_filter1d(counts.astype(np.float64), smooth_bins, mode="constant")
+    peak = int(np.argmax(density))
+    return float(0.5 * (edges[peak] + edges[peak + 1])) + margin
 
 
 def gate_dark(matte: np.ndarray, image: np.ndarray, *, dark: float) -> np.ndarray:

@@ -132,7 +132,7 @@ class FrontEnd:
         gate_dark(matte, image, dark=cfg.key_dark)
         black = cfg.key_black
         if black == "auto":
-            black = screen_level(matte, quantile=cfg.key_quantile, margin=cfg.key_margin)
+            black = screen_level(matte, margin=cfg.key_margin)
         key_levels(matte, black=float(black), softness=cfg.key_softness)
 
     def decode(self, encoded: Sequence[bytes]) -> list[np.ndarray]:
