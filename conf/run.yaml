@@ -42,8 +42,13 @@ table1:                             # set by conf/table1_row/<row>.yaml
   classifier: null                  # SVM | softmax
 
 table2:
-  method: NN                        # NN | PLE | GP | GPLVM | REG
+  method: NN                        # NN | PLE | GP | GPLVM | REG | MEAN (floor: mean training pose) | ORACLE (ceiling: nearest true training pose, true yaw)
   root: centroid_plus_train_offset  # FK root of embedded poses: centroid | centroid_plus_train_offset (mean hips-centroid offset of the training frames)
+  yaw: histogram_shift              # root facing of NN/PLE/GP/GPLVM/MEAN: histogram_shift (estimated by longitude alignment of histograms) | none (as regressed)
+  yaw_reference: histogram          # histogram: nearest training histograms after alignment | descriptor: among the yaw_candidates nearest CNN1 descriptors
+  yaw_neighbours: 1                 # aligned training frames whose yaw + shift are averaged (inverse-distance weights)
+  yaw_candidates: 10                # yaw_reference=descriptor: nearest descriptors searched
+  yaw_latitude_bands: null          # sum latitude rows into this many bands before aligning (cheaper at N = 227); null: every row
 
 hydra:
   job:

@@ -19,8 +19,11 @@ from mvvbench.evaluation import (
     pck,
     per_frame_angle_error_deg,
     pose_error_summary,
+    root_yaw_error_deg,
     temporal_consistency,
     temporal_jitter_mm,
+    yaw_aligned,
+    yaw_aligned_mpjpe_mm,
 )
 
 
@@ -122,11 +125,68 @@ def test_pose_error_summary_has_the_tracking_contract_keys():
     q = _random_quaternions(rng, (5, 21))
     summary = pose_error_summary(p + 0.01, p, q, q)
     assert set(summary) == {
-        "position_error_mm", "position_error_cumulative_mm", "pa_mpjpe_mm",
-        "pck150_pct", "temporal_jitter_mm", "angle_error_deg",
+        "position_error_mm", "position_error_cumulative_mm", "position_error_yaw_aligned_mm", "pa_mpjpe_mm",
+        "pck150_pct", "temporal_jitter_mm", "angle_error_deg", "angle_error_nonroot_deg", "root_yaw_error_deg",
     }  # fmt: skip
     assert summary["pck150_pct"] == pytest.approx(100.0)
-    assert "angle_error_deg" not in pose_error_summary(p, p)
+    assert set(pose_error_summary(p, p)).isdisjoint({"angle_error_deg", "angle_error_nonroot_deg", "root_yaw_error_deg"})
+
+
+def _turned_about_vertical(p: np.ndarray, centre: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    turn = Rotation.from_euler("z", np.asarray(yaw)[:, None])
+    out = np.empty_like(p)
+    for i in range(len(p)):
+        out[i] = turn[i].apply(p[i] - centre[i]) + centre[i]
+    return out
+
+
+def test_yaw_aligned_error_forgives_a_turn_about_the_vertical_through_the_root():
+    rng = np.random.default_rng(10)
+    p_true = _skeleton_positions(rng, 6)
+    p_est = _turned_about_vertical(p_true, p_true[:, 0], rng.uniform(-np.pi, np.pi, 6))
+    assert mpjpe_mm(p_est, p_true) > 50.0
+    assert yaw_aligned_mpjpe_mm(p_est, p_true) == pytest.approx(0.0, abs=1e-6)
+    np.testing.assert_allclose(yaw_aligned(p_est, p_true), p_true, atol=1e-9)
+
+
+def test_yaw_aligned_error_keeps_tilt_height_and_root_errors():
+    rng = np.random.default_rng(11)
+    p_true = _skeleton_positions(rng, 4)
+    lifted = p_true + np.array([0.0, 0.0, 0.05])  # 50 mm too high: no turn about Z can fix it
+    assert yaw_aligned_mpjpe_mm(lifted, p_true) == pytest.approx(50.0)
+    tilt = Rotation.from_euler("x", 0.3)
+    tilted = np.stack([tilt.apply(f - f[0]) + f[0] for f in p_true])
+    assert yaw_aligned_mpjpe_mm(tilted, p_true) > 10.0
+    turned = _turned_about_vertical(lifted, lifted[:, 0], np.full(4, 1.0))
+    assert yaw_aligned_mpjpe_mm(turned, p_true) == pytest.approx(50.0)
+    assert yaw_aligned_mpjpe_mm(p_true, p_true) == pytest.approx(0.0)
+
+
+def test_yaw_aligned_error_never_exceeds_the_squared_error_it_minimises():
+    rng = np.random.default_rng(12)
+    p_est, p_true = _skeleton_positions(rng, 20), _skeleton_positions(rng, 20)
+    aligned = yaw_aligned(p_est, p_true)
+    before = ((p_est - p_true) ** 2).sum(axis=(1, 2))
+    after = ((aligned - p_true) ** 2).sum(axis=(1, 2))
+    assert np.all(after <= before + 1e-12)
+    for angle in np.linspace(-np.pi, np.pi, 13):
+        other = _turned_about_vertical(p_est, p_est[:, 0], np.full(20, angle))
+        assert np.all(after <= ((other - p_true) ** 2).sum(axis=(1, 2)) + 1e-12)
+
+
+def test_nonroot_angle_error_ignores_the_root_and_root_yaw_error_reads_the_facing():
+    rng = np.random.default_rng(13)
+    q = _random_quaternions(rng, (8, 21))
+    yaw = rng.uniform(-np.pi, np.pi, 8)
+    turned = q.copy()
+    turned[:, 0] = (Rotation.from_euler("z", yaw[:, None]) * Rotation.from_quat(q[:, 0], scalar_first=True)).as_quat(
+        scalar_first=True)  # fmt: skip
+    p = _skeleton_positions(rng, 8)
+    summary = pose_error_summary(p, p, turned, q)
+    assert summary["angle_error_nonroot_deg"] == pytest.approx(0.0, abs=1e-5)
+    assert summary["angle_error_deg"] == pytest.approx(np.degrees(np.abs(yaw)).mean() / 21, rel=1e-6)
+    np.testing.assert_allclose(root_yaw_error_deg(turned, q), np.degrees(np.abs(yaw)), atol=1e-6)
+    np.testing.assert_allclose(root_yaw_error_deg(-turned, q), np.degrees(np.abs(yaw)), atol=1e-6)
 
 
 def test_position_error_names_mismatched_shapes():

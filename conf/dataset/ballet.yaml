@@ -2,6 +2,12 @@
 # seen by 9 cameras on a ring at 2.5 m. Motion: procedural keyframe cycles (default) or BVH
 # recordings driving the synthetic dancer (motion.source: bvh).
 # Keyframe joints: as in dataset/rom.yaml; `symmetric: true` mirrors left joints onto the right.
+# Facing: along the travel ellipse, plus `facing_deg`, plus a promenade (`facing_period_s`
+# seconds per full turn, signed: + counter-clockwise seen from above), plus pirouettes
+# (`turns_per_cycle` between `turn_phases`). The promenades make every sequence face the whole
+# circle within 3.2 s (the quick profile's 80 frames), as a dancer in a real capture faces many
+# directions; the demi-plie and the releve passe give the pirouettes' preparation and retire
+# near neighbours in other sequences, as in a ballet class.
 name: ballet
 frame_rate: 25.0
 volume_min: [-4.0, -2.0, 0.0]
@@ -37,9 +43,14 @@ sequences:
     travel_m: [0.0, 0.0]
     travel_period_s: 20.0
     facing_deg: 0.0
+    facing_period_s: 3.2
     keyframes:
       - {phase: 0.0, joints: {}}
-      - phase: 0.5
+      - phase: 0.25              # demi-plie, arms in first
+        symmetric: true
+        joints: {left_upper_leg: [10, 0, 35], left_leg: [-35, 0, 0], left_upper_arm: [0, -45, -55]}
+      - {phase: 0.5, joints: {}}
+      - phase: 0.75              # grand plie
         symmetric: true
         joints: {left_upper_leg: [45, 0, 40], left_leg: [-80, 0, 0], left_foot: [35, 0, 0],
                  left_upper_arm: [0, -15, -15], left_forearm: [0, 0, -10]}
@@ -48,6 +59,7 @@ sequences:
     travel_m: [2.5, 1.0]
     travel_period_s: 24.0
     facing_deg: 0.0
+    facing_period_s: -3.0
     keyframes:
       - {phase: 0.0, joints: {}}
       - phase: 0.35
@@ -61,16 +73,22 @@ sequences:
     travel_m: [1.5, 0.6]
     travel_period_s: 18.0
     facing_deg: 0.0
+    facing_period_s: 3.2
     keyframes:
       - {phase: 0.0, joints: {}}
-      - phase: 0.5
+      - phase: 0.25
         symmetric: true
         joints: {left_foot: [-45, 0, 0], left_upper_arm: [0, 75, -10], left_forearm: [0, 0, -15]}
+      - {phase: 0.5, joints: {}}
+      - phase: 0.75              # releve passe: retire on the left, arms in first
+        joints: {right_foot: [-40, 0, 0], left_upper_leg: [65, 0, 40], left_leg: [-110, 0, 0],
+                 left_foot: [-35, 0, 0], left_upper_arm: [0, -45, -55], right_upper_arm: [0, 45, 55]}
   - name: port_de_bras
     cycle_s: 6.0
     travel_m: [0.6, 0.3]
     travel_period_s: 30.0
     facing_deg: 0.0
+    facing_period_s: -3.0
     keyframes:
       - {phase: 0.0, joints: {}}
       - {phase: 0.25, symmetric: true, joints: {left_upper_arm: [0, -40, -60], left_forearm: [0, 0, -25]}}

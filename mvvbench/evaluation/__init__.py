@@ -15,6 +15,9 @@ from mvvbench.evaluation.pose_errors import (
     per_frame_angle_error_deg,
     per_frame_position_error_mm,
     pose_error_summary,
+    root_yaw_error_deg,
+    yaw_aligned,
+    yaw_aligned_mpjpe_mm,
 )
 from mvvbench.evaluation.temporal import temporal_consistency, temporal_jitter_mm
 
@@ -31,6 +34,9 @@ __all__ = [
     "per_frame_angle_error_deg",
     "per_frame_position_error_mm",
     "pose_error_summary",
+    "root_yaw_error_deg",
     "temporal_consistency",
     "temporal_jitter_mm",
+    "yaw_aligned",
+    "yaw_aligned_mpjpe_mm",
 ]

@@ -1,8 +1,14 @@
 """Pose errors for Table 2 (sec. 4.1, eqs. 16-17): joint angles in degrees, positions in mm.
 
 Quaternions are wxyz, (..., 21, 4); positions are metres, (..., 21, 3), any common frame
-(world or centroid-relative, the same for estimate and truth). Errors come back in degrees
-and millimetres.
+(world or centroid-relative, the same for estimate and truth) with +Z up. Errors come back
+in degrees and millimetres.
+
+Joint 0's (the hips') local rotation is the performer's orientation in the world, facing
+(yaw about +Z) included, which a rotation-invariant descriptor cannot know. Beside the
+paper's errors, the summary separates the facing out: the angle error over joints 1..20 and
+the position error once the estimate is turned about the vertical through its root to the
+truth's facing.
 """
 
 from __future__ import annotations
@@ -82,6 +88,50 @@ def _procrustes_aligned(p_est: np.ndarray, p_true: np.ndarray) -> np.ndarray:
     return scale[:, None, None] * np.einsum("fji,fik->fjk", x, rotation) + mu_true
 
 
+def yaw_aligned(p_est: np.ndarray, p_true: np.ndarray) -> np.ndarray:
+    """``p_est`` turned per frame about the vertical axis through its root (joint 0) to best match ``p_true``.
+
+    The angle minimising the squared joint distances has a closed form: with ``a`` the
+    estimate's and ``b`` the truth's horizontal joint offsets from the estimate's root,
+    ``theta = atan2(sum a x b, sum a . b)``; heights and the root stay where they are.
+
+    Args:
+        p_est, p_true: (..., J, 3) positions, metres, +Z up.
+
+    Returns:
+        (..., J, 3) float64, metres.
+    """
+    p_est, p_true = joint_arrays(p_est, p_true, 3, "joint positions")
+    root = p_est[..., :1, :2]
+    a = p_est[..., :2] - root
+    b = p_true[..., :2] - root
+    cross = (a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]).sum(axis=-1)
+    dot = (a * b).sum(axis=(-1, -2))
+    theta = np.arctan2(cross, dot)[..., None]
+    cos, sin = np.cos(theta), np.sin(theta)
+    aligned = p_est.copy()
+    aligned[..., 0] = root[..., 0] + cos * a[..., 0] - sin * a[..., 1]
+    aligned[..., 1] = root[..., 1] + sin * a[..., 0] + cos * a[..., 1]
+    return aligned
+
+
+def yaw_aligned_mpjpe_mm(p_est: np.ndarray, p_true: np.ndarray) -> float:
+    """MPJPE after ``yaw_aligned``: the position error left once the estimate faces the truth's way, mm."""
+    return mpjpe_mm(yaw_aligned(p_est, p_true), p_true)
+
+
+def root_yaw_error_deg(q_est: np.ndarray, q_true: np.ndarray) -> np.ndarray:
+    """(...,) degrees in [0, 180]: the difference in facing (twist about world +Z) of the root rotations.
+
+    Args:
+        q_est, q_true: (..., J, 4) wxyz local rotations; joint 0 is the root, in world axes.
+    """
+    q_est, q_true = joint_arrays(q_est, q_true, 4, "quaternions")
+    yaw_est = 2.0 * np.arctan2(q_est[..., 0, 3], q_est[..., 0, 0])
+    yaw_true = 2.0 * np.arctan2(q_true[..., 0, 3], q_true[..., 0, 0])
+    return np.degrees(np.abs((yaw_est - yaw_true + np.pi) % (2 * np.pi) - np.pi))
+
+
 def pa_mpjpe_mm(p_est: np.ndarray, p_true: np.ndarray) -> float:
     """MPJPE after aligning each estimated frame to the truth by scale, rotation and translation, mm.
 
@@ -119,11 +169,14 @@ def pose_error_summary(
         q_est, q_true: (T, J, 4) wxyz local rotations, or None for methods without angles (REG).
 
     Returns:
-        ``position_error_mm``, ``position_error_cumulative_mm``, ``pa_mpjpe_mm``,
-        ``pck150_pct`` (0-100), ``temporal_jitter_mm`` and, with quaternions, ``angle_error_deg``.
+        ``position_error_mm``, ``position_error_cumulative_mm``, ``position_error_yaw_aligned_mm``
+        (``yaw_aligned_mpjpe_mm``), ``pa_mpjpe_mm``, ``pck150_pct`` (0-100), ``temporal_jitter_mm``
+        and, with quaternions, ``angle_error_deg`` (all 21 joints), ``angle_error_nonroot_deg``
+        (joints 1..20: the root's rotation, facing included, left out) and ``root_yaw_error_deg``.
     """
     summary = {
         "position_error_mm": mpjpe_mm(p_est, p_true),
+        "position_error_yaw_aligned_mm": yaw_aligned_mpjpe_mm(p_est, p_true),
         "position_error_cumulative_mm": cumulative_position_error_mm(p_est, p_true),
         "pa_mpjpe_mm": pa_mpjpe_mm(p_est, p_true),
         "pck150_pct": 100.0 * pck(p_est, p_true, threshold_mm=150.0),
@@ -132,5 +185,8 @@ def pose_error_summary(
     if (q_est is None) != (q_true is None):
         raise ValueError("pass both q_est and q_true, or neither")
     if q_est is not None:
-        summary["angle_error_deg"] = float(joint_angle_error_deg(q_est, q_true).mean())
+        angles = joint_angle_error_deg(q_est, q_true)
+        summary["angle_error_deg"] = float(angles.mean())
+        summary["angle_error_nonroot_deg"] = float(angles[..., 1:].mean())
+        summary["root_yaw_error_deg"] = float(root_yaw_error_deg(q_est, q_true).mean())
     return summary

@@ -6,6 +6,23 @@ local joint rotations fitted on the training sequences' ground truth; joint posi
 by forward kinematics over the performer's bone offsets, rooted at the volume centroid. REG is
 CNN2 trained on the Ballet training sequences to regress positions directly. Errors on the
 test sequence: angle (deg; not REG), position (mm), per-frame curves and temporal jitter.
+
+Two reference rows need no CNN1: MEAN, the mean training pose (a floor: what learning
+nothing from the descriptor gives), and ORACLE, the training pose nearest to the truth (a
+ceiling: what retrieving training poses can reach at best; it is given the true facing).
+
+Facing (``table2.yaw``): the descriptors are invariant to rotation about the vertical, but the
+root rotation holds the performer's yaw. With ``histogram_shift`` (default), NN/PLE/GP/GPLVM
+and MEAN are fitted on training rotations whose root yaw is taken out, and each test frame's
+root yaw comes from the ``facing`` stage: the longitude shift aligning its spatial histogram
+with its nearest training histograms (``table2.yaw_reference``: nearest over all training
+frames after alignment, or among the embedding's nearest descriptors), added to their known
+yaw (mvvbench.embeddings.yaw). ``none``: the raw rotations, yaw included, as the paper
+states the method. REG regresses positions with a rotation-equivariant CNN2 (DA2 turns its
+targets with the shift), so it is left as it is.
+
+Split: ``experiment.fold`` ``paper`` tests on the last sequence by name, or a fold number of
+``experiment.ballet_folds`` (leave-one-sequence-out by default) for cross-validation.
 """
 
 from __future__ import annotations
@@ -32,11 +49,16 @@ from mvvbench.experiments.figures import per_frame_errors_png
 from mvvbench.experiments.runner import ARTIFACTS_DIR, Cell
 from mvvbench.experiments.stages import Stage, StageInputs
 
-METHODS = ("NN", "PLE", "GP", "GPLVM", "REG")
+METHODS = ("NN", "PLE", "GP", "GPLVM", "REG", "MEAN", "ORACLE")
+EMBEDDINGS = ("NN", "PLE", "GP", "GPLVM")
+FLOORS = ("MEAN", "ORACLE")  # no CNN1: a floor (the mean training pose) and a ceiling (nearest true pose)
+YAW_MODES = ("histogram_shift", "none")
+YAW_REFERENCES = ("histogram", "descriptor")
+ROOTS = ("centroid", "centroid_plus_train_offset")
 
 
-def _split(features: Any, test_sequences: int, source: str) -> tuple[np.ndarray, np.ndarray]:
-    """(train frames, test frames) by sequence; test frames in capture order (sequence, frame)."""
+def _split(features: Any, test_sequences: list[str], source: str) -> tuple[np.ndarray, np.ndarray]:
+    """(train frames, test frames) by sequence name; test frames in capture order (sequence, frame)."""
     from mvvbench.models.data import HistogramSet, split_by_sequence
 
     data = HistogramSet.from_features(features, source=source)
@@ -45,22 +67,50 @@ def _split(features: Any, test_sequences: int, source: str) -> tuple[np.ndarray,
     return np.sort(train.frames), test.frames[order]
 
 
-def _embed(inputs: StageInputs) -> dict[str, Any]:
-    from mvvbench.embeddings.positions import joint_positions_from_rotations, mean_root_offset
+def _facing(inputs: StageInputs) -> dict[str, Any]:
+    """The test frames' yaw: the longitude shift aligning each frame's histogram with training frames'."""
+    from mvvbench.embeddings.nearest import DescriptorIndex
+    from mvvbench.embeddings.yaw import estimate_yaw, longitude_spectra, yaw_of
 
     config = inputs.config
     features = load_features(inputs.paths["features"])
     train, test = _split(features, config["test_sequences"], str(inputs.paths["features"]))
-    descriptors = np.load(inputs.paths["descriptors"] / "descriptors.npy", mmap_mode="r")
-    rotations = np.asarray(features.local_rotations)
-    from mvvbench.embeddings import make_embedding
+    histograms = features.histograms
+    bands = config["latitude_bands"]
+    query = longitude_spectra(histograms, frames=test, latitude_bands=bands)
+    reference = longitude_spectra(histograms, frames=train, latitude_bands=bands)
+    reference_yaw = yaw_of(np.asarray(features.local_rotations, dtype=np.float64)[train, 0])
+    candidates = None
+    if "descriptors" in inputs.paths:
+        descriptors = np.load(inputs.paths["descriptors"] / "descriptors.npy", mmap_mode="r")
+        index = DescriptorIndex(np.asarray(descriptors[train]))
+        _, candidates = index.query(np.asarray(descriptors[test]), k=min(config["candidates"], len(train)))
+    yaw = estimate_yaw(query, reference, reference_yaw, columns=histograms.shape[-1],
+                       neighbours=min(config["neighbours"], len(train)), candidates=candidates)  # fmt: skip
+    np.savez(inputs.work.out_dir / "yaw.npz", frames=test, yaw=yaw)
+    return {"test_frames": len(test)}
 
-    embedding = make_embedding(config["embedding"]).fit(np.asarray(descriptors[train]), rotations[train])
-    variance = None
-    if hasattr(embedding, "predict_with_variance"):
-        q_est, variance = embedding.predict_with_variance(np.asarray(descriptors[test]))
-    else:
-        q_est = embedding.predict(np.asarray(descriptors[test]))
+
+def _training_targets(rotations: np.ndarray, yaw: str) -> np.ndarray:
+    """Training rotations an estimator is fitted on: with an estimated yaw, the root's yaw is taken out
+    (a rotation-invariant descriptor cannot predict it; the facing stage supplies it)."""
+    from mvvbench.embeddings.yaw import facing_free
+
+    return facing_free(rotations) if yaw == "histogram_shift" else rotations
+
+
+def _place(inputs: StageInputs, features: Any, train: np.ndarray, test: np.ndarray, q_est: np.ndarray,
+           extra: dict[str, np.ndarray] | None = None) -> None:  # fmt: skip
+    """Give ``q_est`` the estimated facing (if any), place it by FK at the configured root, save it."""
+    from mvvbench.embeddings.positions import joint_positions_from_rotations, mean_root_offset
+    from mvvbench.embeddings.yaw import with_root_yaw
+
+    config = inputs.config
+    if "facing" in inputs.paths:
+        facing = np.load(inputs.paths["facing"] / "yaw.npz")
+        if not np.array_equal(facing["frames"], test):
+            raise ValueError(f"{inputs.paths['facing']}: the facing estimate covers other frames than this split")
+        q_est = with_root_yaw(q_est, facing["yaw"])
     centroids = np.asarray(features.centroids)
     root_offset = None
     if config["root"] == "centroid_plus_train_offset":
@@ -68,14 +118,57 @@ def _embed(inputs: StageInputs) -> dict[str, Any]:
     positions = joint_positions_from_rotations(
         q_est, np.asarray(features.bone_offsets)[test], centroids[test], root_offset=root_offset
     )
-    out = inputs.work.out_dir
-    arrays = {"frames": test, "q_est": q_est, "positions_est": positions}
-    if variance is not None:
-        arrays["variance"] = np.asarray(variance, dtype=np.float64)
-    np.savez(out / "estimate.npz", **arrays)
-    with open(out / "model.pkl", "wb") as stream:
+    np.savez(inputs.work.out_dir / "estimate.npz", frames=test, q_est=q_est, positions_est=positions, **(extra or {}))
+
+
+def _embed(inputs: StageInputs) -> dict[str, Any]:
+    config = inputs.config
+    features = load_features(inputs.paths["features"])
+    train, test = _split(features, config["test_sequences"], str(inputs.paths["features"]))
+    descriptors = np.load(inputs.paths["descriptors"] / "descriptors.npy", mmap_mode="r")
+    rotations = _training_targets(np.asarray(features.local_rotations, dtype=np.float64)[train], config["yaw"])
+    from mvvbench.embeddings import make_embedding
+
+    embedding = make_embedding(config["embedding"]).fit(np.asarray(descriptors[train]), rotations)
+    extra = {}
+    if hasattr(embedding, "predict_with_variance"):
+        q_est, variance = embedding.predict_with_variance(np.asarray(descriptors[test]))
+        extra["variance"] = np.asarray(variance, dtype=np.float64)
+    else:
+        q_est = embedding.predict(np.asarray(descriptors[test]))
+    _place(inputs, features, train, test, q_est, extra)
+    with open(inputs.work.out_dir / "model.pkl", "wb") as stream:
         pickle.dump(embedding, stream)
     return {"train_frames": len(train), "test_frames": len(test)}
+
+
+def _mean_pose(inputs: StageInputs) -> dict[str, Any]:
+    """MEAN (floor): the sign-aligned mean training pose for every test frame."""
+    from mvvbench.embeddings.floors import mean_pose
+
+    config = inputs.config
+    features = load_features(inputs.paths["features"])
+    train, test = _split(features, config["test_sequences"], str(inputs.paths["features"]))
+    pose = mean_pose(_training_targets(np.asarray(features.local_rotations, dtype=np.float64)[train], config["yaw"]))
+    _place(inputs, features, train, test, np.repeat(pose[None], len(test), axis=0))
+    return {"train_frames": len(train), "test_frames": len(test)}
+
+
+def _oracle_pose(inputs: StageInputs) -> dict[str, Any]:
+    """ORACLE (ceiling): per test frame, the training frame whose true rotations are closest
+    (mean angle over the 21 joints, the root's yaw left out of the match), given the true yaw."""
+    from mvvbench.embeddings.floors import nearest_pose_indices
+    from mvvbench.embeddings.yaw import facing_free, with_root_yaw, yaw_of
+
+    config = inputs.config
+    features = load_features(inputs.paths["features"])
+    train, test = _split(features, config["test_sequences"], str(inputs.paths["features"]))
+    rotations = np.asarray(features.local_rotations, dtype=np.float64)
+    truth = facing_free(rotations[test])
+    nearest, angle_deg = nearest_pose_indices(truth, facing_free(rotations[train]))
+    q_est = with_root_yaw(rotations[train][nearest], yaw_of(rotations[test, 0]))
+    _place(inputs, features, train, test, q_est, {"oracle_train_frames": train[nearest], "oracle_angle_deg": angle_deg})
+    return {"train_frames": len(train), "test_frames": len(test), "mean_oracle_angle_deg": float(angle_deg.mean())}
 
 
 def _fit_cnn2(inputs: StageInputs) -> dict[str, Any]:
@@ -137,42 +230,87 @@ def _evaluate(inputs: StageInputs) -> None:
              positions_est=p_est.astype(np.float64), positions_true=p_true)  # fmt: skip
 
 
+def _held_out_sequences(cfg: DictConfig, names: list[str]) -> tuple[str, list[str]]:
+    """(fold, the Ballet sequences it tests on): ``experiment.fold`` ``paper`` (the last
+    ``experiment.ballet_test_sequences`` names, sorted) or a fold of ``experiment.ballet_folds``."""
+    from mvvbench.models.data import held_out_names
+
+    fold = str(cfg.experiment.get("fold", "paper"))
+    folds = int(cfg.experiment.get("ballet_folds", 5))
+    return fold, held_out_names(names, fold, folds, int(cfg.experiment.ballet_test_sequences))
+
+
+def _facing_config(cfg: DictConfig, split: dict[str, Any]) -> dict[str, Any]:
+    yaw = cfg.table2
+    config = {**split, "neighbours": int(yaw.yaw_neighbours), "latitude_bands": yaw.yaw_latitude_bands}
+    if config["latitude_bands"] is not None:
+        config["latitude_bands"] = int(config["latitude_bands"])
+    if str(yaw.yaw_reference) == "descriptor":
+        config["candidates"] = int(yaw.yaw_candidates)
+    return config
+
+
 def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
-    """The Table 2 cell of ``table2.method``, ``model.fc`` and ``representation.dynthresh.enabled``."""
+    """The Table 2 cell of ``table2.method``, ``model.fc``, ``representation.dynthresh.enabled``
+    and ``experiment.fold``."""
     method = str(cfg.table2.method)
     if method not in METHODS:
         raise ValueError(f"table2.method must be one of {METHODS}, got {method!r}")
+    yaw = str(cfg.table2.get("yaw", "none"))
+    if yaw not in YAW_MODES:
+        raise ValueError(f"table2.yaw must be one of {YAW_MODES}, got {yaw!r}")
+    reference = str(cfg.table2.get("yaw_reference", "histogram"))
+    if reference not in YAW_REFERENCES:
+        raise ValueError(f"table2.yaw_reference must be one of {YAW_REFERENCES}, got {reference!r}")
+    root = str(cfg.table2.root)
+    if root not in ROOTS:
+        raise ValueError(f"table2.root must be one of {ROOTS}, got {root!r}")
     representation = container(cfg.representation)
     if representation["kind"] != "spatial":
         raise ValueError(f"table2 needs spatial histograms (representation kind 'spatial'), got {representation['kind']!r}")
     data_dir = Path(cfg.data_dir)
     ballet = capture_datasets("ballet", data_dir / cfg.experiment.ballet_captures)
     ballet_features = dataset_features(cfg, ballet, cache.root)
-    split = {"test_sequences": int(cfg.experiment.ballet_test_sequences)}
+    fold, test_names = _held_out_sequences(cfg, sorted(d.path.stem for d in ballet))
+    split = {"test_sequences": test_names}
     display = {"progress": bool(cfg.experiment.progress)}
     fc = int(cfg.model.fc)
     datasets: list[tuple[Any, str]] = []
+    placement = {**split, "root": root, "yaw": yaw}
     if method == "REG":
         cnn2_config = {**split, "fit": training_config(cfg, "regression_model")}
         cnn2 = Stage("cnn2", "1", cnn2_config, {"features": ballet_features}, _fit_cnn2, trains=True, display=display)
         estimate = Stage("cnn2_positions", "1", split, {"cnn2": cnn2, "features": ballet_features}, _regress,
                          display=display)  # fmt: skip
+    elif method == "ORACLE":
+        estimate = Stage("oracle_pose", "1", {**split, "root": root}, {"features": ballet_features}, _oracle_pose)
     else:
-        (rom,) = capture_datasets("rom", data_dir / cfg.experiment.rom_capture)
-        datasets.append((rom, "train (CNN1)"))
-        cnn1 = cnn1_stage(cfg, dataset_features(cfg, [rom], cache.root))
-        descriptors = descriptors_stage(cfg, cnn1, ballet_features)
-        name = method.lower()
-        embedding = {"method": name, name: container(cfg.embedding[name])}  # conf/embedding/<name>.yaml
-        embed_config = {**split, "embedding": embedding, "root": str(cfg.table2.root)}
-        estimate = Stage("embedding", "1", embed_config, {"descriptors": descriptors, "features": ballet_features},
-                         _embed)  # fmt: skip
+        inputs: dict[str, Stage] = {"features": ballet_features}
+        descriptors = None
+        if method in EMBEDDINGS:
+            (rom,) = capture_datasets("rom", data_dir / cfg.experiment.rom_capture)
+            datasets.append((rom, "train (CNN1)"))
+            cnn1 = cnn1_stage(cfg, dataset_features(cfg, [rom], cache.root))
+            descriptors = descriptors_stage(cfg, cnn1, ballet_features)
+            inputs["descriptors"] = descriptors
+        if yaw == "histogram_shift":
+            if reference == "descriptor" and descriptors is None:
+                raise ValueError(f"table2.yaw_reference=descriptor needs CNN1 descriptors, which {method} has none of")
+            facing_inputs = {"features": ballet_features}
+            if reference == "descriptor":
+                facing_inputs["descriptors"] = descriptors
+            inputs["facing"] = Stage("facing", "1", _facing_config(cfg, split), facing_inputs, _facing)
+        if method == "MEAN":
+            estimate = Stage("mean_pose", "1", placement, inputs, _mean_pose)
+        else:
+            name = method.lower()
+            embedding = {"method": name, name: container(cfg.embedding[name])}  # conf/embedding/<name>.yaml
+            estimate = Stage("embedding", "1", {**placement, "embedding": embedding}, inputs, _embed)
     dynthresh = bool(representation["dynthresh"]["enabled"])
     title = f"{method}, FC {fc}, dynamic threshold {'on' if dynthresh else 'off'}"
     evaluate = Stage("table2_evaluate", "1", {"title": title}, {"estimate": estimate, "features": ballet_features},
                      _evaluate)  # fmt: skip
-    test_names = sorted(d.path.stem for d in ballet)[-split["test_sequences"] :]
     datasets += [(d, "test" if d.path.stem in test_names else "train") for d in ballet]
     test_capture = next(d.path for d in ballet if d.path.stem == test_names[-1])
-    params = {"method": method, "fc": fc, "dynthresh": dynthresh}
+    params = {"method": method, "fc": fc, "dynthresh": dynthresh, "fold": fold}
     return Cell("table2", method, params, evaluate, tuple(datasets), test_capture)

@@ -4,7 +4,9 @@ A pose is written as joint -> ``[x, y, z]``: extrinsic Euler angles in degrees a
 parent frame's axes (rest: T-pose facing +Y, left towards -X, Z up); joints not named take
 the dataset's ``base_pose``. ROM poses marked ``mirror`` become a ``left_`` and a ``right_``
 class (the right one is the mirror image, :func:`mirror_local_rotations`). Ballet sequences
-are cycles of keyframes, eased and slerped, travelling along an ellipse with optional turns.
+are cycles of keyframes, eased and slerped, travelling along an ellipse with optional turns
+(pirouettes within a cycle) and a slow promenade (the facing turning steadily, so that a
+sequence shows the dancer from every side, as a real capture would).
 Feet are kept on the floor: the root height puts the lowest foot joint at its rest height.
 """
 
@@ -157,6 +159,9 @@ def ballet_motion(sequence: DictConfig, base: Mapping, skeleton: Skeleton, frame
     moving = np.linalg.norm(velocity, axis=1) > 1e-9
     heading = np.where(moving, np.arctan2(velocity[:, 1], velocity[:, 0]) - np.pi / 2, 0.0)
     yaw = heading + np.deg2rad(float(sequence.facing_deg))
+    promenade = float(sequence.get("facing_period_s", 0.0))  # seconds per full turn; the sign sets the direction
+    if promenade:
+        yaw = yaw + 2 * np.pi * time / promenade
     turns = float(sequence.get("turns_per_cycle", 0.0))
     if turns:
         start, end = (float(v) for v in sequence.turn_phases)
