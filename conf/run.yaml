@@ -43,7 +43,7 @@ table1:                             # set by conf/table1_row/<row>.yaml
 
 table2:
   method: NN                        # NN | PLE | GP | GPLVM | REG | MEAN (floor: mean training pose) | ORACLE (ceiling: nearest true training pose, true yaw)
-  root: centroid_plus_train_offset  # FK root of embedded poses: centroid | centroid_plus_train_offset (mean hips-centroid offset of the training frames)
+  root: centroid_plus_pose_offset   # FK root of embedded poses: centroid | centroid_plus_train_offset (mean hips-centroid offset of the training frames) | centroid_plus_pose_offset (hips-centroid offset regressed on the estimated pose, facing frame; mvvbench.embeddings.root_offset)
   yaw: histogram_shift              # root facing of NN/PLE/GP/GPLVM/MEAN: histogram_shift (estimated by longitude alignment of histograms) | none (as regressed)
   yaw_reference: histogram          # histogram: nearest training histograms after alignment | descriptor: among the yaw_candidates nearest CNN1 descriptors
   yaw_neighbours: 1                 # aligned training frames whose yaw + shift are averaged (inverse-distance weights)

@@ -42,6 +42,7 @@ from mvvbench.experiments.common import (
     dataset_features,
     descriptors_stage,
     load_features,
+    rom_held_out,
     training_config,
     write_metrics,
 )
@@ -54,7 +55,7 @@ EMBEDDINGS = ("NN", "PLE", "GP", "GPLVM")
 FLOORS = ("MEAN", "ORACLE")  # no CNN1: a floor (the mean training pose) and a ceiling (nearest true pose)
 YAW_MODES = ("histogram_shift", "none")
 YAW_REFERENCES = ("histogram", "descriptor")
-ROOTS = ("centroid", "centroid_plus_train_offset")
+ROOTS = ("centroid", "centroid_plus_train_offset", "centroid_plus_pose_offset")
 
 
 def _split(features: Any, test_sequences: list[str], source: str) -> tuple[np.ndarray, np.ndarray]:
@@ -111,13 +112,19 @@ def _place(inputs: StageInputs, features: Any, train: np.ndarray, test: np.ndarr
         if not np.array_equal(facing["frames"], test):
             raise ValueError(f"{inputs.paths['facing']}: the facing estimate covers other frames than this split")
         q_est = with_root_yaw(q_est, facing["yaw"])
-    centroids = np.asarray(features.centroids)
+    centroids = np.asarray(features.centroids, dtype=np.float64)
+    bones = np.asarray(features.bone_offsets, dtype=np.float64)
     root_offset = None
     if config["root"] == "centroid_plus_train_offset":
         root_offset = mean_root_offset(np.asarray(features.joint_positions)[train], centroids[train])
-    positions = joint_positions_from_rotations(
-        q_est, np.asarray(features.bone_offsets)[test], centroids[test], root_offset=root_offset
-    )
+    elif config["root"] == "centroid_plus_pose_offset":
+        from mvvbench.embeddings.root_offset import PoseRootOffset
+
+        rotations = np.asarray(features.local_rotations, dtype=np.float64)[train]
+        hips = np.asarray(features.joint_positions, dtype=np.float64)[train, 0]
+        model = PoseRootOffset().fit(rotations, bones[train], hips, centroids[train])
+        root_offset = model.predict(q_est, bones[test])
+    positions = joint_positions_from_rotations(q_est, bones[test], centroids[test], root_offset=root_offset)
     np.savez(inputs.work.out_dir / "estimate.npz", frames=test, q_est=q_est, positions_est=positions, **(extra or {}))
 
 
@@ -290,7 +297,8 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
         if method in EMBEDDINGS:
             (rom,) = capture_datasets("rom", data_dir / cfg.experiment.rom_capture)
             datasets.append((rom, "train (CNN1)"))
-            cnn1 = cnn1_stage(cfg, dataset_features(cfg, [rom], cache.root))
+            # The ROM split of the paper whatever the Ballet fold: one CNN1 per FC width and threshold.
+            cnn1 = cnn1_stage(cfg, dataset_features(cfg, [rom], cache.root), rom_held_out(cfg, rom, "paper"))
             descriptors = descriptors_stage(cfg, cnn1, ballet_features)
             inputs["descriptors"] = descriptors
         if yaw == "histogram_shift":

@@ -1,0 +1,72 @@
+"""Where the hips lie relative to the volume centroid, as a function of the estimated pose.
+
+An embedding estimates local rotations; its joint positions follow by forward kinematics
+from a root placed at the visual hull's centroid mu plus an offset. The hull's centroid is
+the body's centre of volume, so ``hips - mu`` depends on the pose (a raised leg or arm pulls
+mu towards it) and turns with the performer's facing. ``PoseRootOffset`` fits that offset,
+in the facing frame, as a ridge regression on the pose's joint positions relative to the
+hips (forward kinematics of the facing-free rotations), from the training frames' ground
+truth; at test time it reads the estimated pose and turns the offset to the estimate's yaw.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mvvbench.embeddings.yaw import facing_free, yaw_of
+from mvvbench.skeleton.joints import NUM_JOINTS
+from mvvbench.skeleton.kinematics import forward_kinematics_per_frame
+
+
+def _turned(vectors: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """(F, 3) vectors turned by ``yaw`` (F,) radians about +Z."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([c * vectors[:, 0] - s * vectors[:, 1], s * vectors[:, 0] + c * vectors[:, 1], vectors[:, 2]], 1)
+
+
+def _pose_features(rotations: np.ndarray, bone_offsets: np.ndarray) -> np.ndarray:
+    """(F, 63) joint positions relative to the hips, facing frame, metres."""
+    rotations = np.asarray(rotations, dtype=np.float64)
+    if rotations.ndim != 3 or rotations.shape[1:] != (NUM_JOINTS, 4):
+        raise ValueError(f"expected local rotations (F, {NUM_JOINTS}, 4) wxyz, got {rotations.shape}")
+    offsets = np.asarray(bone_offsets, dtype=np.float64)
+    if offsets.shape == (NUM_JOINTS, 3):
+        offsets = np.broadcast_to(offsets, (len(rotations), NUM_JOINTS, 3))
+    positions, _ = forward_kinematics_per_frame(offsets, facing_free(rotations), np.zeros((len(rotations), 3)))
+    return positions.reshape(len(rotations), -1)
+
+
+class PoseRootOffset:
+    """Ridge regression of ``hips - centroid`` (facing frame) on the pose; see the module docstring.
+
+    Args:
+        alpha: ridge penalty on squared metres of joint position (0.1 is where the quick
+            profile's held-out Ballet error flattens; 1e-3..1 all do about as well).
+    """
+
+    def __init__(self, *, alpha: float = 0.1) -> None:
+        if not alpha > 0:
+            raise ValueError(f"alpha must be positive, got {alpha}")
+        self.alpha = alpha
+        self._model = None
+
+    def fit(self, rotations: np.ndarray, bone_offsets: np.ndarray, hips: np.ndarray,
+            centroids: np.ndarray) -> PoseRootOffset:  # fmt: skip
+        """Fit on training frames: (N, 21, 4) wxyz true rotations, (N, 21, 3) or (21, 3) bone
+        offsets, (N, 3) true hips and (N, 3) hull centroids, world metres."""
+        from sklearn.linear_model import Ridge
+
+        hips, centroids = np.asarray(hips, dtype=np.float64), np.asarray(centroids, dtype=np.float64)
+        if hips.shape != (len(rotations), 3) or centroids.shape != hips.shape:
+            raise ValueError(f"expected hips and centroids ({len(rotations)}, 3), got {hips.shape}, {centroids.shape}")
+        target = _turned(hips - centroids, -yaw_of(np.asarray(rotations, dtype=np.float64)[:, 0]))
+        self._model = Ridge(alpha=self.alpha).fit(_pose_features(rotations, bone_offsets), target)
+        return self
+
+    def predict(self, rotations: np.ndarray, bone_offsets: np.ndarray) -> np.ndarray:
+        """(F, 3) world offsets, metres, for estimated rotations (F, 21, 4) facing their root's yaw."""
+        if self._model is None:
+            raise ValueError("PoseRootOffset is not fitted: call fit() first")
+        rotations = np.asarray(rotations, dtype=np.float64)
+        local = self._model.predict(_pose_features(rotations, bone_offsets))
+        return _turned(local, yaw_of(rotations[:, 0]))
