@@ -9,3 +9,5 @@ output: ???           # an .npz file, or a directory that receives one .npy per 
 cache_dir: .mvvbench_cache
 workers: auto         # processes over frames: auto (one per CPU core, one for short captures) or a number
 chunk_frames: 16      # frames per task handed to a worker
+track: true          # log the capture's PVH fidelity to MLflow (experiment mvvbench-features)
+tracking_uri: ${oc.env:MLFLOW_TRACKING_URI,sqlite:///mlflow.db}

@@ -19,6 +19,8 @@ report:
     angle_deg: ".2f"
     position_mm: ".1f"
     variance: ".3g"
+    ratio: ".3f"
+    count: ".0f"
   figures:
     dpi: 120
     fig4_columns: 2        # confusion matrices per row of fig. 4 (4: all four side by side in one row)

@@ -62,3 +62,29 @@ def confusion_matrix(y_true: np.ndarray, y_pred: np.ndarray, num_classes: int) -
         if y.size and y.max() >= num_classes:
             raise ValueError(f"{name} holds class {int(y.max())}, outside [0, {num_classes})")
     return _sklearn_confusion_matrix(y_true, y_pred, labels=np.arange(num_classes)).astype(np.int64)
+
+
+def mirror_twins(class_names: list[str]) -> np.ndarray:
+    """(C,) int: each class's left/right mirror twin (``left_<pose>`` <-> ``right_<pose>``), itself if none."""
+    index = {name: i for i, name in enumerate(class_names)}
+    twins = np.arange(len(class_names))
+    for i, name in enumerate(class_names):
+        for side, other in (("left_", "right_"), ("right_", "left_")):
+            if name.startswith(side) and other + name[len(side) :] in index:
+                twins[i] = index[other + name[len(side) :]]
+    return twins
+
+
+def pair_merged_accuracy(y_true: np.ndarray, y_pred: np.ndarray, twins: np.ndarray) -> float:
+    """Accuracy in [0, 1] that counts a prediction of the true class's mirror twin as correct.
+
+    Args:
+        y_true, y_pred: (N,) int class indices.
+        twins: (C,) int, each class's twin (:func:`mirror_twins`).
+    """
+    y_true = _labels(y_true, "y_true")
+    y_pred = _labels(y_pred, "y_pred")
+    twins = np.asarray(twins)
+    if y_true.shape != y_pred.shape or y_true.size == 0:
+        raise ValueError(f"expected y_true and y_pred of one non-empty shape, got {y_true.shape} and {y_pred.shape}")
+    return float(np.mean((y_pred == y_true) | (y_pred == twins[y_true])))

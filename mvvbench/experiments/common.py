@@ -149,7 +149,7 @@ def _fit_cnn1(inputs: StageInputs) -> dict[str, Any]:
     config = inputs.config
     features = load_features(inputs.paths["features"])
     data = HistogramSet.from_features(features, source=str(inputs.paths["features"]))
-    train, _ = split_by_performer(data, int(config["test_performers"]))
+    train, _ = split_by_performer(data, list(config["held_out"]))
     presentation = {"enable_progress_bar": config["progress"], "num_workers": 0}
     fit_cfg = {**config["fit"], "train": {**config["fit"]["train"], **presentation}}
     model = fit_cnn1(train, None, fit_cfg, checkpoint_dir=inputs.work.checkpoint_dir, logger=inputs.logger)
@@ -157,11 +157,29 @@ def _fit_cnn1(inputs: StageInputs) -> dict[str, Any]:
     return {"train_frames": len(train.labelled())}
 
 
-def cnn1_stage(cfg: DictConfig, rom_features: Stage) -> Stage:
-    """CNN1 trained on the ROM training performers (``experiment.rom_test_performers`` held out)."""
-    config = {"fit": training_config(cfg), "test_performers": int(cfg.experiment.rom_test_performers)}
+def capture_label_names(dataset: Dataset, field_name: str) -> list[str]:
+    """The sorted distinct ``performer`` or ``sequence`` labels of a capture's frames."""
+    from mvvbench.capture.reader import open_capture
+
+    with open_capture(dataset.path) as capture:
+        return sorted({getattr(label, field_name) for label in capture.labels() if getattr(label, field_name)})
+
+
+def rom_held_out(cfg: DictConfig, rom: Dataset, fold: int | str | None = None) -> list[str]:
+    """The ROM performers a fold holds out (``experiment.fold`` unless ``fold`` is given; ``paper``:
+    the last ``experiment.rom_test_performers``; a number: one of ``experiment.rom_folds`` groups)."""
+    from mvvbench.models.data import held_out_names
+
+    fold = cfg.experiment.fold if fold is None else fold
+    names = capture_label_names(rom, "performer")
+    return held_out_names(names, fold, int(cfg.experiment.rom_folds), int(cfg.experiment.rom_test_performers))
+
+
+def cnn1_stage(cfg: DictConfig, rom_features: Stage, held_out: list[str]) -> Stage:
+    """CNN1 trained on the ROM performers other than ``held_out`` (names)."""
+    config = {"fit": training_config(cfg), "held_out": sorted(held_out)}
     display = {"progress": bool(cfg.experiment.progress)}
-    return Stage("cnn1", "1", config, {"features": rom_features}, _fit_cnn1, trains=True, display=display)
+    return Stage("cnn1", "2", config, {"features": rom_features}, _fit_cnn1, trains=True, display=display)
 
 
 def _descriptors(inputs: StageInputs) -> dict[str, Any]:

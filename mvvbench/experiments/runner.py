@@ -184,6 +184,7 @@ def _tracked(
         final = pipeline.path(cell.final)
         metrics = json.loads((final / METRICS_FILE).read_text())
         run.log_metrics(metrics)
+        run.log_metrics(volume_fidelity_metrics(pipeline))
         run.set_tags(
             {f"mvvbench.stage.{r.stage}": ("computed" if r.computed else "reused") + f":{r.digest[:12]}"
              for r in pipeline.resolutions if r.stored}
@@ -196,6 +197,20 @@ def _tracked(
             if model is not None and (resolution.computed or not resolution.trains):
                 run.log_artifact(model, f"model/{resolution.stage}")
     return CellResult(run.run_id, metrics, reused=False, computed_stages=tuple(pipeline.computed_stages()))
+
+
+def volume_fidelity_metrics(pipeline: Pipeline) -> dict[str, float]:
+    """``volume/<capture stem>/<figure>``: the PVH fidelity of every capture the cell's features
+    came from (``mvvbench.volume.fidelity``; synthetic captures only)."""
+    metrics = {}
+    for resolution in pipeline.resolutions:
+        meta_path = resolution.path / "meta.json"
+        if resolution.stage != "features" or not meta_path.is_file():
+            continue
+        meta = json.loads(meta_path.read_text())
+        stem = Path(meta.get("capture_path", "capture")).stem
+        metrics |= {f"volume/{stem}/{name}": float(value) for name, value in meta.get("fidelity", {}).items()}
+    return metrics
 
 
 def _param_text(value: Any) -> str:

@@ -1,9 +1,13 @@
 """Table 1 (sec. 4.2): pose classification on ROM, split by performer.
 
 Rows (``conf/table1_row/``): DFT+SVM (an SVM on DFT-magnitude histograms), CNN1+DA1 and
-CNN1+DA2 (CNN1's softmax), CNN1+DA2+SVM (an SVM on CNN1's descriptors). Scores of the test
-performers' frames give MAP (one-vs-rest AP averaged over classes), accuracy and the confusion
-matrix; the CNN1 of CNN1+DA2 is trained once and shared with CNN1+DA2+SVM.
+CNN1+DA2 (CNN1's softmax), CNN1+DA2+SVM (an SVM on CNN1's descriptors), and the information
+ladder's extra rungs, the same SVM on the ground-truth joints (JOINTS+SVM, the ceiling) and on the
+spatial histograms (SPATIAL+SVM). Scores of the test performers' frames give MAP (one-vs-rest AP
+averaged over classes), accuracy, pair-merged accuracy (a mirror twin counts as right) and the
+confusion matrix; the SVM rows also score the frames they were fitted to (training MAP). The
+CNN1 of CNN1+DA2 is trained once per fold and shared with CNN1+DA2+SVM. ``experiment.fold``
+picks the held-out performers (``common.rom_held_out``).
 """
 
 from __future__ import annotations
@@ -22,38 +26,51 @@ from mvvbench.experiments.common import (
     dataset_features,
     descriptors_stage,
     load_features,
+    rom_held_out,
     write_metrics,
 )
 from mvvbench.experiments.figures import confusion_matrix_png
 from mvvbench.experiments.runner import ARTIFACTS_DIR, Cell
 from mvvbench.experiments.stages import Stage, StageInputs
 
-DESCRIPTORS = ("DFT", "CNN1")
+DESCRIPTORS = ("JOINTS", "SPATIAL", "DFT", "CNN1")
+# The representation kind each descriptor is read from (JOINTS: the feature set's ground truth).
+_REPRESENTATION = {"JOINTS": "spatial", "SPATIAL": "spatial", "DFT": "dft", "CNN1": "spatial"}
 CLASSIFIERS = ("SVM", "softmax")
 
 
-def _split(features_path: Path, test_performers: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(train frames, test frames, pose_class of all frames): labelled frames, split by performer."""
+def _split(features_path: Path, held_out: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(train frames, test frames, pose_class of all frames): labelled frames, ``held_out`` performers tested."""
     from mvvbench.models.data import HistogramSet, split_by_performer
 
     data = HistogramSet.from_features(load_features(features_path), source=str(features_path)).labelled()
-    train, test = split_by_performer(data, test_performers)
+    train, test = split_by_performer(data, list(held_out))
     return train.frames, test.frames, np.asarray(data.pose_class)
+
+
+def _svm_inputs(inputs: StageInputs) -> np.ndarray:
+    """(F, D) what the SVM classifies: CNN1 descriptors, histograms, or hips-relative joint positions."""
+    if "descriptors" in inputs.paths:
+        return np.load(inputs.paths["descriptors"] / "descriptors.npy", mmap_mode="r")
+    features = load_features(inputs.paths["features"])
+    if inputs.config.get("descriptor") == "JOINTS":
+        joints = np.asarray(features.joint_positions, dtype=np.float64)
+        return (joints - joints[:, :1]).reshape(len(joints), -1)
+    return features.histograms
 
 
 def _svm_scores(inputs: StageInputs) -> dict[str, int]:
     from mvvbench.embeddings import make_classifier
 
     config = inputs.config
-    train, test, classes = _split(inputs.paths["features"], config["test_performers"])
-    if "descriptors" in inputs.paths:
-        X = np.load(inputs.paths["descriptors"] / "descriptors.npy", mmap_mode="r")
-    else:
-        X = load_features(inputs.paths["features"]).histograms
+    train, test, classes = _split(inputs.paths["features"], config["held_out"])
+    X = _svm_inputs(inputs)
+    train, test = np.sort(train), np.sort(test)
     svm = make_classifier(config["svm"], num_classes=config["num_classes"])
-    svm.fit(np.asarray(X[np.sort(train)]), classes[np.sort(train)])
-    test = np.sort(test)
+    svm.fit(np.asarray(X[train]), classes[train])
     _save_scores(inputs.work.out_dir, svm.decision_function(np.asarray(X[test])), classes[test], test)
+    np.save(inputs.work.out_dir / "train_scores.npy", svm.decision_function(np.asarray(X[train])))
+    np.save(inputs.work.out_dir / "train_labels.npy", classes[train])
     with open(inputs.work.out_dir / "model.pkl", "wb") as stream:
         pickle.dump(svm, stream)
     return {"train_frames": len(train), "test_frames": len(test)}
@@ -63,7 +80,7 @@ def _softmax_scores(inputs: StageInputs) -> dict[str, int]:
     from mvvbench.models.inference import predict_class_scores
     from mvvbench.models.train import load_model
 
-    _, test, classes = _split(inputs.paths["features"], inputs.config["test_performers"])
+    _, test, classes = _split(inputs.paths["features"], inputs.config["held_out"])
     test = np.sort(test)
     model = load_model(inputs.paths["cnn1"] / "model.ckpt")
     histograms = load_features(inputs.paths["features"]).histograms
@@ -89,20 +106,28 @@ def class_names(capture_path: Path, num_classes: int) -> list[str]:
 
 def _evaluate(inputs: StageInputs) -> None:
     from mvvbench.evaluation import accuracy, confusion_matrix, mean_average_precision
+    from mvvbench.evaluation.classification import mirror_twins, pair_merged_accuracy
 
     scores = np.load(inputs.paths["scores"] / "scores.npy")
     labels = np.load(inputs.paths["scores"] / "labels.npy")
     predicted = np.argmax(scores, axis=1)
     num_classes = int(inputs.config["num_classes"])
     out = inputs.work.out_dir
-    write_metrics(
-        out,
-        {"map_pct": 100.0 * mean_average_precision(labels, scores), "accuracy_pct": 100.0 * accuracy(labels, predicted)},
-    )
+    names = class_names(inputs.paths["capture"], num_classes)
+    metrics = {
+        "map_pct": 100.0 * mean_average_precision(labels, scores),
+        "accuracy_pct": 100.0 * accuracy(labels, predicted),
+        "pair_merged_accuracy_pct": 100.0 * pair_merged_accuracy(labels, predicted, mirror_twins(names)),
+    }
+    train_scores = inputs.paths["scores"] / "train_scores.npy"
+    if train_scores.is_file():  # the SVM rows: the same figures on the frames it was fitted to
+        fitted, fitted_labels = np.load(train_scores), np.load(inputs.paths["scores"] / "train_labels.npy")
+        metrics["train_map_pct"] = 100.0 * mean_average_precision(fitted_labels, fitted)
+        metrics["train_accuracy_pct"] = 100.0 * accuracy(fitted_labels, np.argmax(fitted, axis=1))
+    write_metrics(out, metrics)
     artifacts = out / ARTIFACTS_DIR
     artifacts.mkdir()
     matrix = confusion_matrix(labels, predicted, num_classes)
-    names = class_names(inputs.paths["capture"], num_classes)
     header = ",".join(name.replace(",", " ") for name in names)
     np.savetxt(artifacts / "confusion_matrix.csv", matrix, fmt="%d", delimiter=",", header=header, comments="")
     confusion_matrix_png(matrix, names, artifacts / "confusion_matrix.png", title=inputs.config["title"])
@@ -114,32 +139,36 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     if row.descriptor not in DESCRIPTORS or row.classifier not in CLASSIFIERS:
         raise ValueError(f"table1: descriptor must be one of {DESCRIPTORS} and classifier one of {CLASSIFIERS}, "
                          f"got {row.descriptor!r} and {row.classifier!r}")  # fmt: skip
-    if row.descriptor == "DFT" and row.classifier != "SVM":
-        raise ValueError("table1: DFT histograms are classified by the SVM only (classifier=SVM)")
+    if row.descriptor != "CNN1" and row.classifier != "SVM":
+        raise ValueError(f"table1: {row.descriptor} inputs are classified by the SVM only (classifier=SVM)")
     (rom,) = capture_datasets("rom", Path(cfg.data_dir) / cfg.experiment.rom_capture)
     representation = container(cfg.representation)
-    if representation["kind"] != ("dft" if row.descriptor == "DFT" else "spatial"):
+    if representation["kind"] != _REPRESENTATION[row.descriptor]:
         raise ValueError(f"table1 row {row.row}: descriptor {row.descriptor} needs representation kind "
-                         f"{'dft' if row.descriptor == 'DFT' else 'spatial'}, got {representation['kind']!r}")  # fmt: skip
+                         f"{_REPRESENTATION[row.descriptor]}, got {representation['kind']!r}")  # fmt: skip
     features = dataset_features(cfg, [rom], cache.root)
-    split = {"test_performers": int(cfg.experiment.rom_test_performers), "num_classes": int(cfg.model.num_classes)}
+    fold = str(cfg.experiment.fold)
+    held_out = rom_held_out(cfg, rom)
+    split = {"held_out": held_out, "num_classes": int(cfg.model.num_classes)}
     display = {"progress": bool(cfg.experiment.progress)}
     svm = {k: v for k, v in container(cfg.classifier).items() if k != "description"}
     svm_config = {**split, "svm": svm}
-    if row.descriptor == "DFT":
-        scores = Stage("svm", "1", svm_config, {"features": features}, _svm_scores)
+    if row.descriptor != "CNN1":
+        scores = Stage("svm", "2", {**svm_config, "descriptor": row.descriptor}, {"features": features}, _svm_scores)
     else:
-        cnn1 = cnn1_stage(cfg, features)
+        cnn1 = cnn1_stage(cfg, features, held_out)
         if row.classifier == "softmax":
             scores = Stage("softmax_scores", "1", split, {"cnn1": cnn1, "features": features}, _softmax_scores,
                            display=display)  # fmt: skip
         else:
             descriptors = descriptors_stage(cfg, cnn1, features)
-            scores = Stage("svm", "1", svm_config, {"features": features, "descriptors": descriptors}, _svm_scores)
-    augment = "none" if row.descriptor == "DFT" else str(cfg.augment.name)
+            scores = Stage("svm", "2", svm_config, {"features": features, "descriptors": descriptors}, _svm_scores)
+    augment = str(cfg.augment.name) if row.descriptor == "CNN1" else "none"
     fc = int(cfg.model.fc)
-    title = row.row if row.descriptor == "DFT" else f"{row.row} (FC {fc})"
-    evaluate = Stage("table1_evaluate", "1", {"num_classes": split["num_classes"], "title": title},
+    title = f"{row.row} (FC {fc})" if row.descriptor == "CNN1" else row.row
+    evaluate = Stage("table1_evaluate", "2", {"num_classes": split["num_classes"], "title": title},
                      {"scores": scores, "capture": rom}, _evaluate)  # fmt: skip
-    params = {"descriptor": row.descriptor, "augment": augment, "classifier": row.classifier, "fc": fc}
+    paper_split = sorted(held_out) == sorted(rom_held_out(cfg, rom, "paper"))
+    params = {"descriptor": row.descriptor, "augment": augment, "classifier": row.classifier, "fc": fc, "fold": fold,
+              "paper_split": paper_split}  # fmt: skip
     return Cell("table1", str(row.row), params, evaluate, ((rom, "train+test, split by performer"),), rom.path)

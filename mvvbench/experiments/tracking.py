@@ -30,7 +30,9 @@ if TYPE_CHECKING:
     from mlflow import MlflowClient
     from mlflow.entities import Run
 
-EXPERIMENTS: dict[str, str] = {"table1": "mvvbench-table1", "table2": "mvvbench-table2"}
+EXPERIMENTS: dict[str, str] = {
+    "table1": "mvvbench-table1", "table2": "mvvbench-table2", "ladder": "mvvbench-ladder", "features": "mvvbench-features",
+}  # fmt: skip
 TAG_ROLE = "mvvbench.role"
 TAG_TABLE = "mvvbench.table"
 TAG_ROW = "mvvbench.row"

@@ -13,6 +13,7 @@ from itertools import groupby
 from mvvbench.report.tables import MISSING, NOT_APPLICABLE, Marker, Table, Value
 
 MARKDOWN_MARKS = {MISSING: "—", NOT_APPLICABLE: "n/a"}
+PLUS_MINUS = {False: "±", True: r"$\pm$"}  # Markdown, LaTeX
 LATEX_MARKS = {MISSING: "---", NOT_APPLICABLE: "n/a"}
 MARKER_NOTES = {
     MISSING: "no FINISHED run of this cell (or the run lacks this metric) in the tracked store: missing, not filled in.",
@@ -35,7 +36,11 @@ def format_value(value: Value, number_format: str | None, marks: dict[Marker, st
     if isinstance(value, Marker):
         return marks[value]
     if isinstance(value, float) and number_format:
-        return format(value, number_format)
+        text = format(value, number_format)
+        half_width = getattr(value, "half_width", float("nan"))
+        if half_width == half_width:  # an Estimate over folds (report.folds) with an interval
+            text += f" {PLUS_MINUS[marks is LATEX_MARKS]} {format(half_width, number_format)}"
+        return text
     return str(value)
 
 

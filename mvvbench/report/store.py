@@ -1,7 +1,8 @@
 """Read the tracked runs (docs/tracking.md) and pick one run per table cell.
 
-A cell's key is ``(table, row, fc, dynthresh)``: Table 1 keys carry the FC width for CNN1
-rows (None for DFT) and no dynamic-threshold flag; Table 2 keys carry both.
+A cell's key is ``(table, row, fc, dynthresh, fold)``: Table 1 keys carry the FC width for CNN1
+rows (None for the others) and no dynamic-threshold flag; Table 2 keys carry both; ``fold`` is
+the cross-validation fold (``report.folds`` groups a cell's folds).
 
 Selection rule (``select_cells``): only child runs tagged ``mvvbench.role=cell`` whose status
 is FINISHED count. Of the runs sharing a key, the cell comes from the newest sweep (the parent
@@ -26,12 +27,14 @@ PAGE_SIZE = 1000
 
 @dataclass(frozen=True, order=True)
 class CellKey:
-    """Where a run lands in a table; ``fc`` in units, ``dynthresh`` None where not an axis."""
+    """Where a run lands in a table; ``fc`` in units, ``dynthresh`` None where not an axis,
+    ``fold`` the cross-validation fold (``paper``, ``0`` ... ; ``all`` once folds are grouped)."""
 
     table: str
     row: str
     fc: int | None
     dynthresh: bool | None
+    fold: str = "all"
 
 
 @dataclass(frozen=True)
@@ -105,13 +108,15 @@ def _param(params: dict[str, str], name: str, run_id: str) -> str:
 
 def cell_key(table: str, row: str, params: dict[str, str], run_id: str) -> CellKey:
     """The key of a cell run from its tags and params (docs/tracking.md)."""
+    fold = str(params.get("fold", "paper"))
     if table == "table1":
         descriptor = _param(params, "descriptor", run_id)
-        fc = None if descriptor.upper() == "DFT" else int(_param(params, "fc", run_id))
-        return CellKey(table, row, fc, None)
+        fc = int(_param(params, "fc", run_id)) if descriptor.upper() == "CNN1" else None
+        return CellKey(table, row, fc, None, fold)
     if table == "table2":
         fc = int(_param(params, "fc", run_id))
-        return CellKey(table, row, fc, parse_bool(_param(params, "dynthresh", run_id), run_id=run_id, name="dynthresh"))
+        dynthresh = parse_bool(_param(params, "dynthresh", run_id), run_id=run_id, name="dynthresh")
+        return CellKey(table, row, fc, dynthresh, fold)
     raise ReportError(f"run {run_id}: tag mvvbench.table={table!r} is neither table1 nor table2")
 
 

@@ -60,12 +60,22 @@ PAPER_TABLE1_MAP_PCT: dict[str, float] = {
     "DFT+SVM": 75.62, "CNN1+DA1": 77.55, "CNN1+DA2": 80.97, "CNN1+DA2+SVM": 87.99,
 }  # fmt: skip
 PAPER_FC = 4096
+# The information ladder (rows of the Table 1 sweep): one fixed SVM on ever less direct inputs.
+LADDER_ROWS: dict[str, str] = {
+    "JOINTS+SVM": "ground-truth joints (ceiling)",
+    "SPATIAL+SVM": "spatial histogram",
+    "DFT+SVM": "DFT histogram",
+    "CNN1+DA2+SVM": "CNN1 FC2 descriptor",
+}
+_LADDER_ONLY = frozenset(LADDER_ROWS) - frozenset(TABLE1_ROWS)
 TABLE2_METHODS: tuple[str, ...] = ("NN", "PLE", "GP", "GPLVM", "REG")
 GP_METHODS = frozenset({"GP", "GPLVM"})
 POSITION_ONLY_METHODS = frozenset({"REG"})
 # Table 2 metrics in the order of the extra-metrics table: name -> (Markdown, LaTeX, format key).
 TABLE2_EXTRA_METRICS: dict[str, tuple[str, str, str]] = {
     "position_error_mm": ("MPJPE (mm)", "MPJPE (mm)", "position_mm"),
+    "position_error_yaw_aligned_mm": ("yaw-aligned MPJPE (mm)", "yaw-al. MPJPE (mm)", "position_mm"),
+    "angle_error_nonroot_deg": ("non-root angle (°)", r"non-root ($^\circ$)", "angle_deg"),
     "position_error_cumulative_mm": ("cumulative (mm)", "cumul. (mm)", "position_mm"),
     "pa_mpjpe_mm": ("PA-MPJPE (mm)", "PA-MPJPE (mm)", "position_mm"),
     "pck150_pct": ("PCK@150mm (%)", r"PCK@150\,mm (\%)", "percent"),
@@ -89,7 +99,8 @@ def table1_row_label(row: str, fc: int | None) -> str:
 def _metric(run: CellRun | None, name: str) -> float | Marker:
     if run is None or name not in run.metrics:
         return MISSING
-    return float(run.metrics[name])
+    value = run.metrics[name]
+    return value if isinstance(value, float) else float(value)  # an Estimate over folds keeps its interval
 
 
 def table1_layout(cells: dict[CellKey, CellRun], fc_widths: list[int] | None) -> list[CellKey]:
@@ -99,13 +110,13 @@ def table1_layout(cells: dict[CellKey, CellRun], fc_widths: list[int] | None) ->
     """
     tracked_fcs = sorted({k.fc for k in cells if k.fc is not None})
     widths = list(fc_widths) if fc_widths else (tracked_fcs or [PAPER_FC])
-    rows = list(TABLE1_ROWS) + sorted({k.row for k in cells} - set(TABLE1_ROWS))
+    rows = list(TABLE1_ROWS) + sorted({k.row for k in cells} - set(TABLE1_ROWS) - _LADDER_ONLY)
     keys = []
     for row in rows:
         tracked = {k.fc for k in cells if k.row == row}
         if row not in TABLE1_ROWS:
             fcs = sorted(tracked, key=lambda fc: -1 if fc is None else fc)
-        elif TABLE1_ROWS[row][0] == "DFT":
+        elif TABLE1_ROWS[row][0] != "CNN1":
             fcs = [None]
         else:
             fcs = sorted(set(widths) | (tracked - {None}))
@@ -131,6 +142,7 @@ def build_table1(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_w
         Column("classifier", "Classifier", "Classifier", align="l"),
         Column("map_pct", "MAP % (ours)", r"MAP \% (ours)", pct),
         Column("accuracy_pct", "Accuracy % (ours)", r"Acc. \% (ours)", pct),
+        Column("pair_merged_accuracy_pct", "Pair-merged acc. %", r"Pair-merged \%", pct),
         Column("paper_map_pct", "MAP % (paper, 4K)", r"MAP \% (paper, 4K)", pct),
     ]
     rows = []
@@ -140,14 +152,49 @@ def build_table1(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_w
         described = descriptor if key.fc is None else f"{descriptor} FC {fc_label(key.fc)}, {augment.upper()}"
         rows.append([
             table1_row_label(key.row, key.fc), described or key.row, classifier or "",
-            _metric(run, "map_pct"), _metric(run, "accuracy_pct"),
+            _metric(run, "map_pct"), _metric(run, "accuracy_pct"), _metric(run, "pair_merged_accuracy_pct"),
             PAPER_TABLE1_MAP_PCT.get(key.row, NOT_APPLICABLE),
         ])  # fmt: skip
     notes = [
         "The paper's MAP is its published Table 1, measured with FC 4K; rows at another FC width "
         "are compared with the paper's 4K figure.",
+        "Pair-merged accuracy counts a frame as right when it is given its class's left/right mirror twin "
+        "(16 of the 20 ROM classes have one; the DFT magnitude cannot tell a pose from its mirror image).",
+        FOLD_NOTE,
     ]
     return Table("table1", "Table 1: pose classification on ROM (test performers held out)", columns, rows, notes)
+
+
+FOLD_NOTE = (
+    "Each value is the mean over the cross-validation folds (performers for Table 1, sequences for Table 2) "
+    "± the half-width of its two-sided 95% Student-t interval; without ± it comes from one fold."
+)
+
+
+def build_ladder(cells: dict[CellKey, CellRun], formats: dict[str, str]) -> Table:
+    """The information ladder: the same SVM's training and test MAP on each input, most direct first."""
+    pct = formats["percent"]
+    columns = [
+        Column("row", "Row", "Row", align="l"),
+        Column("input", "SVM input", "SVM input", align="l"),
+        Column("train_map_pct", "Training MAP %", r"Train MAP \%", pct),
+        Column("map_pct", "Test MAP %", r"Test MAP \%", pct),
+        Column("pair_merged_accuracy_pct", "Test pair-merged acc. %", r"Test pair-merged \%", pct),
+    ]
+    rows = []
+    for row, text in LADDER_ROWS.items():
+        matching = sorted((k for k in cells if k.row == row), key=lambda k: k.fc or 0)
+        run = cells[matching[-1]] if matching else None
+        label = table1_row_label(row, matching[-1].fc) if matching else row
+        rows.append([label, text, _metric(run, "train_map_pct"), _metric(run, "map_pct"),
+                     _metric(run, "pair_merged_accuracy_pct")])  # fmt: skip
+    notes = [
+        "One fixed classifier (the RBF SVM of conf/classifier/svm.yaml) on ever less direct inputs, so a reader "
+        "sees where the pose is lost: hips-relative ground-truth joint positions (the ceiling), the spatial "
+        "spherical histogram, its DFT magnitude, and CNN1's FC2 descriptor (CNN1+DA2, widest FC).",
+        FOLD_NOTE,
+    ]
+    return Table("ladder", "Information ladder: what a fixed SVM can read from each representation (ROM)", columns, rows, notes)
 
 
 def table2_fc_widths(cells: dict[CellKey, CellRun], fc_widths: list[int] | None) -> list[int]:
@@ -163,7 +210,7 @@ def table2_methods(cells: dict[CellKey, CellRun]) -> list[str]:
 
 
 def _applicable(method: str, metric: str) -> bool:
-    if metric == "angle_error_deg":
+    if metric in ("angle_error_deg", "angle_error_nonroot_deg"):
         return method not in POSITION_ONLY_METHODS
     if metric == "mean_predictive_variance":
         return method in GP_METHODS
@@ -196,6 +243,9 @@ def build_table2(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_w
         "Position error is MPJPE, the mean over the 21 joints of the Euclidean joint error; angle error is "
         "the mean over joints of the angle of the rotation from the estimated to the true joint rotation.",
         "The paper's Table 2 numbers are not in the text we have, so no published column is shown.",
+        "MEAN (the mean training pose) is the floor and ORACLE (the training frame nearest in true joint "
+        "rotations) the ceiling of what the training sequences allow; both are evaluated like the methods.",
+        FOLD_NOTE,
     ]
     return Table("table2", "Table 2: pose estimation on the Ballet test sequence", columns, rows, notes)
 
@@ -263,3 +313,36 @@ def _provenance(run: CellRun | None) -> dict[str, object]:
         "status": "finished", "run_id": run.run_id, "run_name": run.run_name,
         "sweep": run.sweep.run_name if run.sweep else "", "profile": run.profile, "git_commit": run.git_commit,
     }  # fmt: skip
+
+
+FIDELITY_COLUMNS: dict[str, tuple[str, str]] = {  # metric -> (header, format key)
+    "iou": ("IoU with the body", "ratio"),
+    "joints_within_voxel_pct": ("joints within 1 voxel (%)", "percent"),
+    "centroid_error_mm": ("centroid error (mm)", "position_mm"),
+    "kept_voxels_median": ("kept voxels (median)", "count"),
+    "body_voxels_median": ("body voxels (median)", "count"),
+}
+DYNTHRESH_PARAM = "representation.dynthresh.enabled"
+
+
+def build_fidelity(cells: list[CellRun], formats: dict[str, str]) -> Table:
+    """The PVH against the studio's body, per capture and threshold setting, from any run that logged it
+    (metrics ``volume/<capture>/<figure>``, ``mvvbench.volume.fidelity``)."""
+    found: dict[tuple[str, str], CellRun] = {}
+    for run in cells:
+        dynthresh = "on" if str(run.params.get(DYNTHRESH_PARAM, "true")).lower() == "true" else "off"
+        for name in run.metrics:
+            if name.startswith("volume/") and name.endswith("/iou"):
+                found.setdefault((name.split("/")[1], dynthresh), run)
+    columns = [Column("capture", "Capture", "Capture", align="l"), Column("dynthresh", "DynThrs", "DynThrs", align="l")]
+    columns += [Column(m, md, md, formats.get(f, ".3g")) for m, (md, f) in FIDELITY_COLUMNS.items()]
+    rows = [
+        [capture, dynthresh] + [_metric(run, f"volume/{capture}/{m}") for m in FIDELITY_COLUMNS]
+        for (capture, dynthresh), run in sorted(found.items())
+    ]
+    notes = [
+        "Kept voxels are those above the frame's threshold D; body voxels those whose centre lies inside the "
+        "synthetic performer's solids. IoU and the joint share are means over every frame of the capture; the "
+        "centroid error is the distance from the PVH's weighted centroid (eq. 6) to the body voxels' centroid.",
+    ]
+    return Table("fidelity", "Front end: the thresholded PVH against the studio's body", columns, rows, notes)

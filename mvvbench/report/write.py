@@ -14,15 +14,16 @@ from pathlib import Path
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from mvvbench.report import formats, tables
+from mvvbench.report import findings, formats, tables
 from mvvbench.report.artifacts import read_confusion_matrix, read_per_frame_errors, read_predictions
 from mvvbench.report.errors import ReportError
 from mvvbench.report.figures import Panel, plot_confusion_matrices, plot_per_frame_errors
+from mvvbench.report.folds import figure_cells, fold_cells
 from mvvbench.report.index import Omission, write_index
 from mvvbench.report.label import ReportLabel
 from mvvbench.report.store import CellKey, CellRun, TrackedRuns, fetch_artifact, load_tracked_runs, select_cells
 
-TABLE_FILES = ("table1.md", "table1.tex", "table1.csv", "table2.md", "table2.tex", "table2.csv")
+TABLE_FILES = ("table1.md", "table1.tex", "table1.csv", "table2.md", "table2.tex", "table2.csv", "findings.md")
 FIGURE_FILES = ("fig4_confusion.png", "fig6_per_frame_error.png", "fig7_skeletons.png")
 VOLUME_DIR = "volume"
 
@@ -85,11 +86,12 @@ def write_report(
     )
     out_dir = Path(out_dir)
     _clear_previous(out_dir)
-    built = _build_tables(cells, settings)
-    written = _write_tables(built, cells, settings, label, out_dir)
+    folded = {t: fold_cells(chosen) for t, chosen in cells.items()}
+    built = _build_tables(folded, settings)
+    written = _write_tables(built, folded, settings, label, out_dir)
     with tempfile.TemporaryDirectory(prefix="mvvbench-report-") as scratch, _without_download_bars():
         context = _Context(runs, settings, label, out_dir, Path(scratch), [])
-        figures = _write_figures(context, cells)
+        figures = _write_figures(context, {t: figure_cells(f) for t, f in folded.items()})
     written += [path for path in figures.values() if isinstance(path, Path)]
     written += figures.get("volume", [])
     written.append(write_index(out_dir, label, runs, list(built.values()), figures, context.omissions))
@@ -127,8 +129,12 @@ def _build_tables(cells: dict[str, dict[CellKey, CellRun]], settings: DictConfig
     fc1, fc2 = _fc_widths(settings.table1_fc_widths), _fc_widths(settings.table2_fc_widths)
     return {
         "table1": tables.build_table1(cells["table1"], number_formats, fc_widths=fc1),
+        "ladder": tables.build_ladder(cells["table1"], number_formats),
         "table2": tables.build_table2(cells["table2"], number_formats, fc_widths=fc2),
         "table2_extra": tables.build_table2_extras(cells["table2"], number_formats, fc_widths=fc2),
+        "findings_summary": findings.build_findings_summary(findings.all_findings(cells["table1"], cells["table2"])),
+        "fidelity": tables.build_fidelity([c.figure_run for t in ("table1", "table2") for c in cells[t].values()],
+                                          number_formats),
     }
 
 
@@ -138,8 +144,12 @@ def _write_tables(built: dict[str, tables.Table], cells: dict[str, dict[CellKey,
     fc1, fc2 = _fc_widths(settings.table1_fc_widths), _fc_widths(settings.table2_fc_widths)
     table1, table2, table2_extra = built["table1"], built["table2"], built["table2_extra"]
     contents = {
-        "table1.md": formats.to_markdown(table1, label=label.markdown("table1")),
-        "table1.tex": formats.to_latex(table1, label_lines=label.lines("table1")),
+        "table1.md": formats.to_markdown(table1, label=label.markdown("table1"))
+        + "\n"
+        + formats.to_markdown(built["ladder"], label=""),
+        "table1.tex": formats.to_latex(table1, label_lines=label.lines("table1"))
+        + "\n"
+        + formats.to_latex(built["ladder"], label_lines=[]),
         "table1.csv": formats.to_csv(tables.table1_records(cells["table1"], fc_widths=fc1)),
         "table2.md": formats.to_markdown(table2, label=label.markdown("table2"))
         + "\n"
@@ -148,6 +158,10 @@ def _write_tables(built: dict[str, tables.Table], cells: dict[str, dict[CellKey,
         + "\n"
         + formats.to_latex(table2_extra, label_lines=[]),
         "table2.csv": formats.to_csv(tables.table2_records(cells["table2"], fc_widths=fc2)),
+        "findings.md": formats.to_markdown(built["findings_summary"], label=label.markdown("table2"))
+        + "\n"
+        + formats.to_markdown(findings.build_findings(findings.all_findings(cells["table1"], cells["table2"]),
+                                                      dict(settings.number_formats)), label=""),
     }
     paths = []
     for name, text in contents.items():

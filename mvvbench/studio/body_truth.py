@@ -8,7 +8,6 @@ rebuilt for any frame and tested against points. World frame, metres.
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -54,22 +53,23 @@ def recorded_performers(metadata_extra: dict[str, str]) -> dict[str, Performer] 
     return performers
 
 
-def capture_bodies(capture: Any, frames: np.ndarray | None = None) -> Iterator[tuple[int, Primitives, np.ndarray]]:
-    """(frame index, the performer's solids, (21, 3) joint positions in metres) of a synthetic capture.
+class CaptureBodies:
+    """Every frame's body of a synthetic capture: solids and joints, rebuilt from its ground truth.
 
-    Yields nothing when the capture is not synthetic (no recorded performers or no ground truth).
+    ``available`` is False for real footage (no recorded performers or no ground-truth poses).
     """
-    performers = recorded_performers(capture.metadata.extra)
-    if performers is None or not capture.has_poses:
-        return
-    poses = capture.poses()
-    labels = capture.labels()
-    frames = np.arange(capture.frame_count) if frames is None else np.asarray(frames)
-    positions, rotations = forward_kinematics_per_frame(
-        poses.bone_offsets[frames], poses.local_rotations[frames], poses.root_positions[frames]
-    )
-    for k, i in enumerate(frames):
-        who = performers.get(labels[int(i)].performer)
-        if who is None:
-            continue
-        yield int(i), body_primitives(who, positions[k], rotations[k]), positions[k]
+
+    def __init__(self, capture: Any) -> None:
+        performers = recorded_performers(capture.metadata.extra)
+        self.available = performers is not None and bool(capture.has_poses)
+        if not self.available:
+            return
+        poses = capture.poses()
+        self._who = [performers.get(label.performer) for label in capture.labels()]
+        self.joints, self._rotations = forward_kinematics_per_frame(poses.bone_offsets, poses.local_rotations, poses.root_positions)
+
+    def body(self, frame: int) -> Primitives | None:
+        """The solids of ``frame`` (None when the capture is not synthetic or the frame's performer is unknown)."""
+        if not self.available or self._who[frame] is None:
+            return None
+        return body_primitives(self._who[frame], self.joints[frame], self._rotations[frame])

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from omegaconf import DictConfig, OmegaConf
+
+if TYPE_CHECKING:
+    from mvvbench.volume.features import FeatureSet
 
 
 def run(cfg: DictConfig) -> Path:
@@ -20,9 +24,41 @@ def run(cfg: DictConfig) -> Path:
         workers=cfg.workers,
         chunk_frames=int(cfg.chunk_frames),
     )
-    written = FeatureSet.load(stored).export(Path(cfg.output))
+    features = FeatureSet.load(stored)
+    written = features.export(Path(cfg.output))
     print(f"features: {written} (from {stored})")
+    measured = features.meta.get("fidelity", {})
+    if measured:
+        print("PVH against the studio's body: " + ", ".join(f"{name} {value:.4g}" for name, value in measured.items()))
+    if cfg.get("track", False):
+        _track(cfg, features)
     return written
+
+
+def _track(cfg: DictConfig, features: FeatureSet) -> None:
+    """One run in ``mvvbench-features`` per call: the capture, its representation, the PVH fidelity."""
+    from mvvbench.experiments import tracking
+
+    uri = str(cfg.tracking_uri)
+    experiment_id = tracking.prepare_store(uri, Path(cfg.cache_dir) / "locks")["features"]
+    client = tracking.client_for(uri)
+    meta = features.meta
+    capture = Path(meta["capture_path"])
+    run = client.create_run(experiment_id, run_name=capture.stem, tags={tracking.TAG_CAPTURE: str(capture)})
+    representation = meta["representation"]
+    params = {"capture": str(capture), "capture_digest": meta["capture_digest"], "kind": representation["kind"],
+              "dynthresh": str(representation["dynthresh"]).lower(), "bins": representation["bins"],
+              "decode_reduction": meta["decode_reduction"], "profile": str(cfg.get("profile_name", ""))}  # fmt: skip
+    try:
+        for key, value in params.items():
+            client.log_param(run.info.run_id, key, value)
+        for name, value in meta.get("fidelity", {}).items():
+            client.log_metric(run.info.run_id, f"volume/{name}", float(value))
+        client.log_dict(run.info.run_id, meta, "meta.json")
+    except BaseException:
+        client.set_terminated(run.info.run_id, "FAILED")
+        raise
+    client.set_terminated(run.info.run_id, "FINISHED")
 
 
 def main(cfg: DictConfig) -> None:

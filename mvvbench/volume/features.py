@@ -9,7 +9,10 @@ A feature set is a directory (docs/architecture.md)::
     frame_index.npy      (F,) int64 frame numbers in the capture
     joint_positions.npy  (F, 21, 3) float64 world metres; local_rotations.npy (F, 21, 4) wxyz;
     bone_offsets.npy     (F, 21, 3) metres (NaN when the capture has no ground truth)
+    fidelity.npy         (F, 5) float64 the PVH against the body, per frame (``fidelity.FIGURES``
+                         order; NaN rows for real footage, whose body is not known)
     meta.json            capture digest and path, the representation config, versions, summary
+                         (``fidelity``: the capture's figures, ``fidelity.summarise``)
 
 It lives in the content-addressed store ``cache_dir`` (``mvvbench.experiments.cache``) under a
 key made of the capture's digest and the representation config: a second call with the same
@@ -33,12 +36,13 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from mvvbench.volume import fidelity
 from mvvbench.volume.config import RepresentationConfig
 from mvvbench.volume.mattes import decode_image, fit_background
 from mvvbench.volume.pipeline import FrontEnd
 
 STAGE = "volume_features"
-VERSION = "1"  # bump when the arrays this module writes change meaning
+VERSION = "2"  # bump when the arrays this module writes change meaning
 ARRAYS = (
     "histograms", "centroids", "thresholds", "pose_class", "performer", "sequence", "frame_index",
     "joint_positions", "local_rotations", "bone_offsets",
@@ -134,29 +138,52 @@ def capture_front_end(capture: Any, config: RepresentationConfig) -> FrontEnd:
 _WORKER: dict[str, Any] = {}
 
 
+def _open_worker_capture(capture: Any) -> None:
+    from mvvbench.studio.body_truth import CaptureBodies
+
+    _WORKER["capture"] = capture
+    _WORKER["bodies"] = CaptureBodies(capture)
+
+
 def _init_worker(capture_path: str, front: FrontEnd) -> None:
     from mvvbench.capture.reader import open_capture
 
     cv2.setNumThreads(1)  # parallelism is over frames
     _WORKER["front"] = front
-    _WORKER["capture"] = open_capture(capture_path)
+    _open_worker_capture(open_capture(capture_path))
 
 
-def _process_chunk(frames: tuple[int, int]) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
-    """Frames [start, stop) -> (start, histograms, centroids, thresholds)."""
+def _frame_fidelity(front: FrontEnd, volume: Any, frame: int) -> np.ndarray:
+    """(5,) the frame's PVH against the studio's body (``fidelity.FIGURES``), NaN without one."""
+    body = _WORKER["bodies"].body(frame)
+    if body is None:
+        return np.full(len(fidelity.FIGURES), np.nan)
+    from mvvbench.studio.body_truth import points_inside
+
+    hull, grid = volume.hull, front.grid
+    kept = grid.slot_voxel[hull.slots[hull.occupancy > volume.threshold.value]]
+    boxes = body.bounding_boxes()
+    inside = fidelity.body_voxels(grid, lambda points: points_inside(body, points), np.stack([boxes[:, 0].min(0), boxes[:, 1].max(0)]))
+    return fidelity.frame_fidelity(grid, kept, inside, _WORKER["bodies"].joints[frame], volume.centroid).as_array()
+
+
+def _process_chunk(frames: tuple[int, int]) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Frames [start, stop) -> (start, histograms, centroids, thresholds, fidelity rows)."""
     start, stop = frames
     front: FrontEnd = _WORKER["front"]
     capture = _WORKER["capture"]
     histograms = np.empty((stop - start, *front.histogram_shape()), np.float32)
     centroids = np.empty((stop - start, 3))
     thresholds = np.empty(stop - start)
+    fidelities = np.empty((stop - start, len(fidelity.FIGURES)))
     for row, i in enumerate(range(start, stop)):
         try:
             volume = front.process_encoded(capture.encoded_images(i))
         except ValueError as error:
             raise ValueError(f"{capture.path}: frame {i}: {error}") from error
         histograms[row], centroids[row], thresholds[row] = volume.histogram, volume.centroid, volume.threshold.value
-    return start, histograms, centroids, thresholds
+        fidelities[row] = _frame_fidelity(front, volume, i)
+    return start, histograms, centroids, thresholds, fidelities
 
 
 def _worker_count(workers: int | str, frames: int) -> int:
@@ -172,13 +199,14 @@ def _write_features(capture: Any, front: FrontEnd, out: Path, *, workers: int, c
     histograms = np.lib.format.open_memmap(out / "histograms.npy", mode="w+", dtype=np.float32, shape=(frames, *front.histogram_shape()))
     centroids = np.lib.format.open_memmap(out / "centroids.npy", mode="w+", dtype=np.float64, shape=(frames, 3))
     thresholds = np.lib.format.open_memmap(out / "thresholds.npy", mode="w+", dtype=np.float64, shape=(frames,))
+    fidelities = np.full((frames, len(fidelity.FIGURES)), np.nan)
     chunks = [(s, min(s + chunk_frames, frames)) for s in range(0, frames, chunk_frames)]
     _WORKER["front"] = front
     bar = tqdm(total=frames, desc=f"features {Path(capture.path).name}", unit="frame", disable=not progress)
     pool = None
     try:
         if workers == 1:
-            _WORKER["capture"] = capture
+            _open_worker_capture(capture)
             results = map(_process_chunk, chunks)
         else:
             # Spawn, not fork: a child forked from a process whose OpenCV thread pool has run can
@@ -186,9 +214,9 @@ def _write_features(capture: Any, front: FrontEnd, out: Path, *, workers: int, c
             context = multiprocessing.get_context("spawn")
             pool = context.Pool(workers, initializer=_init_worker, initargs=(str(capture.path), front))
             results = pool.imap(_process_chunk, chunks)
-        for start, h, c, t in results:
+        for start, h, c, t, f in results:
             stop = start + len(h)
-            histograms[start:stop], centroids[start:stop], thresholds[start:stop] = h, c, t
+            histograms[start:stop], centroids[start:stop], thresholds[start:stop], fidelities[start:stop] = h, c, t, f
             bar.update(len(h))
     finally:
         bar.close()
@@ -200,7 +228,8 @@ def _write_features(capture: Any, front: FrontEnd, out: Path, *, workers: int, c
         array.flush()
     empty = int(np.isnan(centroids[:, 0]).sum())
     del histograms, centroids, thresholds
-    return {"frames": frames, "empty_frames": empty}
+    np.save(out / "fidelity.npy", fidelities)
+    return {"frames": frames, "empty_frames": empty, "fidelity": fidelity.summarise(fidelities)}
 
 
 def _write_ground_truth(capture: Any, out: Path) -> bool:

@@ -1,0 +1,8 @@
+# @package _global_
+# Information ladder, ceiling: the SVM on the ground-truth joint positions (hips-relative, world axes).
+defaults:
+  - override /augment: none
+table1:
+  row: JOINTS+SVM
+  descriptor: JOINTS
+  classifier: SVM
