@@ -31,8 +31,11 @@ experiment:
   cell_builder: null                # module:function building the cell (the experiment file sets it)
   rom_capture: rom.mcap             # under data_dir
   ballet_captures: ballet           # under data_dir: one .mcap per sequence
-  rom_test_performers: 5            # ROM split by performer (paper: 20 train / 5 test); the profile sizes it
-  ballet_test_sequences: 1          # Ballet: 4 sequences train, the last one (sorted by name) tests
+  rom_test_performers: 5            # the paper's ROM split by performer (20 train / 5 test); the profile sizes it
+  ballet_test_sequences: 1          # the paper's Ballet split: 4 sequences train, the last one (sorted by name) tests
+  fold: paper                       # paper (the split above) | 0 .. folds-1: cross-validation fold (a sweep axis)
+  rom_folds: 5                      # Table 1: k folds over the sorted performers (contiguous groups)
+  ballet_folds: 5                   # Table 2: folds over the sorted Ballet sequences (5: leave one sequence out)
   progress: true                    # tqdm bars inside stages
   feature_workers: auto             # feature extraction processes (auto: one per core for long captures)
 
@@ -46,9 +49,9 @@ table2:
   root: centroid_plus_pose_offset   # FK root of embedded poses: centroid | centroid_plus_train_offset (mean hips-centroid offset of the training frames) | centroid_plus_pose_offset (hips-centroid offset regressed on the estimated pose, facing frame; mvvbench.embeddings.root_offset)
   yaw: histogram_shift              # root facing of NN/PLE/GP/GPLVM/MEAN: histogram_shift (estimated by longitude alignment of histograms) | none (as regressed)
   yaw_reference: histogram          # histogram: nearest training histograms after alignment | descriptor: among the yaw_candidates nearest CNN1 descriptors
-  yaw_neighbours: 1                 # aligned training frames whose yaw + shift are averaged (inverse-distance weights)
+  yaw_neighbours: 5                 # aligned training frames whose yaw + shift are averaged on the circle (inverse-distance weights)
   yaw_candidates: 10                # yaw_reference=descriptor: nearest descriptors searched
-  yaw_latitude_bands: null          # sum latitude rows into this many bands before aligning (cheaper at N = 227); null: every row
+  yaw_latitude_bands: 8             # sum latitude rows into this many bands before aligning (as accurate at quick, 28x cheaper at N = 227); null: every row
 
 hydra:
   job:
