@@ -3,7 +3,9 @@
 Methods: NN, PLE, GP, GPLVM embed descriptors of Ballet frames, from the CNN1 trained on ROM
 (the same CNN1 for every method of one FC width and threshold setting: trained once), into
 local joint rotations fitted on the training sequences' ground truth; joint positions follow
-by forward kinematics over the performer's bone offsets, rooted at the volume centroid. REG is
+by forward kinematics over the performer's bone offsets, rooted at the volume centroid plus a
+hips offset (``table2.root``; by default regressed on the estimated pose, in the performer's
+facing frame, from the training frames: mvvbench.embeddings.root_offset). REG is
 CNN2 trained on the Ballet training sequences to regress positions directly. Errors on the
 test sequence: angle (deg; not REG), position (mm), per-frame curves and temporal jitter.
 
@@ -52,7 +54,6 @@ from mvvbench.experiments.stages import Stage, StageInputs
 
 METHODS = ("NN", "PLE", "GP", "GPLVM", "REG", "MEAN", "ORACLE")
 EMBEDDINGS = ("NN", "PLE", "GP", "GPLVM")
-FLOORS = ("MEAN", "ORACLE")  # no CNN1: a floor (the mean training pose) and a ceiling (nearest true pose)
 YAW_MODES = ("histogram_shift", "none")
 YAW_REFERENCES = ("histogram", "descriptor")
 ROOTS = ("centroid", "centroid_plus_train_offset", "centroid_plus_pose_offset")
