@@ -1,6 +1,7 @@
 """CNN1/CNN2 training: learning, seeding, resuming, descriptors, CNN1 -> CNN2 initialisation."""
 
 import csv
+import json
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,7 @@ from mvvbench.models.cnn1 import CNN1
 from mvvbench.models.cnn2 import CNN2
 from mvvbench.models.data import HistogramSet
 from mvvbench.models.inference import predict_class_scores, predict_positions
-from mvvbench.models.train import fit_cnn1, fit_cnn2, load_model, save_model
+from mvvbench.models.train import SUMMARY_FILE, fit_cnn1, fit_cnn2, load_model, save_model
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
@@ -86,7 +87,7 @@ def test_same_seed_gives_the_same_metrics_and_another_seed_does_not(tmp_path):
         logger = CSVLogger(tmp_path / "logs", name=name)
         fit_cnn1(data, val, config(augment="da2", seed=seed, dropout=0.5), checkpoint_dir=tmp_path / name, logger=logger)
         runs[name] = logged(logger)
-    assert {"train_loss", "train_acc", "val_loss", "val_acc"} <= set(runs["a"][0])
+    assert {"train/loss", "train/accuracy", "train/val_loss", "train/val_accuracy"} <= set(runs["a"][0])
     assert runs["a"] == runs["b"]
     assert runs["a"] != runs["c"]
 
@@ -114,7 +115,7 @@ def test_validation_sees_no_augmentation(tmp_path):
     logger = CSVLogger(tmp_path / "logs")
     model = fit_cnn1(data, data, config(epochs=1, augment="da2", noise_std=1.0), checkpoint_dir=tmp_path / "c",
                      logger=logger)
-    val_loss = float(next(row["val_loss"] for row in logged(logger) if row["val_loss"]))
+    val_loss = float(next(row["train/val_loss"] for row in logged(logger) if row["train/val_loss"]))
     with torch.no_grad():
         logits = model(torch.from_numpy(data.histograms))
         loss = torch.nn.functional.cross_entropy(logits, torch.from_numpy(data.pose_class)).item()
@@ -184,3 +185,101 @@ def test_profile_and_group_configs_compose_into_a_network(profile, model):
     assert kwargs["arch"] == ("paper" if profile == "paper" else "small")
     net = (CNN1 if model == "cnn1" else CNN2)(**kwargs)
     assert net.trunk.spec.nominal_input in (64, 227)
+
+
+def rotated_patterns(F=80, seed=0):
+    """(F, 5, 32, 32) histograms of 20 classes, each a bright patch whose shell and latitude band
+    the class sets, at a random longitude per frame: separable, and only by what a rotation
+    about the vertical axis (DA1's roll) keeps."""
+    rng = np.random.default_rng(seed)
+    classes = np.arange(F) % 20
+    histograms = 0.2 * rng.random((F, 5, 32, 32), dtype=np.float32)
+    for i, c in enumerate(classes):
+        row, col = 8 * (c // 5), rng.integers(0, 32)
+        histograms[i, c % 5, row:row + 6] += np.roll(np.r_[np.ones(6), np.zeros(26)], col).astype(np.float32)
+    return HistogramSet(histograms, pose_class=classes)
+
+
+def test_cnn1_with_batch_norm_fits_rotated_patterns_under_da2_to_high_training_accuracy(tmp_path):
+    data = rotated_patterns()
+    cfg = config(epochs=25, augment="da2", lr=3e-3, warmup_epochs=1, scheduler="cosine")
+    cfg.model.norm = "batch"
+    model = fit_cnn1(data, None, cfg, checkpoint_dir=tmp_path)
+    assert model.training_summary["train_accuracy"] >= 0.95
+
+
+def test_every_epoch_logs_train_prefixed_loss_and_accuracy_for_training_and_validation(tmp_path):
+    logger = CSVLogger(tmp_path / "logs")
+    fit_cnn1(frames(), frames(F=16, seed=1), config(epochs=3), checkpoint_dir=tmp_path / "c", logger=logger)
+    rows = logged(logger)
+    for name in ("train/loss", "train/accuracy", "train/val_loss", "train/val_accuracy"):
+        assert sorted(int(row["epoch"]) for row in rows if row.get(name)) == [0, 1, 2], name
+
+
+def test_cnn2_logs_train_prefixed_mpjpe_for_training_and_validation(tmp_path):
+    logger = CSVLogger(tmp_path / "logs")
+    fit_cnn2(frames(), frames(F=16, seed=1), config(epochs=2), checkpoint_dir=tmp_path / "c", logger=logger)
+    names = set(logged(logger)[0])
+    assert {"train/loss", "train/mpjpe_mm", "train/val_loss", "train/val_mpjpe_mm"} <= names
+
+
+def test_training_summary_is_written_and_scores_the_unaugmented_training_frames(tmp_path):
+    data, val = frames(), frames(F=16, seed=1)
+    logger = CSVLogger(tmp_path / "logs")
+    model = fit_cnn1(data, val, config(epochs=2, augment="da2", noise_std=1.0), checkpoint_dir=tmp_path / "c",
+                     logger=logger)
+    summary = json.loads((tmp_path / "c" / SUMMARY_FILE).read_text())
+    assert SUMMARY_FILE == "training_summary.json" and summary == model.training_summary
+    assert summary["task"] == "classification" and summary["epochs"] == 2
+    assert (summary["train_frames"], summary["val_frames"]) == (32, 16)
+    for histograms, classes, prefix in ((data.histograms, data.pose_class, "train_"), (val.histograms, val.pose_class, "val_")):
+        scores = predict_class_scores(model, histograms, progress=False)
+        assert summary[prefix + "accuracy"] == pytest.approx(float((scores.argmax(axis=1) == classes).mean()))
+        loss = -np.log(scores[np.arange(len(classes)), classes]).mean()
+        assert summary[prefix + "loss"] == pytest.approx(loss, rel=1e-4)
+    final = [row for row in logged(logger) if row.get("train/final_train_accuracy")]
+    assert len(final) == 1 and float(final[0]["train/final_train_accuracy"]) == pytest.approx(summary["train_accuracy"])
+
+
+def test_training_summary_without_validation_has_no_validation_figures(tmp_path):
+    model = fit_cnn1(frames(), None, config(epochs=1), checkpoint_dir=tmp_path)
+    assert not any(key.startswith("val_") for key in model.training_summary)
+
+
+def test_cnn2_summary_compares_its_mpjpe_with_the_mean_training_pose(tmp_path):
+    data = frames(F=16)
+    model = fit_cnn2(data, data, config(epochs=60), checkpoint_dir=tmp_path)
+    summary = model.training_summary
+    relative = data.joint_positions - data.centroids[:, None]
+    estimate = predict_positions(model, data.histograms, progress=False)
+    assert summary["task"] == "regression"
+    assert summary["train_mpjpe_mm"] == pytest.approx(1000 * np.linalg.norm(estimate - relative, axis=-1).mean(), rel=1e-4)
+    mean_pose = 1000 * np.linalg.norm(relative.mean(axis=0) - relative, axis=-1).mean()
+    assert summary["train_mean_pose_mpjpe_mm"] == pytest.approx(mean_pose, rel=1e-4)
+    assert summary["val_mpjpe_mm"] == pytest.approx(summary["train_mpjpe_mm"])
+    assert summary["train_mpjpe_mm"] < 0.5 * summary["train_mean_pose_mpjpe_mm"]
+    assert summary["train_loss"] == pytest.approx(np.mean((estimate - relative) ** 2), rel=1e-3)
+
+
+def test_a_resumed_finished_run_returns_the_same_summary(tmp_path):
+    first = fit_cnn1(frames(), None, config(epochs=2), checkpoint_dir=tmp_path).training_summary
+    (tmp_path / SUMMARY_FILE).unlink()
+    again = fit_cnn1(frames(), None, config(epochs=2), checkpoint_dir=tmp_path).training_summary
+    assert again == first and json.loads((tmp_path / SUMMARY_FILE).read_text()) == first
+
+
+class LearningRates(Callback):
+    def __init__(self):
+        self.rates = []
+
+    def on_train_batch_start(self, trainer, pl_module, batch, batch_idx):
+        self.rates.append(trainer.optimizers[0].param_groups[0]["lr"])
+
+
+def test_warmup_ramps_the_learning_rate_linearly_then_cosine_decays_it_towards_zero(tmp_path):
+    rates = LearningRates()  # 32 frames in batches of 16: 2 steps per epoch
+    fit_cnn1(frames(), None, config(epochs=4, lr=1e-2, scheduler="cosine", warmup_epochs=1), checkpoint_dir=tmp_path,
+             callbacks=[rates])
+    np.testing.assert_allclose(rates.rates[:2], [5e-3, 1e-2])
+    decay = rates.rates[2:]
+    assert len(decay) == 6 and all(a > b for a, b in zip(decay, decay[1:])) and decay[-1] < 0.1 * 1e-2

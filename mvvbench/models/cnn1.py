@@ -20,8 +20,9 @@ class CNN1(HistogramNetwork):
             default (``fc2``, as sec. 3.2.1 truncates the network; ``fc1`` is the other reading).
         **network: see ``HistogramNetwork`` (trunk, augmentation, optimiser).
 
-    Logged per epoch: ``train_loss``, ``train_acc``, ``val_loss``, ``val_acc`` (cross entropy
-    in nats, accuracy in [0, 1]).
+    Logged per epoch (cross entropy in nats, accuracy in [0, 1]): ``train/loss`` and
+    ``train/accuracy`` (means over the epoch's augmented batches, dropout on), and with a
+    validation set ``train/val_loss`` and ``train/val_accuracy`` (no augmentation, eval mode).
     """
 
     def __init__(self, num_classes: int = 20, *, descriptor_layer: str = "fc2", **network: Any) -> None:
@@ -39,9 +40,9 @@ class CNN1(HistogramNetwork):
         logits = self.head(self.trunk(x))
         loss = F.cross_entropy(logits, classes)
         accuracy = (logits.argmax(dim=1) == classes).float().mean()
-        n = classes.shape[0]
-        self.log(f"{stage}_loss", loss, on_step=False, on_epoch=True, batch_size=n)
-        self.log(f"{stage}_acc", accuracy, on_step=False, on_epoch=True, batch_size=n)
+        n, prefix = classes.shape[0], "train/" if stage == "train" else "train/val_"
+        self.log(f"{prefix}loss", loss, on_step=False, on_epoch=True, batch_size=n)
+        self.log(f"{prefix}accuracy", accuracy, on_step=False, on_epoch=True, batch_size=n)
         return loss
 
     def training_step(self, batch: tuple[torch.Tensor, torch.Tensor], batch_idx: int) -> torch.Tensor:

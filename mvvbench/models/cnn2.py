@@ -18,8 +18,10 @@ class CNN2(HistogramNetwork):
     Targets and outputs: (B, 21, 3) float32, metres, world axes, origin at the centroid. DA1's
     longitude roll rotates the targets about +Z by the same angle (``augment.longitude_roll``).
 
-    Logged per epoch: ``train_loss``, ``val_loss`` (mean squared error, m^2, over the 63
-    coordinates) and ``train_mpjpe_mm``, ``val_mpjpe_mm`` (mean per-joint Euclidean error, mm).
+    Logged per epoch: ``train/loss`` and ``train/mpjpe_mm`` (means over the epoch's augmented
+    batches, dropout on), and with a validation set ``train/val_loss`` and ``train/val_mpjpe_mm``
+    (no augmentation, eval mode); loss is the mean squared error over the 63 coordinates, m^2,
+    MPJPE the mean per-joint Euclidean error, mm.
     """
 
     def __init__(self, num_joints: int = NUM_JOINTS, **network: Any) -> None:
@@ -50,9 +52,9 @@ class CNN2(HistogramNetwork):
         estimate = self.head(self.trunk(x)).reshape(positions.shape)
         loss = F.mse_loss(estimate, positions)
         mpjpe_mm = 1000.0 * torch.linalg.vector_norm(estimate - positions, dim=-1).mean()
-        n = positions.shape[0]
-        self.log(f"{stage}_loss", loss, on_step=False, on_epoch=True, batch_size=n)
-        self.log(f"{stage}_mpjpe_mm", mpjpe_mm, on_step=False, on_epoch=True, batch_size=n)
+        n, prefix = positions.shape[0], "train/" if stage == "train" else "train/val_"
+        self.log(f"{prefix}loss", loss, on_step=False, on_epoch=True, batch_size=n)
+        self.log(f"{prefix}mpjpe_mm", mpjpe_mm, on_step=False, on_epoch=True, batch_size=n)
         return loss
 
     def training_step(self, batch: tuple[torch.Tensor, torch.Tensor], batch_idx: int) -> torch.Tensor:

@@ -8,6 +8,7 @@ extraction never see it.
 
 from __future__ import annotations
 
+import math
 import random
 from collections.abc import Sequence
 from typing import Any
@@ -29,11 +30,13 @@ class HistogramNetwork(L.LightningModule):
 
     Args:
         out_features: head outputs (20 classes for CNN1, 63 coordinates for CNN2).
-        in_channels, arch, fc_width, conv_widths, dropout: the trunk (``AlexNetTrunk``).
+        in_channels, arch, fc_width, conv_widths, dropout, norm: the trunk (``AlexNetTrunk``).
         augment: ``none`` | ``da1`` | ``da2``; noise_std, blur_sigma_min_deg, blur_sigma_max_deg
             parametrise DA2 (see ``Augmentation``).
         optimizer: ``sgd`` (momentum) | ``adamw``; lr, momentum, weight_decay its settings.
-        scheduler: ``none`` | ``cosine`` (cosine decay of lr over the trainer's max_epochs).
+        scheduler: ``none`` | ``cosine`` (cosine decay of lr to 0 over the run, stepped per batch).
+        warmup_epochs: linear ramp of lr from ``lr / steps`` to ``lr`` over this many epochs
+            (fractions allowed) before the schedule starts; 0: none.
     """
 
     def __init__(
@@ -45,6 +48,7 @@ class HistogramNetwork(L.LightningModule):
         fc_width: int = 1024,
         conv_widths: Sequence[int] | None = None,
         dropout: float = 0.5,
+        norm: str = "lrn",
         augment: str = "none",
         noise_std: float = 0.1,
         blur_sigma_min_deg: float = 0.0,
@@ -54,20 +58,23 @@ class HistogramNetwork(L.LightningModule):
         momentum: float = 0.9,
         weight_decay: float = 5e-4,
         scheduler: str = "cosine",
+        warmup_epochs: float = 0.0,
     ) -> None:
         super().__init__()
         if optimizer not in OPTIMIZERS:
             raise ValueError(f"unknown optimizer {optimizer!r}; expected one of {OPTIMIZERS}")
         if scheduler not in SCHEDULERS:
             raise ValueError(f"unknown scheduler {scheduler!r}; expected one of {SCHEDULERS}")
-        self.trunk = AlexNetTrunk(in_channels, arch, fc_width, conv_widths=conv_widths, dropout=dropout)
+        if warmup_epochs < 0:
+            raise ValueError(f"warmup_epochs must be >= 0, got {warmup_epochs}")
+        self.trunk = AlexNetTrunk(in_channels, arch, fc_width, conv_widths=conv_widths, dropout=dropout, norm=norm)
         self.head = nn.Linear(fc_width, out_features)
         nn.init.normal_(self.head.weight, std=0.01)  # outputs start near zero: uniform softmax, zero offsets
         nn.init.zeros_(self.head.bias)
         self.augmentation = Augmentation(augment, noise_std, blur_sigma_min_deg, blur_sigma_max_deg)  # type: ignore[arg-type]
         # Kept here, not read from hparams: subclasses save only the arguments they were given.
         self.optimizer_name, self.lr, self.momentum, self.weight_decay = optimizer, lr, momentum, weight_decay
-        self.scheduler_name = scheduler
+        self.scheduler_name, self.warmup_epochs = scheduler, warmup_epochs
         self.register_buffer("input_mean", torch.zeros(in_channels))
         self.register_buffer("input_std", torch.ones(in_channels))
 
@@ -99,10 +106,21 @@ class HistogramNetwork(L.LightningModule):
             opt = torch.optim.SGD(self.parameters(), lr=self.lr, momentum=self.momentum, weight_decay=self.weight_decay)
         else:
             opt = torch.optim.AdamW(self.parameters(), lr=self.lr, weight_decay=self.weight_decay)
-        if self.scheduler_name == "none":
+        if self.scheduler_name == "none" and self.warmup_epochs == 0:
             return opt
-        epochs = max(1, int(self.trainer.max_epochs or 1))
-        return {"optimizer": opt, "lr_scheduler": torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=epochs)}
+        total = max(1, int(self.trainer.estimated_stepping_batches))
+        warmup = min(total, round(self.warmup_epochs * total / max(1, int(self.trainer.max_epochs or 1))))
+        cosine = self.scheduler_name == "cosine"
+
+        def factor(step: int) -> float:
+            if step < warmup:
+                return (step + 1) / warmup
+            if not cosine:
+                return 1.0
+            return 0.5 * (1.0 + math.cos(math.pi * min(1.0, (step - warmup) / max(1, total - warmup))))
+
+        schedule = torch.optim.lr_scheduler.LambdaLR(opt, factor)
+        return {"optimizer": opt, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}
 
     # Lightning does not keep RNG states in checkpoints; keeping them makes a resumed run
     # draw the same shuffles, dropout masks and augmentations as an uninterrupted one.

@@ -16,6 +16,11 @@ Every epoch writes ``last.ckpt`` in ``checkpoint_dir``; calling again with the s
 resumes from it (``ckpt_path="last"``), so a killed run continues from its last epoch and a
 finished one returns at once. ``fit_config.json`` there records what the checkpoint was
 trained with; a different config in the same directory is refused rather than mixed.
+
+After training, the final network (eval mode, no augmentation) is evaluated on the training
+frames and, when given, the validation frames; ``training_summary.json`` in ``checkpoint_dir``
+holds those figures (``training_summary``), the returned model carries them as
+``model.training_summary``, and a logger receives them as ``train/final_<key>``.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import lightning as L
+import numpy as np
 import torch
 from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 from lightning.pytorch.loggers import Logger
@@ -36,11 +42,12 @@ from omegaconf import DictConfig, OmegaConf
 from mvvbench.models.augment import representation_of
 from mvvbench.models.cnn1 import CNN1
 from mvvbench.models.cnn2 import CNN2
-from mvvbench.models.data import HistogramDataModule, HistogramSet, Task, shell_statistics
+from mvvbench.models.data import HistogramDataModule, HistogramSet, Task, make_loader, shell_statistics
 from mvvbench.models.network import HistogramNetwork
 
 Network = TypeVar("Network", bound=HistogramNetwork)
 _CONFIG_FILE = "fit_config.json"
+SUMMARY_FILE = "training_summary.json"
 # Settings that change how a run looks, not what it computes.
 _PRESENTATION_KEYS = ("enable_progress_bar", "num_workers", "cpu_threads")
 
@@ -63,6 +70,7 @@ def network_kwargs(sections: dict[str, dict[str, Any]], in_channels: int) -> dic
         fc_width=int(model["fc"]),
         conv_widths=None if conv_widths is None else [int(w) for w in conv_widths],
         dropout=float(model.get("dropout", 0.5)),
+        norm=str(model.get("norm", "lrn")),
         augment=augment["name"],
         noise_std=float(augment.get("noise_std", 0.0)),
         blur_sigma_min_deg=float(augment.get("blur_sigma_min_deg", 0.0)),
@@ -72,6 +80,7 @@ def network_kwargs(sections: dict[str, dict[str, Any]], in_channels: int) -> dic
         momentum=float(train.get("momentum", 0.9)),
         weight_decay=float(train.get("weight_decay", 0.0)),
         scheduler=train.get("scheduler", "none"),
+        warmup_epochs=float(train.get("warmup_epochs", 0.0)),
     )
 
 
@@ -138,7 +147,65 @@ def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: Histogr
         finally:
             torch.use_deterministic_algorithms(deterministic_before[0], warn_only=deterministic_before[1])
             torch.set_num_threads(threads_before)
-    return model.eval()
+    model.eval()
+    summary = training_summary(model, task, train_data, val_data, epochs=trainer.current_epoch)
+    (checkpoint_dir / SUMMARY_FILE).write_text(json.dumps(summary, indent=2))
+    if logger is not None:
+        final = {f"train/final_{k}": float(v) for k, v in summary.items() if isinstance(v, float)}
+        logger.log_metrics({**final, "epoch": max(0, trainer.current_epoch - 1)}, step=trainer.global_step)
+        logger.save()
+    model.training_summary = summary
+    return model
+
+
+def _evaluate(model: HistogramNetwork, task: Task, data: HistogramSet, prefix: str,
+              mean_pose: torch.Tensor | None) -> dict[str, float]:
+    """Loss and accuracy (classification) or MPJPE (regression) of ``model`` over ``data``, no augmentation."""
+    total_loss, total_score, total_mean_pose = 0.0, 0.0, 0.0
+    with torch.inference_mode():
+        for histograms, targets in make_loader(data, task, batch_size=256, shuffle=False):
+            histograms, targets = histograms.to(model.device), targets.to(model.device)
+            outputs = model(histograms)
+            n = targets.shape[0]
+            if task == "classification":
+                total_loss += torch.nn.functional.cross_entropy(outputs, targets, reduction="sum").item()
+                total_score += (outputs.argmax(dim=1) == targets).sum().item()
+            else:
+                total_loss += torch.nn.functional.mse_loss(outputs, targets, reduction="sum").item() / outputs[0].numel()
+                total_score += 1000.0 * torch.linalg.vector_norm(outputs - targets, dim=-1).mean(dim=-1).sum().item()
+                total_mean_pose += 1000.0 * torch.linalg.vector_norm(mean_pose.to(targets) - targets, dim=-1).mean(dim=-1).sum().item()
+    n = len(data)
+    if task == "classification":
+        return {f"{prefix}loss": total_loss / n, f"{prefix}accuracy": total_score / n}
+    return {f"{prefix}loss": total_loss / n, f"{prefix}mpjpe_mm": total_score / n,
+            f"{prefix}mean_pose_mpjpe_mm": total_mean_pose / n}
+
+
+def training_summary(model: HistogramNetwork, task: Task, train_data: HistogramSet, val_data: HistogramSet | None,
+                     *, epochs: int) -> dict[str, Any]:
+    """The final figures of a trained network on its un-augmented training (and validation) frames.
+
+    Keys: ``task``, ``epochs``, ``train_frames``, and per set (``train_`` and, with a non-empty
+    validation set, ``val_``): classification ``loss`` (cross entropy, nats) and ``accuracy``
+    (in [0, 1]); regression ``loss`` (MSE over the 63 coordinates, m^2), ``mpjpe_mm`` and
+    ``mean_pose_mpjpe_mm`` (the MPJPE of always answering the mean training pose relative to
+    the centroid: a network that collapses to the mean scores about this). With a validation
+    set also ``val_frames``.
+    """
+    was_training = model.training
+    model.eval()
+    mean_pose = None
+    if task == "regression":
+        mean_pose = torch.from_numpy(train_data.relative_positions(np.arange(len(train_data))).mean(axis=0))
+    try:
+        summary: dict[str, Any] = {"task": task, "epochs": int(epochs), "train_frames": len(train_data)}
+        summary.update(_evaluate(model, task, train_data, "train_", mean_pose))
+        if val_data is not None and len(val_data):
+            summary["val_frames"] = len(val_data)
+            summary.update(_evaluate(model, task, val_data, "val_", mean_pose))
+    finally:
+        model.train(was_training)
+    return summary
 
 
 def _weights_digest(module: HistogramNetwork) -> str:

@@ -26,6 +26,7 @@ import torch
 from torch import nn
 
 DESCRIPTOR_LAYERS: tuple[str, ...] = ("fc1", "fc2")
+NORMS: tuple[str, ...] = ("lrn", "batch")
 
 
 @dataclass(frozen=True)
@@ -77,6 +78,14 @@ def _lrn() -> nn.LocalResponseNorm:
     return nn.LocalResponseNorm(size=5, alpha=1e-4, beta=0.75, k=2.0)
 
 
+def _conv_block(norm: str, in_channels: int, out_channels: int, kernel: int, **conv: int) -> list[nn.Module]:
+    """conv -> ReLU (``lrn``: the paper's, LRN placed by the caller) or conv -> BatchNorm -> ReLU."""
+    if norm == "batch":
+        return [nn.Conv2d(in_channels, out_channels, kernel, bias=False, **conv), nn.BatchNorm2d(out_channels),
+                nn.ReLU(inplace=True)]
+    return [nn.Conv2d(in_channels, out_channels, kernel, **conv), nn.ReLU(inplace=True)]
+
+
 class AlexNetTrunk(nn.Module):
     """Convolutions, pools and the two fully connected layers of CNN1/CNN2.
 
@@ -86,6 +95,8 @@ class AlexNetTrunk(nn.Module):
         fc_width: width of FC1 and FC2 (1024 or 4096 in the paper).
         conv_widths: the five conv widths, or None for the arch's own.
         dropout: dropout probability before FC1 and before FC2 (training only).
+        norm: ``lrn`` (the paper's: LRN after conv1 and conv2) or ``batch`` (batch norm after
+            every convolution, no LRN; trains faster and further on small data and CPUs).
 
     ``forward(x)`` takes ``(B, in_channels, H, W)`` float32 and returns FC2's activations
     ``(B, fc_width)`` (after its ReLU); ``layers(x)`` returns both FC activations by name.
@@ -99,30 +110,29 @@ class AlexNetTrunk(nn.Module):
         *,
         conv_widths: Sequence[int] | None = None,
         dropout: float = 0.5,
+        norm: str = "lrn",
     ) -> None:
         super().__init__()
         if fc_width < 1:
             raise ValueError(f"fc_width must be positive, got {fc_width}")
         if not 0.0 <= dropout < 1.0:
             raise ValueError(f"dropout must be in [0, 1), got {dropout}")
+        if norm not in NORMS:
+            raise ValueError(f"unknown norm {norm!r}; expected one of {NORMS}")
         self.spec = spec = trunk_spec(arch, conv_widths)
-        self.arch, self.in_channels, self.fc_width = arch, in_channels, fc_width
+        self.arch, self.in_channels, self.fc_width, self.norm = arch, in_channels, fc_width, norm
         c1, c2, c3, c4, c5 = spec.conv_widths
+        lrn = [_lrn()] if norm == "lrn" else []
         self.features = nn.Sequential(
-            nn.Conv2d(in_channels, c1, spec.conv1_kernel, stride=spec.conv1_stride, padding=spec.conv1_padding),
-            nn.ReLU(inplace=True),
-            _lrn(),
+            *_conv_block(norm, in_channels, c1, spec.conv1_kernel, stride=spec.conv1_stride, padding=spec.conv1_padding),
+            *lrn,
             nn.MaxPool2d(3, stride=2, ceil_mode=True),
-            nn.Conv2d(c1, c2, 5, padding=2, groups=spec.conv2_groups),
-            nn.ReLU(inplace=True),
-            _lrn(),
+            *_conv_block(norm, c1, c2, 5, padding=2, groups=spec.conv2_groups),
+            *lrn,
             nn.MaxPool2d(3, stride=2, ceil_mode=True),
-            nn.Conv2d(c2, c3, 3, padding=1),
-            nn.ReLU(inplace=True),
-            nn.Conv2d(c3, c4, 3, padding=1),
-            nn.ReLU(inplace=True),
-            nn.Conv2d(c4, c5, 3, padding=1),
-            nn.ReLU(inplace=True),
+            *_conv_block(norm, c2, c3, 3, padding=1),
+            *_conv_block(norm, c3, c4, 3, padding=1),
+            *_conv_block(norm, c4, c5, 3, padding=1),
             nn.AdaptiveMaxPool2d(spec.pool_grid),
         )
         self.fc1 = nn.Sequential(nn.Dropout(dropout), nn.Linear(c5 * spec.pool_grid**2, fc_width), nn.ReLU(inplace=True))
@@ -132,7 +142,8 @@ class AlexNetTrunk(nn.Module):
         for module in self.modules():
             if isinstance(module, (nn.Conv2d, nn.Linear)):
                 nn.init.kaiming_normal_(module.weight, nonlinearity="relu")
-                nn.init.zeros_(module.bias)
+                if module.bias is not None:
+                    nn.init.zeros_(module.bias)
 
     def min_input_size(self) -> int:
         """The smallest input side (bins) the two fixed 3 x 3 stride-2 pools accept."""
