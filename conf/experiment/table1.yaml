@@ -1,7 +1,9 @@
 # @package _global_
 # Table 1 (sec. 4.2): pose classification on ROM, split by performer.
-# `mvvbench run -m experiment=table1` runs the four rows; add axes on the command line
-# (e.g. `model.fc=1024,4096`).
+# `mvvbench run -m experiment=table1` runs the paper's four rows and the information ladder's two
+# extra rungs (JOINTS+SVM, SPATIAL+SVM) over the profile's `experiment.rom_folds` folds of
+# performers (the last fold holds out the paper's test performers); add axes on the command line
+# (e.g. `model.fc=1024,4096`), or `experiment.fold=paper` for the paper's split alone.
 defaults:
   - override /table1_row: cnn1_da2_svm
 experiment:
@@ -10,4 +12,5 @@ experiment:
 hydra:
   sweeper:
     params:
-      table1_row: dft_svm,cnn1_da1,cnn1_da2,cnn1_da2_svm
+      table1_row: dft_svm,cnn1_da1,cnn1_da2,cnn1_da2_svm,joints_svm,spatial_svm
+      experiment.fold: range(0,${experiment.rom_folds})

@@ -3,7 +3,9 @@
 # `mvvbench run -m experiment=table2`: methods x the profile's two FC widths x dynamic threshold
 # (representation.dynthresh.enabled). MEAN (floor) and ORACLE (ceiling) use no CNN1: their pose
 # stage is computed once per threshold setting and shown in every FC column.
-# Cross-validation: add `experiment.fold=0,1,2,3,4` (leave one sequence out; default `paper`).
+# Cross-validation: the sweep runs the profile's `experiment.ballet_folds` folds of sequences (5:
+# leave one sequence out; the last fold tests on `turns`, the paper's split); `experiment.fold=paper`
+# on the command line runs the paper's split alone.
 experiment:
   table: table2
   cell_builder: mvvbench.experiments.table2:build_cell
@@ -13,3 +15,4 @@ hydra:
       table2.method: NN,PLE,GP,GPLVM,REG,MEAN,ORACLE
       model.fc: ${train.fc_widths[0]},${train.fc_widths[1]}
       representation.dynthresh.enabled: false,true
+      experiment.fold: range(0,${experiment.ballet_folds})

@@ -43,6 +43,8 @@ studio:
 experiment:
   rom_test_performers: 5
   ballet_test_sequences: 1
+  rom_folds: 5                  # cross-validation folds over performers (the last one is the paper's split)
+  ballet_folds: 5               # folds over the 5 Ballet sequences (leave one out)
   progress: true
 
 # Volume stage (mvvbench.volume): spherical histogram size N; the rest is conf/representation/.

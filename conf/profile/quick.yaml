@@ -24,8 +24,8 @@ train:
   cpu_threads: null         # torch CPU threads while training; null: torch's default
   enable_progress_bar: true
 
-# Synthetic studio (mvvbench synth): ROM 960 frames x 8 views and Ballet 5 x 80 frames x 9 views
-# at 320x240, both within 2 minutes on 2 CPU cores.
+# Synthetic studio (mvvbench synth): ROM 960 frames x 8 views at 320x240 and Ballet 5 x 80 frames x
+# 9 views at 640x480, both within 2 minutes on 2 CPU cores.
 studio:
   image_width: 320
   image_height: 240
@@ -37,11 +37,17 @@ studio:
     repetitions: 4
   ballet:
     frames_per_sequence: 80
+    # The 8 x 4 x 2 m Ballet volume needs the pixels: at 320 x 240 a far 5 cm voxel is under a
+    # pixel wide and the thresholded PVH keeps IoU 0.46 with the body; at 640 x 480, 0.63.
+    image_width: 640
+    image_height: 480
 
 # Experiments (mvvbench run, the main job): ROM 10 train / 2 test performers; Ballet 4 / 1 sequences.
 experiment:
   rom_test_performers: 2
   ballet_test_sequences: 1
+  rom_folds: 5                  # cross-validation folds over performers (the last one is the paper's split)
+  ballet_folds: 5               # folds over the 5 Ballet sequences (leave one out)
   progress: true
 
 # Volume stage (mvvbench.volume): spherical histogram size N; the rest is conf/representation/.

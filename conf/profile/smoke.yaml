@@ -41,6 +41,8 @@ studio:
 experiment:
   rom_test_performers: 1
   ballet_test_sequences: 1
+  rom_folds: 2                  # cross-validation folds over performers (the last one is the paper's split)
+  ballet_folds: 2               # folds over the 5 Ballet sequences
   progress: false
 
 # Volume stage (mvvbench.volume): spherical histogram size N; the rest is conf/representation/.

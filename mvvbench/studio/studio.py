@@ -45,7 +45,7 @@ class Studio:
         dataset = cfg.dataset
         vmin = np.asarray(dataset.volume_min, dtype=np.float64)
         vmax = np.asarray(dataset.volume_max, dtype=np.float64)
-        width, height = int(cfg.studio.image_width), int(cfg.studio.image_height)
+        width, height = image_size(cfg)
         cameras = ring_rig(dataset.rig, width=width, height=height, volume_min=vmin, volume_max=vmax,
                            rng=rng_for(cfg.seed, f"{dataset.name}/rig"))  # fmt: skip
         rays = [ViewRays.of(c) for c in cameras]
@@ -85,6 +85,13 @@ class Studio:
                 raise RuntimeError("OpenCV failed to encode a JPEG image")
             out.append(data.tobytes())
         return out
+
+
+def image_size(cfg: DictConfig) -> tuple[int, int]:
+    """(width, height) pixels of the dataset's views: ``studio.<dataset>.image_width``/``_height``
+    where the profile sets them, else ``studio.image_width``/``_height``."""
+    sizes = cfg.studio.get(cfg.dataset.name) or {}
+    return (int(sizes.get("image_width", cfg.studio.image_width)), int(sizes.get("image_height", cfg.studio.image_height)))
 
 
 def performer_count(cfg: DictConfig) -> int:
