@@ -2,14 +2,16 @@
 
 Studio: 9 cameras (1280 x 720, f = 700 px) on a 7 m ring around an 8 x 4 x 2 m volume of 5 cm
 voxels (512,000 voxels); a capsule mannequin in 8 poses, cycled, on the screen colour of
-conf/synth.yaml (BGR 200, 75, 20), keyed with the default ``matte.key``. Mattes are decoded at 1/4
-(320 x 180), which keeps a voxel at the far end of the volume about a pixel wide.
+conf/synth.yaml (BGR 200, 75, 20), keyed with the default ``matte.key``. Mattes are decoded at 1/2
+(640 x 360): a far voxel is then about two pixels wide, the resolution at which the quick
+profile's PVH meets the fidelity target (IoU >= 0.6 with the body, >= 95% of the joints within a
+voxel; Ballet at 640 x 480). At 1/4 (320 x 180, about a pixel per far voxel) it does not.
 
 1. PVH + histogram from decoded mattes: the dense baseline (every voxel projected into every
    camera per frame with NumPy, every voxel fused, eq. 7 over every voxel within R_max) versus
    ``FrontEnd.process_mattes`` (static projection, coarse-to-fine carving). Target >= 20x and
    >= 250 frames/s in one process.
-2. The whole front end from MCAP bytes (read, JPEG decode at 1/4, matte, PVH, histogram), one
+2. The whole front end from MCAP bytes (read, JPEG decode at 1/2, matte, PVH, histogram), one
    process, and ``extract_features`` with 2 workers. Target >= 50 frames/s.
 3. Memory: tracemalloc peak of the per-frame loop over 200 vs 2000 frames, and the process RSS.
 
@@ -43,7 +45,7 @@ from mvvbench.volume.analytic import camera_ring, mannequin, render_silhouette  
 from mvvbench.volume.features import extract_features  # noqa: E402
 
 VOLUME_MIN, VOLUME_MAX = np.array([-4.0, -2.0, 0.0]), np.array([4.0, 2.0, 2.0])
-REDUCTION = 4
+REDUCTION = 2
 CONFIG = RepresentationConfig(bins=64, decode_reduction=REDUCTION)
 
 

@@ -23,8 +23,9 @@ from mvvbench.experiments.cache import StageCache
 pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parents[1]
-TABLE1_ROWS = {"DFT+SVM", "CNN1+DA1", "CNN1+DA2", "CNN1+DA2+SVM"}
-TABLE2_METHODS = {"NN", "PLE", "GP", "GPLVM", "REG"}
+TABLE1_ROWS = {"DFT+SVM", "CNN1+DA1", "CNN1+DA2", "CNN1+DA2+SVM", "JOINTS+SVM", "SPATIAL+SVM"}
+TABLE2_METHODS = {"NN", "PLE", "GP", "GPLVM", "REG", "MEAN", "ORACLE"}
+FOLDS = {"0", "1"}  # the smoke profile's rom_folds and ballet_folds
 
 
 def _overrides(root: Path) -> list[str]:
@@ -77,15 +78,19 @@ def _artifact_text(root: Path, run_id: str, name: str) -> str:
 
 def test_table1_cells_are_tracked_as_the_contract_says(workspace):
     cells = _cells(workspace, "table1")
-    assert {c.data.tags["mvvbench.row"] for c in cells} == TABLE1_ROWS
+    assert {(c.data.tags["mvvbench.row"], c.data.params["fold"]) for c in cells} == {(r, f) for r in TABLE1_ROWS for f in FOLDS}
+    assert {c.data.params["fold"] for c in cells if c.data.params["paper_split"] == "true"} == {"1"}, "the last fold is the paper's split"
     for cell in cells:
         tags, params, metrics = cell.data.tags, cell.data.params, cell.data.metrics
         assert cell.info.status == "FINISHED"
         assert tags["mvvbench.table"] == "table1" and tags["mvvbench.profile"] == "smoke"
         assert tags["mvvbench.capture_path"] == str(workspace / "data" / "rom.mcap")
-        assert params["descriptor"] in ("DFT", "CNN1") and params["classifier"] in ("SVM", "softmax")
+        assert params["descriptor"] in ("JOINTS", "SPATIAL", "DFT", "CNN1") and params["classifier"] in ("SVM", "softmax")
         assert int(params["fc"]) > 0 and params["augment"] in ("none", "da1", "da2")
         assert 0.0 <= metrics["map_pct"] <= 100.0 and 0.0 <= metrics["accuracy_pct"] <= 100.0
+        assert metrics["accuracy_pct"] <= metrics["pair_merged_accuracy_pct"] <= 100.0
+        assert ("train_map_pct" in metrics) == (params["classifier"] == "SVM")
+        assert 0.0 <= metrics["volume/rom/iou"] <= 1.0, "the cell logs its capture's PVH fidelity"
         matrix_csv = _artifact_text(workspace, cell.info.run_id, "confusion_matrix.csv")
         rows = list(csv.reader(io.StringIO(matrix_csv)))
         assert len(rows[0]) == 20 and len(rows) == 21, "header of class names, then 20 x 20 counts"
@@ -94,24 +99,26 @@ def test_table1_cells_are_tracked_as_the_contract_says(workspace):
         assert accuracy == pytest.approx(metrics["accuracy_pct"]), "the matrix is the one the metric came from"
         names = {a.path for a in _client(workspace).list_artifacts(cell.info.run_id)}
         assert {"confusion_matrix.csv", "confusion_matrix.png", "config.yaml"} <= names
-    by_row = {c.data.tags["mvvbench.row"]: c for c in cells}
-    assert by_row["CNN1+DA2"].data.tags["mvvbench.stage.cnn1"].split(":")[1] == (
-        by_row["CNN1+DA2+SVM"].data.tags["mvvbench.stage.cnn1"].split(":")[1]
-    ), "CNN1+DA2 and CNN1+DA2+SVM share one trained CNN1"
+    for fold in FOLDS:
+        by_row = {c.data.tags["mvvbench.row"]: c for c in cells if c.data.params["fold"] == fold}
+        assert by_row["CNN1+DA2"].data.tags["mvvbench.stage.cnn1"].split(":")[1] == (
+            by_row["CNN1+DA2+SVM"].data.tags["mvvbench.stage.cnn1"].split(":")[1]
+        ), "CNN1+DA2 and CNN1+DA2+SVM share one trained CNN1 per fold"
 
 
 def test_table2_grid_is_complete_and_each_cnn1_is_trained_once(workspace):
     cells = _cells(workspace, "table2")
     widths = {int(c.data.params["fc"]) for c in cells}
-    keys = {(c.data.params["method"], int(c.data.params["fc"]), c.data.params["dynthresh"]) for c in cells}
+    keys = {(c.data.params["method"], int(c.data.params["fc"]), c.data.params["dynthresh"], c.data.params["fold"]) for c in cells}
     assert len(widths) == 2
-    assert keys == {(m, w, d) for m in TABLE2_METHODS for w in widths for d in ("false", "true")}
+    assert keys == {(m, w, d, f) for m in TABLE2_METHODS for w in widths for d in ("false", "true") for f in FOLDS}
     for cell in cells:
         metrics = cell.data.metrics
         assert cell.info.status == "FINISHED" and cell.data.tags["mvvbench.row"] == cell.data.params["method"]
         assert metrics["position_error_mm"] > 0 and metrics["position_error_cumulative_mm"] == pytest.approx(
             21 * metrics["position_error_mm"], rel=1e-6)  # fmt: skip
         assert ("angle_error_deg" in metrics) == (cell.data.params["method"] != "REG")
+        assert metrics["position_error_yaw_aligned_mm"] <= metrics["position_error_mm"] + 1e-6
         assert ("mean_predictive_variance" in metrics) == (cell.data.params["method"] in ("GP", "GPLVM"))
         per_frame = _artifact_text(workspace, cell.info.run_id, "per_frame_errors.csv").splitlines()
         assert per_frame[0] == "frame_index,angle_error_deg,position_error_mm"
@@ -123,7 +130,7 @@ def test_table2_grid_is_complete_and_each_cnn1_is_trained_once(workspace):
     cnn1 = [e["digest"] for e in trainings if e["stage"] == "cnn1"]
     assert len(cnn1) == len(set(cnn1)), "no CNN1 is trained twice"
     table2_cnn1 = {c.data.tags["mvvbench.stage.cnn1"].split(":")[1] for c in cells if "mvvbench.stage.cnn1" in c.data.tags}
-    assert len(table2_cnn1) == 4, "one CNN1 per FC width and threshold setting, shared by NN, PLE, GP, GPLVM"
+    assert len(table2_cnn1) == 4, "one CNN1 per FC width and threshold setting, shared by NN, PLE, GP, GPLVM and every fold"
 
 
 def test_rerunning_finished_sweeps_trains_nothing_and_logs_no_cell(workspace):
@@ -145,7 +152,14 @@ def test_report_fills_every_cell_from_the_tracked_runs(workspace):
     table1 = (out / "table1.md").read_text()
     table2 = (out / "table2.md").read_text()
     assert "\u2014" not in table1 and "\u2014" not in table2, "no cell shown as missing"
+    means: dict[tuple, list[float]] = {}
     for cell in _cells(workspace, "table1"):
-        assert f"{cell.data.metrics['map_pct']:.2f}" in table1
+        means.setdefault(("table1", cell.data.tags["mvvbench.row"]), []).append(cell.data.metrics["map_pct"])
     for cell in _cells(workspace, "table2"):
-        assert f"{cell.data.metrics['position_error_mm']:.1f}" in table2
+        p = cell.data.params
+        means.setdefault(("table2", p["method"], p["fc"], p["dynthresh"]), []).append(cell.data.metrics["position_error_mm"])
+    for key, values in means.items():
+        assert len(values) == len(FOLDS)
+        text, number = (table1, f"{np.mean(values):.2f} ±") if key[0] == "table1" else (table2, f"{np.mean(values):.1f} ±")
+        assert number in text, f"{key}: the mean over folds with its interval"
+    assert (out / "findings.md").is_file()

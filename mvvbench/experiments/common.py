@@ -93,7 +93,8 @@ def _concatenate(inputs: StageInputs) -> dict[str, int]:
     for name in FEATURE_ARRAYS:
         arrays = [np.asarray(getattr(part, name)) for part in parts]
         total = sum(len(a) for a in arrays)
-        target = np.lib.format.open_memmap(out / f"{name}.npy", mode="w+", dtype=arrays[0].dtype,
+        # The widest dtype of the parts: sequence names are strings of each part's own length.
+        target = np.lib.format.open_memmap(out / f"{name}.npy", mode="w+", dtype=np.result_type(*arrays),
                                            shape=(total, *arrays[0].shape[1:]))  # fmt: skip
         start = 0
         for array in arrays:
@@ -114,7 +115,7 @@ def dataset_features(cfg: DictConfig, datasets: list[Dataset], cache_dir: Path) 
     parts = [features_stage(d, representation, cache_dir, workers=workers, progress=progress) for d in datasets]
     if len(parts) == 1:
         return parts[0]
-    return Stage("features_joined", "1", {}, {f"part{i:03d}": p for i, p in enumerate(parts)}, _concatenate)
+    return Stage("features_joined", "2", {}, {f"part{i:03d}": p for i, p in enumerate(parts)}, _concatenate)
 
 
 def load_features(path: Path) -> Any:

@@ -21,11 +21,12 @@ class Omission:
 
 SELECTION_RULE = (
     "Each cell is one tracked child run (`mvvbench.role=cell`) with status FINISHED, keyed by "
-    "(table, row, FC width, dynamic threshold). Of the runs with the same key, the cell comes from the "
+    "(table, row, FC width, dynamic threshold, fold). Of the runs with the same key, the cell comes from the "
     "newest sweep (parent run with the latest start) that has a FINISHED run of it, and within that sweep "
     "from the run that ended last. FAILED, RUNNING and KILLED runs never count. A table reports one "
     "profile: that of its newest sweep unless `report.runs_profile` names one. A cell with no such run "
-    "shows as missing (—); nothing is filled in."
+    "shows as missing (—); nothing is filled in. A table cell is the mean of its folds' runs with a 95% "
+    "Student-t interval; the figures show the run of the paper's own split (the last fold)."
 )
 FIGURES = {
     "fig4": ("fig4_confusion.png", "Fig. 4: confusion matrices of the four Table 1 descriptors (rows normalised)"),
