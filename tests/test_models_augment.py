@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 import torch
+from scipy import ndimage
 
 from mvvbench.models.augment import Augmentation, gaussian_blur, longitude_roll, rotate_about_z
 from mvvbench.volume.histogram import shell_edges, spherical_histogram
@@ -78,6 +79,21 @@ def test_blur_wraps_around_longitude_and_keeps_the_mass():
     assert blurred[0, 0, 4, -1] > 0.05 and blurred[0, 0, 4, -1] == pytest.approx(blurred[0, 0, 4, 1].item())
     assert blurred[0].sum().item() == pytest.approx(1.0, abs=1e-5)
     assert torch.allclose(blurred[1], x[1], atol=1e-6)  # sigma 0: unchanged
+
+
+@pytest.mark.parametrize("circular", [True, False])
+def test_blur_is_scipys_truncated_gaussian_filter_per_sample(circular):
+    rng = np.random.default_rng(0)
+    x = rng.random((3, 2, 12, 20)).astype(np.float32)
+    sigmas = np.array([0.6, 1.3, 2.0])
+    radius = math.ceil(3 * sigmas.max())
+    blurred = gaussian_blur(torch.from_numpy(x), torch.from_numpy(sigmas), circular_longitude=circular).numpy()
+    for b, sigma in enumerate(sigmas):
+        # scipy's radius is int(truncate * sigma + 0.5): the same taps as ours; rows replicate ("nearest")
+        expected = ndimage.gaussian_filter1d(x[b], sigma, axis=-1, mode="wrap" if circular else "nearest",
+                                             truncate=radius / sigma)
+        expected = ndimage.gaussian_filter1d(expected, sigma, axis=-2, mode="nearest", truncate=radius / sigma)
+        np.testing.assert_allclose(blurred[b], expected, atol=1e-5)
 
 
 def test_da2_blur_scale_is_drawn_per_sample():

@@ -4,7 +4,7 @@ import pytest
 import torch
 from torch import nn
 
-from mvvbench.models.trunk import AlexNetTrunk, trunk_spec
+from mvvbench.models.trunk import AlexNetTrunk, LongitudeCircularConv2d, trunk_spec
 
 
 def test_paper_trunk_has_the_layers_of_section_3_2_and_maps_227_input_to_fc_width():
@@ -59,3 +59,37 @@ def test_too_small_histogram_names_the_minimum_size():
         trunk(torch.rand(1, 5, 16, 9))
     with pytest.raises(ValueError, match=r"expected histograms \(B, 5, H, W\)"):
         trunk(torch.rand(1, 3, 64, 64))
+
+
+def test_batch_norm_trunk_normalises_every_convolution_and_has_no_lrn():
+    trunk = AlexNetTrunk(5, "small", 32, conv_widths=[4, 6, 8, 10, 12], norm="batch")
+    convs = [m for m in trunk.features if isinstance(m, nn.Conv2d)]
+    norms = [m for m in trunk.features if isinstance(m, nn.BatchNorm2d)]
+    assert [n.num_features for n in norms] == [c.out_channels for c in convs] == [4, 6, 8, 10, 12]
+    assert all(c.bias is None for c in convs)  # the norm's shift replaces it
+    assert not any(isinstance(m, nn.LocalResponseNorm) for m in trunk.features)
+    with pytest.raises(ValueError, match="unknown norm 'group'"):
+        AlexNetTrunk(5, "small", 32, norm="group")
+
+
+@pytest.mark.parametrize("shift", [1, 5, 13])
+def test_circular_longitude_convolution_commutes_with_a_longitude_roll(shift):
+    torch.manual_seed(0)
+    conv = LongitudeCircularConv2d(3, 4, 5, padding=2)
+    x = torch.randn(2, 3, 9, 16)
+    with torch.no_grad():
+        assert torch.allclose(conv(torch.roll(x, shift, dims=-1)), torch.roll(conv(x), shift, dims=-1), atol=1e-5)
+        plain = nn.Conv2d(3, 4, 5, padding=2)
+        plain.load_state_dict(conv.state_dict())
+        # rows are zero-padded as usual: away from the longitude seam both agree
+        assert torch.allclose(conv(x)[..., 2:-2], plain(x)[..., 2:-2], atol=1e-5)
+        assert not torch.allclose(conv(x)[..., :2], plain(x)[..., :2], atol=1e-3)
+
+
+def test_circular_padding_wraps_every_convolution_and_keeps_the_parameter_names():
+    circular = AlexNetTrunk(5, "small", 32, conv_widths=[4, 6, 8, 10, 12], longitude_padding="circular")
+    zeros = AlexNetTrunk(5, "small", 32, conv_widths=[4, 6, 8, 10, 12])
+    assert sum(isinstance(m, LongitudeCircularConv2d) for m in circular.features) == 5
+    assert {k: v.shape for k, v in circular.state_dict().items()} == {k: v.shape for k, v in zeros.state_dict().items()}
+    with pytest.raises(ValueError, match="unknown longitude_padding 'reflect'"):
+        AlexNetTrunk(5, "small", 32, longitude_padding="reflect")

@@ -80,6 +80,19 @@ def longitude_roll(
     return rolled, rotate_about_z(positions, angles.to(positions.device))
 
 
+def _axis_blur_matrices(kernels: torch.Tensor, offsets: torch.Tensor, n: int, *, circular: bool) -> torch.Tensor:
+    """(B, n, n) matrices applying each sample's kernel along an axis of n bins.
+
+    Row i sums ``kernels[b, k] * x[i + offsets[k]]``, the index wrapped (circular) or clamped
+    to the edge (replicate).
+    """
+    B = kernels.shape[0]
+    source = torch.arange(n, device=kernels.device)[:, None] + offsets.long()[None, :]  # (n, K)
+    source = source % n if circular else source.clamp(0, n - 1)
+    matrices = torch.zeros(B, n, n, device=kernels.device, dtype=kernels.dtype)
+    return matrices.scatter_add_(2, source[None].expand(B, n, -1), kernels[:, None, :].expand(B, n, -1))
+
+
 def gaussian_blur(
     histograms: torch.Tensor, sigmas: torch.Tensor, *, circular_longitude: bool, max_sigma: float | None = None
 ) -> torch.Tensor:
@@ -93,22 +106,26 @@ def gaussian_blur(
 
     Returns:
         (B, C, H, W) blurred histograms. Latitude rows always replicate their edges.
+
+    The kernel is the Gaussian sampled at whole bins within ``ceil(3 max_sigma)`` and normalised.
+    A per-sample kernel makes a grouped convolution slow on CPUs, so the circular longitude
+    pass multiplies DFTs (the kernel wrapped onto W bins) and the edge-replicating passes
+    multiply by a (B, n, n) matrix per axis: the same sums, a few times faster.
     """
     B, C, H, W = histograms.shape
     radius = max(1, math.ceil(3 * float(sigmas.max() if max_sigma is None else max_sigma)))
-    if circular_longitude:
-        radius = min(radius, W)  # circular padding cannot wrap more than once
     offsets = torch.arange(-radius, radius + 1, device=histograms.device, dtype=histograms.dtype)
     safe = sigmas.to(histograms).clamp_min(1e-6)[:, None]
     kernels = torch.exp(-0.5 * (offsets[None, :] / safe) ** 2)
     kernels = kernels / kernels.sum(dim=1, keepdim=True)  # (B, K); sigma -> 0 gives a delta
-    kernels = kernels.repeat_interleave(C, dim=0)  # one kernel per (sample, shell) group
-    x = histograms.reshape(1, B * C, H, W)
-    x = F.pad(x, (radius, radius, 0, 0), mode="circular" if circular_longitude else "replicate")
-    x = F.conv2d(x, kernels[:, None, None, :], groups=B * C)
-    x = F.pad(x, (0, 0, radius, radius), mode="replicate")
-    x = F.conv2d(x, kernels[:, None, :, None], groups=B * C)
-    return x.reshape(B, C, H, W)
+    if circular_longitude:
+        wrapped = torch.zeros(B, W, device=histograms.device, dtype=histograms.dtype)
+        wrapped.index_add_(1, offsets.long() % W, kernels)  # tap k at column offsets[k] mod W
+        spectrum = torch.fft.rfft(histograms, dim=-1) * torch.fft.rfft(wrapped, dim=-1)[:, None, None, :]
+        x = torch.fft.irfft(spectrum, n=W, dim=-1)
+    else:
+        x = torch.matmul(histograms, _axis_blur_matrices(kernels, offsets, W, circular=False).transpose(1, 2)[:, None])
+    return torch.matmul(_axis_blur_matrices(kernels, offsets, H, circular=False)[:, None], x)
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,8 @@ class HistogramNetwork(L.LightningModule):
 
     Args:
         out_features: head outputs (20 classes for CNN1, 63 coordinates for CNN2).
-        in_channels, arch, fc_width, conv_widths, dropout, norm: the trunk (``AlexNetTrunk``).
+        in_channels, arch, fc_width, conv_widths, dropout, norm, longitude_padding: the trunk
+            (``AlexNetTrunk``).
         augment: ``none`` | ``da1`` | ``da2``; noise_std, blur_sigma_min_deg, blur_sigma_max_deg
             parametrise DA2 (see ``Augmentation``).
         optimizer: ``sgd`` (momentum) | ``adamw``; lr, momentum, weight_decay its settings.
@@ -49,6 +50,7 @@ class HistogramNetwork(L.LightningModule):
         conv_widths: Sequence[int] | None = None,
         dropout: float = 0.5,
         norm: str = "lrn",
+        longitude_padding: str = "zeros",
         augment: str = "none",
         noise_std: float = 0.1,
         blur_sigma_min_deg: float = 0.0,
@@ -67,7 +69,8 @@ class HistogramNetwork(L.LightningModule):
             raise ValueError(f"unknown scheduler {scheduler!r}; expected one of {SCHEDULERS}")
         if warmup_epochs < 0:
             raise ValueError(f"warmup_epochs must be >= 0, got {warmup_epochs}")
-        self.trunk = AlexNetTrunk(in_channels, arch, fc_width, conv_widths=conv_widths, dropout=dropout, norm=norm)
+        self.trunk = AlexNetTrunk(in_channels, arch, fc_width, conv_widths=conv_widths, dropout=dropout, norm=norm,
+                                  longitude_padding=longitude_padding)
         self.head = nn.Linear(fc_width, out_features)
         nn.init.normal_(self.head.weight, std=0.01)  # outputs start near zero: uniform softmax, zero offsets
         nn.init.zeros_(self.head.bias)

@@ -60,10 +60,16 @@ def _sections(cfg: Mapping[str, Any] | DictConfig) -> dict[str, dict[str, Any]]:
     return {name: OmegaConf.to_container(root[name], resolve=True) for name in ("model", "augment", "train")}  # type: ignore[misc]
 
 
-def network_kwargs(sections: dict[str, dict[str, Any]], in_channels: int) -> dict[str, Any]:
-    """The ``HistogramNetwork`` keyword arguments a config describes."""
+def network_kwargs(sections: dict[str, dict[str, Any]], in_channels: int,
+                   representation: str = "spatial") -> dict[str, Any]:
+    """The ``HistogramNetwork`` keyword arguments a config describes.
+
+    ``representation`` (``spatial`` | ``dft``, see ``augment.representation_of``): DFT histograms
+    have no longitude axis to wrap, so they get zero padding whatever ``longitude_padding`` says.
+    """
     model, augment, train = sections["model"], sections["augment"], sections["train"]
     conv_widths = model.get("conv_widths")
+    longitude_padding = str(model.get("longitude_padding", "zeros")) if representation == "spatial" else "zeros"
     return dict(
         in_channels=in_channels,
         arch=model["arch"],
@@ -71,6 +77,7 @@ def network_kwargs(sections: dict[str, dict[str, Any]], in_channels: int) -> dic
         conv_widths=None if conv_widths is None else [int(w) for w in conv_widths],
         dropout=float(model.get("dropout", 0.5)),
         norm=str(model.get("norm", "lrn")),
+        longitude_padding=longitude_padding,
         augment=augment["name"],
         noise_std=float(augment.get("noise_std", 0.0)),
         blur_sigma_min_deg=float(augment.get("blur_sigma_min_deg", 0.0)),
@@ -220,7 +227,8 @@ def _prepare(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mappi
              ) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
     sections = _sections(cfg)
     L.seed_everything(int(sections["train"]["seed"]), workers=True, verbose=False)
-    kwargs = network_kwargs(sections, in_channels=train_data.histogram_shape[0])
+    kwargs = network_kwargs(sections, in_channels=train_data.histogram_shape[0],
+                            representation=representation_of(train_data.histogram_shape))
     if val_data is not None and val_data.histogram_shape != train_data.histogram_shape:
         raise ValueError(f"{val_data.source}: validation histograms {val_data.histogram_shape} differ from "
                          f"training histograms {train_data.histogram_shape}")

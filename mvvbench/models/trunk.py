@@ -9,6 +9,13 @@ the paper says) -> ReLU -> LRN(5) -> maxpool 3 s2 -> conv 384 k3 -> conv 384 k3 
 so the maps run 64 -> 21 -> 10 -> 5 -> 3 as the paper's run 227 -> 55 -> 27 -> 13 -> 6) with a
 quarter of the paper's channels, so it trains on a 2-core CPU in minutes.
 
+Longitude (the last axis of a spatial histogram) is periodic: ``longitude_padding="circular"``
+pads the convolutions' columns with the columns from the other side, so that the feature maps
+roll with the input (exactly so for rolls by multiples of the total stride) instead of the
+performer being cut at the 0 / 2 pi seam; rows (latitude) are always zero-padded. ``"zeros"``
+is the usual AlexNet padding. DFT histograms' last axis is frequency, not longitude: they
+keep zero padding (``train.network_kwargs`` sees to it).
+
 The two fixed pools use ``ceil_mode``, which changes nothing at the paper's sizes (55 -> 27
 -> 13) and keeps narrow inputs (a DFT histogram of a small N) from collapsing to nothing.
 
@@ -23,10 +30,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 DESCRIPTOR_LAYERS: tuple[str, ...] = ("fc1", "fc2")
 NORMS: tuple[str, ...] = ("lrn", "batch")
+LONGITUDE_PADDINGS: tuple[str, ...] = ("zeros", "circular")
 
 
 @dataclass(frozen=True)
@@ -78,12 +87,23 @@ def _lrn() -> nn.LocalResponseNorm:
     return nn.LocalResponseNorm(size=5, alpha=1e-4, beta=0.75, k=2.0)
 
 
-def _conv_block(norm: str, in_channels: int, out_channels: int, kernel: int, **conv: int) -> list[nn.Module]:
+class LongitudeCircularConv2d(nn.Conv2d):
+    """A ``Conv2d`` whose padding wraps around the last axis (longitude) and is zero along rows."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        pad_rows, pad_columns = self.padding  # type: ignore[misc]
+        x = F.pad(x, (pad_columns, pad_columns, 0, 0), mode="circular")
+        return F.conv2d(x, self.weight, self.bias, self.stride, (pad_rows, 0), self.dilation, self.groups)
+
+
+def _conv_block(norm: str, longitude_padding: str, in_channels: int, out_channels: int, kernel: int,
+                **conv: int) -> list[nn.Module]:
     """conv -> ReLU (``lrn``: the paper's, LRN placed by the caller) or conv -> BatchNorm -> ReLU."""
+    conv_class = LongitudeCircularConv2d if longitude_padding == "circular" else nn.Conv2d
     if norm == "batch":
-        return [nn.Conv2d(in_channels, out_channels, kernel, bias=False, **conv), nn.BatchNorm2d(out_channels),
+        return [conv_class(in_channels, out_channels, kernel, bias=False, **conv), nn.BatchNorm2d(out_channels),
                 nn.ReLU(inplace=True)]
-    return [nn.Conv2d(in_channels, out_channels, kernel, **conv), nn.ReLU(inplace=True)]
+    return [conv_class(in_channels, out_channels, kernel, **conv), nn.ReLU(inplace=True)]
 
 
 class AlexNetTrunk(nn.Module):
@@ -97,6 +117,7 @@ class AlexNetTrunk(nn.Module):
         dropout: dropout probability before FC1 and before FC2 (training only).
         norm: ``lrn`` (the paper's: LRN after conv1 and conv2) or ``batch`` (batch norm after
             every convolution, no LRN; trains faster and further on small data and CPUs).
+        longitude_padding: ``zeros`` or ``circular`` (see the module docstring).
 
     ``forward(x)`` takes ``(B, in_channels, H, W)`` float32 and returns FC2's activations
     ``(B, fc_width)`` (after its ReLU); ``layers(x)`` returns both FC activations by name.
@@ -111,6 +132,7 @@ class AlexNetTrunk(nn.Module):
         conv_widths: Sequence[int] | None = None,
         dropout: float = 0.5,
         norm: str = "lrn",
+        longitude_padding: str = "zeros",
     ) -> None:
         super().__init__()
         if fc_width < 1:
@@ -119,20 +141,23 @@ class AlexNetTrunk(nn.Module):
             raise ValueError(f"dropout must be in [0, 1), got {dropout}")
         if norm not in NORMS:
             raise ValueError(f"unknown norm {norm!r}; expected one of {NORMS}")
+        if longitude_padding not in LONGITUDE_PADDINGS:
+            raise ValueError(f"unknown longitude_padding {longitude_padding!r}; expected one of {LONGITUDE_PADDINGS}")
         self.spec = spec = trunk_spec(arch, conv_widths)
-        self.arch, self.in_channels, self.fc_width, self.norm = arch, in_channels, fc_width, norm
+        self.arch, self.in_channels, self.fc_width = arch, in_channels, fc_width
+        self.norm, self.longitude_padding = norm, longitude_padding
         c1, c2, c3, c4, c5 = spec.conv_widths
         lrn = [_lrn()] if norm == "lrn" else []
         self.features = nn.Sequential(
-            *_conv_block(norm, in_channels, c1, spec.conv1_kernel, stride=spec.conv1_stride, padding=spec.conv1_padding),
+            *_conv_block(norm, longitude_padding, in_channels, c1, spec.conv1_kernel, stride=spec.conv1_stride, padding=spec.conv1_padding),
             *lrn,
             nn.MaxPool2d(3, stride=2, ceil_mode=True),
-            *_conv_block(norm, c1, c2, 5, padding=2, groups=spec.conv2_groups),
+            *_conv_block(norm, longitude_padding, c1, c2, 5, padding=2, groups=spec.conv2_groups),
             *lrn,
             nn.MaxPool2d(3, stride=2, ceil_mode=True),
-            *_conv_block(norm, c2, c3, 3, padding=1),
-            *_conv_block(norm, c3, c4, 3, padding=1),
-            *_conv_block(norm, c4, c5, 3, padding=1),
+            *_conv_block(norm, longitude_padding, c2, c3, 3, padding=1),
+            *_conv_block(norm, longitude_padding, c3, c4, 3, padding=1),
+            *_conv_block(norm, longitude_padding, c4, c5, 3, padding=1),
             nn.AdaptiveMaxPool2d(spec.pool_grid),
         )
         self.fc1 = nn.Sequential(nn.Dropout(dropout), nn.Linear(c5 * spec.pool_grid**2, fc_width), nn.ReLU(inplace=True))
