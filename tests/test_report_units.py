@@ -65,7 +65,7 @@ def test_table1_lists_every_paper_row_and_marks_the_untracked_ones_missing():
     assert table.rows[2][3:5] == [80.004, 79.0]
     assert table.rows[0][3] is MISSING and table.rows[1][3] is MISSING
     assert "— |" in to_markdown(table, label="")
-    assert "| 256 CNN1+DA2 | CNN1 FC 256, DA2 | softmax | 80.00 | 79.00 | — | 80.97 |" in to_markdown(table, label="")
+    assert "| 256 CNN1+DA2 | CNN1 FC 256, DA2 | softmax | 80.00 | 79.00 | — | — | 80.97 |" in to_markdown(table, label="")
 
 
 def test_fc_labels():

@@ -155,7 +155,15 @@ def _fit_cnn1(inputs: StageInputs) -> dict[str, Any]:
     fit_cfg = {**config["fit"], "train": {**config["fit"]["train"], **presentation}}
     model = fit_cnn1(train, None, fit_cfg, checkpoint_dir=inputs.work.checkpoint_dir, logger=inputs.logger)
     save_model(model, inputs.work.out_dir / "model.ckpt")
+    write_training_summary(inputs.work.out_dir, model)
     return {"train_frames": len(train.labelled())}
+
+
+def write_training_summary(out_dir: Path, model: Any) -> None:
+    """The trained network's final training figures (``models.train.training_summary``) beside its weights."""
+    from mvvbench.models.train import SUMMARY_FILE
+
+    (out_dir / SUMMARY_FILE).write_text(json.dumps(model.training_summary, indent=2))
 
 
 def capture_label_names(dataset: Dataset, field_name: str) -> list[str]:
@@ -180,7 +188,7 @@ def cnn1_stage(cfg: DictConfig, rom_features: Stage, held_out: list[str]) -> Sta
     """CNN1 trained on the ROM performers other than ``held_out`` (names)."""
     config = {"fit": training_config(cfg), "held_out": sorted(held_out)}
     display = {"progress": bool(cfg.experiment.progress)}
-    return Stage("cnn1", "2", config, {"features": rom_features}, _fit_cnn1, trains=True, display=display)
+    return Stage("cnn1", "3", config, {"features": rom_features}, _fit_cnn1, trains=True, display=display)
 
 
 def _descriptors(inputs: StageInputs) -> dict[str, Any]:

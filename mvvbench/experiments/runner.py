@@ -184,7 +184,7 @@ def _tracked(
         final = pipeline.path(cell.final)
         metrics = json.loads((final / METRICS_FILE).read_text())
         run.log_metrics(metrics)
-        run.log_metrics(volume_fidelity_metrics(pipeline))
+        run.log_metrics(volume_fidelity_metrics(pipeline) | training_metrics(pipeline))
         run.set_tags(
             {f"mvvbench.stage.{r.stage}": ("computed" if r.computed else "reused") + f":{r.digest[:12]}"
              for r in pipeline.resolutions if r.stored}
@@ -210,6 +210,18 @@ def volume_fidelity_metrics(pipeline: Pipeline) -> dict[str, float]:
         meta = json.loads(meta_path.read_text())
         stem = Path(meta.get("capture_path", "capture")).stem
         metrics |= {f"volume/{stem}/{name}": float(value) for name, value in meta.get("fidelity", {}).items()}
+    return metrics
+
+
+def training_metrics(pipeline: Pipeline) -> dict[str, float]:
+    """``<stage>/final_<figure>``: the final training figures of every network the cell used
+    (``training_summary.json`` beside its weights; trained here or reused from the store)."""
+    metrics = {}
+    for resolution in pipeline.resolutions:
+        summary = resolution.path / "training_summary.json"
+        if resolution.trains and summary.is_file():
+            figures = json.loads(summary.read_text())
+            metrics |= {f"{resolution.stage}/final_{k}": float(v) for k, v in figures.items() if isinstance(v, int | float)}
     return metrics
 
 

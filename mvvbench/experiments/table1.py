@@ -12,6 +12,7 @@ picks the held-out performers (``common.rom_held_out``).
 
 from __future__ import annotations
 
+import json
 import pickle
 from pathlib import Path
 
@@ -78,7 +79,7 @@ def _svm_scores(inputs: StageInputs) -> dict[str, int]:
 
 def _softmax_scores(inputs: StageInputs) -> dict[str, int]:
     from mvvbench.models.inference import predict_class_scores
-    from mvvbench.models.train import load_model
+    from mvvbench.models.train import SUMMARY_FILE, load_model
 
     _, test, classes = _split(inputs.paths["features"], inputs.config["held_out"])
     test = np.sort(test)
@@ -86,6 +87,8 @@ def _softmax_scores(inputs: StageInputs) -> dict[str, int]:
     histograms = load_features(inputs.paths["features"]).histograms
     scores = predict_class_scores(model, histograms[test], progress=inputs.config["progress"])
     _save_scores(inputs.work.out_dir, scores, classes[test], test)
+    summary = json.loads((inputs.paths["cnn1"] / SUMMARY_FILE).read_text())
+    (inputs.work.out_dir / "train_accuracy.json").write_text(json.dumps({"train_accuracy": summary["train_accuracy"]}))
     return {"test_frames": len(test)}
 
 
@@ -119,6 +122,9 @@ def _evaluate(inputs: StageInputs) -> None:
         "accuracy_pct": 100.0 * accuracy(labels, predicted),
         "pair_merged_accuracy_pct": 100.0 * pair_merged_accuracy(labels, predicted, mirror_twins(names)),
     }
+    network = inputs.paths["scores"] / "train_accuracy.json"
+    if network.is_file():  # the softmax rows: CNN1's accuracy on its un-augmented training frames
+        metrics["train_accuracy_pct"] = 100.0 * json.loads(network.read_text())["train_accuracy"]
     train_scores = inputs.paths["scores"] / "train_scores.npy"
     if train_scores.is_file():  # the SVM rows: the same figures on the frames it was fitted to
         fitted, fitted_labels = np.load(train_scores), np.load(inputs.paths["scores"] / "train_labels.npy")
@@ -158,7 +164,7 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     else:
         cnn1 = cnn1_stage(cfg, features, held_out)
         if row.classifier == "softmax":
-            scores = Stage("softmax_scores", "1", split, {"cnn1": cnn1, "features": features}, _softmax_scores,
+            scores = Stage("softmax_scores", "2", split, {"cnn1": cnn1, "features": features}, _softmax_scores,
                            display=display)  # fmt: skip
         else:
             descriptors = descriptors_stage(cfg, cnn1, features)

@@ -47,6 +47,7 @@ from mvvbench.experiments.common import (
     rom_held_out,
     training_config,
     write_metrics,
+    write_training_summary,
 )
 from mvvbench.experiments.figures import per_frame_errors_png
 from mvvbench.experiments.runner import ARTIFACTS_DIR, Cell
@@ -191,6 +192,7 @@ def _fit_cnn2(inputs: StageInputs) -> dict[str, Any]:
                                           "num_workers": 0}}  # fmt: skip
     model = fit_cnn2(data, None, fit_cfg, checkpoint_dir=inputs.work.checkpoint_dir, logger=inputs.logger)
     save_model(model, inputs.work.out_dir / "model.ckpt")
+    write_training_summary(inputs.work.out_dir, model)
     return {"train_frames": len(data)}
 
 
@@ -287,7 +289,7 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     placement = {**split, "root": root, "yaw": yaw}
     if method == "REG":
         cnn2_config = {**split, "fit": training_config(cfg, "regression_model")}
-        cnn2 = Stage("cnn2", "1", cnn2_config, {"features": ballet_features}, _fit_cnn2, trains=True, display=display)
+        cnn2 = Stage("cnn2", "2", cnn2_config, {"features": ballet_features}, _fit_cnn2, trains=True, display=display)
         estimate = Stage("cnn2_positions", "1", split, {"cnn2": cnn2, "features": ballet_features}, _regress,
                          display=display)  # fmt: skip
     elif method == "ORACLE":

@@ -18,7 +18,7 @@ LATEX_MARKS = {MISSING: "---", NOT_APPLICABLE: "n/a"}
 MARKER_NOTES = {
     MISSING: "no FINISHED run of this cell (or the run lacks this metric) in the tracked store: missing, not filled in.",
     NOT_APPLICABLE: "not applicable (REG regresses joint positions only, so it has no angle error; "
-    "predictive variance exists for the GP variants only).",
+    "predictive variance exists for the GP variants only, training figures for the networks only).",
 }
 _LATEX_SPECIALS = {
     "\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_",

@@ -81,7 +81,10 @@ TABLE2_EXTRA_METRICS: dict[str, tuple[str, str, str]] = {
     "pck150_pct": ("PCK@150mm (%)", r"PCK@150\,mm (\%)", "percent"),
     "temporal_jitter_mm": ("jitter (mm)", "jitter (mm)", "position_mm"),
     "mean_predictive_variance": ("GP variance", "GP var.", "variance"),
+    "cnn2/final_train_mpjpe_mm": ("REG training MPJPE (mm)", "REG train MPJPE (mm)", "position_mm"),
+    "cnn2/final_train_mean_pose_mpjpe_mm": ("mean pose, training (mm)", "mean pose train (mm)", "position_mm"),
 }
+REG_TRAINING_METRICS = frozenset({"cnn2/final_train_mpjpe_mm", "cnn2/final_train_mean_pose_mpjpe_mm"})
 
 
 def fc_label(fc: int | None) -> str:
@@ -143,6 +146,7 @@ def build_table1(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_w
         Column("map_pct", "MAP % (ours)", r"MAP \% (ours)", pct),
         Column("accuracy_pct", "Accuracy % (ours)", r"Acc. \% (ours)", pct),
         Column("pair_merged_accuracy_pct", "Pair-merged acc. %", r"Pair-merged \%", pct),
+        Column("train_accuracy_pct", "Training acc. %", r"Train acc. \%", pct),
         Column("paper_map_pct", "MAP % (paper, 4K)", r"MAP \% (paper, 4K)", pct),
     ]
     rows = []
@@ -153,11 +157,13 @@ def build_table1(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_w
         rows.append([
             table1_row_label(key.row, key.fc), described or key.row, classifier or "",
             _metric(run, "map_pct"), _metric(run, "accuracy_pct"), _metric(run, "pair_merged_accuracy_pct"),
-            PAPER_TABLE1_MAP_PCT.get(key.row, NOT_APPLICABLE),
+            _metric(run, "train_accuracy_pct"), PAPER_TABLE1_MAP_PCT.get(key.row, NOT_APPLICABLE),
         ])  # fmt: skip
     notes = [
         "The paper's MAP is its published Table 1, measured with FC 4K; rows at another FC width "
         "are compared with the paper's 4K figure.",
+        "Training accuracy is the row's classifier on the frames it was fitted to, without augmentation "
+        "(CNN1's softmax for CNN1+DA1 and CNN1+DA2, the SVM for the SVM rows).",
         "Pair-merged accuracy counts a frame as right when it is given its class's left/right mirror twin "
         "(16 of the 20 ROM classes have one; the DFT magnitude cannot tell a pose from its mirror image).",
         FOLD_NOTE,
@@ -214,6 +220,8 @@ def _applicable(method: str, metric: str) -> bool:
         return method not in POSITION_ONLY_METHODS
     if metric == "mean_predictive_variance":
         return method in GP_METHODS
+    if metric in REG_TRAINING_METRICS:
+        return method in POSITION_ONLY_METHODS
     return True
 
 
@@ -272,7 +280,9 @@ def build_table2_extras(
     notes = [
         "Cumulative is the sum over the 21 joints (the paper's 'total cumulative' error); PCK counts joints "
         "within 150 mm; jitter is the mean absolute frame-to-frame change of the estimate minus that of "
-        "the ground truth; GP variance is the mean predictive variance of the GP variants.",
+        "the ground truth; GP variance is the mean predictive variance of the GP variants; REG's training "
+        "MPJPE is CNN2 on its own un-augmented training frames, beside the MPJPE of always answering their "
+        "mean pose (a network that collapses to the mean scores about that).",
     ]
     return Table("table2_extra", "Table 2 (continued): further pose metrics", columns, rows, notes)
 
