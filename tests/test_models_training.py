@@ -283,3 +283,32 @@ def test_warmup_ramps_the_learning_rate_linearly_then_cosine_decays_it_towards_z
     np.testing.assert_allclose(rates.rates[:2], [5e-3, 1e-2])
     decay = rates.rates[2:]
     assert len(decay) == 6 and all(a > b for a, b in zip(decay, decay[1:])) and decay[-1] < 0.1 * 1e-2
+
+
+def test_cnn2_regresses_standardised_targets_and_answers_in_metres(tmp_path):
+    data = frames(F=16)
+    relative = data.joint_positions - data.centroids[:, None]
+    cnn2 = CNN2(arch="small", fc_width=64, conv_widths=[8, 16, 16, 16, 16])
+    cnn2.set_target_statistics(relative)
+    offset = cnn2.target_offset.numpy()
+    np.testing.assert_allclose(offset[:, :2], 0.0)  # DA1's turns about +Z leave no mean x, y
+    np.testing.assert_allclose(offset[:, 2], relative[..., 2].mean(axis=0), atol=1e-6)
+    assert cnn2.target_scale.item() == pytest.approx(np.sqrt(((relative - offset) ** 2).mean()), rel=1e-5)
+    with torch.no_grad():
+        torch.nn.init.zeros_(cnn2.head.weight)
+        torch.nn.init.zeros_(cnn2.head.bias)
+        np.testing.assert_allclose(cnn2(torch.from_numpy(data.histograms)).numpy(), np.broadcast_to(offset, (16, 21, 3)),
+                                   atol=1e-6)  # a zero head answers the offset pose, in metres
+    trained = fit_cnn2(data, None, config(epochs=1), checkpoint_dir=tmp_path)
+    np.testing.assert_allclose(trained.target_offset.numpy(), offset, atol=1e-6)
+    loaded = load_model(save_model(trained, tmp_path / "model.ckpt"))
+    assert torch.equal(loaded.target_scale, trained.target_scale)
+
+
+def test_a_cnn2_saved_before_target_standardisation_loads_as_raw_metres(tmp_path):
+    path = save_model(CNN2(arch="small", fc_width=64, conv_widths=[8, 16, 16, 16, 16]), tmp_path / "model.ckpt")
+    saved = torch.load(path, weights_only=True)
+    del saved["state_dict"]["target_offset"], saved["state_dict"]["target_scale"]
+    torch.save(saved, path)
+    loaded = load_model(path)
+    assert loaded.target_scale.item() == 1.0 and not loaded.target_offset.any()

@@ -279,12 +279,14 @@ def fit_cnn2(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mappi
         callbacks: extra Lightning callbacks (the checkpoint callback is always added).
         init_from: a trained CNN1 of the same trunk shape: its conv and FC weights and input
             standardisation start CNN2 (the head starts fresh); None trains from scratch.
+            Either way the target standardisation comes from ``train_data``.
 
     Returns:
         The trained CNN2 in eval mode (on the device it trained on).
     """
     sections, kwargs = _prepare(train_data, val_data, cfg)
     cnn2 = CNN2(**kwargs)
+    cnn2.set_target_statistics(train_data.relative_positions(np.arange(len(train_data))))
     if init_from is None:
         _standardise_from(cnn2, train_data, sections["train"])
     else:
