@@ -28,7 +28,7 @@ class Subcommand:
 SUBCOMMANDS: dict[str, Subcommand] = {
     "synth": Subcommand(
         "mvvbench.studio.cli:main",
-        "synthesise a capture: dataset=rom|ballet profile=smoke|quick|paper output=PATH",
+        "synthesise a capture: dataset=rom|ballet profile=smoke|quick|study|paper output=PATH",
         config="synth",
     ),
     "import": Subcommand(
