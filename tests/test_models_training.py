@@ -312,3 +312,22 @@ def test_a_cnn2_saved_before_target_standardisation_loads_as_raw_metres(tmp_path
     torch.save(saved, path)
     loaded = load_model(path)
     assert loaded.target_scale.item() == 1.0 and not loaded.target_offset.any()
+
+
+def test_paper_profile_keeps_the_papers_network_and_training():
+    from mvvbench.models.train import network_kwargs
+
+    cfg = OmegaConf.merge({"model": OmegaConf.load(CONF / "model" / "cnn1.yaml"),
+                           "augment": OmegaConf.load(CONF / "augment" / "da2.yaml")},
+                          OmegaConf.load(CONF / "profile" / "paper.yaml"))
+    sections = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("model", "augment", "train")}
+    net = CNN1(**network_kwargs(sections, in_channels=5))
+    assert sum(isinstance(m, torch.nn.LocalResponseNorm) for m in net.trunk.features) == 2
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in net.trunk.modules())
+    assert net.trunk.longitude_padding == "zeros" and net.trunk.fc1[0].p == net.trunk.fc2[0].p == 0.5
+    assert (cfg.train.epochs, cfg.train.batch_size, cfg.train.cnn2_epochs) == (100, 200, None)  # sec. 3.2.1
+
+
+def test_cnn2_trains_for_cnn2_epochs_where_a_profile_sets_them(tmp_path):
+    model = fit_cnn2(frames(), None, config(epochs=3, cnn2_epochs=1), checkpoint_dir=tmp_path)
+    assert model.training_summary["epochs"] == 1

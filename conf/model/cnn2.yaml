@@ -1,8 +1,11 @@
 # CNN2 (sec. 3.3.4): CNN1's network with a 63-output head (21 joints x 3, metres, relative to the
-# centroid) and a Euclidean (MSE) loss; the paper trains it with DA2.
+# centroid, regressed standardised) and a Euclidean (MSE) loss; the paper trains it with DA2.
+# Its epochs are train.cnn2_epochs where the profile sets them, else train.epochs.
 name: cnn2
 arch: ${train.arch}
 conv_widths: ${train.conv_widths}
 fc: ${train.fc_widths[1]}
-dropout: 0.5
+dropout: ${train.dropout}
+norm: ${train.norm}
+longitude_padding: ${train.longitude_padding}
 init_from_cnn1: false              # start the trunk from a trained CNN1 of the same shape (the paper: no gain)

@@ -7,9 +7,14 @@ train:
   arch: paper
   conv_widths: null
   fc_widths: [1024, 4096]
+  norm: lrn                 # the paper's LRN after conv1 and conv2 (sec. 3.2)
+  longitude_padding: zeros  # AlexNet's zero padding
+  dropout: 0.5              # AlexNet's, before FC1 and FC2
   epochs: 100
+  cnn2_epochs: null         # null: CNN2 trains for `epochs` too
   batch_size: 200
   lr: 3.0e-4
+  warmup_epochs: 0
   seed: 0
   optimizer: adamw          # adamw | sgd (momentum)
   momentum: 0.9             # sgd only

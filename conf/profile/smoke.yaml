@@ -7,9 +7,14 @@ train:
   arch: small
   conv_widths: [8, 16, 16, 16, 16]
   fc_widths: [32, 64]       # the FC widths the studies compare at this profile (paper: 1K, 4K)
+  norm: batch               # as the quick profile
+  longitude_padding: circular
+  dropout: 0.0
   epochs: 2
+  cnn2_epochs: null
   batch_size: 32
   lr: 1.0e-3
+  warmup_epochs: 0
   seed: 0
   optimizer: adamw          # adamw | sgd (momentum)
   momentum: 0.9             # sgd only

@@ -3,12 +3,14 @@
 ``cfg`` is a mapping (DictConfig or dict) with three sections, as composed from
 ``conf/model/*.yaml``, ``conf/augment/*.yaml`` and the profile's ``train:`` section:
 
-- ``model``: ``arch``, ``conv_widths`` (null: the arch's own), ``fc``, ``dropout``, and for
+- ``model``: ``arch``, ``conv_widths`` (null: the arch's own), ``fc``, ``dropout``, ``norm``
+  (lrn | batch; default lrn), ``longitude_padding`` (zeros | circular; default zeros), and for
   CNN1 ``num_classes`` and ``descriptor_layer``;
 - ``augment``: ``name`` (none | da1 | da2), ``noise_std``, ``blur_sigma_min_deg``,
   ``blur_sigma_max_deg``;
-- ``train``: ``seed``, ``epochs``, ``batch_size``, ``optimizer``, ``lr``, ``momentum``,
-  ``weight_decay``, ``scheduler``, ``accelerator``, ``devices``, ``precision``,
+- ``train``: ``seed``, ``epochs``, ``cnn2_epochs`` (optional: CNN2's epochs when they differ
+  from CNN1's), ``batch_size``, ``optimizer``, ``lr``, ``momentum``, ``weight_decay``,
+  ``scheduler``, ``warmup_epochs`` (default 0), ``accelerator``, ``devices``, ``precision``,
   ``deterministic``, ``num_workers``, ``stats_frames``, ``cpu_threads`` (null: torch's default),
   ``enable_progress_bar``.
 
@@ -285,6 +287,8 @@ def fit_cnn2(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mappi
         The trained CNN2 in eval mode (on the device it trained on).
     """
     sections, kwargs = _prepare(train_data, val_data, cfg)
+    if sections["train"].get("cnn2_epochs") is not None:
+        sections["train"]["epochs"] = int(sections["train"]["cnn2_epochs"])
     cnn2 = CNN2(**kwargs)
     cnn2.set_target_statistics(train_data.relative_positions(np.arange(len(train_data))))
     if init_from is None:
