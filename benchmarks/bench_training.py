@@ -1,19 +1,34 @@
-"""Training throughput of CNN1-small: ``fit_cnn1`` (Lightning) against a plain PyTorch loop.
+"""CNN1/CNN2 training: throughput against a plain PyTorch loop, and fit quality on real features.
 
-Both train the same network (same initial weights, DA, optimiser) on the same batches from the
-same loader; Lightning's run includes what ``fit_cnn1`` really does (per-epoch checkpoints and
-logging). The first epoch of each run is a warm-up and is not timed. Runs alternate, and the
-median over repeats is reported, so load from other processes hits both sides alike.
+``throughput`` (the default): ``fit_cnn1`` (Lightning) against a plain PyTorch loop. Both train
+the same network (same initial weights, DA, optimiser) on the same batches from the same loader;
+Lightning's run includes what ``fit_cnn1`` really does (per-epoch checkpoints and logging). The
+first epoch of each run is a warm-up and is not timed. Runs alternate, and the median over
+repeats is reported, so load from other processes hits both sides alike.
 
-    .venv/bin/python benchmarks/bench_training.py [--frames 2048] [--epochs 2] [--repeats 5] [--threads 1]
+    .venv/bin/python benchmarks/bench_training.py [throughput] [--frames 2048] [--epochs 2] [--repeats 5] [--threads 1]
+
+``fit``: one training as the main job runs it (the profile's composed ``model``/``augment``/
+``train`` config plus Hydra overrides, no validation set during training), timed, then the
+final network scored without augmentation on its training frames and on the held-out ones:
+CNN1 on a ROM feature folder (the profile's ``experiment.rom_test_performers`` last performers
+held out; accuracy and MAP), CNN2 on Ballet feature folders, one per sequence (the last
+sequence by name held out; MPJPE against the mean training pose's). One JSON line per run.
+
+    .venv/bin/python benchmarks/bench_training.py fit --network cnn1 --features ROM_DIR [--profile quick] [override ...]
+    .venv/bin/python benchmarks/bench_training.py fit --network cnn2 --features SEQ_DIR [SEQ_DIR ...] [override ...]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
+import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -81,7 +96,62 @@ def lightning_seconds(data: HistogramSet, cfg) -> float:
     return clock.timed_seconds()
 
 
+def _features(folders: list[str], network: str) -> HistogramSet:
+    names = ("histograms", "pose_class", "performer") if network == "cnn1" else (
+        "histograms", "centroids", "joint_positions", "sequence")
+    arrays = {n: np.concatenate([np.load(Path(f) / f"{n}.npy", mmap_mode="r") for f in folders]) for n in names}
+    return HistogramSet(**arrays, source=",".join(folders))
+
+
+def fit_main(argv: list[str]) -> None:
+    """Time one fit_cnn1 / fit_cnn2 on real features and score it (see the module docstring)."""
+    from mvvbench.evaluation.classification import mean_average_precision
+    from mvvbench.experiments.common import training_config
+    from mvvbench.experiments.main_job import _compose
+    from mvvbench.models.data import split_by_performer, split_by_sequence
+    from mvvbench.models.inference import predict_class_scores
+    from mvvbench.models.train import fit_cnn2, training_summary
+
+    parser = argparse.ArgumentParser(prog="bench_training.py fit", description=fit_main.__doc__)
+    parser.add_argument("--network", choices=["cnn1", "cnn2"], default="cnn1")
+    parser.add_argument("--features", nargs="+", required=True, help="ROM folder (cnn1) or one folder per Ballet sequence")
+    parser.add_argument("--profile", default="quick")
+    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides of conf/run.yaml, e.g. train.epochs=30")
+    args = parser.parse_args(argv)
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    cfg = _compose("run", [f"profile={args.profile}", *args.overrides])
+    fit_cfg = training_config(cfg, "model" if args.network == "cnn1" else "regression_model")
+    fit_cfg["train"]["enable_progress_bar"] = False
+    data = _features(args.features, args.network)
+    if args.network == "cnn1":
+        train, test = split_by_performer(data.labelled(), int(cfg.experiment.rom_test_performers))
+        task, fit = "classification", fit_cnn1
+    else:
+        train, test = split_by_sequence(data, int(cfg.experiment.ballet_test_sequences))
+        task, fit = "regression", fit_cnn2
+    with tempfile.TemporaryDirectory() as checkpoint_dir:
+        wall, cpu = time.perf_counter(), time.process_time()
+        model = fit(train, None, fit_cfg, checkpoint_dir=checkpoint_dir)
+        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    summary = training_summary(model, task, train, test, epochs=model.training_summary["epochs"])
+    record = {"network": args.network, "profile": args.profile, "overrides": args.overrides,
+              "threads": torch.get_num_threads(), "fit_wall_s": round(wall, 1), "fit_cpu_s": round(cpu, 1),
+              "load_1min": round(os.getloadavg()[0], 1),
+              **{k.replace("val_", "test_"): round(v, 4) if isinstance(v, float) else v for k, v in summary.items()}}
+    if args.network == "cnn1":
+        scores = predict_class_scores(model, test.read_histograms(np.arange(len(test))), progress=False)
+        record["test_map"] = round(mean_average_precision(test.classes(np.arange(len(test))), scores), 4)
+    print(json.dumps(record))
+
+
 def main() -> None:
+    if sys.argv[1:2] == ["fit"]:
+        fit_main(sys.argv[2:])
+        return
+    if sys.argv[1:2] == ["throughput"]:
+        sys.argv.pop(1)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=2048)
     parser.add_argument("--size", type=int, default=64, help="histogram side N (the small arch's nominal 64)")
@@ -90,6 +160,8 @@ def main() -> None:
     parser.add_argument("--batch-size", type=int, default=64)
     parser.add_argument("--fc", type=int, default=1024)
     parser.add_argument("--augment", default="da2", choices=["none", "da1", "da2"])
+    parser.add_argument("--norm", default="lrn", choices=["lrn", "batch"])
+    parser.add_argument("--longitude-padding", default="zeros", choices=["zeros", "circular"])
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     args = parser.parse_args()
     if args.epochs < 2:
@@ -101,7 +173,8 @@ def main() -> None:
     data = HistogramSet(rng.random((args.frames, 5, args.size, args.size), dtype=np.float32),
                         pose_class=rng.integers(0, 20, args.frames))
     cfg = OmegaConf.create({
-        "model": {"arch": "small", "conv_widths": None, "fc": args.fc, "dropout": 0.5},
+        "model": {"arch": "small", "conv_widths": None, "fc": args.fc, "dropout": 0.5, "norm": args.norm,
+                  "longitude_padding": args.longitude_padding},
         "augment": {"name": args.augment, "noise_std": 0.1, "blur_sigma_min_deg": 0.0, "blur_sigma_max_deg": 5.0},
         "train": {"seed": 0, "epochs": args.epochs, "batch_size": args.batch_size, "optimizer": "adamw", "lr": 1e-3,
                   "weight_decay": 1e-4, "scheduler": "none", "accelerator": "auto", "deterministic": "warn",
@@ -115,7 +188,8 @@ def main() -> None:
         print(f"repeat {repeat}: plain {plain[-1]:8.1f} samples/s   lightning {lightning[-1]:8.1f} samples/s")
     p, lt = statistics.median(plain), statistics.median(lightning)
     device = "cuda" if torch.cuda.is_available() else f"cpu ({torch.get_num_threads()} threads)"
-    print(f"CNN1-small, {args.size}x{args.size}x5, fc {args.fc}, batch {args.batch_size}, {args.augment}, {device}")
+    print(f"CNN1-small, {args.size}x{args.size}x5, fc {args.fc}, {args.norm}, {args.longitude_padding} padding, "
+          f"batch {args.batch_size}, {args.augment}, {device}")
     print(f"median plain PyTorch loop: {p:.1f} samples/s")
     print(f"median fit_cnn1 (Lightning): {lt:.1f} samples/s")
     print(f"ratio lightning / plain: {lt / p:.3f} ({'within' if lt / p >= 0.9 else 'NOT within'} 10%)")

@@ -10,6 +10,7 @@ import torch.nn.functional as F
 
 from mvvbench.models.cnn1 import CNN1
 from mvvbench.models.network import HistogramNetwork
+from mvvbench.models.trunk import AlexNetTrunk
 from mvvbench.skeleton.joints import NUM_JOINTS
 
 
@@ -73,14 +74,12 @@ class CNN2(HistogramNetwork):
 
     def init_from(self, cnn1: CNN1) -> None:
         """Copy CNN1's trunk (conv and FC layers) and its input standardisation; the head stays new."""
-        mine, theirs = self.trunk.spec, cnn1.trunk.spec
-        shape = (mine, self.trunk.fc_width, self.trunk.in_channels, self.trunk.norm, self.trunk.longitude_padding)
-        if shape != (theirs, cnn1.trunk.fc_width, cnn1.trunk.in_channels, cnn1.trunk.norm, cnn1.trunk.longitude_padding):
-            raise ValueError(
-                f"cannot initialise CNN2 ({self.trunk.arch}, fc {self.trunk.fc_width}, widths {mine.conv_widths}, "
-                f"{self.trunk.norm}, {self.trunk.longitude_padding} padding) from CNN1 ({cnn1.trunk.arch}, fc "
-                f"{cnn1.trunk.fc_width}, widths {theirs.conv_widths}, {cnn1.trunk.norm}, {cnn1.trunk.longitude_padding} padding)"
-            )
+        def shape(trunk: AlexNetTrunk) -> str:
+            return (f"{trunk.arch}, fc {trunk.fc_width}, widths {list(trunk.spec.conv_widths)}, {trunk.in_channels} "
+                    f"shells, {trunk.norm}, {trunk.longitude_padding} padding")
+
+        if shape(self.trunk) != shape(cnn1.trunk):
+            raise ValueError(f"cannot initialise CNN2 ({shape(self.trunk)}) from CNN1 ({shape(cnn1.trunk)})")
         self.trunk.load_state_dict(cnn1.trunk.state_dict())
         self.set_input_statistics(cnn1.input_mean, cnn1.input_std)
 

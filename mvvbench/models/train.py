@@ -170,19 +170,21 @@ def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: Histogr
 def _evaluate(model: HistogramNetwork, task: Task, data: HistogramSet, prefix: str,
               mean_pose: torch.Tensor | None) -> dict[str, float]:
     """Loss and accuracy (classification) or MPJPE (regression) of ``model`` over ``data``, no augmentation."""
+    def mpjpe_sum_mm(estimate: torch.Tensor, targets: torch.Tensor) -> float:
+        return 1000.0 * torch.linalg.vector_norm(estimate - targets, dim=-1).mean(dim=-1).sum().item()
+
     total_loss, total_score, total_mean_pose = 0.0, 0.0, 0.0
     with torch.inference_mode():
         for histograms, targets in make_loader(data, task, batch_size=256, shuffle=False):
             histograms, targets = histograms.to(model.device), targets.to(model.device)
             outputs = model(histograms)
-            n = targets.shape[0]
             if task == "classification":
                 total_loss += torch.nn.functional.cross_entropy(outputs, targets, reduction="sum").item()
                 total_score += (outputs.argmax(dim=1) == targets).sum().item()
             else:
                 total_loss += torch.nn.functional.mse_loss(outputs, targets, reduction="sum").item() / outputs[0].numel()
-                total_score += 1000.0 * torch.linalg.vector_norm(outputs - targets, dim=-1).mean(dim=-1).sum().item()
-                total_mean_pose += 1000.0 * torch.linalg.vector_norm(mean_pose.to(targets) - targets, dim=-1).mean(dim=-1).sum().item()
+                total_score += mpjpe_sum_mm(outputs, targets)
+                total_mean_pose += mpjpe_sum_mm(mean_pose.to(targets).expand_as(targets), targets)
     n = len(data)
     if task == "classification":
         return {f"{prefix}loss": total_loss / n, f"{prefix}accuracy": total_score / n}

@@ -148,16 +148,18 @@ class AlexNetTrunk(nn.Module):
         self.norm, self.longitude_padding = norm, longitude_padding
         c1, c2, c3, c4, c5 = spec.conv_widths
         lrn = [_lrn()] if norm == "lrn" else []
+        block = (norm, longitude_padding)
         self.features = nn.Sequential(
-            *_conv_block(norm, longitude_padding, in_channels, c1, spec.conv1_kernel, stride=spec.conv1_stride, padding=spec.conv1_padding),
+            *_conv_block(*block, in_channels, c1, spec.conv1_kernel, stride=spec.conv1_stride,
+                         padding=spec.conv1_padding),
             *lrn,
             nn.MaxPool2d(3, stride=2, ceil_mode=True),
-            *_conv_block(norm, longitude_padding, c1, c2, 5, padding=2, groups=spec.conv2_groups),
+            *_conv_block(*block, c1, c2, 5, padding=2, groups=spec.conv2_groups),
             *lrn,
             nn.MaxPool2d(3, stride=2, ceil_mode=True),
-            *_conv_block(norm, longitude_padding, c2, c3, 3, padding=1),
-            *_conv_block(norm, longitude_padding, c3, c4, 3, padding=1),
-            *_conv_block(norm, longitude_padding, c4, c5, 3, padding=1),
+            *_conv_block(*block, c2, c3, 3, padding=1),
+            *_conv_block(*block, c3, c4, 3, padding=1),
+            *_conv_block(*block, c4, c5, 3, padding=1),
             nn.AdaptiveMaxPool2d(spec.pool_grid),
         )
         self.fc1 = nn.Sequential(nn.Dropout(dropout), nn.Linear(c5 * spec.pool_grid**2, fc_width), nn.ReLU(inplace=True))
