@@ -290,7 +290,7 @@ def test_table2_extra_metrics_and_csv(report):
     assert float(reg["position_error_mm"]) == pytest.approx(position_error("REG", 1024, True))
     gp = next(r for r in records if (r["method"], r["fc"], r["dynthresh"]) == ("GP", "4096", "False"))
     assert float(gp["mean_predictive_variance"]) == pytest.approx(0.0123)
-    assert "| NN | 1K | off | 100.0 | 2100.8 | 80.0 | 80.00 | 4.0 | n/a |" in (report[0] / "table2.md").read_text()
+    assert "| NN | 1K | off | 100.0 | — | — | 2100.8 | 80.0 | 80.00 | 4.0 | n/a | n/a | n/a |" in (report[0] / "table2.md").read_text()
 
 
 def _check_latex(text: str) -> None:

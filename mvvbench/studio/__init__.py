@@ -6,18 +6,8 @@ MCAP captures (``mvvbench synth dataset=rom|ballet profile=... output=PATH``).
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from omegaconf import DictConfig
-
-
-def synthesise(cfg: DictConfig, output: Path) -> list[Path]:
-    """See :func:`mvvbench.studio.synthesise.synthesise`."""
-    from mvvbench.studio.synthesise import synthesise as run
-
-    return run(cfg, output)
-
+# Imported here, not lazily: the first import of the submodule would otherwise rebind the
+# package's ``synthesise`` attribute to the module, shadowing a lazy wrapper of the same name.
+from mvvbench.studio.synthesise import synthesise
 
 __all__ = ["synthesise"]
