@@ -1,11 +1,11 @@
-# Two entry points: `make run` (the main job) and `make test` (the test suite).
+# Entry points: `make run` (the main job), `make test` (the fast tier), `make test-all` (both tiers).
 # Both bootstrap .venv on a fresh machine; the CPU torch build goes in first so
 # that the `torch>=2.2` range in pyproject.toml is already satisfied.
 VENV ?= .venv
 PY := $(VENV)/bin/python
 TORCH_CPU ?= torch==2.13.0
 
-.PHONY: venv run test bench clean
+.PHONY: venv run test test-all bench clean
 
 venv: $(VENV)/.installed
 
@@ -18,7 +18,12 @@ $(VENV)/.installed: pyproject.toml
 run: venv
 	$(VENV)/bin/mvvbench
 
+# The fast tier: everything but the end-to-end tests (marked slow).
 test: venv
+	$(PY) -m pytest -q -p no:cacheprovider -m "not slow"
+
+# Both tiers: what .ci/run runs.
+test-all: venv
 	$(PY) -m pytest -q -p no:cacheprovider
 
 bench: venv
