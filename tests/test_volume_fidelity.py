@@ -42,3 +42,25 @@ def test_a_hull_equal_to_the_body_scores_perfectly_and_a_torso_alone_loses_the_l
     assert partial.iou == pytest.approx(torso.size / voxels.size)
     assert partial.joints_within_voxel < 0.5
     assert summarise([exact.as_array(), partial.as_array()])["iou"] == pytest.approx((1.0 + partial.iou) / 2)
+
+
+def test_features_of_a_studio_capture_measure_the_hull_against_the_body_and_track_it(tmp_path, monkeypatch) -> None:
+    from mlflow import MlflowClient
+
+    from mvvbench.cli import main
+    from mvvbench.volume.features import FeatureSet
+
+    monkeypatch.chdir(tmp_path)
+    main(["synth", "dataset=rom", "profile=smoke", "output=rom.mcap", "studio.rom.performers=1"])
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    main(["features", "rom.mcap", "output=features", "profile=smoke", "cache_dir=cache", f"tracking_uri={uri}"])
+    features = FeatureSet.load(tmp_path / "features")
+    per_frame = np.load(next((tmp_path / "cache").rglob("fidelity.npy")))
+    assert per_frame.shape == (len(features), 5) and np.all(np.isfinite(per_frame))
+    measured = features.meta["fidelity"]
+    assert measured["frames"] == len(features) and 0 < measured["iou"] <= 1
+    client = MlflowClient(tracking_uri=uri)
+    (run,) = client.search_runs([client.get_experiment_by_name("mvvbench-features").experiment_id])
+    assert run.info.status == "FINISHED" and run.data.params["capture_digest"] == features.meta["capture_digest"]
+    assert run.data.metrics["volume/iou"] == pytest.approx(measured["iou"])
+    assert run.data.metrics["volume/joints_within_voxel_pct"] == pytest.approx(measured["joints_within_voxel_pct"])
