@@ -7,13 +7,14 @@ train:
   arch: small
   conv_widths: null         # the small arch's quarter-width convs
   fc_widths: [256, 1024]    # the paper's 1K and 4K, scaled down by 4 as the convs are
-  # On ~800 ROM frames the paper's LRN + dropout 0.5 reached 62% training accuracy in 30 epochs
-  # (underfit); batch norm, no dropout and wrapping longitude 95% in 40 (benchmarks/bench_training.py --fit).
+  # On ~800 ROM frames the paper's LRN + dropout 0.5 reached 61% training accuracy in 30 epochs
+  # (underfit); batch norm, no dropout and wrapping longitude reach 96-97% in 40
+  # (benchmarks/bench_training.py fit).
   norm: batch               # lrn | batch
   longitude_padding: circular  # zeros | circular
   dropout: 0.0
   epochs: 40                # CNN1
-  cnn2_epochs: 20           # CNN2 (~320 Ballet frames)
+  cnn2_epochs: 15           # CNN2 (~320 Ballet frames): training MPJPE ~50 mm, a third of the mean pose's
   batch_size: 64
   lr: 1.0e-3
   warmup_epochs: 0
