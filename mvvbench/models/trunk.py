@@ -11,8 +11,8 @@ quarter of the paper's channels, so it trains on a 2-core CPU in minutes.
 
 Longitude (the last axis of a spatial histogram) is periodic: ``longitude_padding="circular"``
 pads the convolutions' columns with the columns from the other side, so that the feature maps
-roll with the input (exactly so for rolls by multiples of the total stride) instead of the
-performer being cut at the 0 / 2 pi seam; rows (latitude) are always zero-padded. ``"zeros"``
+roll with the input (exactly where the width and the roll are multiples of the strides)
+instead of the performer being cut at the 0 / 2 pi seam; rows (latitude) are always zero-padded. ``"zeros"``
 is the usual AlexNet padding. DFT histograms' last axis is frequency, not longitude: they
 keep zero padding (``train.network_kwargs`` sees to it).
 
