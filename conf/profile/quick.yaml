@@ -2,7 +2,8 @@
 # Profile "quick". Each section belongs to one stage; edit only your own.
 profile_name: quick
 
-# CNN1/CNN2 training (mvvbench.models.train): a few minutes per network on a 2-core CPU.
+# CNN1/CNN2 training (mvvbench.models.train): CNN1 on ~800 ROM frames ~90 s of one CPU core, CNN2 on
+# ~320 Ballet frames ~16 s (measured on a shared 2-core machine).
 train:
   arch: small
   conv_widths: null         # the small arch's quarter-width convs
