@@ -183,7 +183,7 @@ def main() -> None:
             extract_features(path, {"histogram": {"bins": 64}, "decode": {"reduction": REDUCTION}}, cache_dir=Path(tmp) / f"c{r}",
                              workers=2, progress=False)  # fmt: skip
             rates.append(count / (time.perf_counter() - start))
-        print(f"[2] front end from MCAP bytes (read, decode 1/4, matte, PVH, histogram): one process {stream_rate:.0f} frames/s; "
+        print(f"[2] front end from MCAP bytes (read, decode 1/{REDUCTION}, matte, PVH, histogram): one process {stream_rate:.0f} frames/s; "
               f"extract_features over {count} frames, 2 workers, incl. the projection map, "
               f"worker start and writing: {statistics.median(rates):.0f} frames/s "
               f"(target >= 50 frames/s; {len(encoded[0][0]) // 1024} KiB per 1280x720 JPEG)")  # fmt: skip
