@@ -14,7 +14,7 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
-from mvvbench.cli import CONF_DIR
+from mvvbench.paths import CONF_DIR
 from mvvbench.studio import synthesise
 from mvvbench.studio.studio import Studio, rng_for
 from mvvbench.studio.synthesise import plan, render_encoded

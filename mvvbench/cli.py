@@ -11,7 +11,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-CONF_DIR = Path(os.environ.get("MVVBENCH_CONF", Path(__file__).resolve().parent.parent / "conf"))
+from mvvbench.paths import CONF_DIR
 
 
 @dataclass(frozen=True)

@@ -14,10 +14,9 @@ from mvvbench.capture.export import export_capture
 from mvvbench.capture.importers import cli
 from mvvbench.capture.importers.calibration import load_calibration
 from mvvbench.capture.importers.importer import GroundTruthSource, ImportSpec, import_capture
+from mvvbench.paths import CONF_DIR
 from mvvbench.skeleton.bvh import MotionClip, save_bvh
 from mvvbench.skeleton.joints import Skeleton
-
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 
 
 @pytest.fixture(scope="module")

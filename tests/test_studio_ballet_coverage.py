@@ -17,10 +17,9 @@ from hydra import compose, initialize_config_dir
 from mvvbench.embeddings.floors import nearest_pose_indices
 from mvvbench.embeddings.yaw import facing_free, yaw_of
 from mvvbench.evaluation import joint_angle_error_deg
+from mvvbench.paths import CONF_DIR
 from mvvbench.studio.studio import Studio
 from mvvbench.studio.synthesise import plan
-
-CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 
 
 @pytest.fixture(scope="module")

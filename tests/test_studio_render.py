@@ -5,7 +5,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from mvvbench.capture.camera import Camera
-from mvvbench.cli import CONF_DIR
+from mvvbench.paths import CONF_DIR
 from mvvbench.skeleton.joints import NUM_JOINTS
 from mvvbench.studio.backdrop import make_backdrop
 from mvvbench.studio.poses import rom_pose_classes

@@ -8,7 +8,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from mvvbench.capture import open_capture
-from mvvbench.cli import CONF_DIR
+from mvvbench.paths import CONF_DIR
 from mvvbench.skeleton.joints import NUM_JOINTS
 from mvvbench.studio import synthesise
 from mvvbench.studio.studio import Studio, rng_for

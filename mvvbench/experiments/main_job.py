@@ -20,7 +20,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from mvvbench.cli import CONF_DIR
+from mvvbench.paths import CONF_DIR
 
 DATASETS = {"rom": "rom_capture", "ballet": "ballet_captures"}
 TABLES = ("table1", "table2")

@@ -30,7 +30,7 @@ VOLUME_DIR = "volume"
 
 def default_settings() -> DictConfig:
     """The ``report`` section of ``conf/report.yaml`` (``MVVBENCH_CONF`` moves ``conf/``)."""
-    from mvvbench.cli import CONF_DIR
+    from mvvbench.paths import CONF_DIR
 
     return OmegaConf.load(CONF_DIR / "report.yaml").report
 

@@ -155,7 +155,7 @@ class JointMap:
 
 def joint_map_dir() -> Path:
     """``conf/bvh/``: the named joint maps."""
-    from mvvbench.cli import CONF_DIR
+    from mvvbench.paths import CONF_DIR
 
     return CONF_DIR / "bvh"
 
