@@ -12,6 +12,13 @@ from mvvbench.capture.errors import CaptureError
 from mvvbench.capture.reader import Capture, open_capture
 
 
+def duration_s(capture: Capture) -> float:
+    """Seconds the capture covers: frames / frame rate (each frame lasts one period, so 100 frames
+    at 60 Hz are 1.667 s; the first-to-last timestamp span, ``Capture.duration_s``, is one period less)."""
+    rate = capture.metadata.frame_rate
+    return capture.frame_count / rate if rate > 0 else 0.0
+
+
 def describe(capture: Capture) -> str:
     """A human-readable summary: dataset, frames, duration, cameras, topics, metadata."""
     meta = capture.metadata
@@ -19,7 +26,7 @@ def describe(capture: Capture) -> str:
         f"file        {capture.path} ({capture.size / 1e6:.1f} MB){'  [RECOVERED]' if capture.recovered else ''}",
         f"dataset     {meta.dataset}   sequence {meta.sequence}",
         f"generator   {meta.generator} {meta.generator_version}   seed {'none' if meta.seed is None else meta.seed}",
-        f"frames      {capture.frame_count} at {meta.frame_rate:g} Hz, duration {capture.duration_s:.3f} s",
+        f"frames      {capture.frame_count} at {meta.frame_rate:g} Hz, duration {duration_s(capture):.3f} s",
         f"volume      {np.round(meta.volume_min, 3).tolist()} .. {np.round(meta.volume_max, 3).tolist()} m",
         f"skeleton    {'stored (' + str(len(capture.skeleton.names)) + ' joints)' if capture.skeleton else 'none'}",
         f"digest      {capture.digest}",
