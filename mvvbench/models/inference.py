@@ -38,7 +38,8 @@ def map_batches(
     try:
         with torch.inference_mode():
             for start in tqdm(range(0, len(histograms), batch_size), desc=desc, disable=not progress, leave=False):
-                batch = torch.as_tensor(np.asarray(histograms[start:start + batch_size], dtype=np.float32))
+                # A copy: memory-mapped features are read-only, and torch wants a writable array.
+                batch = torch.from_numpy(np.array(histograms[start:start + batch_size], dtype=np.float32))
                 outputs.append(fn(batch.to(model.device)).float().cpu())
     finally:
         model.train(was_training)
