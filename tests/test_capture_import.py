@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,8 @@ from hydra import compose, initialize_config_dir
 from mvvbench.capture import CaptureError, open_capture
 from mvvbench.capture.export import export_capture
 from mvvbench.capture.importers import cli
-from mvvbench.capture.importers.calibration import load_calibration
+from mvvbench.capture.importers.calibration import load_calibration, write_json
+from mvvbench.capture.importers.frame_size import SizeFit, scaled_camera
 from mvvbench.capture.importers.importer import GroundTruthSource, ImportSpec, import_capture
 from mvvbench.paths import CONF_DIR
 from mvvbench.skeleton.bvh import MotionClip, save_bvh
@@ -184,3 +186,90 @@ def test_import_command_runs_from_the_hydra_config(tmp_path, source):
     with open_capture(path) as capture:
         assert capture.metadata.dataset == "studio_take" and capture.metadata.sequence == "cli"
         assert capture.frame_count == 5 and capture.has_poses
+
+
+# --- views whose frames are not the calibrated size (mvvbench/capture/importers/frame_size.py)
+
+
+def recalibrated(exported: Path, cameras, name: str) -> Path:
+    """A JSON calibration of ``cameras`` next to the exported views."""
+    return write_json(exported / name, cameras)
+
+
+def test_a_view_of_another_size_is_refused_naming_the_option(source, tmp_path):
+    exported = export_capture(source.path, tmp_path / "layout")
+    taller = [replace(c, height=c.height + 2) for c in source.cameras]  # 40x32: codec padding in the calibration
+    recalibrated(exported, taller, "tall.json")
+    views = [exported / f"cam{c}" for c in range(3)]
+    with pytest.raises(CaptureError, match=r"frames are 40x30 but the calibration of cam0 says 40x32; set size_mismatch=pad"):
+        import_back(exported, tmp_path / "x.mcap", "tall.json", views)
+    narrower = [replace(c, width=c.width - 4) for c in source.cameras]
+    recalibrated(exported, narrower, "narrow.json")
+    with pytest.raises(CaptureError, match=r"size_mismatch=pad cannot fit them: frames are 40x30 .* set size_mismatch=crop"):
+        import_back(exported, tmp_path / "x.mcap", "narrow.json", views, size_fit=SizeFit("pad"))
+    assert not (tmp_path / "x.mcap").exists()
+
+
+@pytest.mark.parametrize(("anchor", "fill", "top"), [("top_left", "replicate", 0), ("centre", "black", 4)])
+def test_pad_fills_frames_to_the_calibrated_size_and_keeps_K(source, tmp_path, anchor, fill, top):
+    exported = export_capture(source.path, tmp_path / "layout")
+    recalibrated(exported, [replace(c, height=c.height + 8) for c in source.cameras], "tall.json")  # 30 -> 38 rows
+    imported = import_back(exported, tmp_path / "pad.mcap", "tall.json", [exported / f"cam{c}" for c in range(3)],
+                           size_fit=SizeFit("pad", anchor=anchor, pad=fill), image_format="png")  # fmt: skip
+    with open_capture(imported) as back:
+        for theirs, ours in zip(source.cameras, back.cameras, strict=True):
+            np.testing.assert_array_equal(ours.K, theirs.K)
+            assert (ours.width, ours.height) == (40, 38)
+        for k in (0, 4):
+            for c, image in enumerate(back.frame(k).images):
+                original = source.images[k][c]
+                np.testing.assert_array_equal(image[top : top + 30], original)  # PNG: lossless
+                band = np.concatenate([image[:top], image[top + 30 :]])
+                expected = original[[-1]] if fill == "replicate" else 0  # top_left pads below the last row
+                np.testing.assert_array_equal(band, np.broadcast_to(expected, band.shape))
+
+
+@pytest.mark.parametrize(("anchor", "top", "left"), [("top_left", 0, 0), ("centre", 3, 2)])
+def test_crop_cuts_frames_to_the_calibrated_size_and_keeps_K(source, tmp_path, anchor, top, left):
+    exported = export_capture(source.path, tmp_path / "layout")
+    smaller = [replace(c, width=c.width - 4, height=c.height - 6) for c in source.cameras]
+    recalibrated(exported, smaller, "small.json")
+    imported = import_back(exported, tmp_path / "crop.mcap", "small.json", [exported / f"cam{c}" for c in range(3)],
+                           size_fit=SizeFit("crop", anchor=anchor), image_format="png")  # fmt: skip
+    with open_capture(imported) as back:
+        assert_same_cameras(smaller, back.cameras)
+        for k in (0, 4):
+            for c, image in enumerate(back.frame(k).images):
+                np.testing.assert_array_equal(image, source.images[k][c][top : top + 24, left : left + 36])
+
+
+def test_scale_resizes_the_intrinsics_to_the_video(source, tmp_path):
+    # A half-size calibration whose K, resized by 2, is the cameras' own: scale must give it back,
+    # and a point must project to s (x + 0.5) - 0.5 of where the half-size camera puts it.
+    exported = export_capture(source.path, tmp_path / "layout", views="video")
+    half = [scaled_camera(c, c.width // 2, c.height // 2) for c in source.cameras]
+    recalibrated(exported, half, "half.json")
+    views = [exported / f"cam{c}.avi" for c in range(3)]
+    imported = import_back(exported, tmp_path / "scaled.mcap", "half.json", views, frame_rate=None, size_fit=SizeFit("scale"))
+    points = np.array([[0.1, -0.2, 1.0], [0.3, 0.2, 1.4]])
+    with open_capture(imported) as back:
+        for theirs, small, ours in zip(source.cameras, half, back.cameras, strict=True):
+            np.testing.assert_allclose(ours.K, theirs.K, atol=1e-12)
+            assert (ours.width, ours.height) == (40, 30)
+            np.testing.assert_allclose(ours.project(points), 2 * (small.project(points) + 0.5) - 0.5, atol=1e-9)
+        assert back.frame(0).images[0].shape == (30, 40, 3)
+
+
+def test_size_options_come_from_the_hydra_config(tmp_path, source):
+    exported = export_capture(source.path, tmp_path / "layout")
+    recalibrated(exported, [replace(c, height=c.height + 2) for c in source.cameras], "tall.json")
+    overrides = [
+        f"output={tmp_path / 'cli.mcap'}", f"views=[{','.join(str(exported / f'cam{c}') for c in range(3))}]",
+        f"calibration={exported / 'tall.json'}", "frame_rate=25", "progress=false", "profile=smoke",
+        "size_mismatch=pad", "size_anchor=centre", "size_pad=black",
+    ]  # fmt: skip
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        spec = cli.spec_from_config(compose(config_name="import", overrides=overrides))
+    assert spec.size_fit == SizeFit("pad", anchor="centre", pad="black")
+    with pytest.raises(ValueError, match="size_mismatch must be one of refuse|scale|crop|pad, got 'stretch'"):
+        SizeFit("stretch")

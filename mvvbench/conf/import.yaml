@@ -17,6 +17,13 @@ image_format: jpeg          # how decoded frames are stored: jpeg | png (JPEG/PN
 jpeg_quality: 95
 progress: true              # tqdm bar over frames
 
+# A view whose frames are not the calibrated size (e.g. 1080-row H.264 video against a 1088-row
+# calibration: codec padding). mvvbench/capture/importers/frame_size.py has the details.
+size_mismatch: refuse       # refuse | scale (K follows the video: a resized export) | crop | pad (frames cut or
+                            # filled to the calibrated size, K unchanged: the same pixels, extra rows or columns)
+size_anchor: top_left       # crop/pad: where the calibrated image sits in the frame: top_left (codec padding) | centre
+size_pad: replicate         # pad fill: replicate (edge rows/columns) | black (eq. 1 reads it as background)
+
 bvh:
   path: null                # optional ground-truth BVH
   joint_map: null           # a conf/bvh/ name (cmu, biovision, mvvbench) or a YAML path; null: guess

@@ -6,6 +6,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from mvvbench.capture.importers.frame_size import SizeFit
 from mvvbench.capture.importers.importer import GroundTruthSource, ImportSpec, import_capture
 
 
@@ -27,6 +28,7 @@ def spec_from_config(cfg: DictConfig) -> ImportSpec:
         dataset=meta.dataset, sequence=meta.sequence, performer=meta.performer,
         volume_min=tuple(meta.volume_min), volume_max=tuple(meta.volume_max),
         extra={str(k): str(v) for k, v in meta.extra.items()}, progress=bool(cfg.progress),
+        size_fit=SizeFit(str(cfg.size_mismatch), anchor=str(cfg.size_anchor), pad=str(cfg.size_pad)),
     )  # fmt: skip
 
 

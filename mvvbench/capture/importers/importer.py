@@ -13,6 +13,7 @@ import mvvbench
 from mvvbench.capture.errors import CaptureError
 from mvvbench.capture.format import CaptureMetadata, FrameLabel
 from mvvbench.capture.importers.calibration import load_calibration
+from mvvbench.capture.importers.frame_size import SizeFit, camera_for_view
 from mvvbench.capture.importers.ground_truth import clip_positions, poses_at
 from mvvbench.capture.importers.views import ViewSource
 from mvvbench.capture.writer import CaptureWriter
@@ -52,6 +53,7 @@ class ImportSpec:
     volume_max: tuple[float, float, float] = (2.0, 2.0, 2.5)
     extra: dict[str, str] = field(default_factory=dict)
     progress: bool = True
+    size_fit: SizeFit = field(default_factory=SizeFit)
 
 
 def _frame_rate(spec: ImportSpec, sources: list[ViewSource]) -> float:
@@ -82,6 +84,7 @@ def import_capture(spec: ImportSpec) -> Path:
     if len(spec.views) != len(cameras):
         raise CaptureError(f"{len(spec.views)} views for {len(cameras)} calibrated cameras", path=spec.calibration)
     sources = [ViewSource.open(p) for p in spec.views]
+    cameras = [camera_for_view(c, s.frame_size, spec.size_fit, path=s.path) for c, s in zip(cameras, sources, strict=True)]
     frame_rate = _frame_rate(spec, sources)
     count = _frame_count(spec, sources)
     times_s = np.arange(count) / frame_rate
@@ -98,7 +101,7 @@ def import_capture(spec: ImportSpec) -> Path:
     )  # fmt: skip
     skeleton = _single_skeleton(poses) if poses is not None else None
     label = FrameLabel(pose_class=-1, pose_name="", performer=spec.performer, sequence=sequence)
-    streams = [s.frames(spec.start_frame, count, (c.width, c.height)) for s, c in zip(sources, cameras, strict=True)]
+    streams = [s.frames(spec.start_frame, count, c, spec.size_fit) for s, c in zip(sources, cameras, strict=True)]
     with CaptureWriter(
         spec.output, metadata=metadata, cameras=cameras, skeleton=skeleton, image_format=spec.image_format,
         jpeg_quality=spec.jpeg_quality,
