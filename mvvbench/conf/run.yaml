@@ -16,6 +16,8 @@ defaults:
 tracking_uri: ${oc.env:MLFLOW_TRACKING_URI,sqlite:///mlflow.db}
 # Content-addressed stage store (features, CNN1, descriptors, SVM, embeddings, CNN2, evaluation).
 cache_dir: .mvvbench_cache
+tracking:
+  log_models: true                  # Table 2 cells log their estimator as an MLflow model, registered per method (`mvvbench estimate model=models:/...`)
 # Captures written by `mvvbench synth` (the main job writes them here).
 data_dir: data
 

@@ -324,4 +324,6 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     datasets += [(d, "test" if d.path.stem in test_names else "train") for d in ballet]
     test_capture = next(d.path for d in ballet if d.path.stem == test_names[-1])
     params = {"method": method, "fc": fc, "dynthresh": dynthresh, "fold": fold}
-    return Cell("table2", method, params, evaluate, tuple(datasets), test_capture)
+    from mvvbench.estimate.tracking import estimator_logging  # tracking.log_models: log + register the estimator
+
+    return Cell("table2", method, params, estimator_logging(cfg, evaluate, method), tuple(datasets), test_capture)
