@@ -1,28 +1,41 @@
 """The ``mvvbench`` command: one entry point, subcommands, Hydra overrides after them.
 
-Imports are lazy so that ``mvvbench --help`` answers at once.
+Imports are lazy so that ``mvvbench --help`` and ``mvvbench CMD --help`` answer at once: help is
+printed from the :class:`Subcommand` table below, before Hydra or the command's module is
+imported. Known failures (a bad file, config value, missing capture, unreachable server) print
+one line, ``mvvbench CMD: message``, and exit 1; ``--debug`` (anywhere on the command line, taken
+out before Hydra sees the rest) or ``HYDRA_FULL_ERROR=1`` shows the traceback instead.
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
 import os
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
+from typing import Any
 
 from mvvbench.paths import CONF_DIR
 
 
 @dataclass(frozen=True)
 class Subcommand:
-    """A subcommand: ``target`` is ``module:function``; Hydra-driven ones name their config."""
+    """A subcommand: ``target`` is ``module:function``; Hydra-driven ones name their config.
+
+    ``usage``, ``description`` and ``options`` (``(option, what it does)`` pairs, the main ones
+    only) make its ``--help``; ``summary`` is its line in ``mvvbench --help``.
+    """
 
     target: str
     summary: str
     config: str | None = None
     positionals: tuple[str, ...] = ()
     plain_output: bool = True  # run in the current directory, no Hydra output folder
+    usage: str = ""
+    description: str = ""
+    options: tuple[tuple[str, str], ...] = ()
 
 
 SUBCOMMANDS: dict[str, Subcommand] = {
@@ -30,39 +43,96 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         "mvvbench.studio.cli:main",
         "synthesise a capture: dataset=rom|ballet profile=smoke|quick|study|paper output=PATH",
         config="synth",
+        usage="mvvbench synth dataset=rom|ballet profile=smoke|quick|study|paper output=PATH [key=value ...]",
+        description="Render a synthetic multi-view capture in the blue-screen studio and write it as MCAP:\n"
+                    "ROM (20 pose classes x performers, one file) or Ballet (5 sequences, one file each).",
+        options=(("dataset=rom|ballet", "which dataset (default rom)"),
+                 ("profile=NAME", "sizes: performers, frames, resolution (smoke | quick | study | paper; default quick)"),
+                 ("output=PATH", "ROM: a .mcap file (or a folder for rom.mcap); Ballet: a folder"),
+                 ("studio.workers=N", "render processes (auto: one per core; 0: in this process)"),
+                 ("seed=N", "random seed of performers, clothing and motion")),
     ),
     "import": Subcommand(
         "mvvbench.capture.importers.cli:main",
         "import real footage (videos or image folders + calibration + BVH) into the MCAP format",
         config="import",
+        usage="mvvbench import views=[cam0.mp4,...] calibration=PATH output=x.mcap [bvh.path=gt.bvh] [key=value ...]",
+        description="Import real footage into the capture format: one video file or image folder per camera,\n"
+                    "a calibration (OpenCV YAML, JSON or Qualisys XML) and optional BVH ground truth.",
+        options=(("views=[A,B,...]", "one video or image folder per camera, in the calibration's camera order"),
+                 ("calibration=PATH", "the calibration file (calibration_format=auto|json|opencv|qualisys)"),
+                 ("output=PATH", "the .mcap file to write"),
+                 ("bvh.path=PATH", "ground-truth BVH (bvh.joint_map, bvh.time_offset_s, bvh.outside=error|drop)"),
+                 ("frame_rate=HZ", "needed for image folders; videos carry their own"),
+                 ("max_frames=N", "import at most N frames from start_frame")),
     ),
-    "info": Subcommand("mvvbench.capture.info:main", "print a capture's summary and validation: info PATH"),
+    "info": Subcommand(
+        "mvvbench.capture.info:main",
+        "print a capture's summary and validation: info PATH",
+        usage="mvvbench info PATH [--recover] [--decode-images]",
+        description="Print a capture's summary (cameras, topics, frames, metadata) and validate it;\n"
+                    "exits 1 when the capture is invalid.",
+        options=(("--recover", "read what survives of a damaged file"),
+                 ("--decode-images", "also decode every image while validating")),
+    ),
     "features": Subcommand(
         "mvvbench.volume.cli:main",
         "spherical histograms of a whole capture: features CAPTURE output=PATH [overrides]",
         config="features",
         positionals=("capture",),
+        usage="mvvbench features CAPTURE output=PATH [representation=spatial|dft] [key=value ...]",
+        description="Compute the PVH and spherical histograms of every frame of a capture (cached by content)\n"
+                    "and write them as .npz or a folder of .npy; on studio captures, measure the PVH too.",
+        options=(("CAPTURE", "the .mcap capture"),
+                 ("output=PATH", "an .npz file, or a folder that receives one .npy per array"),
+                 ("representation=spatial|dft", "histogram kind (representation.histogram.bins=N, ...)"),
+                 ("profile=NAME", "sizes (smoke | quick | study | paper; default quick)"),
+                 ("track=true|false", "log the PVH fidelity to MLflow (tracking_uri=URI)")),
     ),
     "run": Subcommand(
         "mvvbench.experiments.cli:main",
         "run an experiment: run experiment=table1|table2 [-m for its whole sweep]",
         config="run",
         plain_output=False,
+        usage="mvvbench run experiment=table1|table2 [-m] [profile=NAME] [key=value ...]",
+        description="Run one cell of Table 1 or Table 2, or with -m the experiment's whole sweep, tracked in\n"
+                    "MLflow. Needs its captures under data_dir first (`mvvbench synth ...`, or the main job).",
+        options=(("experiment=table1|table2", "the table (Table 1: ROM classification; Table 2: Ballet poses)"),
+                 ("-m", "the experiment's whole sweep (add axes: model.fc=1024,4096)"),
+                 ("profile=NAME", "sizes (smoke | quick | study | paper; default quick)"),
+                 ("data_dir=PATH", "where the captures are (default data: rom.mcap, ballet/)"),
+                 ("tracking_uri=URI", "the MLflow store (default $MLFLOW_TRACKING_URI or sqlite:///mlflow.db)"),
+                 ("hydra/launcher=joblib", "run a sweep's cells in parallel processes")),
+    ),
+    "estimate": Subcommand(
+        "mvvbench.estimate.cli:main",
+        "poses of a capture from a logged Table 2 model: estimate CAPTURE model=URI [output=x.mcap] [bvh=x.bvh] [--follow]",
     ),
     "report": Subcommand(
         "mvvbench.report.cli:main",
         "write reports/ (tables, figures) from the tracked runs: report [TRACKING_URI]",
         config="report",
         positionals=("tracking_uri",),
+        usage="mvvbench report [TRACKING_URI] [out_dir=PATH] [key=value ...]",
+        description="Write Table 1 and 2 (Markdown, LaTeX, CSV), the findings and the figures into reports/,\n"
+                    "from the tracked MLflow runs alone.",
+        options=(("TRACKING_URI", "the MLflow store (default $MLFLOW_TRACKING_URI or sqlite:///mlflow.db)"),
+                 ("out_dir=PATH", "where to write (default reports)"),
+                 ("report.runs_profile=NAME", "report this profile's runs (default: each table's newest sweep)"),
+                 ("report.strict=true", "a figure whose inputs are missing is an error, not an omission")),
     ),
-}
+}  # fmt: skip
 MAIN_JOB = "mvvbench.experiments.main_job:main"
+DEBUG_FLAG = "--debug"
+_HELP_FLAGS = ("-h", "--help")
+_FULL_ERROR_VAR = "HYDRA_FULL_ERROR"
 
 
 def usage() -> str:
+    """``mvvbench --help``: the subcommands, one line each."""
     width = max(map(len, SUBCOMMANDS))
     lines = [
-        "usage: mvvbench [SUBCOMMAND] [ARGS] [key=value ...]",
+        "usage: mvvbench [--debug] [SUBCOMMAND] [ARGS] [key=value ...]",
         "",
         "With no subcommand: the main job (synthesise the quick-profile datasets, run Table 1 and",
         "Table 2, write reports/, log to sqlite:///mlflow.db).",
@@ -70,11 +140,26 @@ def usage() -> str:
         "subcommands:",
     ]
     lines += [f"  {name:<{width}}  {sub.summary}" for name, sub in SUBCOMMANDS.items()]
-    lines += ["", f"Configuration: {CONF_DIR} (Hydra; `mvvbench SUBCOMMAND --cfg job` prints it)."]
+    lines += ["", "`mvvbench SUBCOMMAND --help` says more; --debug shows the traceback of an error.",
+              f"Configuration: {CONF_DIR} (Hydra; `mvvbench SUBCOMMAND --cfg job` prints it)."]
     return "\n".join(lines)
 
 
-def _load(target: str):
+def command_help(name: str) -> str:
+    """``mvvbench NAME --help``: what the command does and its main options, in a few lines."""
+    sub = SUBCOMMANDS[name]
+    lines = [f"usage: {sub.usage}", "", sub.description]
+    if sub.options:
+        width = max(len(option) for option, _ in sub.options)
+        lines += ["", "main options:"]
+        lines += [f"  {option:<{width}}  {what}" for option, what in sub.options]
+    if sub.config is not None:
+        lines += ["", f"Any key of {CONF_DIR / (sub.config + '.yaml')} can be set as key=value;",
+                  f"`mvvbench {name} --cfg job` prints the whole config, --hydra-help Hydra's own flags."]
+    return "\n".join(lines)
+
+
+def _load(target: str) -> Callable[..., Any]:
     module, _, function = target.partition(":")
     return getattr(importlib.import_module(module), function)
 
@@ -82,6 +167,8 @@ def _load(target: str):
 # Hydra's flags that take the next argument as their value.
 _HYDRA_VALUE_FLAGS = frozenset({"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
                                 "--config-dir", "-cd", "--info", "-i", "--experimental-rerun"})
+# Hydra's flags that print something instead of running the command.
+_HYDRA_PRINT_FLAGS = frozenset({"--cfg", "-c", "--info", "-i", "--hydra-help", "--shell-completion", "-sc"})
 
 
 def _as_overrides(sub: Subcommand, args: list[str]) -> list[str]:
@@ -99,30 +186,105 @@ def _as_overrides(sub: Subcommand, args: list[str]) -> list[str]:
     return overrides
 
 
-def main(argv: list[str] | None = None) -> None:
-    args = sys.argv[1:] if argv is None else list(argv)
-    if not args:
-        _load(MAIN_JOB)()
-        return
-    if args[0] in ("-h", "--help", "help"):
-        print(usage())
-        return
-    name, rest = args[0], args[1:]
-    sub = SUBCOMMANDS.get(name)
-    if sub is None:
-        print(f"mvvbench: unknown subcommand {name!r}\n\n{usage()}", file=sys.stderr)
-        raise SystemExit(2)
+def _key_values(args: list[str]) -> list[str]:
+    """The ``key=value`` overrides of a command line, without Hydra's flags and their values."""
+    kept, takes_value = [], False
+    for arg in args:
+        if takes_value:
+            takes_value = False
+        elif arg.startswith("-"):
+            takes_value = arg in _HYDRA_VALUE_FLAGS
+        else:
+            kept.append(arg)
+    return kept
+
+
+def _run_hydra(name: str, sub: Subcommand, rest: list[str]) -> None:
+    """Compose ``sub.config`` with the overrides in ``rest`` and call the command under ``hydra.main``.
+
+    Hydra's own error printer (a banner and a trimmed traceback) is switched off with its
+    documented ``HYDRA_FULL_ERROR``, so that errors reach :func:`main`, for this call only. A
+    single run's error is held and raised after Hydra returns (Hydra would first print "Error
+    executing job with overrides ..."); a sweep's jobs fail as Hydra records them, cell by cell.
+    """
     function = _load(sub.target)
-    if sub.config is None:
-        function(rest)
-        return
     import hydra
 
     overrides = _as_overrides(sub, rest)
+    multirun = any(arg in ("-m", "--multirun") for arg in rest)
+    if name == "run" and not _HYDRA_PRINT_FLAGS.intersection(rest):
+        from mvvbench.experiments.cli import check_captures
+
+        check_captures(CONF_DIR, _key_values(overrides), multirun=multirun)
+    raised: list[Exception] = []
+
+    @functools.wraps(function)  # Hydra unwraps it to name the job after the command's module
+    def single_run(cfg: Any) -> Any:
+        try:
+            return function(cfg)
+        except Exception as error:
+            raised.append(error)
+            return None
+
     if sub.plain_output:
         overrides = ["hydra.run.dir=.", "hydra.output_subdir=null", "hydra/job_logging=stdout", *overrides]
     sys.argv = [f"mvvbench {name}", *overrides]
-    hydra.main(config_path=str(CONF_DIR), config_name=sub.config, version_base="1.3")(function)()
+    before = os.environ.get(_FULL_ERROR_VAR)
+    os.environ[_FULL_ERROR_VAR] = "1"
+    try:
+        task = function if multirun else single_run
+        hydra.main(config_path=str(CONF_DIR), config_name=sub.config, version_base="1.3")(task)()
+    finally:
+        if before is None:
+            del os.environ[_FULL_ERROR_VAR]
+        else:
+            os.environ[_FULL_ERROR_VAR] = before
+    if raised:
+        raise raised[0]
+
+
+def _run_main_job() -> None:
+    """The main job; a sweep it runs that fails has already said why (its own one line)."""
+    import subprocess
+
+    try:
+        _load(MAIN_JOB)()
+    except subprocess.CalledProcessError as error:
+        command = " ".join(["mvvbench", *map(str, error.cmd[3:])])
+        raise SystemExit(f"mvvbench: `{command}` failed (exit status {error.returncode}; its error is above)") from None
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``mvvbench [--debug] [SUBCOMMAND] [ARGS]``; see :func:`usage`."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    debug = DEBUG_FLAG in args
+    args = [arg for arg in args if arg != DEBUG_FLAG]
+    if args and args[0] in (*_HELP_FLAGS, "help"):
+        print(usage())
+        return
+    name, rest = (args[0], args[1:]) if args else ("", [])
+    sub = SUBCOMMANDS.get(name)
+    if name and sub is None:
+        print(f"mvvbench: unknown subcommand {name!r}\n\n{usage()}", file=sys.stderr)
+        raise SystemExit(2)
+    if sub is not None and any(flag in rest for flag in _HELP_FLAGS):
+        print(command_help(name))
+        return
+    from mvvbench import console
+
+    console.configure(debug=debug)
+    try:
+        if sub is None:
+            _run_main_job()
+        elif sub.config is None:
+            _load(sub.target)(rest)
+        else:
+            _run_hydra(name, sub, rest)
+    except Exception as error:
+        if debug or os.environ.get(_FULL_ERROR_VAR) == "1" or not console.is_known(error):
+            raise
+        console.report(name, error)
+        raise SystemExit(1) from None
 
 
 if __name__ == "__main__":

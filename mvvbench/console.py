@@ -1,0 +1,136 @@
+"""What the ``mvvbench`` command prints: quiet libraries, one-line warnings and one-line errors.
+
+:func:`configure` runs once at CLI start-up (and again in every job process a launcher starts):
+it lowers the loggers of libraries that announce routine facts at INFO (Lightning's accelerator
+lines and its advert, MLflow's database set-up) to WARNING and ignores the one deprecation
+warning Lightning's own code triggers in torch. Nothing is silenced wholesale: a library's
+warnings and errors still show, in one line each. :func:`one_line` and :func:`is_known` turn the
+failures a user can fix (a bad file, a bad config value, a missing capture, an unreachable
+tracking server) into ``mvvbench CMD: message``; anything else keeps its traceback.
+
+This module imports nothing heavy: the CLI calls it before it knows what it will load.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import re
+import sys
+import traceback
+import warnings
+from types import TracebackType
+
+# Loggers that report routine facts at INFO on every fit. Lightning resets the level of its
+# package loggers ("lightning.pytorch", ...) to INFO when it is imported, so the leaves that
+# actually log are set instead: a leaf's own level wins over its parent's.
+QUIET_LOGGERS = (
+    "lightning.pytorch.utilities.rank_zero",   # GPU/TPU available, the litlogger tip, "Trainer.fit stopped"
+    "lightning.fabric.utilities.rank_zero",
+    "lightning_utilities.core.rank_zero",
+    "lightning.pytorch.accelerators.cuda",     # LOCAL_RANK: 0 - CUDA_VISIBLE_DEVICES
+    "lightning.fabric.utilities.seed",         # Seed set to ...
+    "lightning.pytorch.trainer.connectors.checkpoint_connector",  # weights_only defaulting on resume
+)
+# Lightning's pytree helper still builds torch's deprecated LeafSpec; nothing a user can act on.
+_IGNORED_WARNINGS = ((r"`isinstance\(treespec, LeafSpec\)` is deprecated", FutureWarning),)
+_MLFLOW_LEVEL_VAR = "MLFLOW_LOGGING_LEVEL"
+
+
+def configure(*, debug: bool = False) -> None:
+    """Quiet the libraries' INFO chatter and print warnings in one line (``debug``: as Python does).
+
+    Idempotent; call it before the libraries log anything (their import does not undo it).
+    """
+    for name in QUIET_LOGGERS:
+        logging.getLogger(name).setLevel(logging.WARNING)
+    # MLflow sets its logger's level from this variable when imported ("Creating initial MLflow
+    # database tables..."); a user's own setting wins, and job processes inherit it.
+    os.environ.setdefault(_MLFLOW_LEVEL_VAR, "WARNING")
+    if "mlflow" in sys.modules:
+        logging.getLogger("mlflow").setLevel(os.environ[_MLFLOW_LEVEL_VAR].upper())
+    for message, category in _IGNORED_WARNINGS:
+        warnings.filterwarnings("ignore", message=message, category=category)
+    if not debug:
+        warnings.showwarning = _show_warning_in_one_line
+
+
+def _show_warning_in_one_line(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                              file: object = None, line: str | None = None) -> None:
+    """``warnings.showwarning`` without the source line: ``warning: <message>`` (and the category
+    when it is not a plain UserWarning), on stderr."""
+    kind = "" if category is UserWarning else f" ({category.__name__})"
+    stream = file if file is not None else sys.stderr
+    try:
+        print(f"warning: {_flatten(str(message))}{kind}", file=stream)  # type: ignore[call-overload]
+    except OSError:  # a closed stream, as warnings' own printer tolerates
+        pass
+
+
+# Exception types whose message says what is wrong and what to do: printed as one line.
+_KNOWN_TYPES = frozenset({
+    "mvvbench.capture.errors.CaptureError",
+    "mvvbench.skeleton.bvh.BvhError",
+    "mvvbench.report.errors.ReportError",
+    "mvvbench.capture.images.ImageHeaderError",
+    "mlflow.exceptions.MlflowException",
+    "requests.exceptions.ConnectionError",
+    "builtins.FileNotFoundError",
+    "builtins.NotADirectoryError",
+    "builtins.IsADirectoryError",
+    "builtins.PermissionError",
+    "builtins.ConnectionError",
+})  # fmt: skip
+# Config errors: a key that does not exist, a value of the wrong type, a missing group option.
+_KNOWN_MODULES = ("omegaconf.", "hydra.")
+
+
+def is_known(error: BaseException) -> bool:
+    """True for a failure the user can fix from its message alone (a bad file, config value, missing
+    capture, unreachable server): an error of a known type, or a ``ValueError``/``KeyError`` that
+    mvvbench's own code raised (our checks put the offending value in the message)."""
+    for cls in type(error).__mro__:
+        name = f"{cls.__module__}.{cls.__qualname__}"
+        if name in _KNOWN_TYPES or cls.__module__.startswith(_KNOWN_MODULES) and cls is not Exception:
+            return True
+    if isinstance(error, (ValueError, KeyError)):
+        return _raised_in_mvvbench(error.__traceback__)
+    return False
+
+
+def _raised_in_mvvbench(tb: TracebackType | None) -> bool:
+    """Whether the innermost frame of ``tb`` is in the mvvbench package."""
+    frames = traceback.extract_tb(tb)
+    if not frames:
+        return False
+    here = os.path.dirname(os.path.abspath(__file__))
+    return os.path.abspath(frames[-1].filename).startswith(here + os.sep)
+
+
+def one_line(error: BaseException) -> str:
+    """The error's message as one line: Hydra's lists of options and search paths folded in,
+    MLflow's JSON wrapping and connection-pool detail dropped."""
+    text = str(error.args[0]) if isinstance(error, KeyError) and error.args else str(error)
+    options = getattr(error, "options", None)
+    if type(error).__name__ == "MissingConfigException" or "Available options" in text or options:
+        head = text.split("\n", 1)[0].rstrip(".")
+        available = options if options else re.findall(r"^\t(\S+)$", text, flags=re.MULTILINE)
+        if available:
+            return f"{head}; available: {', '.join(available)}"
+        return head
+    text = text.split("\nConfig search path:", 1)[0]
+    text = re.sub(r"\n\s*full_key: .*", "", text)  # OmegaConf repeats the key on its own lines
+    text = re.sub(r"\n\s*(object_type|reference_type)=.*", "", text)
+    if isinstance(error, OSError) and not text.strip() and error.filename:
+        text = f"{error.filename}: {error.strerror or 'cannot open'}"
+    return _flatten(text) or type(error).__name__
+
+
+def _flatten(text: str) -> str:
+    """Whitespace runs (newlines included) as single spaces."""
+    return " ".join(text.split())
+
+
+def report(command: str, error: BaseException) -> None:
+    """Print ``mvvbench COMMAND: message`` (``mvvbench: message`` for the main job) on stderr."""
+    print(f"{' '.join(filter(None, ['mvvbench', command]))}: {one_line(error)}", file=sys.stderr)
