@@ -108,10 +108,6 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         "mvvbench.estimate.cli:main",
         "poses of a capture from a logged Table 2 model: estimate CAPTURE model=URI [output=x.mcap] [bvh=x.bvh] [--follow]",
     ),
-    "estimate": Subcommand(
-        "mvvbench.estimate.cli:main",
-        "poses of a capture from a logged Table 2 model: estimate CAPTURE model=URI [output=x.mcap] [bvh=x.bvh] [--follow]",
-    ),
     "report": Subcommand(
         "mvvbench.report.cli:main",
         "write reports/ (tables, figures) from the tracked runs: report [TRACKING_URI]",
