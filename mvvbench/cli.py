@@ -107,6 +107,16 @@ SUBCOMMANDS: dict[str, Subcommand] = {
     "estimate": Subcommand(
         "mvvbench.estimate.cli:main",
         "poses of a capture from a logged Table 2 model: estimate CAPTURE model=URI [output=x.mcap] [bvh=x.bvh] [--follow]",
+        usage="mvvbench estimate CAPTURE model=URI [output=x.mcap] [bvh=x.bvh] [images=true] [--follow] [key=value ...]",
+        description="Estimate the poses of a capture's frames with a method a Table 2 cell logged to MLflow, write\n"
+                    "them as MCAP and/or BVH, and print Table 2's metrics when the capture holds ground truth.",
+        options=(("CAPTURE", "the .mcap capture (with --follow: one being written)"),
+                 ("model=URI", "models:/NAME/VERSION, runs:/RUN_ID/estimator, or a model or estimator folder"),
+                 ("output=PATH", "MCAP of the estimates (/estimate/skeleton, /estimate/skeleton_scene)"),
+                 ("bvh=PATH", "BVH of the estimates (not REG: it has no rotations)"),
+                 ("images=true", "copy the input views into the output MCAP"),
+                 ("--follow", "estimate frames as they are appended; report per-stage latency"),
+                 ("tracking_uri=URI", "the MLflow store of models:/ and runs:/ (default $MLFLOW_TRACKING_URI or sqlite:///mlflow.db)")),
     ),
     "report": Subcommand(
         "mvvbench.report.cli:main",
