@@ -97,6 +97,6 @@ def test_synth_and_info_run_from_an_empty_folder(installed, tmp_path) -> None:
 
 
 def test_joint_maps_load_from_the_installed_package(installed) -> None:
-    code = "from mvvbench.skeleton.bvh import load_joint_map; m = load_joint_map('cmu'); print(m.name, m.joints['left_toe'])"
+    code = "from mvvbench.skeleton.bvh import load_joint_map; m = load_joint_map('cmu'); print(m.name, m.joints['left_toe'][0].joint)"
     name, left_toe = _run([str(installed.venv / "bin" / "python"), "-c", code], installed.venv, installed.env).split()
     assert Path(name).resolve().is_relative_to(installed.venv.resolve()) and left_toe == "LeftToeBase"

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from mvvbench.skeleton import quaternion as quat
 from mvvbench.skeleton.bvh import (
@@ -11,6 +12,7 @@ from mvvbench.skeleton.bvh import (
     MotionClip,
     axis_to_world,
     file_forward_kinematics,
+    joint_map_dir,
     load_bvh,
     load_joint_map,
     parse_bvh,
@@ -35,7 +37,7 @@ def file_positions_of_mapped_joints(path: Path, map_name: str) -> np.ndarray:
     bvh = parse_bvh(path)
     jmap = load_joint_map(map_name)
     C = axis_to_world(jmap.up_axis, jmap.forward_axis)
-    mapped = [bvh.names.index(jmap.joints[name]) for name in JOINT_NAMES]
+    mapped = [bvh.names.index(target.joint) for target in jmap.resolve(bvh)]
     return file_forward_kinematics(bvh)[0][:, mapped] @ C.T * jmap.scale
 
 
@@ -146,10 +148,10 @@ def test_unknown_channel_names_the_line(tmp_path):
 
 @needs_cmu
 def test_map_naming_missing_joints_lists_them(tmp_path):
-    jmap = dict(load_joint_map("cmu").joints)
-    jmap["head"] = "NoSuchHead"
-    with pytest.raises(BvhError, match="NoSuchHead"):
-        load_bvh(CMU, joint_map={"joints": jmap, "unit": "cm"})
+    jmap = yaml.safe_load((joint_map_dir() / "cmu.yaml").read_text())
+    jmap["joints"]["head"] = "NoSuchHead"
+    with pytest.raises(BvhError, match=r"names joints the file lacks: \['head: NoSuchHead'\]"):
+        load_bvh(CMU, joint_map=jmap)
 
 
 def test_resampling_keeps_the_ends_and_changes_the_rate():
@@ -162,3 +164,147 @@ def test_resampling_keeps_the_ends_and_changes_the_rate():
     np.testing.assert_allclose(out.root_positions[13], [0.52, 0, 1], atol=1e-9)
 
 
+
+
+# --- joint maps: End Sites, candidates and optional joints, on files written here ---------------
+
+BIOVISION = yaml.safe_load((joint_map_dir() / "biovision.yaml").read_text())["joints"]
+FILE_AXES = axis_to_world("y", "z")  # BVH: Y up, facing +Z
+
+
+def biovision_name(ours: str) -> str:
+    """The classic Biovision name of our joint (Ab for the spine, Chest for the chest, LeftToes)."""
+    entry = BIOVISION[ours]
+    return "Chest" if ours == "chest" else entry[0] if isinstance(entry, list) else entry
+
+
+def write_bvh(path: Path, joints: list[tuple[str, str | None, np.ndarray, np.ndarray | None]], angles: dict[str, np.ndarray],
+              root: np.ndarray) -> Path:  # fmt: skip
+    """A BVH file: ``joints`` (name, parent name or None, offset cm, End Site offset cm or None),
+    parents first; ``angles`` (F, 3) ZXY degrees per joint name (zero when absent); ``root`` (F, 3) cm."""
+    lines = ["HIERARCHY"]
+    order: list[str] = []
+
+    def write(i: int, depth: int) -> None:
+        name, parent, offset, tip = joints[i]
+        order.append(name)
+        pad = "  " * depth
+        lines.extend([f"{pad}{'JOINT' if parent else 'ROOT'} {name}", f"{pad}{{", f"{pad}  OFFSET {' '.join(map(str, offset))}"])
+        channels = "Zrotation Xrotation Yrotation"
+        lines.append(f"{pad}  CHANNELS 3 {channels}" if parent else f"{pad}  CHANNELS 6 Xposition Yposition Zposition {channels}")
+        for k, joint in enumerate(joints):
+            if joint[1] == name:
+                write(k, depth + 1)
+        if tip is not None:
+            lines.extend([f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {' '.join(map(str, tip))}", f"{pad}  }}"])
+        lines.append(f"{pad}}}")
+
+    write(0, 0)
+    F = len(root)
+    columns = [root] + [angles.get(name, np.zeros((F, 3))) for name in order]
+    lines += ["MOTION", f"Frames: {F}", "Frame Time: 0.04"] + [" ".join(f"{x:.9f}" for x in row) for row in np.concatenate(columns, 1)]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture(scope="module")
+def body() -> dict:
+    """Our standard body in BVH axes and centimetres, with random ZXY angles (spine and toes kept
+    straight, so variants that lack those joints describe the same motion)."""
+    offsets = Skeleton.standard(1.75).offsets @ FILE_AXES * 100.0  # rows: C^T @ offset
+    rng = np.random.default_rng(3)
+    F = 6
+    angles = {name: rng.uniform(-35, 35, (F, 3)) for name in JOINT_NAMES if name not in ("spine", "left_toe", "right_toe")}
+    angles["hips"] = angles["hips"] * 0.3
+    root = np.column_stack([rng.uniform(-50, 50, F), np.full(F, 95.0), rng.uniform(-50, 50, F)])
+    tips = {name: offsets[JOINT_INDEX[name]] * 0.5 for name in JOINT_NAMES if JOINT_INDEX[name] not in PARENTS}
+    return {"offsets": offsets, "angles": angles, "root": root, "tips": tips}
+
+
+def full_body_joints(body: dict, names: dict[str, str] | None = None) -> list[tuple[str, str | None, np.ndarray, np.ndarray | None]]:
+    """Our 21 joints under biovision names (``names`` overrides some), with End Sites on the leaves."""
+    name = {n: (names or {}).get(n, biovision_name(n)) for n in JOINT_NAMES}
+    return [(name[n], name[JOINT_NAMES[PARENTS[j]]] if PARENTS[j] >= 0 else None, body["offsets"][j], body["tips"].get(n))
+            for j, n in enumerate(JOINT_NAMES)]  # fmt: skip
+
+
+def renamed_angles(body: dict, names: dict[str, str] | None = None) -> dict[str, np.ndarray]:
+    return {(names or {}).get(n, biovision_name(n)): a for n, a in body["angles"].items()}
+
+
+@pytest.fixture(scope="module")
+def full_file(body, tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("bvh") / "full.bvh"
+    return write_bvh(path, full_body_joints(body), renamed_angles(body), body["root"])
+
+
+@pytest.fixture(scope="module")
+def full_positions(full_file) -> np.ndarray:
+    return load_bvh(full_file, joint_map="biovision").positions()
+
+
+def test_the_written_biovision_body_reads_exactly(full_file):
+    assert retarget_position_error(full_file, joint_map="biovision").max() < 1e-9
+
+
+def test_toes_given_as_the_ankles_end_sites_read_as_toe_joints(body, full_positions, tmp_path):
+    toe_tips = {f"{side}Ankle": body["offsets"][JOINT_INDEX[f"{side.lower()}_toe"]] for side in ("Left", "Right")}
+    joints = [(n, p, o, toe_tips.get(n, t)) for n, p, o, t in full_body_joints(body) if not n.endswith("Toes")]
+    toeless = write_bvh(tmp_path / "toeless.bvh", joints, renamed_angles(body), body["root"])
+    clip = load_bvh(toeless)  # the biovision map is chosen: its toes fall back to the End Sites
+    np.testing.assert_allclose(clip.positions(), full_positions, atol=1e-9)
+    assert retarget_position_error(toeless).max() < 1e-9
+
+
+def test_two_chest_joints_map_the_upper_one_to_our_chest(body, full_positions, tmp_path):
+    # Chest (our spine's place) and Chest2 (where neck and collars branch), no Ab.
+    names = {"spine": "Chest", "chest": "Chest2"}
+    path = write_bvh(tmp_path / "two_chests.bvh", full_body_joints(body, names), renamed_angles(body, names), body["root"])
+    targets = load_joint_map("biovision").resolve(parse_bvh(path))
+    assert (str(targets[JOINT_INDEX["spine"]]), str(targets[JOINT_INDEX["chest"]])) == ("Chest", "Chest2")
+    np.testing.assert_allclose(load_bvh(path).positions(), full_positions, atol=1e-9)
+
+
+def test_an_optional_spine_the_file_lacks_is_placed_between_hips_and_chest(body, full_positions, tmp_path):
+    # No Ab: the one Chest joint sits where the spine + chest bones end. Standard spine and chest
+    # bones are collinear, so the placed spine is where the full file's straight spine is.
+    spine_and_chest = body["offsets"][JOINT_INDEX["spine"]] + body["offsets"][JOINT_INDEX["chest"]]
+    joints = [(n, "Hips", spine_and_chest, t) if n == "Chest" else (n, p, o, t) for n, p, o, t in full_body_joints(body) if n != "Ab"]
+    path = write_bvh(tmp_path / "no_ab.bvh", joints, renamed_angles(body), body["root"])
+    assert load_joint_map("biovision").resolve(parse_bvh(path))[JOINT_INDEX["spine"]] is None
+    np.testing.assert_allclose(load_bvh(path).positions(), full_positions, atol=1e-9)
+
+
+def test_an_optional_toe_with_no_place_in_the_file_extends_the_foot(body, full_positions, tmp_path):
+    # No toe joints, no End Sites on the ankles; frame 0 is the rest pose (all angles zero).
+    joints = [(n, p, o, None if n.endswith("Ankle") else t) for n, p, o, t in full_body_joints(body) if not n.endswith("Toes")]
+    angles = {k: np.vstack([np.zeros((1, 3)), a]) for k, a in renamed_angles(body).items()}
+    path = write_bvh(tmp_path / "no_toes.bvh", joints, angles, np.vstack([body["root"][:1], body["root"]]))
+    with pytest.raises(BvhError, match=r"lacks: \['left_toe: LeftToes \| LeftAnkle \(End Site\)'"):
+        load_bvh(path, joint_map="biovision")
+    jmap = {"joints": {n: v for n, v in BIOVISION.items() if not n.endswith("_toe")}, "unit": "cm",
+            "optional": ["spine", "left_toe", "right_toe"]}  # fmt: skip
+    positions = load_bvh(path, joint_map=jmap).positions()
+    toes = [JOINT_INDEX["left_toe"], JOINT_INDEX["right_toe"]]
+    others = [j for j in range(NUM_JOINTS) if j not in toes]
+    np.testing.assert_allclose(positions[1:, others], full_positions[:, others], atol=1e-9)
+    # At rest the toe points forward (+Y) by the standard toe fraction of the file's rest height
+    # (from the ankles, now the lowest points, to the head's End Site).
+    head_top = positions[0, JOINT_INDEX["head"], 2] + 0.01 * body["tips"]["head"][1]
+    for toe, foot in zip(toes, (JOINT_INDEX["left_foot"], JOINT_INDEX["right_foot"]), strict=True):
+        height_m = head_top - positions[0, foot, 2]
+        np.testing.assert_allclose(positions[0, toe] - positions[0, foot], [0.0, 0.090 * height_m, 0.0], atol=1e-9)
+        lengths = np.linalg.norm(positions[:, toe] - positions[:, foot], axis=-1)
+        np.testing.assert_allclose(lengths, lengths[0], atol=1e-9)  # the toe moves rigidly with the foot
+
+
+def test_joint_maps_that_cannot_work_are_refused_naming_the_entry():
+    base = {"joints": {n: biovision_name(n) for n in JOINT_NAMES}, "unit": "cm"}
+    with pytest.raises(BvhError, match=r"\['hips', 'chest'\] cannot be optional"):
+        load_joint_map({**base, "optional": ["chest", "hips"]})
+    with pytest.raises(BvhError, match=r"entry head: expected a file joint name, \{end_site: NAME\} or a list"):
+        load_joint_map({**base, "joints": {**base["joints"], "head": {"tip_of": "Neck"}}})
+    with pytest.raises(BvhError, match="hips must be a file joint, not an End Site"):
+        load_joint_map({**base, "joints": {**base["joints"], "hips": {"end_site": "Hips"}}})
+    with pytest.raises(BvhError, match=r"missing our joints \['left_toe'\]"):
+        load_joint_map({**base, "joints": {n: v for n, v in base["joints"].items() if n != "left_toe"}})

@@ -1,9 +1,24 @@
 """BVH motion files in and out, retargeted onto the 21-joint body.
 
-Reading (:func:`load_bvh`) takes any hierarchy and channel order. A joint-name map (YAML
-under ``conf/bvh/``: ``joints`` from our names to the file's, the file's ``up_axis`` and
-``forward_axis`` (the way the performer faces at rest), and ``unit`` or ``scale``, metres per
-file unit) says which of the file's joints stand for ours.
+Reading (:func:`load_bvh`) takes any hierarchy and channel order. A joint map (YAML under
+``conf/bvh/``) says which of the file's joints stand for ours:
+
+- ``joints``: our joint name -> where it is in the file: a file joint's name (``LeftToes``), the
+  End Site of a file joint (``{end_site: LeftAnkle}``: the tip, turning with that joint), or a
+  list of those, tried in order, the first the file has winning
+  (``left_toe: [LeftToes, {end_site: LeftAnkle}]``). A file joint stands for one of ours at most.
+- ``optional``: our joints the file may lack (not the hips, nor a joint with two or more
+  children). Required joints are matched first, then optional ones. An optional joint that
+  matches nothing is placed from its neighbours with the standard body's proportions
+  (``Skeleton.standard``): between its parent and its child at the standard bone-length ratio
+  (a spine missing between hips and chest), or, for a leaf (toes, head, hands), from its parent
+  along our T-pose bone direction with the standard length for the file performer's height.
+- ``up_axis`` and ``forward_axis``: the file's up and facing-at-rest directions (``y``, ``-z``).
+- ``unit`` (``m``, ``cm``, ``mm``, ``inch``) or ``scale`` (metres per file unit); neither: inferred
+  from the performer's rest height.
+
+Joints of the file that no entry names are left out (they only bend the bones between mapped
+joints, see Error below).
 
 Axes. BVH files are usually Y up with the performer facing +Z (left towards +X); ours are
 Z up, facing +Y, left towards -X. A file vector ``v`` becomes ``C @ v`` with the rows of
@@ -43,6 +58,7 @@ import numpy as np
 import yaml
 from scipy.spatial.transform import Rotation
 
+from mvvbench.paths import CONF_DIR
 from mvvbench.skeleton import quaternion as quat
 from mvvbench.skeleton.joints import JOINT_NAMES, NUM_JOINTS, PARENTS, Skeleton
 from mvvbench.skeleton.kinematics import forward_kinematics
@@ -110,27 +126,46 @@ class MotionClip:
 
 
 @dataclass(frozen=True)
+class JointTarget:
+    """Where one of our joints is in a file: the file joint ``joint``, or its End Site when ``end_site``."""
+
+    joint: str
+    end_site: bool = False
+
+    def __str__(self) -> str:
+        return f"{self.joint} (End Site)" if self.end_site else self.joint
+
+
+@dataclass(frozen=True)
 class JointMap:
-    """How a BVH file's skeleton stands for ours.
+    """How a BVH file's skeleton stands for ours (the format: module docstring).
 
     Attributes:
-        joints: our joint name -> the file's joint name, for all 21 joints.
+        joints: our joint name -> its candidate places in the file, first match wins; every
+            joint not in ``optional`` has one or more.
+        optional: our joints the file may lack (placed from their neighbours then).
         up_axis, forward_axis: the file's up and facing directions, e.g. ``"y"``, ``"-z"``.
         scale: metres per file unit, or None to infer it from the performer's height.
         name: where the map came from (for messages).
     """
 
-    joints: dict[str, str]
+    joints: dict[str, tuple[JointTarget, ...]]
+    optional: frozenset[str] = frozenset()
     up_axis: str = "y"
     forward_axis: str = "z"
     scale: float | None = None
     name: str = "<inline>"
 
     def __post_init__(self) -> None:
-        missing = [j for j in JOINT_NAMES if j not in self.joints]
-        unknown = [j for j in self.joints if j not in JOINT_NAMES]
+        missing = [j for j in JOINT_NAMES if not self.joints.get(j) and j not in self.optional]
+        unknown = [j for j in (*self.joints, *self.optional) if j not in JOINT_NAMES]
         if missing or unknown:
             raise BvhError(f"joint map {self.name}: missing our joints {missing}, unknown names {unknown}")
+        unplaceable = [j for k, j in enumerate(JOINT_NAMES) if j in self.optional and (PARENTS[k] < 0 or len(_children(k)) > 1)]
+        if unplaceable:
+            raise BvhError(f"joint map {self.name}: {unplaceable} cannot be optional (the hips and branching joints must be in the file)")
+        if any(t.end_site for t in self.joints.get(JOINT_NAMES[0], ())):
+            raise BvhError(f"joint map {self.name}: {JOINT_NAMES[0]} must be a file joint, not an End Site")
         axis_to_world(self.up_axis, self.forward_axis)
 
     @classmethod
@@ -144,19 +179,62 @@ class JointMap:
             if unit not in UNITS_IN_METRES:
                 raise BvhError(f"joint map {name}: unknown unit {unit!r}, expected one of {sorted(UNITS_IN_METRES)}")
             scale = UNITS_IN_METRES[unit] if scale is None else scale
+        optional = data.get("optional") or []
+        if isinstance(optional, str) or not all(isinstance(j, str) for j in optional):
+            raise BvhError(f"joint map {name}: optional must be a list of our joint names, got {optional!r}")
         return cls(
-            joints={str(k): str(v) for k, v in dict(data["joints"]).items()},
+            joints={str(k): _targets(v, name, str(k)) for k, v in dict(data["joints"]).items()},
+            optional=frozenset(optional),
             up_axis=str(data.get("up_axis", "y")),
             forward_axis=str(data.get("forward_axis", "z")),
             scale=None if scale is None else float(scale),
             name=name,
         )
 
+    def resolve(self, bvh: BvhFile) -> list[JointTarget | None]:
+        """Per our joint (21, in our order), the first candidate the file has; None for an optional
+        joint that matched nothing. Raises :class:`BvhError` naming what a required joint lacks."""
+        index = {name: i for i, name in enumerate(bvh.names)}
+
+        def present(target: JointTarget) -> bool:
+            i = index.get(target.joint)
+            return i is not None and (not target.end_site or bvh.joints[i].end_site is not None)
+
+        chosen: list[JointTarget | None] = [None] * NUM_JOINTS
+        used: set[JointTarget] = set()
+        lacking = []
+        order = [j for j in JOINT_NAMES if j not in self.optional] + [j for j in JOINT_NAMES if j in self.optional]
+        for name in order:
+            candidates = self.joints.get(name, ())
+            found = next((t for t in candidates if present(t) and t not in used), None)
+            if found is None and name not in self.optional:
+                lacking.append(f"{name}: {' | '.join(map(str, candidates))}")
+            if found is not None:
+                used.add(found)
+                chosen[JOINT_NAMES.index(name)] = found
+        if lacking:
+            raise BvhError(f"{bvh.path}: joint map {self.name} names joints the file lacks: {lacking}")
+        return chosen
+
+
+def _targets(entry: object, map_name: str, joint: str) -> tuple[JointTarget, ...]:
+    """A map entry (a name, ``{end_site: name}``, or a list of those) -> its candidates."""
+    items = entry if isinstance(entry, list | tuple) else [entry]
+    targets = []
+    for item in items:
+        if isinstance(item, str):
+            targets.append(JointTarget(item))
+        elif isinstance(item, Mapping) and set(item) == {"end_site"} and isinstance(item["end_site"], str):
+            targets.append(JointTarget(item["end_site"], end_site=True))
+        else:
+            raise BvhError(
+                f"joint map {map_name}: entry {joint}: expected a file joint name, {{end_site: NAME}} or a list of those, got {item!r}"
+            )
+    return tuple(targets)
+
 
 def joint_map_dir() -> Path:
     """``conf/bvh/``: the named joint maps."""
-    from mvvbench.paths import CONF_DIR
-
     return CONF_DIR / "bvh"
 
 
@@ -371,24 +449,81 @@ def _rest_positions(bvh: BvhFile) -> np.ndarray:
 
 
 def _choose_joint_map(bvh: BvhFile) -> JointMap:
-    names = set(bvh.names)
-    if set(JOINT_NAMES) <= names:
+    if set(JOINT_NAMES) <= set(bvh.names):
         return load_joint_map("mvvbench")
     reasons = []
     for path in sorted(joint_map_dir().glob("*.yaml")):
         candidate = load_joint_map(path)
-        missing = sorted(set(candidate.joints.values()) - names)
-        if not missing:
-            return candidate
-        reasons.append(f"{path.stem} lacks {missing[:4]}")
+        try:
+            candidate.resolve(bvh)
+        except BvhError as error:
+            reasons.append(f"{path.stem} lacks {str(error).rsplit('lacks: ', 1)[-1][:120]}")
+            continue
+        return candidate
     raise BvhError(f"{bvh.path}: no joint map in {joint_map_dir()} fits its joints ({'; '.join(reasons)}); pass joint_map=")
 
 
-def _infer_scale(bvh: BvhFile, up: np.ndarray) -> float:
+@dataclass(frozen=True)
+class _Tracks:
+    """Our 21 joints as found in a file, file units and axes: ``rest`` (21, 3) positions with all
+    rotations zero, ``positions`` (F, 21, 3), ``rotations`` 21 global Rotations of F frames, and
+    ``targets`` (None where an optional joint was placed from its neighbours)."""
+
+    rest: np.ndarray
+    positions: np.ndarray
+    rotations: list[Rotation]
+    targets: list[JointTarget | None]
+
+
+def _mapped_tracks(bvh: BvhFile, targets: list[JointTarget | None], C: np.ndarray) -> _Tracks:
+    """File joints and End Sites as the map resolved them; the rest placed as the module docstring says."""
+    index = {name: i for i, name in enumerate(bvh.names)}
+    file_rest = _rest_positions(bvh)
+    file_positions, file_rotations = file_forward_kinematics(bvh)
+    F = bvh.motion.shape[0]
+    rest = np.zeros((NUM_JOINTS, 3))
+    positions = np.zeros((F, NUM_JOINTS, 3))
+    rotations: list[Rotation | None] = [None] * NUM_JOINTS
+    for j, target in enumerate(targets):
+        if target is None:
+            continue
+        i = index[target.joint]
+        rest[j], positions[:, j], rotations[j] = file_rest[i], file_positions[:, i], file_rotations[i]
+        if target.end_site:
+            tip = bvh.joints[i].end_site
+            rest[j] = file_rest[i] + tip
+            positions[:, j] = file_positions[:, i] + file_rotations[i].apply(tip).reshape(F, 3)
+    standard = Skeleton.standard(_rest_height(bvh, C[2]))  # file units: the standard body at the file's height
+    lengths = standard.bone_lengths
+    for j in (j for j in range(NUM_JOINTS) if targets[j] is None):  # parents before children
+        parent, kids = PARENTS[j], _children(j)
+        if rotations[parent] is None:
+            raise BvhError(f"{bvh.path}: optional {JOINT_NAMES[j]} and its parent {JOINT_NAMES[parent]} are both missing")
+        if kids:
+            child = kids[0]
+            if targets[child] is None:
+                raise BvhError(f"{bvh.path}: optional {JOINT_NAMES[j]} and its child {JOINT_NAMES[child]} are both missing")
+            f = lengths[j] / (lengths[j] + lengths[child])
+            rest[j] = rest[parent] + f * (rest[child] - rest[parent])
+            positions[:, j] = positions[:, parent] + f * (positions[:, child] - positions[:, parent])
+        else:
+            offset = C.T @ standard.offsets[j]  # our T-pose bone, in the file's axes
+            rest[j] = rest[parent] + offset
+            positions[:, j] = positions[:, parent] + rotations[parent].apply(offset).reshape(F, 3)
+        rotations[j] = rotations[parent]
+    return _Tracks(rest, positions, rotations, targets)
+
+
+def _rest_height(bvh: BvhFile, up: np.ndarray) -> float:
+    """The performer's rest height along ``up`` (file units): joints and End Sites, all rotations zero."""
     rest = _rest_positions(bvh)
     tips = [rest[i] + j.end_site for i, j in enumerate(bvh.joints) if j.end_site is not None]
     points = np.concatenate([rest, np.array(tips).reshape(-1, 3)]) @ up
-    height = float(points.max() - points.min())
+    return float(points.max() - points.min())
+
+
+def _infer_scale(bvh: BvhFile, up: np.ndarray) -> float:
+    height = _rest_height(bvh, up)
     for unit, metres in UNITS_IN_METRES.items():
         if _PLAUSIBLE_HEIGHT_M[0] <= height * metres <= _PLAUSIBLE_HEIGHT_M[1]:
             return metres
@@ -414,25 +549,23 @@ def load_bvh(
     """
     bvh = parse_bvh(path)
     jmap = _choose_joint_map(bvh) if joint_map is None else load_joint_map(joint_map)
-    index = {name: i for i, name in enumerate(bvh.names)}
-    missing = sorted({v for v in jmap.joints.values() if v not in index})
-    if missing:
-        raise BvhError(f"{bvh.path}: joint map {jmap.name} names joints the file lacks: {missing}")
     C = axis_to_world(jmap.up_axis, jmap.forward_axis)
+    tracks = _mapped_tracks(bvh, jmap.resolve(bvh), C)
     metres = scale if scale is not None else jmap.scale if jmap.scale is not None else _infer_scale(bvh, C[2])
     if not metres > 0:
         raise BvhError(f"{bvh.path}: scale must be positive, got {metres}")
-    mapped = [index[jmap.joints[name]] for name in JOINT_NAMES]
-    file_positions, file_rotations = file_forward_kinematics(bvh)
-    positions = file_positions[:, mapped] @ C.T * metres
+    positions = tracks.positions @ C.T * metres
     basis = Rotation.from_matrix(C)
-    global_ref = [basis * file_rotations[m] * basis.inv() for m in mapped]
-    if _is_our_hierarchy(bvh, mapped) and _chains_in_t_pose(bvh, mapped, C):
+    global_ref = [basis * r * basis.inv() for r in tracks.rotations]
+    plain = all(t is not None and not t.end_site for t in tracks.targets)
+    mapped = [bvh.names.index(t.joint) for t in tracks.targets] if plain else []
+    if plain and _is_our_hierarchy(bvh, mapped) and _chains_in_t_pose(bvh, mapped, C):
         skeleton = Skeleton(np.stack([C @ bvh.joints[m].offset * metres for m in mapped]))
         local = [global_ref[0]] + [global_ref[PARENTS[j]].inv() * global_ref[j] for j in range(1, NUM_JOINTS)]
         rotations = np.stack([quat.canonical(r.as_quat(scalar_first=True)) for r in local], axis=1)
     else:
-        skeleton = _retarget_skeleton(bvh, mapped, C, metres)
+        hips_offset = bvh.joints[bvh.names.index(tracks.targets[0].joint)].offset
+        skeleton = _retarget_skeleton(tracks.rest, hips_offset, C, metres)
         rotations = _retarget_rotations(skeleton, positions, global_ref)
     return MotionClip(skeleton, rotations, positions[:, 0], _frame_rate(bvh.frame_time))
 
@@ -467,8 +600,9 @@ def _children(j: int) -> list[int]:
     return [k for k in range(NUM_JOINTS) if PARENTS[k] == j]
 
 
-def _retarget_skeleton(bvh: BvhFile, mapped: list[int], C: np.ndarray, metres: float) -> Skeleton:
-    rest = _rest_positions(bvh)[mapped] @ C.T * metres
+def _retarget_skeleton(file_rest: np.ndarray, hips_offset: np.ndarray, C: np.ndarray, metres: float) -> Skeleton:
+    """Our skeleton from the (21, 3) rest positions of the mapped joints and the hips' file offset (file units)."""
+    rest = file_rest @ C.T * metres
     t_pose = Skeleton.standard(1.0).offsets
     directions = t_pose / np.maximum(np.linalg.norm(t_pose, axis=1, keepdims=True), 1e-12)
     offsets = np.zeros((NUM_JOINTS, 3))
@@ -476,7 +610,7 @@ def _retarget_skeleton(bvh: BvhFile, mapped: list[int], C: np.ndarray, metres: f
         j = PARENTS[k]
         vector = rest[k] - rest[j]
         offsets[k] = vector if len(_children(j)) > 1 else directions[k] * np.linalg.norm(vector)
-    root_vector = C @ bvh.joints[mapped[0]].offset * metres
+    root_vector = C @ hips_offset * metres
     if root_vector[2] > 0:
         offsets[0] = (0.0, 0.0, root_vector[2])
     else:
@@ -529,14 +663,14 @@ def _retarget_rotations(skeleton: Skeleton, positions: np.ndarray, global_ref: l
 
 
 def retarget_position_error(path: str | Path, *, joint_map: str | Path | Mapping | JointMap | None = None) -> np.ndarray:
-    """(F, 21) metres: distance of each retargeted joint from its mapped joint in the file."""
+    """(F, 21) metres: distance of each retargeted joint from its mapped joint or End Site in the file
+    (from where it was placed, for an optional joint the file lacks)."""
     bvh = parse_bvh(path)
     jmap = _choose_joint_map(bvh) if joint_map is None else load_joint_map(joint_map)
     clip = load_bvh(path, joint_map=jmap)
     C = axis_to_world(jmap.up_axis, jmap.forward_axis)
     metres = jmap.scale if jmap.scale is not None else _infer_scale(bvh, C[2])
-    mapped = [bvh.names.index(jmap.joints[name]) for name in JOINT_NAMES]
-    file_positions = file_forward_kinematics(bvh)[0][:, mapped] @ C.T * metres
+    file_positions = _mapped_tracks(bvh, jmap.resolve(bvh), C).positions @ C.T * metres
     return np.linalg.norm(clip.positions() - file_positions, axis=-1)
 
 

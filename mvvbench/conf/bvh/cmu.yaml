@@ -1,6 +1,7 @@
 # CMU Graphics Lab motion-capture database, cgspeed BVH conversion (e.g. 01_01.bvh):
 # Y up, performer facing +Z at rest; lengths in CMU's ASF unit (1/0.45 inch = 0.05644 m).
-# Extra file joints (LHipJoint, LowerBack, Neck, fingers, thumbs) are not mapped.
+# Extra file joints (LHipJoint, LowerBack, Neck, fingers, thumbs) are not mapped. A conversion
+# without toe joints takes the foot's End Site as the toe. Format: mvvbench/skeleton/bvh.py's docstring.
 up_axis: y
 forward_axis: z
 scale: 0.0564444
@@ -21,8 +22,8 @@ joints:
   left_upper_leg: LeftUpLeg
   left_leg: LeftLeg
   left_foot: LeftFoot
-  left_toe: LeftToeBase
+  left_toe: [LeftToeBase, {end_site: LeftFoot}]
   right_upper_leg: RightUpLeg
   right_leg: RightLeg
   right_foot: RightFoot
-  right_toe: RightToeBase
+  right_toe: [RightToeBase, {end_site: RightFoot}]
