@@ -194,6 +194,13 @@ class JointMap:
     def resolve(self, bvh: BvhFile) -> list[JointTarget | None]:
         """Per our joint (21, in our order), the first candidate the file has; None for an optional
         joint that matched nothing. Raises :class:`BvhError` naming what a required joint lacks."""
+        chosen, lacking = self._match(bvh)
+        if lacking:
+            raise BvhError(f"{bvh.path}: joint map {self.name} names joints the file lacks: {lacking}")
+        return chosen
+
+    def _match(self, bvh: BvhFile) -> tuple[list[JointTarget | None], list[str]]:
+        """The matched candidates (as :meth:`resolve`) and, per required joint left unmatched, ``"ours: candidates"``."""
         index = {name: i for i, name in enumerate(bvh.names)}
 
         def present(target: JointTarget) -> bool:
@@ -212,9 +219,7 @@ class JointMap:
             if found is not None:
                 used.add(found)
                 chosen[JOINT_NAMES.index(name)] = found
-        if lacking:
-            raise BvhError(f"{bvh.path}: joint map {self.name} names joints the file lacks: {lacking}")
-        return chosen
+        return chosen, lacking
 
 
 def _targets(entry: object, map_name: str, joint: str) -> tuple[JointTarget, ...]:
@@ -454,12 +459,10 @@ def _choose_joint_map(bvh: BvhFile) -> JointMap:
     reasons = []
     for path in sorted(joint_map_dir().glob("*.yaml")):
         candidate = load_joint_map(path)
-        try:
-            candidate.resolve(bvh)
-        except BvhError as error:
-            reasons.append(f"{path.stem} lacks {str(error).rsplit('lacks: ', 1)[-1][:120]}")
-            continue
-        return candidate
+        lacking = candidate._match(bvh)[1]
+        if not lacking:
+            return candidate
+        reasons.append(f"{path.stem} lacks {lacking[:3]}")
     raise BvhError(f"{bvh.path}: no joint map in {joint_map_dir()} fits its joints ({'; '.join(reasons)}); pass joint_map=")
 
 
