@@ -5,6 +5,7 @@ defaults:
 
 tracking_uri: ${oc.env:MLFLOW_TRACKING_URI,sqlite:///mlflow.db}
 out_dir: reports
+progress: true        # a bar over the report's steps (runs, tables, figures), on stderr
 
 report:
   # Profile of the runs to report; null = each table reports the profile of its newest sweep.

@@ -23,7 +23,8 @@ def main(cfg: DictConfig) -> list[Path]:
 
     out_dir = Path(cfg.out_dir)
     try:
-        written = write_report(cfg.tracking_uri, out_dir, command=_command_line(), settings=cfg.report)
+        written = write_report(cfg.tracking_uri, out_dir, command=_command_line(), settings=cfg.report,
+                               progress=bool(cfg.get("progress", True)))
     except ReportError as error:
         print(f"mvvbench report: {error}", file=sys.stderr)
         raise SystemExit(1) from None

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
+from tqdm.auto import tqdm
 
 from mvvbench.report import findings, formats, tables
 from mvvbench.report.artifacts import read_confusion_matrix, read_per_frame_errors, read_predictions
@@ -26,6 +27,27 @@ from mvvbench.report.store import CellKey, CellRun, TrackedRuns, fetch_artifact,
 TABLE_FILES = ("table1.md", "table1.tex", "table1.csv", "table2.md", "table2.tex", "table2.csv", "findings.md")
 FIGURE_FILES = ("fig4_confusion.png", "fig6_per_frame_error.png", "fig7_skeletons.png")
 VOLUME_DIR = "volume"
+# What the progress bar names, in order; the volume pictures (a PVH of one test frame) take longest.
+STEPS = ("reading the tracked runs", "tables", "fig. 4", "fig. 6", "fig. 7", "volume pictures", "index.md")
+
+
+class _Steps:
+    """One tqdm bar over :data:`STEPS` (on stderr): ``start(name)`` ends the step before and names the next."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.bar = tqdm(total=len(STEPS), desc="mvvbench report", unit="step", disable=not enabled,
+                        bar_format="{desc} ({n_fmt}/{total_fmt} done, {elapsed})")
+        self.started = False
+
+    def start(self, name: str) -> None:
+        self.bar.set_description_str(f"mvvbench report: {name}", refresh=not self.started)
+        if self.started:
+            self.bar.update(1)
+        self.started = True
+
+    def close(self) -> None:
+        self.bar.update(self.bar.total - self.bar.n)  # steps a missing figure skipped count as done
+        self.bar.close()
 
 
 def default_settings() -> DictConfig:
@@ -43,6 +65,7 @@ class _Context:
     out_dir: Path
     scratch: Path
     omissions: list[Omission]
+    steps: _Steps
 
     def artifact(self, run: CellRun, name: str) -> Path | None:
         return fetch_artifact(self.runs.client, run, name, self.scratch)
@@ -50,7 +73,7 @@ class _Context:
     def omit(self, figure: str, reason: str) -> None:
         if self.settings.strict:
             raise ReportError(f"{figure} cannot be drawn: {reason}")
-        print(f"mvvbench report: {figure} not drawn: {reason}", file=sys.stderr)
+        tqdm.write(f"mvvbench report: {figure} not drawn: {reason}", file=sys.stderr)
         self.omissions.append(Omission(figure, reason))
 
 
@@ -61,17 +84,28 @@ def write_report(
     commit: str | None = None,
     command: str | None = None,
     settings: DictConfig | None = None,
+    progress: bool = True,
 ) -> list[Path]:
     """Write Table 1, Table 2, figs. 4, 6, 7, the volume pictures and ``index.md`` into ``out_dir``.
 
     Reads only the tracked runs at ``tracking_uri`` (selection rule: ``store`` module). ``commit``
     and ``command`` label every output (default: this checkout's commit, ``sys.argv``);
-    ``settings`` is the ``report`` section of ``conf/report.yaml`` (its defaults if None).
-    Returns the files written.
+    ``settings`` is the ``report`` section of ``conf/report.yaml`` (its defaults if None);
+    ``progress``: a bar over the steps on stderr. Returns the files written.
     """
+    steps = _Steps(progress)
+    try:
+        return _write_report(tracking_uri, Path(out_dir), commit, command, settings, steps)
+    finally:
+        steps.close()
+
+
+def _write_report(tracking_uri: str, out_dir: Path, commit: str | None, command: str | None,
+                  settings: DictConfig | None, steps: _Steps) -> list[Path]:
     from mvvbench.experiments.tracking import git_commit
 
     settings = settings if settings is not None else default_settings()
+    steps.start(STEPS[0])
     runs = load_tracked_runs(tracking_uri)
     selected = {t: select_cells(runs, t, profile=settings.runs_profile) for t in ("table1", "table2")}
     cells = {t: chosen for t, (_, chosen) in selected.items()}
@@ -84,16 +118,17 @@ def write_report(
         sweeps={t: sorted({c.sweep.run_name for c in chosen.values() if c.sweep}) for t, chosen in cells.items()},
         date_utc=ReportLabel.now(),
     )
-    out_dir = Path(out_dir)
+    steps.start(STEPS[1])
     _clear_previous(out_dir)
     folded = {t: fold_cells(chosen) for t, chosen in cells.items()}
     built = _build_tables(folded, settings)
     written = _write_tables(built, folded, settings, label, out_dir)
     with tempfile.TemporaryDirectory(prefix="mvvbench-report-") as scratch, _without_download_bars():
-        context = _Context(runs, settings, label, out_dir, Path(scratch), [])
+        context = _Context(runs, settings, label, out_dir, Path(scratch), [], steps)
         figures = _write_figures(context, {t: figure_cells(f) for t, f in folded.items()})
     written += [path for path in figures.values() if isinstance(path, Path)]
     written += figures.get("volume", [])
+    steps.start(STEPS[6])
     written.append(write_index(out_dir, label, runs, list(built.values()), figures, context.omissions))
     return written
 
@@ -187,6 +222,7 @@ def figure_configuration(cells: dict[CellKey, CellRun], *, fc: int | None, dynth
 
 
 def _write_figures(context: _Context, cells: dict[str, dict[CellKey, CellRun]]) -> dict[str, object]:
+    context.steps.start(STEPS[2])
     figures: dict[str, object] = {"fig4": _fig4(context, cells["table1"])}
     figure_settings = context.settings.figures
     config = figure_configuration(cells["table2"], fc=figure_settings.fc, dynthresh=figure_settings.dynthresh)
@@ -198,9 +234,12 @@ def _write_figures(context: _Context, cells: dict[str, dict[CellKey, CellRun]]) 
     runs = {m: cells["table2"].get(CellKey("table2", m, fc, dynthresh)) for m in tables.table2_methods(cells["table2"])}
     caption = f"FC {tables.fc_label(fc)}, DynThrs {'on' if dynthresh else 'off'}"
     figures["config"] = caption
+    context.steps.start(STEPS[3])
     figures["fig6"] = _fig6(context, runs, caption)
+    context.steps.start(STEPS[4])
     fig7, frames, predictions = _fig7(context, runs, caption)
     figures["fig7"] = fig7
+    context.steps.start(STEPS[5])
     figures["volume"] = _volume_pictures(context, runs, frames, predictions)
     return figures
 
