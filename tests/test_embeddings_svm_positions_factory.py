@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
@@ -21,10 +19,9 @@ from mvvbench.embeddings import (
 from mvvbench.embeddings.gp_regression import GaussianProcessEmbedding
 from mvvbench.embeddings.gplvm import GPLVMEmbedding
 from mvvbench.evaluation import accuracy, mean_average_precision
+from mvvbench.paths import CONF_DIR as CONF
 from mvvbench.skeleton.joints import Skeleton
 from mvvbench.skeleton.kinematics import forward_kinematics
-
-CONF = Path(__file__).resolve().parents[1] / "conf"
 
 
 def _blobs(per_class: int, classes: int, shape: tuple[int, ...], seed: int) -> tuple[np.ndarray, np.ndarray]:

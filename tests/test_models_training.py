@@ -17,8 +17,7 @@ from mvvbench.models.cnn2 import CNN2
 from mvvbench.models.data import HistogramSet
 from mvvbench.models.inference import predict_class_scores, predict_positions
 from mvvbench.models.train import SUMMARY_FILE, fit_cnn1, fit_cnn2, load_model, save_model
-
-CONF = Path(__file__).resolve().parents[1] / "conf"
+from mvvbench.paths import CONF_DIR as CONF
 
 
 def config(epochs=2, augment="none", seed=0, lr=3e-3, dropout=0.0, **train):

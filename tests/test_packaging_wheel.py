@@ -21,9 +21,9 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
+from mvvbench.paths import CONF_ENV_VAR, conf_dir
 
-pytestmark = pytest.mark.slow
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _run(command: list[str], cwd: Path, env: dict[str, str], timeout: float = 300) -> str:
@@ -67,6 +67,7 @@ def installed(tmp_path_factory) -> Installed:
     return Installed(wheel, target, env)
 
 
+@pytest.mark.slow
 def test_wheel_holds_every_config_yaml(installed) -> None:
     shipped = {f"mvvbench/conf/{p.relative_to(REPO / 'mvvbench' / 'conf')}" for p in (REPO / "mvvbench" / "conf").rglob("*.yaml")}
     with zipfile.ZipFile(installed.wheel) as wheel:
@@ -74,6 +75,7 @@ def test_wheel_holds_every_config_yaml(installed) -> None:
     assert shipped and shipped == listed
 
 
+@pytest.mark.slow
 def test_installed_package_is_the_wheel_not_the_checkout(installed) -> None:
     target, env = installed.venv, installed.env
     python = str(target / "bin" / "python")
@@ -85,6 +87,7 @@ def test_installed_package_is_the_wheel_not_the_checkout(installed) -> None:
     assert (conf_dir / "synth.yaml").is_file() and (conf_dir / "bvh" / "cmu.yaml").is_file()
 
 
+@pytest.mark.slow
 def test_synth_and_info_run_from_an_empty_folder(installed, tmp_path) -> None:
     target, env = installed.venv, installed.env
     empty = tmp_path / "empty"
@@ -96,7 +99,23 @@ def test_synth_and_info_run_from_an_empty_folder(installed, tmp_path) -> None:
     assert "valid" in summary and "/mocap/skeleton" in summary
 
 
+@pytest.mark.slow
 def test_joint_maps_load_from_the_installed_package(installed) -> None:
     code = "from mvvbench.skeleton.bvh import load_joint_map; m = load_joint_map('cmu'); print(m.name, m.joints['left_toe'][0].joint)"
     name, left_toe = _run([str(installed.venv / "bin" / "python"), "-c", code], installed.venv, installed.env).split()
     assert Path(name).resolve().is_relative_to(installed.venv.resolve()) and left_toe == "LeftToeBase"
+
+
+def test_conf_dir_is_the_packaged_folder_unless_the_environment_names_another(monkeypatch, tmp_path):
+    monkeypatch.delenv(CONF_ENV_VAR, raising=False)
+    assert conf_dir() == (REPO / "mvvbench" / "conf").resolve() == (REPO / "conf").resolve()
+    monkeypatch.setenv(CONF_ENV_VAR, str(tmp_path))
+    assert conf_dir() == tmp_path.resolve()
+
+
+def test_named_joint_maps_come_from_MVVBENCH_CONF_when_set(tmp_path):
+    (tmp_path / "bvh").mkdir()
+    shutil.copy2(REPO / "conf" / "bvh" / "cmu.yaml", tmp_path / "bvh" / "studio.yaml")
+    env = {**os.environ, CONF_ENV_VAR: str(tmp_path)}
+    code = "from mvvbench.skeleton.bvh import load_joint_map; print(load_joint_map('studio').name)"
+    assert Path(_run([sys.executable, "-c", code], tmp_path, env).strip()) == tmp_path.resolve() / "bvh" / "studio.yaml"
