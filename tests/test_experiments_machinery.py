@@ -243,10 +243,10 @@ def test_cell_run_logs_contract_fields_and_rerun_reuses_it(workspace):
     assert tags["mvvbench.table"] == "table1" and tags["mvvbench.row"] == "tiny"
     assert tags["mvvbench.profile"] == "smoke" and tags["mvvbench.git_commit"]
     assert tags["mvvbench.capture_path"] == str(workspace / "data.npy")
-    assert cell.data.params["tiny.epochs"] == "6" and cell.data.params["scale"] == "1.0"
+    assert cell.data.params["scale"] == "1.0" and cell.data.params["row"] == "tiny"
     assert cell.data.metrics["mean_error"] == pytest.approx(first.metrics["mean_error"])
     client = tracking.client_for(f"sqlite:///{workspace}/mlflow.db")
-    history = client.get_metric_history(cell.info.run_id, "train_loss")
+    history = client.get_metric_history(cell.info.run_id, "train/loss")
     assert [m.step for m in history] == list(range(6)), "per-epoch metrics go through Lightning's logger"
     assert history[-1].value < history[0].value
     artifacts = {a.path for a in client.list_artifacts(cell.info.run_id)}

@@ -89,7 +89,7 @@ def test_table1_cells_are_tracked_as_the_contract_says(workspace):
         assert int(params["fc"]) > 0 and params["augment"] in ("none", "da1", "da2")
         assert 0.0 <= metrics["map_pct"] <= 100.0 and 0.0 <= metrics["accuracy_pct"] <= 100.0
         assert metrics["accuracy_pct"] <= metrics["pair_merged_accuracy_pct"] <= 100.0
-        assert ("train_map_pct" in metrics) == (params["classifier"] == "SVM")
+        assert ("train/map_pct" in metrics) == (params["classifier"] == "SVM")
         assert 0.0 <= metrics["volume/rom/iou"] <= 1.0, "the cell logs its capture's PVH fidelity"
         matrix_csv = _artifact_text(workspace, cell.info.run_id, "confusion_matrix.csv")
         rows = list(csv.reader(io.StringIO(matrix_csv)))
@@ -117,9 +117,9 @@ def test_table2_grid_is_complete_and_each_cnn1_is_trained_once(workspace):
         assert cell.info.status == "FINISHED" and cell.data.tags["mvvbench.row"] == cell.data.params["method"]
         assert metrics["position_error_mm"] > 0 and metrics["position_error_cumulative_mm"] == pytest.approx(
             21 * metrics["position_error_mm"], rel=1e-6)  # fmt: skip
-        assert ("angle_error_deg" in metrics) == (cell.data.params["method"] != "REG")
+        assert ("rotations/angle_error_deg" in metrics) == (cell.data.params["method"] != "REG")
         assert metrics["position_error_yaw_aligned_mm"] <= metrics["position_error_mm"] + 1e-6
-        assert ("mean_predictive_variance" in metrics) == (cell.data.params["method"] in ("GP", "GPLVM"))
+        assert ("gp/mean_predictive_variance" in metrics) == (cell.data.params["method"] in ("GP", "GPLVM"))
         per_frame = _artifact_text(workspace, cell.info.run_id, "per_frame_errors.csv").splitlines()
         assert per_frame[0] == "frame_index,angle_error_deg,position_error_mm"
         errors = np.array([float(line.split(",")[2]) for line in per_frame[1:]])

@@ -3,21 +3,24 @@
 Before any job starts it creates the MLflow store and the study experiments (parallel workers
 creating a fresh SQLite store at once fail), marks FAILED the parent runs of dead sweeps, and
 holds the sweep's lock for as long as the sweep lives. Jobs create the parent run lazily (one per
-table in the sweep, under a lock); at the end this callback ends them: FINISHED when all their
-cells finished, FAILED otherwise. A sweep whose job raised never reaches ``on_multirun_end``
-(Hydra re-raises first), so the same ending also runs at interpreter exit and on SIGTERM.
+table in the sweep, under a lock); at the end this callback logs on each the table its cells
+make and summary metrics (``sweep_summary``), ends them (FINISHED when all their cells finished,
+FAILED otherwise) and prints the sweep's summary: cells computed / reused / failed, where the
+runs went, the next command. A sweep whose job raised never reaches ``on_multirun_end`` (Hydra
+re-raises first), so the same ending also runs at interpreter exit and on SIGTERM.
 """
 
 from __future__ import annotations
 
 import atexit
+import sys
 from pathlib import Path
 from typing import Any
 
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
-from mvvbench.experiments import tracking
+from mvvbench.experiments import sweep_summary, tracking
 from mvvbench.experiments.cache import StageCache
 from mvvbench.experiments.runner import sweep_key
 
@@ -26,7 +29,7 @@ class SweepTracking(Callback):
     """Registered in ``conf/run.yaml`` under ``hydra.callbacks``."""
 
     def __init__(self) -> None:
-        self._open: tuple[str, list[str], str, Any] | None = None
+        self._open: tuple[str, dict[str, str], str, Any] | None = None
 
     def __getstate__(self) -> dict[str, Any]:
         # Launchers pickle the callbacks into each job; the sweep's lock stays with the launcher.
@@ -35,9 +38,9 @@ class SweepTracking(Callback):
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         tracking_uri = str(config.tracking_uri)
         cache = StageCache(config.cache_dir)
-        experiment_ids = list(tracking.prepare_store(tracking_uri, cache.root / "locks").values())
+        experiment_ids = tracking.prepare_store(tracking_uri, cache.root / "locks")
         client = tracking.client_for(tracking_uri)
-        for experiment_id in experiment_ids:
+        for experiment_id in experiment_ids.values():
             tracking.fail_orphaned_runs(client, experiment_id, f"tags.`{tracking.TAG_ROLE}` = 'sweep'")
         sweep_dir = str(Path(config.hydra.sweep.dir).resolve())
         lock = cache.lock(f"sweep-{sweep_key(sweep_dir)}")
@@ -55,7 +58,17 @@ class SweepTracking(Callback):
             return
         tracking_uri, experiment_ids, sweep_dir, lock = self._open
         self._open = None
+        client = tracking.client_for(tracking_uri)
+        result = None
         try:
-            tracking.end_sweep_runs(tracking.client_for(tracking_uri), experiment_ids, sweep_dir, error=error)
+            outcomes = sweep_summary.read_outcomes(sweep_dir)
+            try:
+                lock_path = str(Path(lock.lock_file).resolve())
+                result = sweep_summary.log_sweep_tables(client, experiment_ids, sweep_dir, lock_path, outcomes)
+            except Exception as failure:  # the table is a view: never leave the parent runs open for it
+                print(f"[mvvbench] the sweep's table was not logged: {tracking.error_text(failure)}", file=sys.stderr)
+                result = sweep_summary.SweepOutcomes(outcomes)
+            tracking.end_sweep_runs(client, list(experiment_ids.values()), sweep_dir, error=error)
         finally:
             lock.release()
+        print("\n".join(sweep_summary.summary_lines(result, tracking_uri)), flush=True)

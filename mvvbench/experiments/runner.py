@@ -24,6 +24,9 @@ from mvvbench.experiments.cache import StageCache
 from mvvbench.experiments.stages import Dataset, Pipeline, Stage, combined_digest
 
 METRICS_FILE = "metrics.json"
+# A multirun job's record of its cell (table, row, run, computed | reused | failed), read by the
+# sweep's summary (``sweep_summary``); JSON in the job's Hydra output folder.
+OUTCOME_FILE = "mvvbench_cell.json"
 ARTIFACTS_DIR = "artifacts"
 MODEL_FILES = ("model.ckpt", "model.pkl")
 
@@ -54,12 +57,13 @@ class Cell:
 
     @property
     def run_name(self) -> str:
-        return " ".join([self.row, *(f"{k}={_param_text(v)}" for k, v in self.params.items())])
+        return " ".join([self.row, *(f"{k}={tracking.param_text(v)}" for k, v in self.params.items())])
 
 
 @dataclass(frozen=True)
 class CellResult:
-    """What a cell gave: its MLflow run, its final metrics, and whether anything was computed."""
+    """What a cell gave: its MLflow run, its final metrics (by the evaluation's names, as in
+    ``metrics.json``), and whether anything was computed."""
 
     run_id: str
     metrics: Mapping[str, float]
@@ -69,10 +73,12 @@ class CellResult:
 
 @dataclass(frozen=True)
 class SweepContext:
-    """Which sweep a cell belongs to: ``sweep_dir`` names it, ``single`` when the cell is alone."""
+    """Which sweep a cell belongs to: ``sweep_dir`` names it, ``single`` when the cell is alone;
+    ``job_dir``: the job's own folder in a multirun, where it leaves its :data:`OUTCOME_FILE`."""
 
     sweep_dir: str
     single: bool
+    job_dir: str | None = None
 
 
 def sweep_key(sweep_dir: str) -> str:
@@ -87,7 +93,8 @@ def current_sweep() -> SweepContext:
     if HydraConfig.initialized():
         hydra_cfg = HydraConfig.get()
         if hydra_cfg.mode == RunMode.MULTIRUN:
-            return SweepContext(str(Path(hydra_cfg.sweep.dir).resolve()), single=False)
+            return SweepContext(str(Path(hydra_cfg.sweep.dir).resolve()), single=False,
+                                job_dir=str(Path(hydra_cfg.runtime.output_dir).resolve()))  # fmt: skip
         return SweepContext(str(Path(hydra_cfg.runtime.output_dir).resolve()), single=True)
     return SweepContext(f"direct-{uuid.uuid4().hex}", single=True)
 
@@ -131,19 +138,23 @@ def run_cell(cfg: DictConfig, *, sweep: SweepContext | None = None) -> CellResul
             done = tracking.find_finished_cell(client, experiment_id, cell.digest)
             if done is not None:
                 print(f"[mvvbench] {cell.table} {cell.run_name}: reusing finished run {done.info.run_id}")
-                return CellResult(done.info.run_id, dict(done.data.metrics), reused=True)
-            tracking.fail_orphaned_runs(
-                client, experiment_id, f"tags.`{tracking.TAG_CELL_DIGEST}` = '{cell.digest}'",
-                held_lock=cell_lock_path,
-            )
-            with cache.lock(f"sweep-{key}-parent"):
-                parent = tracking.sweep_run(
-                    client, experiment_id, table=cell.table, sweep_dir=sweep.sweep_dir,
-                    lock_path=str(Path(sweep_lock.lock_file).resolve()), profile=profile,
-                )  # fmt: skip
-            return _tracked(cfg, cell, cache, client, tracking_uri, experiment_id, parent, cell_lock_path)
+                result = CellResult(done.info.run_id, tracking.evaluation_metrics(done.data.metrics), reused=True)
+            else:
+                tracking.fail_orphaned_runs(
+                    client, experiment_id, f"tags.`{tracking.TAG_CELL_DIGEST}` = '{cell.digest}'",
+                    held_lock=cell_lock_path,
+                )
+                with cache.lock(f"sweep-{key}-parent"):
+                    parent = tracking.sweep_run(
+                        client, experiment_id, table=cell.table, sweep_dir=sweep.sweep_dir,
+                        lock_path=str(Path(sweep_lock.lock_file).resolve()), profile=profile,
+                    )  # fmt: skip
+                result = _tracked(cfg, cell, cache, client, tracking_uri, experiment_id, parent, cell_lock_path)
+        _record_outcome(sweep, cell, profile, run_id=result.run_id, status="reused" if result.reused else "computed")
+        return result
     except BaseException as raised:
         error = raised
+        _record_outcome(sweep, cell, profile, run_id="", status="failed", error=tracking.error_text(raised))
         raise
     finally:
         if sweep.single:
@@ -151,6 +162,19 @@ def run_cell(cfg: DictConfig, *, sweep: SweepContext | None = None) -> CellResul
                 client, [experiment_id], sweep.sweep_dir, error=None if error is None else repr(error)
             )
             sweep_lock.release()
+
+
+def _record_outcome(
+    sweep: SweepContext, cell: Cell, profile: str, *, run_id: str, status: str, error: str = ""
+) -> None:
+    """Leave the job's :data:`OUTCOME_FILE` (multirun jobs only)."""
+    if sweep.job_dir is None:
+        return
+    record = {"table": cell.table, "row": cell.row, "run_name": cell.run_name, "run_id": run_id, "status": status,
+              "profile": profile, "error": error}  # fmt: skip
+    path = Path(sweep.job_dir) / OUTCOME_FILE
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(record, indent=2))
 
 
 def _tracked(
@@ -176,14 +200,17 @@ def _tracked(
         tags=tags, lock_path=lock_path,
     ) as run:  # fmt: skip
         container = resolved_container(cfg)
-        run.log_params({**tracking.flatten(container), **{k: _param_text(v) for k, v in cell.params.items()}})
+        run.log_params(
+            tracking.cell_params(container, table=cell.table, row=cell.row, profile=tags[tracking.TAG_PROFILE],
+                                 params=cell.params)
+        )  # fmt: skip
         run.log_text(OmegaConf.to_yaml(OmegaConf.create(container)), "config.yaml")
         for dataset, context in cell.datasets:
             run.log_dataset(name=dataset.name, digest=dataset.digest, source=str(dataset.path), context=context)
         pipeline = Pipeline(cache, logger=run.lightning_logger)
         final = pipeline.path(cell.final)
         metrics = json.loads((final / METRICS_FILE).read_text())
-        run.log_metrics(metrics)
+        run.log_metrics(tracking.tracked_metrics(metrics))
         run.log_metrics(volume_fidelity_metrics(pipeline) | training_metrics(pipeline))
         run.set_tags(
             {f"mvvbench.stage.{r.stage}": ("computed" if r.computed else "reused") + f":{r.digest[:12]}"
@@ -223,9 +250,3 @@ def training_metrics(pipeline: Pipeline) -> dict[str, float]:
             figures = json.loads(summary.read_text())
             metrics |= {f"{resolution.stage}/final_{k}": float(v) for k, v in figures.items() if isinstance(v, int | float)}
     return metrics
-
-
-def _param_text(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    return str(value)

@@ -45,6 +45,41 @@ TAG_SWEEP_DIR = "mvvbench.sweep_dir"
 TAG_LOCK = "mvvbench.lock_path"
 TAG_HOST = "mvvbench.host"
 TAG_PARENT = "mlflow.parentRunId"
+# MLflow 3.x's UI opens an experiment on its runs only for this kind (else on the GenAI trace page);
+# the note is the description the UI shows above the runs.
+TAG_EXPERIMENT_KIND = "mlflow.experimentKind"
+EXPERIMENT_KIND = "custom_model_development"
+TAG_NOTE = "mlflow.note.content"
+EXPERIMENT_DESCRIPTIONS: dict[str, str] = {
+    "table1": "mvvbench Table 1 (Trumble et al., CVMP 2016, sec. 4.2): classification of the 20 ROM pose classes, "
+    "test performers held out. A parent run per sweep holds the table (artifact table1.json, .md, .csv) and its "
+    "summary metrics; a child run per cell (row x FC width x fold) holds the cell's params, metrics and artifacts.",
+    "table2": "mvvbench Table 2 (sec. 4.3): pose estimation on the Ballet test sequence by NN, PLE, GP, GPLVM, REG "
+    "and the MEAN floor / ORACLE ceiling. A parent run per sweep holds the table (table2.json, .md, .csv) and its "
+    "summary metrics; a child run per cell (method x FC width x dynamic threshold x fold).",
+    "ladder": "mvvbench information ladder: a fixed SVM on ground-truth joints, spatial and DFT histograms and CNN1 "
+    "descriptors (its cells run in the Table 1 sweep).",
+    "features": "mvvbench features: one run per `mvvbench features` call, with the PVH's fidelity to the synthetic "
+    "body (metrics volume/*).",
+}
+# The figures every cell of a table logs as they are (its result metrics: a comparison of the
+# table's cells has no empty rows). An evaluation figure only some cells have is logged under the
+# prefix of its family instead (PREFIXED_METRICS); training curves and figures go under train/,
+# the networks' final figures under <stage>/, the front end's under volume/.
+RESULT_METRICS: dict[str, tuple[str, ...]] = {
+    "table1": ("map_pct", "accuracy_pct", "pair_merged_accuracy_pct"),
+    "table2": ("position_error_mm", "position_error_cumulative_mm", "position_error_yaw_aligned_mm", "pa_mpjpe_mm",
+               "pck150_pct", "temporal_jitter_mm"),
+}  # fmt: skip
+PREFIXED_METRICS: dict[str, str] = {  # the evaluation's name (metrics.json) -> the tracked name
+    "train_map_pct": "train/map_pct",  # Table 1, SVM rows: on the frames the SVM was fitted to
+    "train_accuracy_pct": "train/accuracy_pct",  # Table 1: the row's classifier on its training frames
+    "angle_error_deg": "rotations/angle_error_deg",  # Table 2: every method but REG (positions only)
+    "angle_error_nonroot_deg": "rotations/angle_error_nonroot_deg",
+    "root_yaw_error_deg": "rotations/root_yaw_error_deg",
+    "mean_predictive_variance": "gp/mean_predictive_variance",  # Table 2: GP and GPLVM
+}
+TRAINING_PREFIX = "train/"
 _MAX_PARAM_CHARS = 6000
 _MAX_ERROR_CHARS = 5000
 
@@ -84,9 +119,21 @@ def prepare_store(tracking_uri: str, lock_dir: str | os.PathLike[str]) -> dict[s
         client = client_for(tracking_uri)
         ids = {}
         for table, name in EXPERIMENTS.items():
+            tags = experiment_tags(table)
             experiment = client.get_experiment_by_name(name)
-            ids[table] = experiment.experiment_id if experiment else client.create_experiment(name)
+            if experiment is None:
+                ids[table] = client.create_experiment(name, tags=tags)
+                continue
+            ids[table] = experiment.experiment_id
+            for key, value in tags.items():  # a store made before the experiments carried them
+                if experiment.tags.get(key) != value:
+                    client.set_experiment_tag(experiment.experiment_id, key, value)
         return ids
+
+
+def experiment_tags(table: str) -> dict[str, str]:
+    """The tags of a study's experiment: MLflow's kind for classic training runs and the description."""
+    return {TAG_EXPERIMENT_KIND: EXPERIMENT_KIND, TAG_NOTE: EXPERIMENT_DESCRIPTIONS[table]}
 
 
 @functools.lru_cache(maxsize=1)
@@ -106,17 +153,94 @@ def git_commit() -> str:
     return f"{sha}-dirty" if dirty else sha
 
 
-def flatten(config: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
-    """``{"a": {"b": 1}}`` -> ``{"a.b": "1"}``; lists become their text; long values are cut."""
-    flat: dict[str, str] = {}
+def _method_option_nodes(table: str, params: Mapping[str, Any]) -> tuple[str, ...]:
+    """The config nodes holding the options of the method a cell runs (its estimator, not the
+    front end or the study settings every cell shares; those are in its ``config.yaml``)."""
+    if table == "table2":
+        method = str(params.get("method", ""))
+        if method == "REG":
+            return ("regression_model", "augment")  # CNN2 and the augmentation it trains with
+        return (f"embedding.{method.lower()}",) if method in ("NN", "PLE", "GP", "GPLVM") else ()
+    if table == "table1":
+        nodes = ("model", "augment") if str(params.get("descriptor", "")) == "CNN1" else ()
+        return nodes + (("classifier",) if str(params.get("classifier", "")) == "SVM" else ())
+    return ()
+
+
+def _node(config: Mapping[str, Any], dotted: str) -> Mapping[str, Any] | None:
+    node: Any = config
+    for part in dotted.split("."):
+        node = node.get(part) if isinstance(node, Mapping) else None
+    return node if isinstance(node, Mapping) else None
+
+
+# Leaves of an option node that name or describe it rather than set it.
+_LABEL_LEAVES = frozenset({"name", "description", "method"})
+
+
+def cell_params(
+    config: Mapping[str, Any], *, table: str, row: str, profile: str, params: Mapping[str, Any]
+) -> dict[str, str]:
+    """The params that describe a cell, from its resolved config (``docs/tracking.md``).
+
+    ``table``, ``row``, ``profile``, the table module's cell params (``params``: method or
+    descriptor/augment/classifier, ``fc``, ``dynthresh``, ``fold``, ``paper_split``; ``dynthresh``
+    is added from ``representation.dynthresh.enabled`` where the table leaves it out), and the
+    options of the cell's own method under their config names (``embedding.gp.pca_dims``),
+    flattened. Left out: other methods' options, labels (``name``, ``description``), options set
+    to null (absent = not set), and any option equal to a cell param of the same leaf name
+    (``model.fc`` beside ``fc``). Values are text (booleans ``true``/``false``).
+    """
+    described = {"table": table, "row": row, "profile": profile, **params}
+    dynthresh = _node(config, "representation.dynthresh")
+    if "dynthresh" not in described and dynthresh is not None and "enabled" in dynthresh:
+        described["dynthresh"] = bool(dynthresh["enabled"])
+    out = {key: param_text(value) for key, value in described.items()}
+    for dotted in _method_option_nodes(table, params):
+        node = _node(config, dotted)
+        for key, value in flatten_values(node or {}, f"{dotted}.").items():
+            leaf = key.rsplit(".", 1)[-1]
+            if value is None or leaf in _LABEL_LEAVES or (leaf in out and out[leaf] == param_text(value)):
+                continue
+            out[key] = param_text(value)
+    return out
+
+
+def param_text(value: Any) -> str:
+    """A param's text: booleans ``true``/``false`` (as YAML writes them), others ``str``, cut to MLflow's limit."""
+    text = ("true" if value else "false") if isinstance(value, bool) else str(value)
+    return text[:_MAX_PARAM_CHARS]
+
+
+def flatten_values(config: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"a": {"b": 1}}`` -> ``{"a.b": 1}`` (values kept as they are)."""
+    flat: dict[str, Any] = {}
     for key, value in config.items():
-        name = f"{prefix}{key}"
         if isinstance(value, Mapping):
-            flat.update(flatten(value, f"{name}."))
+            flat.update(flatten_values(value, f"{prefix}{key}."))
         else:
-            text = "null" if value is None else str(value)
-            flat[name] = text[:_MAX_PARAM_CHARS]
+            flat[f"{prefix}{key}"] = value
     return flat
+
+
+def tracked_metrics(metrics: Mapping[str, float]) -> dict[str, float]:
+    """An evaluation's figures (``metrics.json`` names) under their tracked names (``PREFIXED_METRICS``)."""
+    return {PREFIXED_METRICS.get(name, name): float(value) for name, value in metrics.items()}
+
+
+def evaluation_metrics(metrics: Mapping[str, float]) -> dict[str, float]:
+    """The inverse of :func:`tracked_metrics`: tracked names back to the evaluation's (a store written
+    before the prefixes reads unchanged)."""
+    names = {tracked: name for name, tracked in PREFIXED_METRICS.items()}
+    return {names.get(name, name): value for name, value in metrics.items()}
+
+
+def training_metric_name(name: str) -> str:
+    """A training curve's tracked name: under ``train/`` (``epoch`` -> ``train/epoch``,
+    ``train_loss`` -> ``train/loss``); a name already there is kept."""
+    if name.startswith(TRAINING_PREFIX):
+        return name
+    return TRAINING_PREFIX + name.removeprefix("train_")
 
 
 def raise_on_sigterm() -> None:
@@ -138,7 +262,8 @@ def raise_on_sigterm() -> None:
     signal.signal(signal.SIGTERM, _handler)
 
 
-def _error_text(error: BaseException) -> str:
+def error_text(error: BaseException) -> str:
+    """The exception's one-line text (type and message), cut to MLflow's tag limit."""
     text = "".join(traceback.format_exception_only(type(error), error)).strip()
     return text[:_MAX_ERROR_CHARS] or type(error).__name__
 
@@ -302,10 +427,11 @@ class CellRun:
         self.client.log_inputs(self.run_id, datasets=[entity])
 
     def lightning_logger(self) -> Any:
-        """A Lightning ``MLFlowLogger`` writing per-epoch metrics into this run."""
-        from lightning.pytorch.loggers import MLFlowLogger
+        """A Lightning logger writing the training curves into this run under ``train/``
+        (:class:`~mvvbench.experiments.training_logger.TrainingCurveLogger`)."""
+        from mvvbench.experiments.training_logger import TrainingCurveLogger
 
-        return MLFlowLogger(
+        return TrainingCurveLogger(
             experiment_name=self.experiment_name,
             run_id=self.run_id,
             tracking_uri=self.tracking_uri,
@@ -343,7 +469,7 @@ def cell_run(
     try:
         yield cell
     except BaseException as error:
-        fail_run(client, cell.run_id, _error_text(error))
+        fail_run(client, cell.run_id, error_text(error))
         raise
     client.set_terminated(cell.run_id, status="FINISHED")
 

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import urlparse
 
-from mvvbench.experiments.tracking import EXPERIMENTS
+from mvvbench.experiments.tracking import EXPERIMENTS, evaluation_metrics
 from mvvbench.report.errors import ReportError
 
 PAGE_SIZE = 1000
@@ -155,26 +155,33 @@ def load_tracked_runs(tracking_uri: str) -> TrackedRuns:
         if run.info.status != "FINISHED":
             ignored[run.info.status] += 1
             continue
-        tags, run_id = run.data.tags, run.info.run_id
-        for tag in ("mvvbench.table", "mvvbench.row"):
-            if tag not in tags:
-                raise ReportError(f"run {run_id}: FINISHED cell run lacks the tag {tag!r} that docs/tracking.md requires")
-        cells.append(
-            CellRun(
-                run_id=run_id,
-                run_name=run.info.run_name or run_id,
-                key=cell_key(tags["mvvbench.table"], tags["mvvbench.row"], run.data.params, run_id),
-                sweep=sweeps.get(tags.get("mlflow.parentRunId", "")),
-                start_ms=int(run.info.start_time or 0),
-                end_ms=int(run.info.end_time or run.info.start_time or 0),
-                profile=tags.get("mvvbench.profile", ""),
-                git_commit=tags.get("mvvbench.git_commit", ""),
-                capture_path=tags.get("mvvbench.capture_path", ""),
-                params=dict(run.data.params),
-                metrics=dict(run.data.metrics),
-            )
-        )
+        cells.append(cell_run(run, sweeps))
     return TrackedRuns(tracking_uri, tuple(cells), ignored, client)
+
+
+def cell_run(run: Any, sweeps: dict[str, SweepRun]) -> CellRun:
+    """A FINISHED MLflow cell run as the report reads it; ``sweeps``: parent run id -> sweep.
+
+    Metrics go by the evaluation's names (``tracking.evaluation_metrics``: ``rotations/angle_error_deg``
+    is read as ``angle_error_deg``), so stores written before the prefixes read the same.
+    """
+    tags, run_id = run.data.tags, run.info.run_id
+    for tag in ("mvvbench.table", "mvvbench.row"):
+        if tag not in tags:
+            raise ReportError(f"run {run_id}: FINISHED cell run lacks the tag {tag!r} that docs/tracking.md requires")
+    return CellRun(
+        run_id=run_id,
+        run_name=run.info.run_name or run_id,
+        key=cell_key(tags["mvvbench.table"], tags["mvvbench.row"], run.data.params, run_id),
+        sweep=sweeps.get(tags.get("mlflow.parentRunId", "")),
+        start_ms=int(run.info.start_time or 0),
+        end_ms=int(run.info.end_time or run.info.start_time or 0),
+        profile=tags.get("mvvbench.profile", ""),
+        git_commit=tags.get("mvvbench.git_commit", ""),
+        capture_path=tags.get("mvvbench.capture_path", ""),
+        params=dict(run.data.params),
+        metrics=evaluation_metrics(dict(run.data.metrics)),
+    )
 
 
 def table_profile(cells: list[CellRun], table: str) -> str | None:

@@ -332,7 +332,12 @@ FIDELITY_COLUMNS: dict[str, tuple[str, str]] = {  # metric -> (header, format ke
     "kept_voxels_median": ("kept voxels (median)", "count"),
     "body_voxels_median": ("body voxels (median)", "count"),
 }
-DYNTHRESH_PARAM = "representation.dynthresh.enabled"
+DYNTHRESH_PARAMS = ("dynthresh", "representation.dynthresh.enabled")  # the cell param; stores before it: the config's
+
+
+def _dynthresh_text(run: CellRun) -> str:
+    value = next((run.params[name] for name in DYNTHRESH_PARAMS if name in run.params), "true")
+    return "on" if str(value).lower() == "true" else "off"
 
 
 def build_fidelity(cells: list[CellRun], formats: dict[str, str]) -> Table:
@@ -340,7 +345,7 @@ def build_fidelity(cells: list[CellRun], formats: dict[str, str]) -> Table:
     (metrics ``volume/<capture>/<figure>``, ``mvvbench.volume.fidelity``)."""
     found: dict[tuple[str, str], CellRun] = {}
     for run in cells:
-        dynthresh = "on" if str(run.params.get(DYNTHRESH_PARAM, "true")).lower() == "true" else "off"
+        dynthresh = _dynthresh_text(run)
         for name in run.metrics:
             if name.startswith("volume/") and name.endswith("/iou"):
                 found.setdefault((name.split("/")[1], dynthresh), run)

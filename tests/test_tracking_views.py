@@ -1,0 +1,314 @@
+"""What the MLflow UI shows of the studies: experiments, a cell's params and metrics, a sweep's table.
+
+The cells here are the real tables' cells in shape (their composed config, their cell params and
+metric names) with stand-in stages, so each runs in well under a second: a training stage that
+logs curves through the cell's Lightning logger as a Lightning fit does, and an evaluation stage
+that writes the figures the table's method gives (REG no angles, GP a predictive variance).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig, OmegaConf
+
+from mvvbench.experiments import tracking
+from mvvbench.experiments.cache import StageCache
+from mvvbench.experiments.callbacks import SweepTracking
+from mvvbench.experiments.runner import ARTIFACTS_DIR, METRICS_FILE, OUTCOME_FILE, Cell, SweepContext, run_cell
+from mvvbench.experiments.stages import Dataset, Stage, StageInputs, file_digest
+from mvvbench.paths import CONF_DIR
+
+BUILDER = "test_tracking_views:build_view_cell"
+METHOD_NODES = {"NN": "embedding.nn", "PLE": "embedding.ple", "GP": "embedding.gp", "GPLVM": "embedding.gplvm"}
+
+
+# ---- stand-in cells --------------------------------------------------------------------------
+
+
+def _train(inputs: StageInputs) -> dict:
+    """Log as a Lightning fit does: per-epoch figures with ``epoch``, then finalize("success")."""
+    for epoch in range(3):
+        inputs.logger.log_metrics({"train/loss": 1.0 / (epoch + 1), "epoch": epoch}, step=epoch)
+    inputs.logger.finalize("success")
+    (inputs.work.out_dir / "model.pkl").write_bytes(b"weights")
+    return {}
+
+
+def _evaluate(inputs: StageInputs) -> None:
+    config = inputs.config
+    if config["fail"]:
+        raise RuntimeError("injected evaluation failure")
+    error = config["error"]
+    if config["table"] == "table1":
+        metrics = {"map_pct": error, "accuracy_pct": error, "pair_merged_accuracy_pct": error,
+                   "train_accuracy_pct": 99.0}  # fmt: skip
+        if config["svm"]:
+            metrics["train_map_pct"] = 98.0
+    else:
+        metrics = {name: error for name in tracking.RESULT_METRICS["table2"]}
+        if config["method"] != "REG":
+            metrics |= {"angle_error_deg": error / 10, "angle_error_nonroot_deg": error / 10}
+        if config["method"] in ("GP", "GPLVM"):
+            metrics["mean_predictive_variance"] = 0.5
+    (inputs.work.out_dir / METRICS_FILE).write_text(json.dumps(metrics))
+    (inputs.work.out_dir / ARTIFACTS_DIR).mkdir()
+
+
+def build_view_cell(cfg: DictConfig, cache: StageCache) -> Cell:
+    """A cell of ``cfg.experiment.table`` with the params its table module gives it."""
+    view = cfg.view
+    data = Path(view.data)
+    dataset = Dataset("view", data, file_digest(data))
+    table = str(cfg.experiment.table)
+    fc, fold = int(cfg.model.fc), str(cfg.experiment.fold)
+    if table == "table1":
+        row, descriptor, classifier = str(cfg.table1.row), str(cfg.table1.descriptor), str(cfg.table1.classifier)
+        augment = str(cfg.augment.name) if descriptor == "CNN1" else "none"
+        params = {"descriptor": descriptor, "augment": augment, "classifier": classifier, "fc": fc, "fold": fold,
+                  "paper_split": fold == "paper"}  # fmt: skip
+        method = row
+    else:
+        method = row = str(cfg.table2.method)
+        params = {"method": method, "fc": fc, "dynthresh": bool(cfg.representation.dynthresh.enabled), "fold": fold,
+                  "paper_split": fold == "paper"}  # fmt: skip
+    inputs: dict = {"data": dataset}
+    if method not in ("MEAN", "ORACLE", "DFT+SVM"):
+        inputs["model"] = Stage("view_train", "1", {"method": method, "fc": fc}, {"data": dataset}, _train, trains=True)
+    config = {"table": table, "method": method, "svm": params.get("classifier") == "SVM", "error": float(view.error),
+              "fail": bool(view.fail), "fold": fold,
+              "dynthresh": bool(cfg.representation.dynthresh.enabled)}  # fmt: skip
+    evaluate = Stage("view_eval", "1", config, inputs, _evaluate)
+    return Cell(table, row, params, evaluate, ((dataset, "train"),), data)
+
+
+@pytest.fixture(scope="module")
+def empty_store(tmp_path_factory) -> Path:
+    """A migrated store with the study experiments, made once (a fresh SQLite store takes seconds)."""
+    root = tmp_path_factory.mktemp("store")
+    tracking.prepare_store(f"sqlite:///{root}/mlflow.db", root / "locks")
+    return root / "mlflow.db"
+
+
+@pytest.fixture
+def workspace(tmp_path: Path, empty_store: Path) -> Path:
+    (tmp_path / "data.bin").write_bytes(b"view cell data")
+    shutil.copyfile(empty_store, tmp_path / "mlflow.db")
+    return tmp_path
+
+
+def store_of(workspace: Path) -> str:
+    return f"sqlite:///{workspace}/mlflow.db"
+
+
+def overrides(workspace: Path, *extra: str, error: float = 100.0, fail: bool = False) -> list[str]:
+    return [
+        f"tracking_uri={store_of(workspace)}",
+        f"cache_dir={workspace}/cache",
+        "profile=smoke",
+        *extra,
+        f"experiment.cell_builder={BUILDER}",
+        f"+view.data={workspace}/data.bin",
+        f"+view.error={error}",
+        f"+view.fail={str(fail).lower()}",
+    ]
+
+
+def composed(args: list[str], *, hydra: bool = False) -> DictConfig:
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose("run", overrides=args, return_hydra_config=hydra)
+
+
+def cell_runs(workspace: Path, table: str) -> list:
+    client = tracking.client_for(store_of(workspace))
+    experiment = client.get_experiment_by_name(tracking.EXPERIMENTS[table])
+    return client.search_runs([experiment.experiment_id], filter_string="tags.`mvvbench.role` = 'cell'")
+
+
+def _unprefixed(metrics: dict) -> set[str]:
+    return {name for name in metrics if "/" not in name}
+
+
+def _flat_options(cfg: DictConfig, node: str) -> dict[str, object]:
+    values = OmegaConf.to_container(OmegaConf.select(cfg, node), resolve=True)
+    return tracking.flatten_values(values, f"{node}.")
+
+
+# ---- experiments -----------------------------------------------------------------------------
+
+
+def test_every_experiment_opens_on_its_runs_and_carries_a_description(tmp_path):
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    client = tracking.client_for(uri)
+    client.create_experiment(tracking.EXPERIMENTS["table1"])  # as a store made before the tags has it
+    tracking.prepare_store(uri, tmp_path / "locks")
+    for table, name in tracking.EXPERIMENTS.items():
+        tags = client.get_experiment_by_name(name).tags
+        assert tags["mlflow.experimentKind"] == "custom_model_development", name
+        assert len(tags["mlflow.note.content"]) > 40 and tags["mlflow.note.content"].startswith("mvvbench"), name
+
+
+# ---- a cell's params -------------------------------------------------------------------------
+
+
+def test_table2_cells_log_the_params_that_describe_them_and_only_their_own_methods_options(workspace):
+    for method in ("NN", "GP", "REG", "MEAN"):
+        run_cell(composed(overrides(workspace, "experiment=table2", f"table2.method={method}")))
+    cfg = composed(overrides(workspace, "experiment=table2"))
+    identity = {"table", "row", "method", "fc", "dynthresh", "profile", "fold", "paper_split"}
+    by_method = {run.data.params["method"]: run.data.params for run in cell_runs(workspace, "table2")}
+    assert set(by_method) == {"NN", "GP", "REG", "MEAN"}
+    for method, params in by_method.items():
+        assert identity <= set(params), method
+        assert params["table"] == "table2" and params["row"] == method and params["profile"] == "smoke"
+        assert params["fc"] == str(cfg.model.fc) and params["dynthresh"] in ("true", "false")
+        assert "null" not in params.values() and "None" not in params.values(), method
+        assert not [k for k in params if k.startswith(("table1.", "table2.", "experiment.", "train.", "studio."))]
+        assert "model.fc" not in params and "regression_model.fc" not in params, "fc is logged once, as fc"
+        assert not [k for k in params if k.endswith((".name", ".description", ".method"))]
+        own = METHOD_NODES.get(method)
+        others = [k for k in params if k.startswith("embedding.") and (own is None or not k.startswith(own + "."))]
+        assert not others, f"{method} carries other methods' options: {others}"
+    gp = _flat_options(cfg, "embedding.gp")
+    assert {k for k in by_method["GP"] if k.startswith("embedding.")} == {k for k, v in gp.items() if v is not None}
+    assert by_method["GP"]["embedding.gp.variant"] == str(gp["embedding.gp.variant"])
+    assert set(by_method["NN"]) == identity | {"embedding.nn.algorithm"}
+    assert set(by_method["MEAN"]) == identity, "the floor has no options of its own"
+    reg = {k for k in by_method["REG"] if k not in identity}
+    assert reg and all(k.startswith(("regression_model.", "augment.")) for k in reg)
+
+
+def test_table1_cells_carry_their_rows_options_and_nothing_of_table2(workspace):
+    for row in ("cnn1_da2_svm", "dft_svm"):
+        run_cell(composed(overrides(workspace, "experiment=table1", f"table1_row={row}")))
+    by_row = {run.data.params["row"]: run.data.params for run in cell_runs(workspace, "table1")}
+    for row, params in by_row.items():
+        assert {"table", "row", "descriptor", "augment", "classifier", "fc", "dynthresh", "profile", "fold",
+                "paper_split"} <= set(params)  # fmt: skip
+        assert not [k for k in params if k.startswith(("table2.", "embedding.", "regression_model."))], row
+        assert "classifier.C" in params and "null" not in params.values()
+    assert any(k.startswith("model.") for k in by_row["CNN1+DA2+SVM"]) and "augment.noise_std" in by_row["CNN1+DA2+SVM"]
+    assert not any(k.startswith(("model.", "augment.")) for k in by_row["DFT+SVM"]), "no network in DFT+SVM"
+
+
+# ---- a cell's metrics ------------------------------------------------------------------------
+
+
+def test_cells_of_a_table_share_their_result_metrics_and_keep_the_rest_under_prefixes(workspace):
+    for method in ("NN", "GP", "REG", "MEAN"):
+        run_cell(composed(overrides(workspace, "experiment=table2", f"table2.method={method}")))
+    runs = {run.data.params["method"]: run for run in cell_runs(workspace, "table2")}
+    unprefixed = {method: _unprefixed(run.data.metrics) for method, run in runs.items()}
+    assert all(names == set(tracking.RESULT_METRICS["table2"]) for names in unprefixed.values()), unprefixed
+    assert "rotations/angle_error_deg" in runs["NN"].data.metrics and not any(
+        name.startswith("rotations/") for name in runs["REG"].data.metrics)  # fmt: skip
+    assert "gp/mean_predictive_variance" in runs["GP"].data.metrics
+    for table1_row in ("cnn1_da2_svm", "cnn1_da2"):
+        run_cell(composed(overrides(workspace, "experiment=table1", f"table1_row={table1_row}")))
+    table1 = [_unprefixed(run.data.metrics) for run in cell_runs(workspace, "table1")]
+    assert table1 == [set(tracking.RESULT_METRICS["table1"])] * 2
+
+
+def test_training_curves_go_under_train_and_the_fit_does_not_end_the_cells_run(workspace):
+    result = run_cell(composed(overrides(workspace, "experiment=table2", "table2.method=GP")))
+    client = tracking.client_for(store_of(workspace))
+    run = client.get_run(result.run_id)
+    assert run.info.status == "FINISHED" and "rotations/angle_error_deg" in run.data.metrics, (
+        "the fit's finalize() must not end the run before the evaluation logged")  # fmt: skip
+    assert "epoch" not in run.data.metrics and "loss" not in run.data.metrics
+    assert [m.value for m in client.get_metric_history(result.run_id, "train/epoch")] == [0.0, 1.0, 2.0]
+    assert [m.step for m in client.get_metric_history(result.run_id, "train/loss")] == [0, 1, 2]
+    assert not any(name.startswith("train/") for name in run.data.params)
+
+
+def test_training_logger_names_and_its_run_stays_open(workspace):
+    uri = store_of(workspace)
+    ids = tracking.prepare_store(uri, workspace / "locks")
+    client = tracking.client_for(uri)
+    run_id = client.create_run(ids["table2"]).info.run_id
+    cell = tracking.CellRun(client, uri, tracking.EXPERIMENTS["table2"], run_id)
+    logger = cell.lightning_logger()
+    logger.log_metrics({"epoch": 4, "train_loss": 0.5, "val_loss": 0.7, "train/accuracy": 0.9}, step=4)
+    logger.log_hyperparams({"lr": 0.1})
+    logger.finalize("success")
+    run = client.get_run(run_id)
+    assert set(run.data.metrics) == {"train/epoch", "train/loss", "train/val_loss", "train/accuracy"}
+    assert run.data.params == {} and run.info.status == "RUNNING"
+
+
+# ---- a sweep's parent run --------------------------------------------------------------------
+
+
+def _job(sweep_dir: Path, number: int) -> Path:
+    job = sweep_dir / str(number)
+    (job / ".hydra").mkdir(parents=True)
+    return job
+
+
+def test_sweep_parent_logs_its_table_and_summary_and_the_sweep_prints_where_it_went(workspace, capsys):
+    sweep_dir = workspace / "sweep"
+    callback = SweepTracking()
+    sigterm = signal.getsignal(signal.SIGTERM)  # on_multirun_start turns SIGTERM into an exception
+    callback.on_multirun_start(composed(overrides(workspace, "experiment=table2", f"hydra.sweep.dir={sweep_dir}"),
+                                        hydra=True))  # fmt: skip
+    earlier = run_cell(composed(overrides(workspace, "experiment=table2", "table2.method=PLE", error=70.0)))
+    jobs = [  # (method, fold, error): three computed, one reused from the earlier run, one failing
+        ("NN", "0", 80.0), ("NN", "1", 90.0), ("REG", "0", 60.0), ("PLE", "paper", 70.0), ("GP", "0", 0.0),
+    ]
+    for number, (method, fold, error) in enumerate(jobs):
+        args = overrides(workspace, "experiment=table2", f"table2.method={method}", f"experiment.fold={fold}",
+                         error=error, fail=method == "GP")  # fmt: skip
+        context = SweepContext(str(sweep_dir.resolve()), single=False, job_dir=str(_job(sweep_dir, number)))
+        try:
+            run_cell(composed(args), sweep=context)
+        except RuntimeError as error_raised:
+            assert "injected" in str(error_raised)
+    _job(sweep_dir, len(jobs))  # a job that died before its cell was built: no outcome record
+    assert json.loads((sweep_dir / "3" / OUTCOME_FILE).read_text())["status"] == "reused"
+    capsys.readouterr()
+    try:
+        callback.on_multirun_end(composed(overrides(workspace, "experiment=table2"), hydra=True))
+    finally:
+        signal.signal(signal.SIGTERM, sigterm)
+    out = capsys.readouterr().out
+
+    assert "6 cells: 3 computed, 1 reused, 2 failed" in out
+    assert f"tracking: {store_of(workspace)}" in out and "mvvbench-table2" in out
+    assert f"mvvbench report {store_of(workspace)}" in out and "injected evaluation failure" in out
+
+    client = tracking.client_for(store_of(workspace))
+    experiment = client.get_experiment_by_name("mvvbench-table2")
+    (parent,) = client.search_runs(
+        [experiment.experiment_id],
+        f"tags.`mvvbench.role` = 'sweep' and tags.`mvvbench.sweep_dir` = '{sweep_dir.resolve()}'",
+    )
+    assert parent.info.status == "FAILED", "a failed cell fails its sweep"
+    assert parent.info.run_id in out
+    names = {a.path for a in client.list_artifacts(parent.info.run_id)}
+    assert {"table2.json", "table2.md", "table2.csv", "reused_cell_runs.txt"} <= names
+    defaults = composed(overrides(workspace, "experiment=table2"))
+    fc, dyn = defaults.model.fc, bool(defaults.representation.dynthresh.enabled)
+    table = json.loads(Path(client.download_artifacts(parent.info.run_id, "table2.json", str(workspace))).read_text())
+    rows = [dict(zip(table["columns"], values, strict=True)) for values in table["data"]]
+    cells = {(r["method"], r["dynthresh"]): r for r in rows if r["fc"] == fc and r["status"] == "finished"}
+    assert set(cells) == {("NN", dyn), ("REG", dyn), ("PLE", dyn)}, "the sweep's cells, failures left out"
+    assert cells[("NN", dyn)]["position_error_mm"] == pytest.approx(85.0), "the mean over the NN cell's folds"
+    assert cells[("REG", dyn)]["angle_error_deg"] == "n/a"
+    assert cells[("PLE", dyn)]["run_id"] == earlier.run_id, "a reused cell is in the table it belongs to"
+    markdown = (Path(client.download_artifacts(parent.info.run_id, "table2.md", str(workspace)))).read_text()
+    assert "Table 2" in markdown and "85.0 ±" in markdown
+    assert "| GPLVM |" not in markdown and "| GP |" not in markdown, "rows of cells the sweep did not finish: left out"
+    assert all(r["status"] == "finished" for r in rows)
+    assert [r["method"] for r in rows if r["sweep"] == parent.info.run_name] == ["NN", "REG"], "PLE is an earlier run"
+    metrics = parent.data.metrics
+    label = f"FC {fc if fc % 1024 else f'{fc // 1024}K'} DynThrs {'on' if dyn else 'off'}"
+    assert metrics[f"position_error_mm/NN {label}"] == pytest.approx(85.0)
+    assert metrics[f"rotations/angle_error_deg/NN {label}"] == pytest.approx(8.5)
+    assert f"rotations/angle_error_deg/REG {label}" not in metrics
+    assert (metrics["sweep/cells_computed"], metrics["sweep/cells_reused"], metrics["sweep/cells_failed"]) == (3, 1, 1)
+    assert parent.data.params["table"] == "table2" and parent.data.params["profile"] == "smoke"
