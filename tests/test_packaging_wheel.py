@@ -9,6 +9,7 @@ is not active there: the new venv imports its own installed copy.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import shutil
 import subprocess
@@ -52,10 +53,12 @@ def installed(tmp_path_factory) -> Installed:
         shutil.copy2(REPO / name, source / name)
     shutil.copytree(REPO / "mvvbench", source / "mvvbench", ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
 
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "MVVBENCH_CONF")}
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", CONF_ENV_VAR)}
     wheels = root / "wheels"
     pip = [sys.executable, "-m", "pip"]
-    _run([*pip, "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(wheels), str(source)], root, env)
+    # This environment's setuptools builds it when there is one (no download); else pip's isolated build.
+    isolation = ["--no-build-isolation"] if importlib.util.find_spec("setuptools") else []
+    _run([*pip, "wheel", "--no-deps", *isolation, "-q", "-w", str(wheels), str(source)], root, env)
     (wheel,) = wheels.glob("mvvbench-*.whl")
 
     target = root / "venv"
