@@ -123,7 +123,10 @@ def one_line(error: BaseException) -> str:
     text = re.sub(r"\n\s*(object_type|reference_type)=.*", "", text)
     if isinstance(error, OSError) and not text.strip() and error.filename:
         text = f"{error.filename}: {error.strerror or 'cannot open'}"
-    return _flatten(text) or type(error).__name__
+    text = _flatten(text)
+    # An error that wraps another names the file once (CaptureError around a BvhError of the same file).
+    text = re.sub(r"^(\S+): (\1: )+", r"\1: ", text)
+    return text or type(error).__name__
 
 
 def _flatten(text: str) -> str:

@@ -32,11 +32,12 @@ STEPS = ("reading the tracked runs", "tables", "fig. 4", "fig. 6", "fig. 7", "vo
 
 
 class _Steps:
-    """One tqdm bar over :data:`STEPS` (on stderr): ``start(name)`` ends the step before and names the next."""
+    """One tqdm bar over :data:`STEPS` on stderr, when it is a terminal (a log file gets none):
+    ``start(name)`` ends the step before and names the next."""
 
     def __init__(self, enabled: bool) -> None:
-        self.bar = tqdm(total=len(STEPS), desc="mvvbench report", unit="step", disable=not enabled,
-                        bar_format="{desc} ({n_fmt}/{total_fmt} done, {elapsed})")
+        self.bar = tqdm(total=len(STEPS), desc="mvvbench report", unit="step", disable=None if enabled else True,
+                        leave=False, bar_format="{desc} ({n_fmt}/{total_fmt} done, {elapsed})")
         self.started = False
 
     def start(self, name: str) -> None:
@@ -45,8 +46,9 @@ class _Steps:
             self.bar.update(1)
         self.started = True
 
-    def close(self) -> None:
-        self.bar.update(self.bar.total - self.bar.n)  # steps a missing figure skipped count as done
+    def close(self, *, finished: bool) -> None:
+        if finished:
+            self.bar.update(self.bar.total - self.bar.n)  # steps a missing figure skipped count as done
         self.bar.close()
 
 
@@ -91,13 +93,16 @@ def write_report(
     Reads only the tracked runs at ``tracking_uri`` (selection rule: ``store`` module). ``commit``
     and ``command`` label every output (default: this checkout's commit, ``sys.argv``);
     ``settings`` is the ``report`` section of ``conf/report.yaml`` (its defaults if None);
-    ``progress``: a bar over the steps on stderr. Returns the files written.
+    ``progress``: a bar over the steps on stderr (a terminal only). Returns the files written.
     """
     steps = _Steps(progress)
+    finished = False
     try:
-        return _write_report(tracking_uri, Path(out_dir), commit, command, settings, steps)
+        written = _write_report(tracking_uri, Path(out_dir), commit, command, settings, steps)
+        finished = True
+        return written
     finally:
-        steps.close()
+        steps.close(finished=finished)
 
 
 def _write_report(tracking_uri: str, out_dir: Path, commit: str | None, command: str | None,
