@@ -18,6 +18,7 @@ objects). :class:`EstimatorModel` wraps one as an ``mlflow.pyfunc`` model (docs/
 from __future__ import annotations
 
 import json
+import os
 import pickle
 import time
 from collections.abc import Iterator
@@ -442,17 +443,34 @@ def load_estimator(uri: str, *, tracking_uri: str | None = None) -> Estimator:
     if not uri.startswith(("models:/", "runs:/")) and not (local / "MLmodel").is_file():
         raise FileNotFoundError(f"{uri}: neither models:/NAME/VERSION, runs:/RUN/PATH, an MLflow model folder"
                                 f" nor an estimator folder")  # fmt: skip
-    previous = mlflow.get_tracking_uri(), mlflow.get_registry_uri()
-    if tracking_uri is not None:
-        mlflow.set_tracking_uri(tracking_uri)
-        mlflow.set_registry_uri(tracking_uri)
-    try:
+    with mlflow_store(tracking_uri):
         model = mlflow.pyfunc.load_model(str(local) if local.is_dir() else uri)
-    finally:
-        mlflow.set_tracking_uri(previous[0])
-        mlflow.set_registry_uri(previous[1])
     wrapped = model.unwrap_python_model()
     if not isinstance(wrapped, EstimatorModel):
         raise ValueError(f"{uri}: an MLflow model, but not an mvvbench estimator ({type(wrapped).__name__})")
     return wrapped.estimator
 
+
+
+@contextmanager
+def mlflow_store(tracking_uri: str | None, *, experiment_id: str | None = None) -> Iterator[None]:
+    """MLflow's fluent API (tracking and registry) on ``tracking_uri`` (None: as it is) and, for
+    logged models, ``experiment_id``, with no artifact progress bars; all restored afterwards."""
+    environment = {"MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR": "false"}
+    if experiment_id is not None:
+        environment["MLFLOW_EXPERIMENT_ID"] = experiment_id  # where Model.log creates the logged model
+    previous = mlflow.get_tracking_uri(), mlflow.get_registry_uri(), {k: os.environ.get(k) for k in environment}
+    if tracking_uri is not None:
+        mlflow.set_tracking_uri(tracking_uri)
+        mlflow.set_registry_uri(tracking_uri)
+    os.environ.update(environment)
+    try:
+        yield
+    finally:
+        mlflow.set_tracking_uri(previous[0])
+        mlflow.set_registry_uri(previous[1])
+        for key, value in previous[2].items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value

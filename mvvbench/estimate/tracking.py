@@ -11,19 +11,17 @@ Its output folder is the evaluation stage's, so the cell reads its metrics as be
 
 from __future__ import annotations
 
-import os
 import pickle
 import tempfile
 import time
 import warnings
-from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from mvvbench.estimate.model import Estimator, FacingModel, Placement
+from mvvbench.estimate.model import Estimator, FacingModel, Placement, mlflow_store
 from mvvbench.experiments.stages import Stage, StageInputs, combined_digest
 
 MODEL_NAME = "estimator"  # the logged model's name inside the run
@@ -144,29 +142,6 @@ def reproduction_error_m(estimator: Estimator, paths: Mapping[str, Path], test: 
     return float(np.nanmax(np.abs(ours.positions - evaluated["positions_est"]))) if len(test) else 0.0
 
 
-@contextmanager
-def _fluent_store(tracking_uri: str, experiment_id: str) -> Iterator[None]:
-    """MLflow's fluent API on ``tracking_uri`` and ``experiment_id`` for the duration (restored after)."""
-    import mlflow
-
-    # The experiment of the logged model; no artifact progress bars inside a cell's output.
-    environment = {"MLFLOW_EXPERIMENT_ID": experiment_id, "MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR": "false"}
-    previous = mlflow.get_tracking_uri(), mlflow.get_registry_uri(), {k: os.environ.get(k) for k in environment}
-    mlflow.set_tracking_uri(tracking_uri)
-    mlflow.set_registry_uri(tracking_uri)
-    os.environ.update(environment)
-    try:
-        yield
-    finally:
-        mlflow.set_tracking_uri(previous[0])
-        mlflow.set_registry_uri(previous[1])
-        for key, value in previous[2].items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value
-
-
 def log_estimator(estimator: Estimator, *, tracking_uri: str, run_id: str, registered_model_name: str | None = None,
                   metadata: Mapping[str, Any] | None = None) -> tuple[Any, str | None]:  # fmt: skip
     """Log ``estimator`` as the pyfunc model ``estimator`` of run ``run_id`` and register it under
@@ -178,7 +153,7 @@ def log_estimator(estimator: Estimator, *, tracking_uri: str, run_id: str, regis
 
     client = mlflow.MlflowClient(tracking_uri)
     experiment_id = client.get_run(run_id).info.experiment_id
-    with tempfile.TemporaryDirectory() as tmp, _fluent_store(tracking_uri, experiment_id), warnings.catch_warnings():
+    with tempfile.TemporaryDirectory() as tmp, mlflow_store(tracking_uri, experiment_id=experiment_id), warnings.catch_warnings():
         # MLflow's advice to pass an input example: one would be a capture path, run at logging time.
         warnings.filterwarnings("ignore", message=".*input example was not provided", category=UserWarning)
         folder = estimator.save(Path(tmp) / "estimator")
@@ -190,7 +165,7 @@ def log_estimator(estimator: Estimator, *, tracking_uri: str, run_id: str, regis
         if registered_model_name is None:
             return info, None
         # Inside the store's context: the registry resolves the models:/ source through it.
-        return info, register(client, registered_model_name, info, run_id, estimator).version
+        return info, str(register(client, registered_model_name, info, run_id, estimator).version)
 
 
 def register(client: Any, name: str, info: Any, run_id: str, estimator: Estimator) -> Any:
