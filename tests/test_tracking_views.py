@@ -215,7 +215,8 @@ def test_cells_of_a_table_share_their_result_metrics_and_keep_the_rest_under_pre
 
 
 def test_training_curves_go_under_train_and_the_fit_does_not_end_the_cells_run(workspace):
-    result = run_cell(composed(overrides(workspace, "experiment=table2", "table2.method=GP")))
+    cfg = composed(overrides(workspace, "experiment=table2", "table2.method=GP"))
+    result = run_cell(cfg)
     client = tracking.client_for(store_of(workspace))
     run = client.get_run(result.run_id)
     assert run.info.status == "FINISHED" and "rotations/angle_error_deg" in run.data.metrics, (
@@ -224,6 +225,11 @@ def test_training_curves_go_under_train_and_the_fit_does_not_end_the_cells_run(w
     assert [m.value for m in client.get_metric_history(result.run_id, "train/epoch")] == [0.0, 1.0, 2.0]
     assert [m.step for m in client.get_metric_history(result.run_id, "train/loss")] == [0, 1, 2]
     assert not any(name.startswith("train/") for name in run.data.params)
+    parent = client.get_run(run.data.tags["mlflow.parentRunId"])
+    assert parent.info.status == "FINISHED" and parent.data.metrics["sweep/cells_computed"] == 1
+    label = f"GP FC {run.data.params['fc']} DynThrs {'on' if cfg.representation.dynthresh.enabled else 'off'}"
+    assert f"rotations/angle_error_deg/{label}" in parent.data.metrics, "a cell alone: a one-cell table"
+    assert {"table2.json", "table2.md", "table2.csv"} <= {a.path for a in client.list_artifacts(parent.info.run_id)}
 
 
 def test_training_logger_names_and_its_run_stays_open(workspace):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import importlib
 import json
+import sys
 import uuid
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -150,6 +151,9 @@ def run_cell(cfg: DictConfig, *, sweep: SweepContext | None = None) -> CellResul
                         lock_path=str(Path(sweep_lock.lock_file).resolve()), profile=profile,
                     )  # fmt: skip
                 result = _tracked(cfg, cell, cache, client, tracking_uri, experiment_id, parent, cell_lock_path)
+                if sweep.single:
+                    _log_single_cell_table(client, experiment_ids, sweep, str(Path(sweep_lock.lock_file).resolve()),
+                                           cell, profile, result.run_id)  # fmt: skip
         _record_outcome(sweep, cell, profile, run_id=result.run_id, status="reused" if result.reused else "computed")
         return result
     except BaseException as raised:
@@ -162,6 +166,21 @@ def run_cell(cfg: DictConfig, *, sweep: SweepContext | None = None) -> CellResul
                 client, [experiment_id], sweep.sweep_dir, error=None if error is None else repr(error)
             )
             sweep_lock.release()
+
+
+def _log_single_cell_table(
+    client: Any, experiment_ids: Mapping[str, str], sweep: SweepContext, lock_path: str, cell: Cell, profile: str,
+    run_id: str,
+) -> None:
+    """A cell run alone has a parent run too: give it the one-cell table, as a sweep's parent has."""
+    from mvvbench.experiments import sweep_summary
+
+    outcome = sweep_summary.Outcome(sweep.sweep_dir, "computed", cell.table, cell.row, cell.run_name, run_id, profile)
+    try:
+        sweep_summary.log_sweep_tables(client, experiment_ids, sweep.sweep_dir, lock_path, (outcome,))
+    except Exception as failure:  # the table is a view of the cell: it never fails the cell
+        print(f"[mvvbench] the cell's table was not logged on its parent run: {tracking.error_text(failure)}",
+              file=sys.stderr)  # fmt: skip
 
 
 def _record_outcome(
