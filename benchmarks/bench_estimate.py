@@ -1,0 +1,171 @@
+"""``mvvbench estimate`` speed: end-to-end frames/s per Table 2 method against the front end alone.
+
+Data: a synthetic Ballet capture set at the quick profile's sizes (9 cameras at 640 x 480, the
+8 x 4 x 2 m volume at 5 cm, 64 x 64 histograms, CNN1-small / CNN2-small with FC 1024) or, with
+``--quick``, at the smoke profile's (160 x 120, 10 cm voxels, 32 x 32). Estimators for NN, PLE,
+GP, REG and MEAN are fitted on the training sequences' front-end output (the networks keep their
+initial weights: speed does not depend on them; the embeddings are fitted with the profile's
+options on their descriptors), then run on the test sequence.
+
+Measured in one process, on the same frames, median of ``--repeats``:
+
+1. the front end alone (JPEG decode at the configured reduction, mattes, PVH, histogram), one
+   frame at a time, as ``estimate --follow`` runs it;
+2. per method, the whole estimate one frame at a time (front end + descriptor + embedding +
+   facing + placement: the live path), and its ratio to (1);
+3. per method, the back end over the whole test sequence in one batch (``estimate CAPTURE``).
+
+Target: >= 25 frames/s end to end on 2 cores for NN, PLE, GP and REG (the paper's real-time
+claim). Run: ``.venv/bin/python benchmarks/bench_estimate.py [--quick]`` (``--quick``: < 2 min).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from mvvbench.capture.reader import open_capture  # noqa: E402
+from mvvbench.estimate.model import Estimator, FacingModel, Placement, StageTimes  # noqa: E402
+
+TRAIN, TEST = ("arabesque", "plie", "port_de_bras", "releve"), "turns"
+METHODS = ("NN", "PLE", "GP", "REG", "MEAN")
+TARGET_FPS = 25.0
+
+
+def compose(profile: str):
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    from mvvbench.paths import CONF_DIR
+
+    overrides = [f"profile={profile}"] + (["representation.voxel_size_m=0.1"] if profile == "smoke" else [])
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return hydra_compose("run", overrides=overrides), hydra_compose("synth", ["dataset=ballet", f"profile={profile}"])
+
+
+def front_end_arrays(estimator: Estimator, path: Path) -> dict[str, np.ndarray]:
+    with open_capture(path) as capture:
+        front = estimator.front_end(capture)
+        volumes = [estimator.frame_volume(front, capture.encoded_images(i)) for i in range(capture.frame_count)]
+        poses = capture.poses()
+    return {"histograms": np.stack([h for h, _ in volumes]), "centroids": np.stack([c for _, c in volumes]),
+            "rotations": poses.local_rotations, "bones": poses.bone_offsets, "positions": poses.positions}  # fmt: skip
+
+
+def fit_estimators(cfg, representation: dict, train: dict[str, np.ndarray]) -> dict[str, Estimator]:
+    """One estimator per method, fitted on ``train`` as Table 2 fits them (facing by histogram shift,
+    root by the pose-regressed offset); the networks are untrained."""
+    from mvvbench.embeddings import make_embedding
+    from mvvbench.embeddings.floors import mean_pose
+    from mvvbench.embeddings.root_offset import PoseRootOffset
+    from mvvbench.embeddings.yaw import facing_free, longitude_spectra, yaw_of
+    from mvvbench.experiments.common import container
+    from mvvbench.models.cnn1 import CNN1
+    from mvvbench.models.cnn2 import CNN2
+    from mvvbench.models.descriptors import extract
+    from mvvbench.models.train import network_kwargs
+
+    sections = {k: container(cfg[k]) for k in ("model", "augment", "train")}
+    cnn1 = CNN1(**network_kwargs(sections, in_channels=5)).eval()
+    cnn2 = CNN2(**network_kwargs({**sections, "model": container(cfg.regression_model)}, in_channels=5)).eval()
+    rotations = train["rotations"]
+    skeleton = train["bones"].mean(axis=0)
+    bands = int(cfg.table2.yaw_latitude_bands)
+    facing = FacingModel(longitude_spectra(train["histograms"], latitude_bands=bands), yaw_of(rotations[:, 0]),
+                         min(int(cfg.table2.yaw_neighbours), len(rotations)), bands)  # fmt: skip
+    placement = Placement("centroid_plus_pose_offset", pose_offset=PoseRootOffset().fit(
+        rotations, train["bones"], train["positions"][:, 0], train["centroids"]))  # fmt: skip
+    descriptors = extract(cnn1, train["histograms"], str(cfg.model.descriptor_layer), progress=False)
+    estimators = {"REG": Estimator("REG", representation, skeleton, network=cnn2),
+                  "MEAN": Estimator("MEAN", representation, skeleton, mean_pose=mean_pose(facing_free(rotations)),
+                                    facing=facing, placement=placement)}  # fmt: skip
+    for method in ("NN", "PLE", "GP"):
+        name = method.lower()
+        embedding = make_embedding({"method": name, name: container(cfg.embedding[name])}).fit(descriptors, facing_free(rotations))
+        estimators[method] = Estimator(method, representation, skeleton, network=cnn1, descriptor_layer=str(cfg.model.descriptor_layer),
+                                       embedding=embedding, facing=facing, placement=placement)  # fmt: skip
+    return estimators
+
+
+def median_fps(frames: int, run, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - start)
+    return frames / statistics.median(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="smoke-profile sizes (< 2 minutes)")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--data", type=Path, help="a folder of Ballet captures of the profile (default: synthesise them)")
+    args = parser.parse_args()
+    import torch
+
+    from mvvbench.experiments.common import container
+    from mvvbench.studio import synthesise
+
+    profile = "smoke" if args.quick else "quick"
+    cfg, synth_cfg = compose(profile)
+    with tempfile.TemporaryDirectory() as tmp:
+        data = args.data
+        if data is None:
+            data = Path(tmp) / "ballet"
+            started = time.perf_counter()
+            synthesise(synth_cfg, data)
+            print(f"synthesised Ballet ({profile} profile) in {time.perf_counter() - started:.0f} s")
+        representation = container(cfg.representation)
+        probe = Estimator("MEAN", representation, np.zeros((21, 3)), mean_pose=np.tile([1.0, 0, 0, 0], (21, 1)),
+                          placement=Placement("centroid"))  # fmt: skip
+        parts = [front_end_arrays(probe, data / f"{name}.mcap") for name in TRAIN]
+        train = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+        estimators = fit_estimators(cfg, representation, train)
+        with open_capture(data / f"{TEST}.mcap") as capture:
+            encoded = [capture.encoded_images(i) for i in range(capture.frame_count)]
+            bones = capture.poses().bone_offsets
+            front = probe.front_end(capture)
+        frames = len(encoded)
+        print(f"{profile} sizes: {len(front.cameras)} cameras {front.cameras[0].width}x{front.cameras[0].height}"
+              f" decoded at 1/{front.reduction}, histograms {front.histogram_shape()}, FC {cfg.model.fc},"
+              f" {len(train['rotations'])} training frames, {frames} test frames, torch threads {torch.get_num_threads()}")  # fmt: skip
+
+        def front_only() -> None:
+            for views in encoded:
+                probe.frame_volume(front, views)
+
+        base = median_fps(frames, front_only, args.repeats)
+        volumes = [probe.frame_volume(front, views) for views in encoded]
+        test_histograms, test_centroids = np.stack([h for h, _ in volumes]), np.stack([c for _, c in volumes])
+        print(f"front end alone, one frame at a time: {base:7.1f} frames/s")
+        print(f"{'method':<6} {'live fps':>9} {'ratio':>6} {'target':>7} {'batch back end fps':>19}  ms per frame (live)")
+        for method in METHODS:
+            estimator = estimators[method]
+            times = StageTimes()
+
+            def live() -> None:
+                for i, views in enumerate(encoded):
+                    histogram, centroid = estimator.frame_volume(front, views, times)
+                    estimator.estimate(histogram[None], centroid[None], bones[i][None], times)
+
+            def batch_back_end() -> None:
+                estimator.estimate(test_histograms, test_centroids, bones)
+
+            fps = median_fps(frames, live, args.repeats)
+            batch = median_fps(frames, batch_back_end, args.repeats)
+            per_stage = ", ".join(f"{s} {1e3 * t / (frames * args.repeats):.1f}" for s, t in times.seconds.items() if t > 0)
+            verdict = "ok" if fps >= TARGET_FPS or method == "MEAN" else "MISS"
+            print(f"{method:<6} {fps:9.1f} {fps / base:6.2f} {verdict:>7} {batch:19.1f}  {per_stage}")
+
+
+if __name__ == "__main__":
+    main()
