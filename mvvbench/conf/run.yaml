@@ -14,6 +14,10 @@ defaults:
 
 # MLflow store (docs/tracking.md); MLFLOW_TRACKING_URI wins over the default, an override over both.
 tracking_uri: ${oc.env:MLFLOW_TRACKING_URI,sqlite:///mlflow.db}
+# The main job (`mvvbench` with no arguments; mvvbench.experiments.main_job).
+main_job:
+  sweep_jobs: 2                     # table cells run side by side (Hydra's joblib launcher, cores / jobs torch threads each); 1: one after another
+
 # Content-addressed stage store (features, CNN1, descriptors, SVM, embeddings, CNN2, evaluation).
 cache_dir: .mvvbench_cache
 tracking:

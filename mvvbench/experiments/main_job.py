@@ -74,6 +74,19 @@ def synthesise_datasets(run_cfg: DictConfig, profile: str) -> dict[str, Path]:
     return paths
 
 
+def parallel_overrides(jobs: int) -> list[str]:
+    """Sweep overrides that run ``jobs`` cells side by side: Hydra's joblib launcher, whose worker
+    processes get ``cores // jobs`` BLAS/OpenMP threads each (so torch does not oversubscribe), and
+    no progress bars inside cells (two workers' bars would overwrite each other; each cell still
+    prints a line when it starts and when it ends). ``jobs`` 1: none (one cell after another)."""
+    if jobs < 1:
+        raise ValueError(f"main_job.sweep_jobs must be >= 1, got {jobs}")
+    if jobs == 1:
+        return []
+    return ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={jobs}", "experiment.progress=false",
+            "train.enable_progress_bar=false"]
+
+
 def run_sweep(table: str, overrides: Sequence[str]) -> None:
     """``mvvbench run -m experiment=<table> <overrides>`` in a subprocess; raises if it fails."""
     command = [sys.executable, "-m", "mvvbench.cli", "run", "-m", f"experiment={table}", *overrides]
@@ -92,8 +105,9 @@ def main(overrides: Sequence[str] | None = None) -> Path:
     profile = str(run_cfg.profile_name)
     started = time.time()
     synthesise_datasets(run_cfg, profile)
+    sweep_overrides = parallel_overrides(int(run_cfg.main_job.sweep_jobs))
     for table in TABLES:
-        run_sweep(table, overrides)
+        run_sweep(table, [*sweep_overrides, *overrides])
     from mvvbench.report import write_report
 
     tracking_uri = str(run_cfg.tracking_uri)

@@ -12,7 +12,9 @@ experiment:
 hydra:
   sweeper:
     params:
+      # The first axis varies slowest. Fold first and the widths and thresholds last, so that cells
+      # side by side (main_job.sweep_jobs) train different CNN1s rather than wait for the same one.
+      experiment.fold: range(0,${experiment.ballet_folds})
       table2.method: NN,PLE,GP,GPLVM,REG,MEAN,ORACLE
       model.fc: ${train.fc_widths[0]},${train.fc_widths[1]}
       representation.dynthresh.enabled: false,true
-      experiment.fold: range(0,${experiment.ballet_folds})
