@@ -63,11 +63,11 @@ class SweepOutcomes:
 
 
 def read_outcomes(sweep_dir: str | Path) -> tuple[Outcome, ...]:
-    """The outcome of every job folder under ``sweep_dir`` (a folder holding Hydra's ``.hydra``)."""
+    """The outcome of every job folder under ``sweep_dir`` (one holding Hydra's ``.hydra`` or a record)."""
     root = Path(sweep_dir)
+    job_dirs = {path.parent for path in [*root.rglob(".hydra"), *root.rglob(OUTCOME_FILE)]}
     outcomes = []
-    for hydra_dir in sorted(root.rglob(".hydra")):
-        job_dir = hydra_dir.parent
+    for job_dir in sorted(job_dirs):
         record = job_dir / OUTCOME_FILE
         if not record.is_file():
             outcomes.append(Outcome(str(job_dir), "failed", error="the job left no outcome record (it died or failed "
