@@ -41,6 +41,10 @@ EMBEDDINGS = ("NN", "PLE", "GP", "GPLVM")
 ROOTS = ("centroid", "centroid_plus_train_offset", "centroid_plus_pose_offset")
 # Stage names of the per-stage timings, in pipeline order.
 STAGES = ("decode", "volume", "descriptor", "embedding", "placement")
+# Batches up to this size run the network on one thread: splitting one small frame across
+# threads costs more in synchronisation than it saves (measured: CNN1-small on a 64 x 64 frame,
+# 2 ms on one thread, 26-260 ms on two of a busy 2-core machine).
+ONE_THREAD_FRAMES = 8
 
 
 class StageTimes:
@@ -223,14 +227,14 @@ class Estimator:
         if self.method == "REG":
             from mvvbench.models.inference import predict_positions
 
-            with times.timing("descriptor"):
+            with times.timing("descriptor"), _network_threads(frames):
                 positions = predict_positions(self.network, histograms, centroids=centroids, progress=False)
             return Estimates(positions.astype(np.float64))
         descriptors = None
         if self.method in EMBEDDINGS:
             from mvvbench.models.descriptors import extract
 
-            with times.timing("descriptor"):
+            with times.timing("descriptor"), _network_threads(frames):
                 descriptors = extract(self.network, histograms, self.descriptor_layer, progress=False).astype(np.float32)
         variance = None
         with times.timing("embedding"):
@@ -323,6 +327,21 @@ class Estimator:
         return cls(settings["method"], settings["representation"], arrays["skeleton"], network=network,
                    descriptor_layer=settings["descriptor_layer"], embedding=embedding, mean_pose=arrays.get("mean_pose"),
                    facing=facing, placement=placement, info=settings.get("info", {}))  # fmt: skip
+
+
+@contextmanager
+def _network_threads(frames: int) -> Iterator[None]:
+    """Torch on one thread for a batch of at most ``ONE_THREAD_FRAMES`` frames (restored after)."""
+    import torch
+
+    before = torch.get_num_threads()
+    if frames <= ONE_THREAD_FRAMES and before != 1:
+        torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        if torch.get_num_threads() != before:
+            torch.set_num_threads(before)
 
 
 def capture_bone_offsets(capture: Any, frames: np.ndarray, fallback: np.ndarray) -> np.ndarray:
