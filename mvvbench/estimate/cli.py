@@ -81,6 +81,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
 
     OmegaConf.resolve(cfg)
     capture_path = Path(str(cfg.capture)).expanduser()
+    if not cfg.follow and not capture_path.is_file():
+        raise FileNotFoundError(f"{capture_path}: no such capture (with --follow it may still be about to appear)")
     estimator = load_estimator(str(cfg.model_uri), tracking_uri=str(cfg.tracking_uri))
     name = estimator.info.get("registered_name", estimator.method)
     _say(f"estimate: {estimator.method} ({name}) on {capture_path.name}" + (" (following)" if cfg.follow else ""))
@@ -91,7 +93,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
             Path(str(cfg.metrics_output)).write_text(json.dumps(result["metrics"], indent=2))
     seconds = result["seconds"]
     per_frame = ", ".join(f"{s} {1e3 * t / max(result['frames'], 1):.1f}" for s, t in seconds.items() if t > 0)
-    _say(f"{result['frames']} frames at {result['frames_per_s']:.1f} frames/s (ms per frame: {per_frame})")
+    pace = "as they were written, " if cfg.follow else ""
+    _say(f"{result['frames']} frames at {result['frames_per_s']:.1f} frames/s ({pace}ms per frame: {per_frame})")
     if "latency" in result:
         _say("latency (median / p95 ms): " + ", ".join(f"{s} {v['median_ms']:.1f} / {v['p95_ms']:.1f}"
                                                      for s, v in result["latency"].items()))  # fmt: skip
@@ -110,8 +113,7 @@ def tracked_metrics(estimates: Any, positions_true: np.ndarray, rotations_true: 
     metrics = pose_error_summary(estimates.positions, positions_true, q_est, None if q_est is None else rotations_true)
     if estimates.variance is not None:
         metrics["mean_predictive_variance"] = float(np.mean(estimates.variance))
-    renamed = getattr(tracking, "tracked_metrics", None)  # the tracked names, where they differ from the evaluation's
-    return dict(renamed(metrics)) if renamed is not None else metrics
+    return tracking.tracked_metrics(metrics)
 
 
 def _whole(cfg: DictConfig, estimator: Any, capture_path: Path) -> dict[str, Any]:
