@@ -129,6 +129,25 @@ def one_line(error: BaseException) -> str:
     return text or type(error).__name__
 
 
+def require_reachable(tracking_uri: str, *, timeout_s: float = 5.0) -> None:
+    """Raise ``ConnectionError`` at once when an ``http(s)://`` tracking server does not accept a
+    connection (MLflow itself retries for minutes before it gives up). Other URIs pass."""
+    import socket
+    from urllib.parse import urlparse
+
+    parsed = urlparse(str(tracking_uri))
+    if parsed.scheme not in ("http", "https") or not parsed.hostname:
+        return
+    port = parsed.port or (443 if parsed.scheme == "https" else 80)
+    try:
+        socket.create_connection((parsed.hostname, port), timeout=timeout_s).close()
+    except OSError as error:
+        raise ConnectionError(
+            f"tracking server {tracking_uri} is unreachable ({error.strerror or error}); start it "
+            f"(`mlflow server --host {parsed.hostname} --port {port}`) or set tracking_uri=URI / MLFLOW_TRACKING_URI"
+        ) from None
+
+
 def _flatten(text: str) -> str:
     """Whitespace runs (newlines included) as single spaces."""
     return " ".join(text.split())

@@ -123,6 +123,26 @@ def test_report_with_an_unusable_tracking_uri_is_one_line(tmp_path):
     assert_one_line_error(proc, "mvvbench report: ", "garbage://x")
 
 
+def closed_port() -> int:
+    """A local TCP port nothing listens on (bound, then released)."""
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@pytest.mark.parametrize("command", ["report", "run", "features"])
+def test_an_unreachable_tracking_server_is_one_line_at_once(tmp_path, command):
+    uri = f"http://127.0.0.1:{closed_port()}"
+    args = {"report": ["report", uri],
+            "run": ["run", "experiment=table1", "profile=smoke", f"tracking_uri={uri}"],
+            "features": ["features", "any.mcap", "output=f.npz", f"tracking_uri={uri}"]}[command]  # fmt: skip
+    proc = mvvbench(*args, cwd=tmp_path, timeout=60)
+    assert_one_line_error(proc, f"mvvbench {command}: ", uri, "unreachable", "mlflow server")
+
+
+@pytest.mark.slow  # ~20 s on 2 cores: Hydra, MLflow's store and one job
 def test_a_failing_cell_of_a_sweep_exits_non_zero_with_its_message(tmp_path):
     (tmp_path / "data").mkdir()
     (tmp_path / "data" / "rom.mcap").write_bytes(b"not an mcap file")

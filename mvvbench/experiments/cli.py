@@ -52,13 +52,15 @@ def required_captures(cfg: DictConfig, methods: Sequence[str]) -> dict[str, Path
 
 def check_captures(conf_dir: Path, overrides: Sequence[str], *, multirun: bool) -> None:
     """Raise ``FileNotFoundError`` naming the first capture that ``mvvbench run [-m] OVERRIDES``
-    needs and that is missing, with the ``mvvbench synth`` command that writes it.
+    needs and that is missing, with the ``mvvbench synth`` command that writes it (and
+    ``ConnectionError`` when the tracking server does not answer).
 
     ``overrides`` are the ``key=value`` ones (no Hydra flags). Called before Hydra launches any job.
     """
     from hydra import compose, initialize_config_dir
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
+    from mvvbench.console import require_reachable
     from mvvbench.experiments.common import capture_files
 
     parser = OverridesParser.create()
@@ -77,6 +79,7 @@ def check_captures(conf_dir: Path, overrides: Sequence[str], *, multirun: bool) 
     with initialize_config_dir(config_dir=str(conf_dir), version_base="1.3"):
         for combination in itertools.product(*swept):
             cfg = compose("run", overrides=[*fixed, *combination], return_hydra_config=multirun)
+            require_reachable(str(cfg.tracking_uri))
             methods = [str(cfg.table2.method)] if method_given or not multirun else _swept_methods(cfg, parser)
             for dataset, path in required_captures(cfg, methods).items():
                 try:

@@ -18,9 +18,11 @@ def _command_line() -> str:
 
 def main(cfg: DictConfig) -> list[Path]:
     """Write the report of ``cfg.tracking_uri`` into ``cfg.out_dir``; print where it is."""
+    from mvvbench.console import require_reachable
     from mvvbench.report.errors import ReportError
     from mvvbench.report.write import write_report
 
+    require_reachable(str(cfg.tracking_uri))
     out_dir = Path(cfg.out_dir)
     try:
         written = write_report(cfg.tracking_uri, out_dir, command=_command_line(), settings=cfg.report,

@@ -17,6 +17,10 @@ def run(cfg: DictConfig) -> Path:
 
     if OmegaConf.is_missing(cfg, "capture") or OmegaConf.is_missing(cfg, "output"):
         raise SystemExit("usage: mvvbench features CAPTURE output=PATH [representation=spatial|dft] [key=value ...]")
+    if cfg.get("track", False):
+        from mvvbench.console import require_reachable
+
+        require_reachable(str(cfg.tracking_uri))  # before the features, not after them
     stored = extract_features(
         Path(cfg.capture),
         cfg.representation,
