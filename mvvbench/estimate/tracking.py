@@ -3,7 +3,7 @@
 :func:`with_estimator_logging` puts a stage after a cell's evaluation stage. It is not stored
 (like the features stage), so it runs every time the cell is tracked: it rebuilds the
 :class:`~mvvbench.estimate.model.Estimator` from the stages the cell resolved (their folders in
-the stage store), checks that it gives the evaluated estimates on the test frames' stored
+the stage store), checks that it gives the evaluated estimates on the first test frames' stored
 histograms, logs it with ``mlflow.pyfunc`` into the cell's run (found by its running status and
 ``mvvbench.cell_digest`` tag) and registers it as ``mvvbench-<table>-<method>-fc<width>-<dyn|fixed>``.
 Its output folder is the evaluation stage's, so the cell reads its metrics as before.
@@ -25,6 +25,7 @@ from mvvbench.estimate.model import Estimator, FacingModel, Placement, mlflow_st
 from mvvbench.experiments.stages import Stage, StageInputs, combined_digest
 
 MODEL_NAME = "estimator"  # the logged model's name inside the run
+REPRODUCTION_FRAMES = 16  # test frames the logged estimator is checked on against the evaluated estimates
 MODEL_CODE = Path(__file__).with_name("pyfunc_model.py")  # logged as code, not as a pickle of the wrapper
 # Runtime requirements written into the MLmodel (explicit: inferring them imports and times the model).
 REQUIREMENTS = ("mvvbench", "torch", "numpy", "scipy", "scikit-learn", "gpytorch", "opencv-python-headless",
@@ -128,18 +129,23 @@ def build_estimator(config: Mapping[str, Any], paths: Mapping[str, Path]) -> tup
     return estimator, test
 
 
-def reproduction_error_m(estimator: Estimator, paths: Mapping[str, Path], test: np.ndarray) -> float:
-    """Largest joint-position difference (metres) between the estimator on the test frames' stored
-    histograms and the estimates the cell evaluated."""
+def reproduction_error_m(estimator: Estimator, paths: Mapping[str, Path], test: np.ndarray, *,
+                         frames: int = REPRODUCTION_FRAMES) -> float:  # fmt: skip
+    """Largest joint-position difference (metres) between the estimator on the first ``frames`` test
+    frames' stored histograms and the estimates the cell evaluated for them (each frame is
+    estimated on its own, so a prefix checks the same computation at a fraction of the cost)."""
     from mvvbench.experiments.common import load_features
 
     features = load_features(paths["features"])
     evaluated = np.load(paths["estimate"] / "estimate.npz")
     if not np.array_equal(evaluated["frames"], test):
         raise ValueError(f"{paths['estimate']}: the evaluated estimate covers other frames than the split")
-    ours = estimator.estimate(np.asarray(features.histograms[test]), np.asarray(features.centroids)[test],
-                              np.asarray(features.bone_offsets)[test])  # fmt: skip
-    return float(np.nanmax(np.abs(ours.positions - evaluated["positions_est"]))) if len(test) else 0.0
+    rows = test[:frames]
+    if not len(rows):
+        return 0.0
+    ours = estimator.estimate(np.asarray(features.histograms[rows]), np.asarray(features.centroids)[rows],
+                              np.asarray(features.bone_offsets)[rows])  # fmt: skip
+    return float(np.nanmax(np.abs(ours.positions - evaluated["positions_est"][: len(rows)])))
 
 
 def log_estimator(estimator: Estimator, *, tracking_uri: str, run_id: str, registered_model_name: str | None = None,
