@@ -240,12 +240,12 @@ def _evaluate(inputs: StageInputs) -> None:
              positions_est=p_est.astype(np.float64), positions_true=p_true)  # fmt: skip
 
 
-def _held_out_sequences(cfg: DictConfig, names: list[str]) -> tuple[str, list[str]]:
-    """(fold, the Ballet sequences it tests on): ``experiment.fold`` ``paper`` (the last
-    ``experiment.ballet_test_sequences`` names, sorted) or a fold of ``experiment.ballet_folds``."""
+def _held_out_sequences(cfg: DictConfig, names: list[str], fold: str | None = None) -> tuple[str, list[str]]:
+    """(fold, the Ballet sequences it tests on): ``fold`` (default ``experiment.fold``) ``paper`` (the
+    last ``experiment.ballet_test_sequences`` names, sorted) or a fold of ``experiment.ballet_folds``."""
     from mvvbench.models.data import held_out_names
 
-    fold = str(cfg.experiment.get("fold", "paper"))
+    fold = str(cfg.experiment.get("fold", "paper")) if fold is None else fold
     folds = int(cfg.experiment.get("ballet_folds", 5))
     return fold, held_out_names(names, fold, folds, int(cfg.experiment.ballet_test_sequences))
 
@@ -281,7 +281,9 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     data_dir = Path(cfg.data_dir)
     ballet = capture_datasets("ballet", data_dir / cfg.experiment.ballet_captures)
     ballet_features = dataset_features(cfg, ballet, cache.root)
-    fold, test_names = _held_out_sequences(cfg, sorted(d.path.stem for d in ballet))
+    names = sorted(d.path.stem for d in ballet)
+    fold, test_names = _held_out_sequences(cfg, names)
+    paper_split = sorted(test_names) == sorted(_held_out_sequences(cfg, names, "paper")[1])
     split = {"test_sequences": test_names}
     display = {"progress": bool(cfg.experiment.progress)}
     fc = int(cfg.model.fc)
@@ -323,7 +325,7 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
                      _evaluate)  # fmt: skip
     datasets += [(d, "test" if d.path.stem in test_names else "train") for d in ballet]
     test_capture = next(d.path for d in ballet if d.path.stem == test_names[-1])
-    params = {"method": method, "fc": fc, "dynthresh": dynthresh, "fold": fold}
+    params = {"method": method, "fc": fc, "dynthresh": dynthresh, "fold": fold, "paper_split": paper_split}
     from mvvbench.estimate.tracking import estimator_logging  # tracking.log_models: log + register the estimator
 
     return Cell("table2", method, params, estimator_logging(cfg, evaluate, method), tuple(datasets), test_capture)
