@@ -118,6 +118,8 @@ def one_line(error: BaseException) -> str:
         if available:
             return f"{head}; available: {', '.join(available)}"
         return head
+    if type(error).__name__ == "MissingMandatoryValue" and getattr(error, "full_key", None):
+        return f"no value for {error.full_key}: give {error.full_key}=... on the command line (--help lists the main ones)"
     text = text.split("\nConfig search path:", 1)[0]
     text = re.sub(r"\n\s*full_key: .*", "", text)  # OmegaConf repeats the key on its own lines
     text = re.sub(r"\n\s*(object_type|reference_type)=.*", "", text)

@@ -3,7 +3,7 @@
 import subprocess
 import sys
 
-from mvvbench.cli import SUBCOMMANDS, _as_overrides
+from mvvbench.cli import SUBCOMMANDS, _as_overrides, _key_values, main
 
 
 def test_help_lists_every_subcommand_without_heavy_imports():
@@ -32,3 +32,14 @@ def test_positional_arguments_become_named_overrides():
 def test_hydra_flag_values_are_not_taken_as_positionals():
     assert _as_overrides(SUBCOMMANDS["report"], ["--cfg", "job"]) == ["--cfg", "job"]
     assert _as_overrides(SUBCOMMANDS["features"], ["-m", "a.mcap"]) == ["-m", "capture=a.mcap"]
+
+
+def test_key_values_drop_hydra_flags_and_their_values():
+    assert _key_values(["-m", "--cfg", "job", "experiment=table1", "--info", "config", "a=1"]) == ["experiment=table1", "a=1"]
+
+
+def test_the_debug_flag_is_taken_out_wherever_it_stands(capsys):
+    main(["--debug", "--help"])
+    assert capsys.readouterr().out.startswith("usage: mvvbench [--debug]")
+    main(["synth", "--debug", "-h"])
+    assert capsys.readouterr().out.startswith("usage: mvvbench synth ")

@@ -105,6 +105,11 @@ def test_an_unknown_config_value_is_one_line_listing_the_choices(tmp_path):
     assert_one_line_error(proc, "mvvbench synth: ", "profile/nope", "smoke", "quick")
 
 
+def test_a_missing_mandatory_value_is_one_line_naming_the_key(tmp_path):
+    proc = mvvbench("synth", "dataset=rom", cwd=tmp_path)
+    assert_one_line_error(proc, "mvvbench synth: ", "output=")
+
+
 def test_an_unknown_config_key_is_one_line_naming_the_key(tmp_path):
     proc = mvvbench("synth", "output=x.mcap", "no_such_key=3", cwd=tmp_path)
     assert_one_line_error(proc, "mvvbench synth: ", "no_such_key")
