@@ -108,7 +108,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="smoke-profile sizes (< 2 minutes)")
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--data", type=Path, help="a folder of Ballet captures of the profile (default: synthesise them)")
+    parser.add_argument("--data", type=Path, help="a folder for the profile's Ballet captures: synthesised there when"
+                        " it has none, reused when it has (default: a temporary folder)")
     args = parser.parse_args()
     import torch
 
@@ -118,9 +119,8 @@ def main() -> None:
     profile = "smoke" if args.quick else "quick"
     cfg, synth_cfg = compose(profile)
     with tempfile.TemporaryDirectory() as tmp:
-        data = args.data
-        if data is None:
-            data = Path(tmp) / "ballet"
+        data = args.data or Path(tmp) / "ballet"
+        if not (data / f"{TEST}.mcap").is_file():
             started = time.perf_counter()
             synthesise(synth_cfg, data)
             print(f"synthesised Ballet ({profile} profile) in {time.perf_counter() - started:.0f} s")

@@ -96,12 +96,13 @@ def test_one_frame_of_views_gives_that_frame_of_the_capture_estimate(world):
     np.testing.assert_allclose(single.positions[0], world["reference"].positions[5], atol=1e-6)
 
 
-def test_logged_model_loads_from_models_runs_and_local_uris_and_predicts_the_estimates(world, tmp_path):
+def test_logged_model_loads_from_models_runs_and_local_uris_and_predicts_the_estimates(world, tmp_path, monkeypatch):
     import mlflow
     import pandas as pd
 
     from mvvbench.estimate.tracking import log_estimator
 
+    monkeypatch.chdir(tmp_path)  # the store's default artifact root is ./mlruns
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     client = mlflow.MlflowClient(uri)
     run = client.create_run(client.create_experiment("estimate-test"))
@@ -206,7 +207,7 @@ def test_follow_estimates_frames_as_a_background_writer_appends_them(world, tmp_
 
 
 @pytest.mark.slow
-def test_estimating_the_test_sequence_gives_the_metrics_table2_tracked(tmp_path):
+def test_estimating_the_test_sequence_gives_the_metrics_table2_tracked(tmp_path, monkeypatch):
     """Table 2 cells at the smoke profile, tracked in a sqlite store, log and register their
     estimators; ``mvvbench estimate`` on the test sequence with the registered model prints
     (and returns) the metrics the cell tracked. NN covers CNN1 + embedding + facing; REG CNN2."""
@@ -215,6 +216,7 @@ def test_estimating_the_test_sequence_gives_the_metrics_table2_tracked(tmp_path)
     from mvvbench.experiments.main_job import synthesise_datasets
     from mvvbench.experiments.runner import SweepContext, run_cell
 
+    monkeypatch.chdir(tmp_path)  # the store's default artifact root is ./mlruns
     overrides = [*SMOKE, "experiment.feature_workers=1", f"data_dir={tmp_path}/data", f"cache_dir={tmp_path}/cache",
                  f"tracking_uri=sqlite:///{tmp_path}/mlflow.db", "experiment=table2"]  # fmt: skip
     synthesise_datasets(_compose("run", overrides), "smoke")

@@ -41,10 +41,12 @@ EMBEDDINGS = ("NN", "PLE", "GP", "GPLVM")
 ROOTS = ("centroid", "centroid_plus_train_offset", "centroid_plus_pose_offset")
 # Stage names of the per-stage timings, in pipeline order.
 STAGES = ("decode", "volume", "descriptor", "embedding", "placement")
-# Batches up to this size run the network on one thread: splitting one small frame across
-# threads costs more in synchronisation than it saves (measured: CNN1-small on a 64 x 64 frame,
-# 2 ms on one thread, 26-260 ms on two of a busy 2-core machine).
+# Batches up to this size run the back end on one thread (torch, BLAS, OpenMP): splitting one
+# small frame across threads costs more in synchronisation than it saves. Measured on a busy
+# 2-core machine at the quick profile's sizes: CNN1-small 2 ms on one thread, 26-260 ms on two;
+# the facing's alignment with 320 training frames 4 ms, 20-100 ms.
 ONE_THREAD_FRAMES = 8
+_THREADPOOLS: list[Any] = []  # one threadpoolctl controller, made on first use (it scans the loaded libraries)
 
 
 class StageTimes:
@@ -182,10 +184,6 @@ class Estimator:
         if self.skeleton.shape != (21, 3):
             raise ValueError(f"expected skeleton bone offsets (21, 3), got {self.skeleton.shape}")
 
-    @property
-    def has_rotations(self) -> bool:
-        return self.method != "REG"
-
     # ---- the front end -------------------------------------------------------------------
 
     def front_end(self, capture: Any) -> Any:
@@ -227,14 +225,20 @@ class Estimator:
         if self.method == "REG":
             from mvvbench.models.inference import predict_positions
 
-            with times.timing("descriptor"), _network_threads(frames):
+            with times.timing("descriptor"), _small_batch_threads(frames):
                 positions = predict_positions(self.network, histograms, centroids=centroids, progress=False)
             return Estimates(positions.astype(np.float64))
+        with _small_batch_threads(frames):
+            return self._embedded(histograms, centroids, bones, times)
+
+    def _embedded(self, histograms: np.ndarray, centroids: np.ndarray, bones: np.ndarray, times: StageTimes) -> Estimates:
+        """The back end of the rotation methods (NN, PLE, GP, GPLVM, MEAN); see :meth:`estimate`."""
+        frames = len(histograms)
         descriptors = None
         if self.method in EMBEDDINGS:
             from mvvbench.models.descriptors import extract
 
-            with times.timing("descriptor"), _network_threads(frames):
+            with times.timing("descriptor"):
                 descriptors = extract(self.network, histograms, self.descriptor_layer, progress=False).astype(np.float32)
         variance = None
         with times.timing("embedding"):
@@ -330,18 +334,24 @@ class Estimator:
 
 
 @contextmanager
-def _network_threads(frames: int) -> Iterator[None]:
-    """Torch on one thread for a batch of at most ``ONE_THREAD_FRAMES`` frames (restored after)."""
-    import torch
-
-    before = torch.get_num_threads()
-    if frames <= ONE_THREAD_FRAMES and before != 1:
-        torch.set_num_threads(1)
-    try:
+def _small_batch_threads(frames: int) -> Iterator[None]:
+    """One thread for torch and the BLAS/OpenMP pools over a batch of at most ``ONE_THREAD_FRAMES``
+    frames (restored after); larger batches keep the libraries' settings."""
+    if frames > ONE_THREAD_FRAMES:
         yield
+        return
+    import torch
+    from threadpoolctl import ThreadpoolController
+
+    if not _THREADPOOLS:
+        _THREADPOOLS.append(ThreadpoolController())
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        with _THREADPOOLS[0].limit(limits=1):
+            yield
     finally:
-        if torch.get_num_threads() != before:
-            torch.set_num_threads(before)
+        torch.set_num_threads(before)
 
 
 def capture_bone_offsets(capture: Any, frames: np.ndarray, fallback: np.ndarray) -> np.ndarray:
