@@ -76,15 +76,16 @@ def synthesise_datasets(run_cfg: DictConfig, profile: str) -> dict[str, Path]:
 
 def parallel_overrides(jobs: int) -> list[str]:
     """Sweep overrides that run ``jobs`` cells side by side: Hydra's joblib launcher, whose worker
-    processes get ``cores // jobs`` BLAS/OpenMP threads each (so torch does not oversubscribe), and
-    no progress bars inside cells (two workers' bars would overwrite each other; each cell still
-    prints a line when it starts and when it ends). ``jobs`` 1: none (one cell after another)."""
+    processes get ``cores // jobs`` BLAS/OpenMP threads each (so torch does not oversubscribe), one
+    feature-extraction process per cell, and no progress bars inside cells (two workers' bars would
+    overwrite each other; each cell still prints a line when it starts and when it ends). ``jobs`` 1:
+    none (one cell after another)."""
     if jobs < 1:
         raise ValueError(f"main_job.sweep_jobs must be >= 1, got {jobs}")
     if jobs == 1:
         return []
-    return ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={jobs}", "experiment.progress=false",
-            "train.enable_progress_bar=false"]
+    return ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={jobs}", "experiment.feature_workers=1",
+            "experiment.progress=false", "train.enable_progress_bar=false"]
 
 
 def run_sweep(table: str, overrides: Sequence[str]) -> None:

@@ -187,7 +187,12 @@ def _process_chunk(frames: tuple[int, int]) -> tuple[int, np.ndarray, np.ndarray
 
 
 def _worker_count(workers: int | str, frames: int) -> int:
+    """``auto``: one process per core for long captures, and one (this process) inside a worker of a
+    parallel launcher (Hydra's joblib), where the cores are shared out already and a spawned child
+    could not start: it inherits the launcher's start method (``loky``), unknown to it."""
     if workers == "auto":
+        if multiprocessing.get_start_method(allow_none=True) not in (None, *multiprocessing.get_all_start_methods()):
+            return 1
         return max(1, min(os.cpu_count() or 1, frames // MIN_FRAMES_PER_WORKER))
     if int(workers) < 1:
         raise ValueError(f"workers must be 'auto' or a positive number, got {workers!r}")
