@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import cv2
@@ -172,3 +173,17 @@ def test_keyed_matte_empties_a_dull_blue_screen_so_the_centroid_follows_the_perf
         errors[black] = np.linalg.norm(centroid[:2] - mannequin_centre[:2])
     assert errors["auto"] < 0.1
     assert errors[None] > 0.5
+
+
+def _auto_worker_count(frames: int) -> int:
+    from mvvbench.volume.features import _worker_count
+
+    return _worker_count("auto", frames)
+
+
+def test_auto_workers_use_the_cores_for_long_captures_and_one_process_inside_a_joblib_worker() -> None:
+    from joblib import Parallel, delayed
+
+    assert _auto_worker_count(10**6) == (os.cpu_count() or 1)
+    # A loky worker's start method is 'loky': a spawned feature process could not start there.
+    assert Parallel(n_jobs=2)(delayed(_auto_worker_count)(10**6) for _ in range(2)) == [1, 1]
