@@ -8,6 +8,7 @@ the test sequence with the registered models gives the metrics the cells tracked
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from pathlib import Path
@@ -16,7 +17,7 @@ import numpy as np
 import pytest
 
 from mvvbench.capture.reader import open_capture
-from mvvbench.estimate.model import Estimator, FacingModel, Placement, load_estimator
+from mvvbench.estimate.model import Estimator, FacingModel, Placement, load_estimator, mlflow_store
 
 SMOKE = ["profile=smoke", "representation.voxel_size_m=0.1"]
 TRAIN, TEST = ("arabesque", "plie"), "turns"
@@ -106,21 +107,26 @@ def test_logged_model_loads_from_models_runs_and_local_uris_and_predicts_the_est
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     client = mlflow.MlflowClient(uri)
     run = client.create_run(client.create_experiment("estimate-test"))
+    fluent = (mlflow.get_tracking_uri(), mlflow.get_registry_uri(), {k: v for k, v in os.environ.items() if k.startswith("MLFLOW_")})
     started = time.perf_counter()
     info, version = log_estimator(world["estimator"], tracking_uri=uri, run_id=run.info.run_id,
                                   registered_model_name="mvvbench-test-NN")  # fmt: skip
     assert time.perf_counter() - started < 20  # no environment inference (it takes minutes)
     client.set_terminated(run.info.run_id)
     assert version == "1" and info.signature.inputs.input_names() == ["capture", "frame", "views"]
+    # Logging and loading leave MLflow's fluent state and environment as they found them (a later
+    # cell of the same process composes ${oc.env:MLFLOW_TRACKING_URI}).
+    assert (mlflow.get_tracking_uri(), mlflow.get_registry_uri(),
+            {k: v for k, v in os.environ.items() if k.startswith("MLFLOW_")}) == fluent  # fmt: skip
     (tmp_path / "dl").mkdir()
-    mlflow.set_tracking_uri(uri)
-    mlflow.set_registry_uri(uri)  # runs:/ finds the logged model through the fluent store, whatever tracking_uri says
-    local = mlflow.artifacts.download_artifacts(f"runs:/{run.info.run_id}/estimator", dst_path=str(tmp_path / "dl"))
+    with mlflow_store(uri):  # runs:/ finds the logged model through the fluent store, whatever tracking_uri says
+        local = mlflow.artifacts.download_artifacts(f"runs:/{run.info.run_id}/estimator", dst_path=str(tmp_path / "dl"))
     for model_uri in ("models:/mvvbench-test-NN/1", f"runs:/{run.info.run_id}/estimator", local):
         with open_capture(world["test"]) as capture:
             estimates = load_estimator(model_uri, tracking_uri=uri).estimate_capture(capture)
         np.testing.assert_array_equal(estimates.positions, world["reference"].positions)
-    model = mlflow.pyfunc.load_model("models:/mvvbench-test-NN/1")
+    with mlflow_store(uri):
+        model = mlflow.pyfunc.load_model("models:/mvvbench-test-NN/1")
     table = model.predict(pd.DataFrame({"capture": [str(world["test"])]}))
     assert list(table["frame_index"]) == list(range(12))
     np.testing.assert_array_equal(np.stack(table["positions_m"]).reshape(12, 21, 3), world["reference"].positions)

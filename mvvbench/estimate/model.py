@@ -484,21 +484,32 @@ def load_estimator(uri: str, *, tracking_uri: str | None = None) -> Estimator:
 @contextmanager
 def mlflow_store(tracking_uri: str | None, *, experiment_id: str | None = None) -> Iterator[None]:
     """MLflow's fluent API (tracking and registry) on ``tracking_uri`` (None: as it is) and, for
-    logged models, ``experiment_id``, with no artifact progress bars; all restored afterwards."""
+    logged models, ``experiment_id``, with no artifact progress bars; all restored afterwards.
+
+    Restored as they were, not as MLflow resolves them: ``set_tracking_uri``/``set_registry_uri``
+    also export ``MLFLOW_TRACKING_URI``/``MLFLOW_REGISTRY_URI``, and setting a resolved default
+    back would pin it for the rest of the process (a later cell's ``${oc.env:MLFLOW_TRACKING_URI}``
+    would read it).
+    """
+    from mlflow.tracking._model_registry import utils as registry_utils
+    from mlflow.tracking._tracking_service import utils as tracking_utils
+
     environment = {"MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR": "false"}
     if experiment_id is not None:
         environment["MLFLOW_EXPERIMENT_ID"] = experiment_id  # where Model.log creates the logged model
-    previous = mlflow.get_tracking_uri(), mlflow.get_registry_uri(), {k: os.environ.get(k) for k in environment}
-    if tracking_uri is not None:
-        mlflow.set_tracking_uri(tracking_uri)
-        mlflow.set_registry_uri(tracking_uri)
+    saved_env = {k: os.environ.get(k) for k in (*environment, "MLFLOW_TRACKING_URI", "MLFLOW_REGISTRY_URI")}
+    saved = tracking_utils._tracking_uri, registry_utils._registry_uri
     os.environ.update(environment)
     try:
+        if tracking_uri is not None:
+            mlflow.set_tracking_uri(tracking_uri)
+            mlflow.set_registry_uri(tracking_uri)
         yield
     finally:
-        mlflow.set_tracking_uri(previous[0])
-        mlflow.set_registry_uri(previous[1])
-        for key, value in previous[2].items():
+        if tracking_utils._tracking_uri != saved[0]:
+            mlflow.set_tracking_uri(saved[0])  # also resets the tracer provider, as MLflow does
+        registry_utils._registry_uri = saved[1]
+        for key, value in saved_env.items():
             if value is None:
                 os.environ.pop(key, None)
             else:

@@ -157,7 +157,7 @@ def log_estimator(estimator: Estimator, *, tracking_uri: str, run_id: str, regis
 
     from mvvbench.estimate.model import ARTIFACT_KEY, signature
 
-    client = mlflow.MlflowClient(tracking_uri)
+    client = mlflow.MlflowClient(tracking_uri, registry_uri=tracking_uri)
     experiment_id = client.get_run(run_id).info.experiment_id
     with tempfile.TemporaryDirectory() as tmp, mlflow_store(tracking_uri, experiment_id=experiment_id), warnings.catch_warnings():
         # MLflow's advice to pass an input example: one would be a capture path, run at logging time.
