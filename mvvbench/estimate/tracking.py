@@ -178,13 +178,15 @@ def register(client: Any, name: str, info: Any, run_id: str, estimator: Estimato
     """A new version of registered model ``name`` (created if absent) for the logged model ``info``."""
     from mlflow.exceptions import MlflowException
 
+    table, row = estimator.info.get("table", "table2"), estimator.info.get("row", estimator.method)
     try:
-        client.get_registered_model(name)
-    except MlflowException:
-        table, row = estimator.info.get("table", "table2"), estimator.info.get("row", estimator.method)
         client.create_registered_model(name, description=f"mvvbench {table} {row} estimator (fc {estimator.info.get('fc')},"
                                        f" dynamic threshold {estimator.info.get('dynthresh')}): `mvvbench estimate"
                                        f" CAPTURE model=models:/{name}/VERSION output=estimates.mcap`")  # fmt: skip
+    except MlflowException as error:
+        # Registered already (by an earlier cell, or by a cell running beside this one).
+        if error.error_code not in ("RESOURCE_ALREADY_EXISTS", "ALREADY_EXISTS"):
+            raise
     tags = {k: str(v) for k, v in estimator.info.items() if k in ("table", "row", "fc", "dynthresh", "test_sequences")}
     return client.create_model_version(name, source=f"models:/{info.model_id}", run_id=run_id, tags=tags,
                                        model_id=info.model_id, await_creation_for=0)  # fmt: skip
