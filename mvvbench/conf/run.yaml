@@ -21,7 +21,7 @@ main_job:
 # Content-addressed stage store (features, CNN1, descriptors, SVM, embeddings, CNN2, evaluation).
 cache_dir: .mvvbench_cache
 tracking:
-  log_models: true                  # Table 2 cells log their estimator as an MLflow model, registered per method (`mvvbench estimate model=models:/...`)
+  log_models: paper_split           # Table 2 cells that log their estimator as an MLflow model, registered per method (`mvvbench estimate model=models:/...`): all | paper_split (one model per method, FC width and threshold, ~16 MB each at quick) | none
 # Captures written by `mvvbench synth` (the main job writes them here).
 data_dir: data
 

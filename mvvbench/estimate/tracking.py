@@ -203,7 +203,7 @@ def _running_cell(tracking_uri: str, cell_digest: str) -> str:
     )  # fmt: skip
     if len(runs) != 1:
         raise RuntimeError(f"estimator logging: expected one running cell run of digest {cell_digest[:12]}, found {len(runs)}"
-                           " (set tracking.log_models=false to run the cell without it)")  # fmt: skip
+                           " (set tracking.log_models=none to run the cell without it)")  # fmt: skip
     return runs[0].info.run_id
 
 
@@ -221,13 +221,21 @@ def _log_cell_estimator(inputs: StageInputs) -> Path:
     return paths["evaluate"]
 
 
-def estimator_logging(cfg: Any, evaluate: Stage, method: str) -> Stage:
+LOG_MODELS = ("all", "paper_split", "none")
+
+
+def estimator_logging(cfg: Any, evaluate: Stage, method: str, *, paper_split: bool) -> Stage:
     """A Table 2 cell's final stage: ``evaluate``, followed by :func:`with_estimator_logging`
-    when ``tracking.log_models`` is on and the method is an estimator (not ORACLE)."""
+    when the method is an estimator (not ORACLE) and ``tracking.log_models`` asks for this cell:
+    ``all`` cells, the ``paper_split`` cells only (the models a user takes to new captures: one per
+    method, FC width and threshold, rather than one per cross-validation fold too), or ``none``."""
     from mvvbench.estimate.model import METHODS
     from mvvbench.experiments.common import container
 
-    if method not in METHODS or not bool(cfg.get("tracking", {}).get("log_models", False)):
+    log_models = str(cfg.get("tracking", {}).get("log_models", "none"))
+    if log_models not in LOG_MODELS:
+        raise ValueError(f"tracking.log_models must be one of {LOG_MODELS}, got {log_models!r}")
+    if method not in METHODS or log_models == "none" or (log_models == "paper_split" and not paper_split):
         return evaluate
     representation = container(cfg.representation)
     return with_estimator_logging(

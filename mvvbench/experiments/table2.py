@@ -328,4 +328,4 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     params = {"method": method, "fc": fc, "dynthresh": dynthresh, "fold": fold, "paper_split": paper_split}
     from mvvbench.estimate.tracking import estimator_logging  # tracking.log_models: log + register the estimator
 
-    return Cell("table2", method, params, estimator_logging(cfg, evaluate, method), tuple(datasets), test_capture)
+    return Cell("table2", method, params, estimator_logging(cfg, evaluate, method, paper_split=paper_split), tuple(datasets), test_capture)
