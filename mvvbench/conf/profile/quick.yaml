@@ -15,7 +15,7 @@ train:
   longitude_padding: circular  # zeros | circular
   dropout: 0.0
   epochs: 40                # CNN1
-  cnn2_epochs: 15           # CNN2 (~320 Ballet frames): training MPJPE ~50 mm, a third of the mean pose's
+  cnn2_epochs: 10           # CNN2 (~320 Ballet frames; 20 trainings in the main job): at 15 epochs training MPJPE was 37-42 mm against the mean pose's 176-195 mm
   batch_size: 64
   lr: 1.0e-3
   warmup_epochs: 0
