@@ -67,4 +67,6 @@ representation:
 # Embeddings (mvvbench.embeddings, conf/embedding/): a minute or two per fit on a 2-core CPU; overrides embedding.<method>.*.
 embedding:
   gp: {pca_dims: 32, inducing_points: 128, iterations: 60}
-  gplvm: {pca_dims: 16, latent_dims: 8, inducing_points: 64, iterations: 300, inference_steps: 50}
+  # GP-LVM: 150 iterations and 25 inference steps fit in ~6 s of CPU rather than ~13 s (x 20 fits in the main
+  # job); on the paper split's fold 0 the angle error was 17.1 deg against 16.8 deg at 300 / 50.
+  gplvm: {pca_dims: 16, latent_dims: 8, inducing_points: 64, iterations: 150, inference_steps: 25}
