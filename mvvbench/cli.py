@@ -209,23 +209,42 @@ def _key_values(args: list[str]) -> list[str]:
     return kept
 
 
+def _checked(function: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    """``function`` that first checks the values of the config it is given (``conf/checks.yaml``):
+    every job of a sweep runs it, so each cell is checked, the experiment's own sweep axes included."""
+
+    @functools.wraps(function)  # Hydra unwraps it to name the job after the command's module
+    def checked(cfg: Any) -> Any:
+        from mvvbench.config_checks import check
+
+        check(cfg)
+        return function(cfg)
+
+    return checked
+
+
 def _run_hydra(name: str, sub: Subcommand, rest: list[str]) -> None:
     """Compose ``sub.config`` with the overrides in ``rest`` and call the command under ``hydra.main``.
 
     Hydra's own error printer (a banner and a trimmed traceback) is switched off with its
-    documented ``HYDRA_FULL_ERROR``, so that errors reach :func:`main`, for this call only. A
-    single run's error is held and raised after Hydra returns (Hydra would first print "Error
+    documented ``HYDRA_FULL_ERROR``, so that errors reach :func:`main`, for this call only. The
+    config's values are checked first (:mod:`mvvbench.config_checks`: the command line's, every
+    swept value included, then each job's own). A single run's error is held and raised after Hydra returns (Hydra would first print "Error
     executing job with overrides ..."); a sweep's jobs fail as Hydra records them, cell by cell.
     """
-    function = _load(sub.target)
+    function = _checked(_load(sub.target))
     import hydra
+
+    from mvvbench.config_checks import check_overrides
 
     overrides = _as_overrides(sub, rest)
     multirun = any(arg in ("-m", "--multirun") for arg in rest)
-    if name == "run" and not _HYDRA_PRINT_FLAGS.intersection(rest):
-        from mvvbench.experiments.cli import check_captures
+    if not _HYDRA_PRINT_FLAGS.intersection(rest):
+        check_overrides(sub.config, _key_values(overrides))
+        if name == "run":
+            from mvvbench.experiments.cli import check_captures
 
-        check_captures(CONF_DIR, _key_values(overrides), multirun=multirun)
+            check_captures(CONF_DIR, _key_values(overrides), multirun=multirun)
     raised: list[Exception] = []
 
     @functools.wraps(function)  # Hydra unwraps it to name the job after the command's module

@@ -67,6 +67,9 @@ def main(args: list[str]) -> None:
     if "--cfg" in flags:
         print(OmegaConf.to_yaml(cfg))
         return
+    from mvvbench.config_checks import check
+
+    check(cfg)
     run(cfg)
 
 
