@@ -1,19 +1,24 @@
 """Open a capture: cameras, frame times, random access through the MCAP index, streaming.
 
-``open_capture(path)`` reads only the summary section, the metadata records, the frame-time
-attachment and the chunk that holds the calibration. ``frame(i)`` asks the seeking reader for
-the messages logged at ``timestamps_ns[i]``: it reads only the chunks whose time range, in the
-chunk index, covers that time. A file without a usable summary (truncated, or its writer never
-finished) is refused with a ``CaptureError``; with ``recover=True`` its intact records are
-walked once to rebuild an index of the intact chunks, and what survived is readable, with a
-warning.
+``open_capture(path)`` reads only the summary section (its CRC verified), the metadata records,
+the frame-time attachment and the chunk that holds the calibration. ``frame(i)`` reads the
+messages logged at ``timestamps_ns[i]``: only the chunks whose time range, in the chunk index,
+covers that time. Every chunk is read through ``mvvbench.capture.chunks``: its record must agree
+with its index entry, it is inflated no further than its declared size (and not at all beyond
+``ReadLimits``), and its CRC is verified, so a corrupted frame is refused with a ``CaptureError``
+rather than read wrong. A file without a usable summary (truncated, or its writer never
+finished) is refused; with ``recover=True`` its intact records are walked once to rebuild an
+index of the intact chunks, and what survived is readable, with a warning.
 """
 
 from __future__ import annotations
 
 import hashlib
+import heapq
+import io
 import struct
 import warnings
+import zlib
 from collections import defaultdict
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -23,23 +28,33 @@ from typing import NamedTuple
 
 import numpy as np
 from google.protobuf.message import DecodeError
-from mcap.reader import SeekingReader
-from mcap.data_stream import ReadDataStream
-from mcap.records import Chunk, ChunkIndex, McapRecord, Message
-from mcap.stream_reader import breakup_chunk
+from mcap.opcode import Opcode
+from mcap.records import (
+    AttachmentIndex,
+    Channel,
+    ChunkIndex,
+    Footer,
+    McapRecord,
+    Message,
+    MetadataIndex,
+    Schema,
+    Statistics,
+)
+from mcap.stream_reader import StreamReader
 from mcap.summary import Summary
 
+from mvvbench.capture import chunks, messages
 from mvvbench.capture import format as fmt
-from mvvbench.capture import messages
 from mvvbench.capture.camera import Camera
+from mvvbench.capture.chunks import MAGIC as MCAP_MAGIC
+from mvvbench.capture.chunks import RECORD_ERRORS, ReadLimits
 from mvvbench.capture.errors import CaptureError
 from mvvbench.capture.images import decode_image
-from mvvbench.capture.recovery import MCAP_READ_ERRORS as READ_ERRORS
-from mvvbench.capture.recovery import RecoveredReader, diagnose_missing_summary, recover_summary
+from mvvbench.capture.recovery import diagnose_missing_summary, recover_summary
 from mvvbench.capture.schemas import MESSAGE_CLASSES
 from mvvbench.skeleton.joints import Skeleton
 
-MCAP_MAGIC = b"\x89MCAP0\r\n"
+_FOOTER = struct.Struct("<BQQQI")  # opcode, length (20), summary_start, summary_offset_start, summary_crc
 
 
 @dataclass
@@ -95,8 +110,9 @@ class PoseArrays(NamedTuple):
 class Capture:
     """An open capture file; use ``open_capture``. Close it (or use it as a context manager)."""
 
-    def __init__(self, path: str | Path, *, recover: bool = False) -> None:
+    def __init__(self, path: str | Path, *, recover: bool = False, limits: ReadLimits | None = None) -> None:
         self.path = Path(path)
+        self.limits = limits or chunks.configured_limits()
         self.recovered = False
         self._frame_of_time: dict[int, int] = {}
         try:
@@ -113,19 +129,21 @@ class Capture:
         self.size = self.path.stat().st_size
         if self._file.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
             raise CaptureError("not an MCAP file (bad magic at the start)", path=self.path, offset=0)
-        summary = self._read_summary()
+        try:
+            summary = self._read_summary()
+            problem = None if summary is not None else diagnose_missing_summary(self._file, self.path, self.size)
+        except CaptureError as damaged:
+            summary, problem = None, damaged
         if summary is None:
-            problem = diagnose_missing_summary(self._file, self.path, self.size)
             if not recover:
                 raise problem
-            summary, recovered_bytes, lost_chunks = recover_summary(self._file, self.size)
+            summary, recovered_bytes, lost_chunks = recover_summary(self._file, self.size, limits=self.limits, path=self.path)
             lost = f"; {lost_chunks} damaged chunks skipped" if lost_chunks else ""
             warnings.warn(
                 f"{problem}. Recovering: reading the {len(summary.chunk_indexes)} intact chunks"
                 f" ({recovered_bytes} of {self.size} bytes{lost}); frames after the damage are lost",
                 stacklevel=3,
             )
-            self._reader: SeekingReader = RecoveredReader(self._file, summary)
             self.recovered = True
         self.summary: Summary = summary
         self.topics: dict[str, tuple[str, int]] = self._check_channels()
@@ -133,21 +151,50 @@ class Capture:
         self.skeleton = self._read_skeleton()
         self.cameras = self._read_cameras()
         self.timestamps_ns = self._read_timestamps()
+        if len(self.timestamps_ns) == 0:
+            raise CaptureError("the capture holds no frames (no time at which every camera has an image)", path=self.path)
         self._frame_of_time = {int(t): i for i, t in enumerate(self.timestamps_ns)}
 
     # ---- opening -------------------------------------------------------------------------
 
     def _read_summary(self) -> Summary | None:
-        self._file.seek(max(0, self.size - len(MCAP_MAGIC)))
-        if self.size < 2 * len(MCAP_MAGIC) or self._file.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+        """The summary section, or None where the file has none (no footer, or no chunk index);
+        CaptureError where it is there but fails its CRC or does not parse."""
+        footer_at = self.size - len(MCAP_MAGIC) - _FOOTER.size
+        if footer_at < len(MCAP_MAGIC):
             return None
+        self._file.seek(footer_at)
+        tail = self._file.read(_FOOTER.size + len(MCAP_MAGIC))
+        opcode, length, summary_start, _, summary_crc = _FOOTER.unpack(tail[: _FOOTER.size])
+        if tail[_FOOTER.size :] != MCAP_MAGIC or opcode != Opcode.FOOTER or length != _FOOTER.size - 9:
+            return None
+        if summary_start == 0:
+            return None
+        if not len(MCAP_MAGIC) <= summary_start <= footer_at:
+            raise CaptureError(
+                f"the footer points at a summary section at byte {summary_start}, outside the file", path=self.path, offset=footer_at
+            )
+        if footer_at - summary_start > self.limits.max_uncompressed_bytes:
+            raise CaptureError(
+                f"the summary section is {footer_at - summary_start} bytes, beyond the reader's limit of"
+                f" {self.limits.max_uncompressed_bytes} bytes (max_uncompressed_mib in conf/{chunks.LIMITS_FILE})",
+                path=self.path,
+                offset=summary_start,
+            )
+        self._file.seek(summary_start)
+        section = self._file.read(self.size - summary_start)
+        computed = zlib.crc32(section[: footer_at - summary_start + _FOOTER.size - 4])
+        if summary_crc and computed != summary_crc:
+            raise CaptureError(
+                f"the summary section fails its CRC (stored 0x{summary_crc:08x}, computed 0x{computed:08x}): it is corrupted",
+                path=self.path,
+                offset=summary_start,
+            )
         try:
-            self._file.seek(0)
-            self._reader = SeekingReader(self._file)
-            summary = self._reader.get_summary()
-        except READ_ERRORS:
-            return None
-        return summary if summary is not None and summary.chunk_indexes else None
+            summary = _parse_summary(section)
+        except RECORD_ERRORS as error:
+            raise CaptureError(f"the summary section does not parse: {error!r}", path=self.path, offset=summary_start) from None
+        return summary if summary.chunk_indexes else None
 
     def _check_channels(self) -> dict[str, tuple[str, int]]:
         """Topic -> (schema name, message count); refuses a format topic with the wrong schema."""
@@ -187,13 +234,15 @@ class Capture:
             raise CaptureError(f"metadata record {fmt.SKELETON_RECORD!r} is malformed: {error}", path=self.path) from None
 
     def _metadata_record(self, name: str) -> dict[str, str] | None:
-        try:
-            for record in self._reader.iter_metadata():
-                if record.name == name:
-                    return dict(record.metadata)
-        except READ_ERRORS as error:
-            raise CaptureError(f"cannot read metadata: {error}", path=self.path) from None
+        for index in self.summary.metadata_indexes:
+            if index.name == name:
+                return dict(self._indexed_record(index.offset, Opcode.METADATA).metadata)
         return None
+
+    def _indexed_record(self, offset: int, opcode: int) -> McapRecord:
+        """The record at ``offset`` that the summary says is an ``opcode`` record, read within the limits."""
+        _, body = chunks.read_record(self._file, offset, size=self.size, limits=self.limits, path=self.path, opcode=opcode)
+        return chunks.parse_record(opcode, body, path=self.path, offset=offset)
 
     def _read_cameras(self) -> list[Camera]:
         image_cams = sorted(i for t in self.topics if t.endswith("/image") and (i := fmt.camera_index(t)) is not None)
@@ -229,17 +278,14 @@ class Capture:
 
     def _read_timestamps(self) -> np.ndarray:
         if not self.recovered:
-            try:
-                for attachment in self._reader.iter_attachments():
-                    if attachment.name == fmt.TIMESTAMPS_ATTACHMENT:
-                        return self._parse_timestamps(attachment.data)
-            except READ_ERRORS as error:
-                raise CaptureError(f"cannot read attachment {fmt.TIMESTAMPS_ATTACHMENT!r}: {error}", path=self.path) from None
+            for index in self.summary.attachment_indexes:
+                if index.name == fmt.TIMESTAMPS_ATTACHMENT:
+                    return self._parse_timestamps(self._indexed_record(index.offset, Opcode.ATTACHMENT).data)
         # No frame-time attachment (another writer, or a recovered file): the frames are the times
         # at which every camera has an image.
         views: dict[int, set[int]] = defaultdict(set)
         topics = [fmt.image_topic(c) for c in range(len(self.cameras))]
-        for _, channel, message in self._iter_raw(topics, log_time_order=False):
+        for channel, message in self._iter_raw(topics, log_time_order=False):
             views[message.log_time].add(fmt.camera_index(channel.topic))
         complete = sorted(t for t, cams in views.items() if len(cams) == len(self.cameras))
         if len(complete) < len(views):
@@ -255,7 +301,9 @@ class Capture:
         if len(data) % 8:
             raise CaptureError(f"attachment {name!r} is {len(data)} bytes, not whole int64s", path=self.path)
         times = np.frombuffer(data, dtype="<i8").astype(np.int64)
-        if len(times) == 0 or np.any(np.diff(times) <= 0):
+        if len(times) == 0:
+            raise CaptureError(f"attachment {name!r} holds no frame times: the capture has no frames", path=self.path)
+        if np.any(np.diff(times) <= 0):
             raise CaptureError(f"attachment {name!r} does not hold increasing frame times", path=self.path)
         return times
 
@@ -263,24 +311,63 @@ class Capture:
 
     def _iter_raw(
         self, topics: list[str], *, log_time_order: bool, at: int | None = None
-    ) -> Iterator[tuple[object, object, Message]]:
-        bounds = {} if at is None else {"starting_at": at, "ending_at": at}
-        iterator = self._reader.iter_messages(topics=topics, log_time_order=log_time_order, **bounds)
-        while True:
-            try:
-                item = next(iterator)
-            except StopIteration:
-                return
-            except READ_ERRORS as error:
-                frame = self._frame_of_time.get(at) if at is not None else None
-                raise CaptureError(f"damaged data while reading: {error!r}", path=self.path, frame=frame) from None
-            yield item
+    ) -> Iterator[tuple[Channel, Message]]:
+        """(channel, message) on ``topics`` (at log time ``at`` only, if given), in log-time order
+        or in file order, from the chunks whose index says they may hold them."""
+        wanted = {i for i, channel in self.summary.channels.items() if channel.topic in topics}
+        candidates = [
+            index for index in self.summary.chunk_indexes
+            if (at is None or index.message_start_time <= at <= index.message_end_time)
+            and (not index.message_index_offsets or wanted.intersection(index.message_index_offsets))
+        ]  # fmt: skip
+
+        def messages_of(index: ChunkIndex) -> list[tuple[Channel, Message]]:
+            records = self._chunk_messages(index, topics, at)
+            return [
+                (self.summary.channels[r.channel_id], r) for r in records
+                if isinstance(r, Message) and r.channel_id in wanted and (at is None or r.log_time == at)
+            ]  # fmt: skip
+
+        if not log_time_order:
+            for index in sorted(candidates, key=lambda c: c.chunk_start_offset):
+                yield from messages_of(index)
+            return
+        # Chunks may overlap in time: a chunk is opened when the earliest pending message is no
+        # earlier than its start, so at most the overlapping chunks are held at once.
+        heap: list[tuple[int, int, int, object]] = [(c.message_start_time, c.chunk_start_offset, -1, c) for c in candidates]
+        heapq.heapify(heap)
+        while heap:
+            _, offset, position, item = heapq.heappop(heap)
+            if position >= 0:
+                yield item
+                continue
+            for k, pair in enumerate(messages_of(item)):
+                heapq.heappush(heap, (pair[1].log_time, offset, k, pair))
+
+    def _chunk_messages(self, index: ChunkIndex, topics: list[str], at: int | None) -> list[McapRecord]:
+        """The records of one chunk; a damaged chunk is a CaptureError naming the topic and frame it would have given."""
+        try:
+            return self.chunk_records(index)
+        except CaptureError as error:
+            held = {self.summary.channels[i].topic for i in index.message_index_offsets if i in self.summary.channels}
+            named = [t for t in topics if t in held] or topics
+            if at is not None:
+                frame = self._frame_of_time.get(at)
+            elif len(getattr(self, "timestamps_ns", ())):
+                first = int(np.searchsorted(self.timestamps_ns, index.message_start_time))
+                frame = first if first < len(self.timestamps_ns) else None
+            else:
+                frame = None
+            held_note = f" (the chunk holds {', '.join(sorted(held))})" if len(held) > 1 else ""
+            raise CaptureError(
+                error.message + held_note, path=self.path, topic=named[0], frame=frame, offset=error.offset
+            ) from None
 
     def _iter_decoded(
         self, topics: list[str], *, log_time_order: bool, at: int | None = None
     ) -> Iterator[tuple[str, object, int]]:
         """(topic, decoded protobuf message, log_time) for the known topics asked for."""
-        for _, channel, message in self._iter_raw(topics, log_time_order=log_time_order, at=at):
+        for channel, message in self._iter_raw(topics, log_time_order=log_time_order, at=at):
             yield channel.topic, self._decode(channel.topic, message), message.log_time
 
     def _decode(self, topic: str, message: Message) -> object:
@@ -295,10 +382,22 @@ class Capture:
                 frame=self._frame_of_time.get(message.log_time),
             ) from None
 
-    def chunk_records(self, chunk_index: ChunkIndex, *, validate_crc: bool = False) -> list[McapRecord]:
-        """The records inside one chunk of ``summary.chunk_indexes``; raises READ_ERRORS when damaged."""
-        self._file.seek(chunk_index.chunk_start_offset + 9)
-        return breakup_chunk(Chunk.read(ReadDataStream(self._file)), validate_crc=validate_crc)
+    def stream_chunks(self) -> Iterator[chunks.StreamedChunk]:
+        """Every chunk as a streaming reader finds it, in file order (``chunks.stream_chunks``)."""
+        return chunks.stream_chunks(self._file, self.size, limits=self.limits, path=self.path)
+
+    def chunk_records(self, chunk_index: ChunkIndex) -> list[McapRecord]:
+        """The records inside one chunk of ``summary.chunk_indexes``: the chunk record must agree
+        with its index entry, stay within ``self.limits`` and pass its CRC, else CaptureError."""
+        offset = chunk_index.chunk_start_offset
+        _, body = chunks.read_record(self._file, offset, size=self.size, limits=self.limits, path=self.path, opcode=Opcode.CHUNK)
+        chunk = chunks.parse_chunk(body, path=self.path, offset=offset)
+        disagreements = chunks.index_disagreements(chunk_index, chunk, 9 + len(body))
+        if disagreements:
+            raise CaptureError(
+                f"the chunk record disagrees with its chunk index entry ({'; '.join(disagreements)})", path=self.path, offset=offset
+            )
+        return chunks.chunk_records(chunk, limits=self.limits, path=self.path, offset=offset)
 
     # ---- frames --------------------------------------------------------------------------
 
@@ -434,37 +533,12 @@ class Capture:
 
     @cached_property
     def digest(self) -> str:
-        """Hex SHA-256 identifying the file's content, computed without reading the data section.
-
-        It hashes the header, the summary section (which holds the chunk index, the statistics
-        and the metadata index) and each chunk's CRC-32 of its uncompressed records, so a change
-        to any message changes it. A recovered file, or one written without chunk CRCs, is hashed
-        in full instead.
-        """
-        sha = hashlib.sha256(f"mcap-size:{self.size};".encode())
-        crcs = []
-        if not self.recovered:
-            for chunk_index in self.summary.chunk_indexes:
-                # Chunk record body: message_start_time u64, message_end_time u64, uncompressed_size u64, crc u32.
-                self._file.seek(chunk_index.chunk_start_offset + 9 + 24)
-                crcs.append(struct.unpack("<I", self._file.read(4))[0])
-        if crcs and all(crcs):
-            self._file.seek(0)
-            sha.update(self._file.read(64))
-            sha.update(np.asarray(crcs, dtype="<u4").tobytes())
-            summary_start = self._summary_start()
-            self._file.seek(summary_start)
-            sha.update(self._file.read(self.size - summary_start))
-        else:
-            self._file.seek(0)
-            while block := self._file.read(1 << 22):
-                sha.update(block)
-        return sha.hexdigest()
-
-    def _summary_start(self) -> int:
-        # Footer: opcode u8, length u64, summary_start u64, summary_offset_start u64, crc u32, then magic.
-        self._file.seek(self.size - len(MCAP_MAGIC) - 20)
-        return struct.unpack("<Q", self._file.read(8))[0]
+        """Hex SHA-256 of every byte of the file, read in 4 MiB blocks: the key of whatever is
+        computed from the capture, so a flipped byte anywhere (compressed chunk data included)
+        gives another key. (Hashing only the summary and the chunks' CRCs missed a flip in
+        compressed data, whose CRC is of the uncompressed records.)"""
+        self._file.seek(0)
+        return hashlib.file_digest(self._file, "sha256").hexdigest()
 
     def close(self) -> None:
         self._file.close()
@@ -479,12 +553,30 @@ class Capture:
         return f"Capture({str(self.path)!r}, frames={self.frame_count}, cameras={len(self.cameras)})"
 
 
-def open_capture(path: str | Path, *, recover: bool = False) -> Capture:
+def open_capture(path: str | Path, *, recover: bool = False, limits: ReadLimits | None = None) -> Capture:
     """Open a capture file.
 
     Raises CaptureError (naming the file, and the topic, frame or byte offset where known) for
-    a file that is not a capture, is truncated, lacks its summary, or whose cameras, schemas
-    or metadata are malformed. With ``recover=True`` a file without a usable summary is read
-    as far as it is intact, with a warning.
+    a file that is not a capture, is truncated, lacks its summary or has a damaged one, holds no
+    frames, or whose cameras, schemas or metadata are malformed. With ``recover=True`` a file
+    without a usable summary is read as far as it is intact, with a warning. ``limits`` bounds
+    what is inflated (default: ``conf/capture.yaml``, see ``mvvbench.capture.chunks``).
     """
-    return Capture(path, recover=recover)
+    return Capture(path, recover=recover, limits=limits)
+
+
+def _parse_summary(section: bytes) -> Summary:
+    """The Summary of the bytes from the summary section's start through the closing magic."""
+    summary = Summary()
+    kinds = {Schema: summary.schemas, Channel: summary.channels}
+    lists = {AttachmentIndex: summary.attachment_indexes, ChunkIndex: summary.chunk_indexes, MetadataIndex: summary.metadata_indexes}
+    for record in StreamReader(io.BytesIO(section), skip_magic=True, record_size_limit=len(section)).records:
+        if isinstance(record, Statistics):
+            summary.statistics = record
+        elif type(record) in kinds:
+            kinds[type(record)][record.id] = record
+        elif type(record) in lists:
+            lists[type(record)].append(record)
+        elif isinstance(record, Footer):
+            break
+    return summary

@@ -5,7 +5,7 @@ headers (seeking over the bodies) finds where a file stops being intact: a recor
 runs past the end of the file is where it was truncated; a file that ends cleanly after a data
 record, without a footer, is one whose writer never finished. Recovery rebuilds a ``Summary``
 (chunk index, channels, schemas, metadata index, statistics) from the intact records so that
-the ordinary seeking reader can read them.
+the capture reader can read them, through the same bounded chunk reader as a whole file.
 """
 
 from __future__ import annotations
@@ -16,16 +16,11 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import BinaryIO
 
-import zstandard
-from mcap.data_stream import ReadDataStream
-from mcap.exceptions import McapError
 from mcap.opcode import Opcode
-from mcap.reader import SeekingReader
 from mcap.records import (
     Attachment,
     AttachmentIndex,
     Channel,
-    Chunk,
     ChunkIndex,
     Message,
     Metadata,
@@ -33,13 +28,12 @@ from mcap.records import (
     Schema,
     Statistics,
 )
-from mcap.stream_reader import CRCValidationError, breakup_chunk
 from mcap.summary import Summary
 
+from mvvbench.capture import chunks
+from mvvbench.capture.chunks import ReadLimits
 from mvvbench.capture.errors import CaptureError
 
-MCAP_READ_ERRORS = (McapError, struct.error, CRCValidationError, zstandard.ZstdError, RuntimeError)
-"""What damaged bytes make the mcap library or a decompressor raise (lz4 raises RuntimeError)."""
 _MAGIC_SIZE = 8
 _RECORD_HEADER = struct.Struct("<BQ")
 
@@ -105,12 +99,13 @@ def diagnose_missing_summary(file: BinaryIO, path: Path, size: int) -> CaptureEr
     )
 
 
-def recover_summary(file: BinaryIO, size: int) -> tuple[Summary, int, int]:
+def recover_summary(file: BinaryIO, size: int, *, limits: ReadLimits, path: Path) -> tuple[Summary, int, int]:
     """Rebuild a Summary from the intact records.
 
     Returns the summary, the number of intact bytes and the number of chunks lost: a chunk
-    whose body does not decompress or fails its CRC is skipped; everything before the first
-    record that runs past the end of the file is kept.
+    that is malformed, beyond ``limits``, does not decompress or fails its CRC is skipped, as is
+    any other record that does not parse; everything before the first record that runs past
+    the end of the file is kept.
     """
     lost_chunks = 0
     summary = Summary()
@@ -121,15 +116,19 @@ def recover_summary(file: BinaryIO, size: int) -> tuple[Summary, int, int]:
         if opcode in (Opcode.DATA_END, Opcode.FOOTER):
             break
         intact = offset + _RECORD_HEADER.size + length
-        file.seek(offset + _RECORD_HEADER.size)
-        stream = ReadDataStream(file)
+        if opcode not in (Opcode.CHUNK, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.METADATA, Opcode.ATTACHMENT):
+            continue
+        try:
+            _, body = chunks.read_record(file, offset, size=size, limits=limits, path=path)
+            if opcode == Opcode.CHUNK:
+                chunk = chunks.parse_chunk(body, path=path, offset=offset)
+                records = chunks.chunk_records(chunk, limits=limits, path=path, offset=offset)
+            else:
+                record = chunks.parse_record(opcode, body, path=path, offset=offset)
+        except CaptureError:
+            lost_chunks += opcode == Opcode.CHUNK
+            continue
         if opcode == Opcode.CHUNK:
-            chunk = Chunk.read(stream)
-            try:
-                records = breakup_chunk(chunk, validate_crc=True)
-            except MCAP_READ_ERRORS:
-                lost_chunks += 1
-                continue
             for record in records:
                 if isinstance(record, Message):
                     counts[record.channel_id] += 1
@@ -149,13 +148,11 @@ def recover_summary(file: BinaryIO, size: int) -> tuple[Summary, int, int]:
                     uncompressed_size=chunk.uncompressed_size,
                 )
             )
-        elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
-            _add_definition(summary, Schema.read(stream) if opcode == Opcode.SCHEMA else Channel.read(stream))
-        elif opcode == Opcode.METADATA:
-            record = Metadata.read(stream)
+        elif isinstance(record, (Schema, Channel)):
+            _add_definition(summary, record)
+        elif isinstance(record, Metadata):
             summary.metadata_indexes.append(MetadataIndex(offset=offset, length=intact - offset, name=record.name))
-        elif opcode == Opcode.ATTACHMENT:
-            record = Attachment.read(stream)
+        elif isinstance(record, Attachment):
             summary.attachment_indexes.append(
                 AttachmentIndex(
                     offset=offset, length=intact - offset, log_time=record.log_time, create_time=record.create_time,
@@ -182,14 +179,3 @@ def _add_definition(summary: Summary, record: object) -> None:
     elif isinstance(record, Channel):
         summary.channels[record.id] = record
 
-
-class RecoveredReader(SeekingReader):
-    """The seeking reader over a summary rebuilt by ``recover_summary`` instead of the file's own."""
-
-    def __init__(self, stream: BinaryIO, summary: Summary) -> None:
-        stream.seek(0)
-        super().__init__(stream)
-        self._recovered_summary = summary
-
-    def get_summary(self) -> Summary:
-        return self._recovered_summary

@@ -1,6 +1,8 @@
 """Check a whole capture: one pass over every chunk, reporting every problem found.
 
-Checks: the metadata against the cameras; each chunk's CRC and decompression; every frame
+Checks: the metadata against the cameras; that both a streaming reader (record by record
+from the start, ``chunks.stream_chunks``) and the indexed reader (through the chunk index)
+accept the file and find the same chunks; each chunk's size limits, decompression and CRC; every frame
 has exactly one image per camera whose JPEG/PNG header is sane and matches the calibrated
 size (and, with ``decode_images``, decodes); no message lies outside the frame times; ground
 truth and labels are on every frame or on none; every pose decodes, its quaternions are unit
@@ -10,6 +12,7 @@ and its positions agree with forward kinematics of its offsets, rotations and ro
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -17,13 +20,12 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 from google.protobuf.message import DecodeError
-from mcap.records import Message
+from mcap.records import ChunkIndex, McapRecord, Message
 
+from mvvbench.capture import chunks, messages
 from mvvbench.capture import format as fmt
-from mvvbench.capture import messages
 from mvvbench.capture.errors import CaptureError
 from mvvbench.capture.images import checked_header
-from mvvbench.capture.recovery import MCAP_READ_ERRORS
 from mvvbench.capture.schemas import MESSAGE_CLASSES
 from mvvbench.skeleton.kinematics import forward_kinematics_per_frame
 
@@ -89,13 +91,7 @@ def validate_capture(capture: Capture, *, decode_images: bool = False) -> Valida
     poses: dict[int, fmt.FramePose] = {}
     labelled = np.zeros(capture.frame_count, dtype=bool)
     channels = capture.summary.channels
-    for chunk_index in capture.summary.chunk_indexes:
-        offset = chunk_index.chunk_start_offset
-        try:
-            records = capture.chunk_records(chunk_index, validate_crc=True)
-        except MCAP_READ_ERRORS as error:
-            out.add("chunk", f"chunk does not read: {error}", offset=offset)
-            continue
+    for offset, records in _chunks_of_both_readers(capture, out):
         for record in records:
             if not isinstance(record, Message) or record.channel_id not in channels:
                 continue
@@ -131,6 +127,46 @@ def validate_capture(capture: Capture, *, decode_images: bool = False) -> Valida
     _check_presence("label", fmt.LABELS_TOPIC, labelled, out)
     _check_kinematics(poses, out)
     return ValidationReport(capture.path, capture.frame_count, out.problems)
+
+
+def _chunks_of_both_readers(capture: Capture, out: _Collector) -> Iterator[tuple[int, list[McapRecord]]]:
+    """(offset, records) of every readable chunk, each inflated once. The streaming walk reads
+    them in file order; each must agree with its chunk index entry. Chunks the walk did not
+    reach (it stopped at damage) or the index names where the walk found none are read through
+    the index. Every disagreement or refusal is a problem."""
+    indexed: dict[int, ChunkIndex] = {c.chunk_start_offset: c for c in capture.summary.chunk_indexes}
+    seen: set[int] = set()
+    try:
+        for streamed in capture.stream_chunks():
+            seen.add(streamed.offset)
+            index = indexed.get(streamed.offset)
+            if index is None:
+                if not capture.recovered:
+                    out.add("index", "the streaming reader finds a chunk here that the chunk index lacks", offset=streamed.offset)
+            else:
+                disagreements = chunks.index_disagreements(index, streamed.chunk, streamed.length)
+                if disagreements:
+                    out.add("index", f"the chunk record disagrees with its chunk index entry ({'; '.join(disagreements)})", offset=streamed.offset)
+            if streamed.problem is not None:
+                out.problems.append(streamed.problem)
+            elif index is not None or not capture.recovered:
+                yield streamed.offset, streamed.records
+        walk_complete = True
+    except CaptureError as error:
+        walk_complete = False
+        if not capture.recovered:
+            out.problems.append(CaptureError(f"the streaming reader refuses the file: {error.message}", path=capture.path, offset=error.offset))
+    for offset, index in indexed.items():
+        if offset in seen:
+            continue
+        if walk_complete:
+            out.add("index", "the chunk index names a chunk here where the streaming reader finds none", offset=offset)
+        try:
+            records = capture.chunk_records(index)
+        except CaptureError as error:
+            out.problems.append(error)
+            continue
+        yield offset, records
 
 
 def _check_metadata(capture: Capture, out: _Collector) -> None:
