@@ -47,6 +47,8 @@ def configure(*, debug: bool = False) -> None:
     # MLflow sets its logger's level from this variable when imported ("Creating initial MLflow
     # database tables..."); a user's own setting wins, and job processes inherit it.
     os.environ.setdefault(_MLFLOW_LEVEL_VAR, "WARNING")
+    for name, value in MLFLOW_HTTP_DEFAULTS.items():
+        os.environ.setdefault(name, value)
     if "mlflow" in sys.modules:
         logging.getLogger("mlflow").setLevel(os.environ[_MLFLOW_LEVEL_VAR].upper())
     for message, category in _IGNORED_WARNINGS:
@@ -131,23 +133,52 @@ def one_line(error: BaseException) -> str:
     return text or type(error).__name__
 
 
-def require_reachable(tracking_uri: str, *, timeout_s: float = 5.0) -> None:
-    """Raise ``ConnectionError`` at once when an ``http(s)://`` tracking server does not accept a
-    connection (MLflow itself retries for minutes before it gives up). Other URIs pass."""
-    import socket
+# Schemes of the tracking stores MLflow opens (mlflow.store.db.db_types.DATABASE_ENGINES for the
+# databases, optionally with a driver: postgresql+psycopg://).
+_TRACKING_SCHEMES = frozenset({"", "file", "http", "https", "databricks", "databricks-uc", "uc",
+                               "postgresql", "mysql", "sqlite", "mssql"})  # fmt: skip
+# MLflow's own retry settings (each a timeout of 120 s, then 7 retries with backoff: about 15 min
+# against a host that accepts connections and never answers); a user's own setting wins.
+MLFLOW_HTTP_DEFAULTS = {"MLFLOW_HTTP_REQUEST_TIMEOUT": "30", "MLFLOW_HTTP_REQUEST_MAX_RETRIES": "2"}
+PROBE_TIMEOUT_S = 5.0
+
+
+class TrackingUnavailable(ConnectionError):
+    """The tracking URI names no store MLflow can use, or its server does not answer."""
+
+
+def require_reachable(tracking_uri: str, *, timeout_s: float = PROBE_TIMEOUT_S) -> None:
+    """Raise :class:`TrackingUnavailable` (one line naming the URI) at once when ``tracking_uri``
+    has a scheme MLflow has no store for, or is an ``http(s)://`` server that does not answer
+    MLflow's ``GET /health`` within ``timeout_s`` (MLflow itself retries for minutes first).
+
+    The probe is one request with no retries; any answer but 200 (or 401/403: a server behind
+    authentication, which MLflow's own requests then pass) counts as no MLflow server there.
+    """
     from urllib.parse import urlparse
 
     parsed = urlparse(str(tracking_uri))
-    if parsed.scheme not in ("http", "https") or not parsed.hostname:
+    if parsed.scheme.split("+", 1)[0] not in _TRACKING_SCHEMES:
+        raise TrackingUnavailable(
+            f"tracking_uri={tracking_uri}: MLflow has no store for the scheme {parsed.scheme!r}; use sqlite:///PATH, "
+            "a folder, http(s)://HOST:PORT or postgresql://... (or set MLFLOW_TRACKING_URI)"
+        )
+    if parsed.scheme not in ("http", "https"):
         return
-    port = parsed.port or (443 if parsed.scheme == "https" else 80)
+    import requests
+
+    start = f"start it (`mlflow server --host {parsed.hostname} --port {parsed.port or 5000}`) or set tracking_uri=URI"
     try:
-        socket.create_connection((parsed.hostname, port), timeout=timeout_s).close()
-    except OSError as error:
-        raise ConnectionError(
-            f"tracking server {tracking_uri} is unreachable ({error.strerror or error}); start it "
-            f"(`mlflow server --host {parsed.hostname} --port {port}`) or set tracking_uri=URI / MLFLOW_TRACKING_URI"
-        ) from None
+        answer = requests.get(f"{str(tracking_uri).rstrip('/')}/health", timeout=timeout_s, allow_redirects=False)
+    except requests.Timeout:
+        raise TrackingUnavailable(f"tracking server {tracking_uri} did not answer within {timeout_s:g} s; {start}") from None
+    except requests.RequestException as error:
+        errno = re.search(r"\[Errno -?\d+\] ([^'\")]+)", str(error))  # "Connection refused", not urllib3's wrapping
+        reason = errno.group(1).strip() if errno else _flatten(str(error))
+        raise TrackingUnavailable(f"tracking server {tracking_uri} is unreachable ({reason}); {start}") from None
+    if answer.status_code not in (200, 401, 403):
+        raise TrackingUnavailable(f"tracking server {tracking_uri} does not answer as an MLflow server "
+                                  f"(GET /health: HTTP {answer.status_code}); check the URI")  # fmt: skip
 
 
 def _flatten(text: str) -> str:

@@ -11,6 +11,13 @@ checkpoint directory ``<root>/checkpoints/<stage>/<digest>/`` that survives a cr
 outside the temporary directory), so a rerun resumes from the last checkpoint; it is removed
 once the output is in place.
 
+An entry's manifest ``stage.json`` records the SHA-256 of the entry's content (every other file
+in it, :func:`file_digest`), and an entry is verified against it before it is served: a torn or
+edited entry (or one written before entries recorded their digest) is reported in one warning
+line and recomputed, never used. A temporary directory records the process that fills it
+(:mod:`~mvvbench.experiments.owner`); :meth:`StageCache.remove_abandoned` removes those whose
+process is gone (a worker killed outright cannot remove its own).
+
 Every hit and every computation is appended to ``<root>/events.jsonl`` (one JSON object per
 line), which tells tests and users what a run actually computed.
 """
@@ -21,6 +28,7 @@ import hashlib
 import json
 import os
 import shutil
+import sys
 import time
 import uuid
 from collections.abc import Callable, Mapping
@@ -29,6 +37,8 @@ from pathlib import Path
 from typing import Any
 
 from filelock import FileLock
+
+from mvvbench.experiments import owner
 
 MANIFEST = "stage.json"
 
@@ -42,6 +52,35 @@ def stage_digest(stage: str, version: str, config: Mapping[str, Any], inputs: Ma
     """Hex SHA-256 key of a stage: its name, code version, config subset and input digests."""
     payload = canonical_json({"stage": stage, "version": version, "config": dict(config), "inputs": dict(inputs)})
     return hashlib.sha256(payload.encode()).hexdigest()
+
+
+def _digest_files(root: Path, files: list[Path], chunk_bytes: int = 1 << 22) -> str:
+    sha = hashlib.sha256()
+    for file in files:
+        if root.is_dir():
+            sha.update(str(file.relative_to(root)).encode() + b"\0")
+        with open(file, "rb") as stream:
+            while block := stream.read(chunk_bytes):
+                sha.update(block)
+    return sha.hexdigest()
+
+
+def _files(root: Path) -> list[Path]:
+    return sorted(p for p in root.rglob("*") if p.is_file()) if root.is_dir() else [root]
+
+
+def file_digest(path: str | os.PathLike[str]) -> str:
+    """Hex SHA-256 of a file's bytes (a directory: of its files' relative names and bytes, sorted)."""
+    root = Path(path)
+    files = _files(root)
+    if not files or not root.exists():
+        raise FileNotFoundError(f"{root}: no file to digest")
+    return _digest_files(root, files)
+
+
+def content_digest(entry: Path) -> str:
+    """The digest of a store entry's content, as :func:`file_digest` of its files but its manifest."""
+    return _digest_files(entry, [p for p in _files(entry) if p.relative_to(entry).parts != (MANIFEST,)])
 
 
 @dataclass(frozen=True)
@@ -85,6 +124,36 @@ class StageCache:
     def has(self, stage: str, digest: str) -> bool:
         return (self.object_path(stage, digest) / MANIFEST).is_file()
 
+    def verified(self, stage: str, digest: str) -> bool:
+        """Whether the stored entry is whole: its content has the digest its manifest records.
+
+        False (with one warning line naming the entry) for an entry whose content differs, whose
+        manifest is unreadable or records no digest; False without a word when there is no entry.
+        """
+        final = self.object_path(stage, digest)
+        if not self.has(stage, digest):
+            return False
+        try:
+            recorded = json.loads((final / MANIFEST).read_text()).get("content_digest")
+        except (OSError, ValueError, AttributeError):
+            recorded = None
+        if recorded is not None and recorded == content_digest(final):
+            return True
+        why = "records no content digest" if recorded is None else "content does not match its recorded digest"
+        print(f"warning: stage store entry {final}: {why} (torn or edited); recomputing it", file=sys.stderr)
+        self._event("mismatch", stage, digest)
+        return False
+
+    def remove_abandoned(self) -> list[Path]:
+        """Remove the temporary directories whose filling process is gone (on this host); returns them."""
+        removed = []
+        for folder in sorted((self.root / "tmp").iterdir()):
+            found = owner.folder_owner(folder)
+            if found is not None and found.is_gone():
+                shutil.rmtree(folder, ignore_errors=True)
+                removed.append(folder)
+        return removed
+
     def get_or_compute(
         self,
         stage: str,
@@ -103,23 +172,23 @@ class StageCache:
             describe: JSON-able description (config subset, inputs) kept in the manifest.
         """
         final = self.object_path(stage, digest)
-        if self.has(stage, digest):
-            self._event("hit", stage, digest)
-            return StageOutput(stage, digest, final, computed=False)
-        with self.lock(f"{stage}-{digest}"):
-            if self.has(stage, digest):  # another worker finished it while we waited
+        with self.lock(f"{stage}-{digest}"):  # held while verifying: no writer replaces the entry meanwhile
+            if self.verified(stage, digest):
                 self._event("hit", stage, digest)
                 return StageOutput(stage, digest, final, computed=False)
             tmp = self.root / "tmp" / f"{stage}-{digest[:16]}-{uuid.uuid4().hex[:8]}"
             tmp.mkdir(parents=True)
+            owner.claim(tmp)
             checkpoints = self.checkpoint_dir(stage, digest)
             checkpoints.mkdir(parents=True, exist_ok=True)
             started = time.time()
             try:
                 summary = compute(StageWork(out_dir=tmp, checkpoint_dir=checkpoints))
+                (tmp / owner.OWNER_FILE).unlink()
                 manifest = {
                     "stage": stage,
                     "digest": digest,
+                    "content_digest": content_digest(tmp),
                     "describe": dict(describe or {}),
                     "summary": dict(summary or {}),
                     "seconds": round(time.time() - started, 3),
@@ -127,7 +196,7 @@ class StageCache:
                 }
                 (tmp / MANIFEST).write_text(json.dumps(manifest, indent=2, default=str))
                 final.parent.mkdir(parents=True, exist_ok=True)
-                if final.exists():  # a stale partial directory from a foreign writer
+                if final.exists():  # a torn entry, or a stale partial directory from a foreign writer
                     shutil.rmtree(final)
                 os.replace(tmp, final)
             except BaseException:

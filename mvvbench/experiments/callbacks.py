@@ -1,8 +1,11 @@
 """Hydra callback: the sweep's side of tracking, in the process that launches the jobs.
 
 Before any job starts it creates the MLflow store and the study experiments (parallel workers
-creating a fresh SQLite store at once fail), marks FAILED the parent runs of dead sweeps, and
-holds the sweep's lock for as long as the sweep lives. Jobs create the parent run lazily (one per
+creating a fresh SQLite store at once fail), marks FAILED the runs (cells and parents) whose
+process is gone and removes the temporary stage folders such processes left
+(``runner.clean_up_after_dead_processes``), and holds the sweep folder's lock for as long as the
+sweep lives: a second sweep given the same folder is refused rather than overwriting its job
+records (the default folder is unique per sweep, ``conf/run.yaml``). Jobs create the parent run lazily (one per
 table in the sweep, under a lock); at the end this callback logs on each the table its cells
 make and summary metrics (``sweep_summary``), ends them (FINISHED when all their cells finished,
 FAILED otherwise) and prints the sweep's summary: cells computed / reused / failed, where the
@@ -13,16 +16,19 @@ re-raises first), so the same ending also runs at interpreter exit and on SIGTER
 from __future__ import annotations
 
 import atexit
+import os
 import sys
 from pathlib import Path
 from typing import Any
 
+from filelock import Timeout
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
 from mvvbench.experiments import sweep_summary, tracking
 from mvvbench.experiments.cache import StageCache
-from mvvbench.experiments.runner import sweep_key
+from mvvbench.experiments.owner import Owner
+from mvvbench.experiments.runner import SWEEP_OWNER_VAR, clean_up_after_dead_processes, sweep_key
 
 
 class SweepTracking(Callback):
@@ -40,11 +46,15 @@ class SweepTracking(Callback):
         cache = StageCache(config.cache_dir)
         experiment_ids = tracking.prepare_store(tracking_uri, cache.root / "locks")
         client = tracking.client_for(tracking_uri)
-        for experiment_id in experiment_ids.values():
-            tracking.fail_orphaned_runs(client, experiment_id, f"tags.`{tracking.TAG_ROLE}` = 'sweep'")
         sweep_dir = str(Path(config.hydra.sweep.dir).resolve())
         lock = cache.lock(f"sweep-{sweep_key(sweep_dir)}")
-        lock.acquire()
+        try:
+            lock.acquire(timeout=0)
+        except Timeout:
+            raise ValueError(f"hydra.sweep.dir={sweep_dir} is the folder of a sweep still running; give this "
+                             "sweep another (the default, multirun/DATE/TIME-PID-RANDOM, is unique)") from None  # fmt: skip
+        clean_up_after_dead_processes(client, experiment_ids, cache)
+        os.environ[SWEEP_OWNER_VAR] = str(Owner.current())  # the jobs' parent runs are this process's to end
         self._open = (tracking_uri, experiment_ids, sweep_dir, lock)
         tracking.raise_on_sigterm()
         atexit.register(self._finish, "the sweep ended before all its jobs returned")
@@ -64,7 +74,8 @@ class SweepTracking(Callback):
             outcomes = sweep_summary.read_outcomes(sweep_dir)
             try:
                 lock_path = str(Path(lock.lock_file).resolve())
-                result = sweep_summary.log_sweep_tables(client, experiment_ids, sweep_dir, lock_path, outcomes)
+                result = sweep_summary.log_sweep_tables(client, experiment_ids, sweep_dir, lock_path, outcomes,
+                                                        Owner.current())  # fmt: skip
             except Exception as failure:  # the table is a view: never leave the parent runs open for it
                 print(f"[mvvbench] the sweep's table was not logged: {tracking.error_text(failure)}", file=sys.stderr)
                 result = sweep_summary.SweepOutcomes(outcomes)

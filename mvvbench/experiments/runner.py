@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import importlib
 import json
+import os
 import sys
 import uuid
 from collections.abc import Callable, Mapping
@@ -22,6 +23,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from mvvbench.experiments import tracking
 from mvvbench.experiments.cache import StageCache
+from mvvbench.experiments.owner import Owner
 from mvvbench.experiments.stages import Dataset, Pipeline, Stage, combined_digest
 
 METRICS_FILE = "metrics.json"
@@ -30,6 +32,9 @@ METRICS_FILE = "metrics.json"
 OUTCOME_FILE = "mvvbench_cell.json"
 ARTIFACTS_DIR = "artifacts"
 MODEL_FILES = ("model.ckpt", "model.pkl")
+# The sweep's launching process (``mvvbench.experiments.owner``), set by ``callbacks.SweepTracking``
+# for the job processes it starts: it owns the sweep's parent run, which a job creates.
+SWEEP_OWNER_VAR = "MVVBENCH_SWEEP_OWNER"
 
 
 @dataclass(frozen=True)
@@ -81,9 +86,25 @@ class SweepContext:
     single: bool
     job_dir: str | None = None
 
+    @property
+    def owner(self) -> Owner:
+        """The process that ends the sweep's parent run: the launcher of a multirun, else this one."""
+        launcher = None if self.single else Owner.parse(os.environ.get(SWEEP_OWNER_VAR, ""))
+        return launcher or Owner.current()
+
 
 def sweep_key(sweep_dir: str) -> str:
     return hashlib.sha256(sweep_dir.encode()).hexdigest()[:24]
+
+
+def clean_up_after_dead_processes(client: Any, experiment_ids: Mapping[str, str], cache: StageCache) -> None:
+    """What a killed process left: its RUNNING runs (marked FAILED) and its temporary stage folders
+    (removed). Called when a sweep, or a cell run alone, starts; only provably dead owners count."""
+    failed = tracking.fail_orphaned_runs(client, list(experiment_ids.values()))
+    removed = cache.remove_abandoned()
+    if failed or removed:
+        print(f"[mvvbench] cleaned up after dead processes: {len(failed)} RUNNING run(s) marked FAILED, "
+              f"{len(removed)} abandoned temporary folder(s) removed")  # fmt: skip
 
 
 def current_sweep() -> SweepContext:
@@ -131,6 +152,7 @@ def run_cell(cfg: DictConfig, *, sweep: SweepContext | None = None) -> CellResul
     sweep_lock = cache.lock(f"sweep-{key}")
     if sweep.single:
         sweep_lock.acquire()
+        clean_up_after_dead_processes(client, experiment_ids, cache)
     cell_lock = cache.lock(f"cell-{cell.digest}")
     cell_lock_path = str(Path(cell_lock.lock_file).resolve())
     error: BaseException | None = None
@@ -141,14 +163,12 @@ def run_cell(cfg: DictConfig, *, sweep: SweepContext | None = None) -> CellResul
                 print(f"[mvvbench] {cell.table} {cell.run_name}: reusing finished run {done.info.run_id}")
                 result = CellResult(done.info.run_id, tracking.evaluation_metrics(done.data.metrics), reused=True)
             else:
-                tracking.fail_orphaned_runs(
-                    client, experiment_id, f"tags.`{tracking.TAG_CELL_DIGEST}` = '{cell.digest}'",
-                    held_lock=cell_lock_path,
-                )
+                tracking.fail_orphaned_runs(client, [experiment_id], tags={tracking.TAG_CELL_DIGEST: cell.digest},
+                                            held_lock=cell_lock_path)  # fmt: skip
                 with cache.lock(f"sweep-{key}-parent"):
                     parent = tracking.sweep_run(
                         client, experiment_id, table=cell.table, sweep_dir=sweep.sweep_dir,
-                        lock_path=str(Path(sweep_lock.lock_file).resolve()), profile=profile,
+                        lock_path=str(Path(sweep_lock.lock_file).resolve()), profile=profile, owner=sweep.owner,
                     )  # fmt: skip
                 result = _tracked(cfg, cell, cache, client, tracking_uri, experiment_id, parent, cell_lock_path)
                 if sweep.single:
@@ -177,7 +197,7 @@ def _log_single_cell_table(
 
     outcome = sweep_summary.Outcome(sweep.sweep_dir, "computed", cell.table, cell.row, cell.run_name, run_id, profile)
     try:
-        sweep_summary.log_sweep_tables(client, experiment_ids, sweep.sweep_dir, lock_path, (outcome,))
+        sweep_summary.log_sweep_tables(client, experiment_ids, sweep.sweep_dir, lock_path, (outcome,), sweep.owner)
     except Exception as failure:  # the table is a view of the cell: it never fails the cell
         print(f"[mvvbench] the cell's table was not logged on its parent run: {tracking.error_text(failure)}",
               file=sys.stderr)  # fmt: skip

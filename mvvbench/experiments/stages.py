@@ -18,7 +18,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mvvbench.experiments.cache import StageCache, StageWork, stage_digest
+from mvvbench.experiments.cache import StageCache, StageWork, file_digest, stage_digest
+
+# file_digest lives with the store (it digests its entries alike); datasets are digested from here.
+__all__ = ["Dataset", "Pipeline", "Resolution", "Stage", "StageInputs", "combined_digest", "file_digest"]
 
 
 @dataclass(frozen=True)
@@ -128,19 +131,3 @@ class Pipeline:
     def computed_stages(self) -> list[str]:
         """Names of stored stages this pipeline computed (not served from the store)."""
         return [r.stage for r in self.resolutions if r.stored and r.computed]
-
-
-def file_digest(path: str | Path, *, chunk_bytes: int = 1 << 22) -> str:
-    """Hex SHA-256 of a file's bytes (a directory: of its files' relative names and bytes, sorted)."""
-    root = Path(path)
-    files = sorted(p for p in root.rglob("*") if p.is_file()) if root.is_dir() else [root]
-    if not files:
-        raise FileNotFoundError(f"{root}: no file to digest")
-    sha = hashlib.sha256()
-    for file in files:
-        if root.is_dir():
-            sha.update(str(file.relative_to(root)).encode() + b"\0")
-        with open(file, "rb") as stream:
-            while block := stream.read(chunk_bytes):
-                sha.update(block)
-    return sha.hexdigest()

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from mvvbench.experiments import tracking
+from mvvbench.experiments.owner import Owner
 from mvvbench.experiments.runner import OUTCOME_FILE
 
 # The figures a table cell is summarised by on the parent run (the table's headline columns).
@@ -162,9 +163,11 @@ def _json_value(value: Any) -> Any:
 
 
 def log_sweep_tables(
-    client: Any, experiment_ids: Mapping[str, str], sweep_dir: str, lock_path: str, outcomes: tuple[Outcome, ...]
+    client: Any, experiment_ids: Mapping[str, str], sweep_dir: str, lock_path: str, outcomes: tuple[Outcome, ...],
+    owner: Owner,
 ) -> SweepOutcomes:
-    """Log each table's part of the sweep on its parent run (created when every cell was reused)."""
+    """Log each table's part of the sweep on its parent run (created, owned by ``owner``, when every
+    cell was reused)."""
     from mlflow.entities import Metric
 
     from mvvbench.report.errors import ReportError
@@ -175,7 +178,7 @@ def log_sweep_tables(
         mine = [o for o in outcomes if o.table == table]
         profile = next((o.profile for o in mine if o.profile), "unknown")
         parent = tracking.sweep_run(client, experiment_ids[table], table=table, sweep_dir=sweep_dir,
-                                    lock_path=lock_path, profile=profile)  # fmt: skip
+                                    lock_path=lock_path, profile=profile, owner=owner)  # fmt: skip
         parents[table] = parent
         finished = [client.get_run(o.run_id) for o in mine if o.status != "failed" and o.run_id]
         metrics = {f"sweep/cells_{status}": float(sum(o.status == status for o in mine)) for status in STATUSES}

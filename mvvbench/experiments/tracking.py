@@ -5,8 +5,13 @@ call names the tracking URI explicitly (Lightning's ``MLFlowLogger`` would other
 ``file:./mlruns``). A cell run ends FINISHED only when the cell returned; any exception, a
 ``KeyboardInterrupt`` or a SIGTERM (turned into an exception by :func:`raise_on_sigterm`) ends
 it FAILED with the error in the tag ``mvvbench.error``. A worker killed outright (SIGKILL)
-cannot end its run, so its run is found RUNNING by the next worker that takes the cell's lock,
-and that worker marks it FAILED before starting afresh.
+cannot end its run: every run records its owning process (tag ``mvvbench.owner``, host, pid and
+start time), and the next sweep to start marks FAILED every RUNNING run whose owner is gone
+(:func:`fail_orphaned_runs`), as does the next worker that takes the cell's lock.
+
+Searches go through :func:`search_runs`: a value is pasted into MLflow's filter string only as a
+literal MLflow reads back unchanged (:func:`filter_literal`); one it cannot hold (a path with
+both kinds of quote) is compared here instead.
 """
 
 from __future__ import annotations
@@ -26,6 +31,8 @@ from typing import TYPE_CHECKING, Any
 
 from filelock import FileLock, Timeout
 
+from mvvbench.experiments.owner import Owner
+
 if TYPE_CHECKING:
     from mlflow import MlflowClient
     from mlflow.entities import Run
@@ -44,6 +51,7 @@ TAG_ERROR = "mvvbench.error"
 TAG_SWEEP_DIR = "mvvbench.sweep_dir"
 TAG_LOCK = "mvvbench.lock_path"
 TAG_HOST = "mvvbench.host"
+TAG_OWNER = "mvvbench.owner"  # the process that ends the run: host:pid:start (mvvbench.experiments.owner)
 TAG_PARENT = "mlflow.parentRunId"
 # MLflow 3.x's UI opens an experiment on its runs only for this kind (else on the GenAI trace page);
 # the note is the description the UI shows above the runs.
@@ -82,6 +90,7 @@ PREFIXED_METRICS: dict[str, str] = {  # the evaluation's name (metrics.json) -> 
 TRAINING_PREFIX = "train/"
 _MAX_PARAM_CHARS = 6000
 _MAX_ERROR_CHARS = 5000
+_PAGE_SIZE = 1000
 
 
 def default_tracking_uri() -> str:
@@ -99,6 +108,56 @@ def client_for(tracking_uri: str) -> MlflowClient:
     from mlflow import MlflowClient
 
     return MlflowClient(tracking_uri=tracking_uri)
+
+
+def filter_literal(value: str) -> str:
+    """``value`` as a string literal of an MLflow filter, read back exactly as ``value``.
+
+    MLflow strips a literal's quotes without unescaping anything (``''`` stays two quotes), so
+    the literal is quoted with a quote character ``value`` lacks. Raises ``ValueError`` for a
+    value holding both (no literal holds it; :func:`search_runs` then compares it itself).
+    """
+    for quote in ("'", '"'):
+        if quote not in value:
+            return f"{quote}{value}{quote}"
+    raise ValueError(f"no MLflow filter literal holds both kinds of quote: {value!r}")
+
+
+def search_runs(
+    client: MlflowClient,
+    experiment_ids: list[str],
+    *,
+    tags: Mapping[str, str] | None = None,
+    status: str | None = None,
+    order_by: list[str] | None = None,
+    max_results: int | None = None,
+) -> list[Run]:
+    """The active runs of ``experiment_ids`` whose tags equal ``tags`` (and whose status is ``status``).
+
+    Every page is read (``max_results``: at most that many, in ``order_by`` order). A tag value no
+    filter literal holds is compared on the runs MLflow returns, so any value matches exactly.
+    """
+    clauses, compared = [], {}
+    for key, value in (tags or {}).items():
+        if "`" in key:
+            raise ValueError(f"an MLflow tag name in a filter cannot hold a backtick: {key!r}")
+        try:
+            clauses.append(f"tags.`{key}` = {filter_literal(value)}")
+        except ValueError:
+            compared[key] = value
+    if status is not None:
+        clauses.append(f"attributes.status = {filter_literal(status)}")
+    page_size = max_results if max_results is not None and not compared else _PAGE_SIZE
+    found: list[Run] = []
+    token = None
+    while max_results is None or len(found) < max_results:
+        page = client.search_runs(experiment_ids, " and ".join(clauses), order_by=order_by,
+                                  max_results=min(page_size, _PAGE_SIZE), page_token=token)  # fmt: skip
+        found.extend(run for run in page if all(run.data.tags.get(k) == v for k, v in compared.items()))
+        token = page.token
+        if not token:
+            break
+    return found if max_results is None else found[:max_results]
 
 
 def prepare_store(tracking_uri: str, lock_dir: str | os.PathLike[str]) -> dict[str, str]:
@@ -284,36 +343,46 @@ def fail_run(client: MlflowClient, run_id: str, error: str) -> None:
     client.set_terminated(run_id, status="FAILED")
 
 
+def owner_is_gone(tags: Mapping[str, str]) -> bool:
+    """Whether the process that owns a run (its ``mvvbench.owner`` tag) has provably ended; a run
+    from before the tag counts as orphaned when the lock it recorded is free."""
+    owner = Owner.parse(tags.get(TAG_OWNER, ""))
+    if owner is not None:
+        return owner.is_gone()
+    return _lock_is_free(tags.get(TAG_LOCK, ""), tags.get(TAG_HOST, ""))
+
+
 def fail_orphaned_runs(
-    client: MlflowClient, experiment_id: str, filter_string: str, *, held_lock: str | None = None
+    client: MlflowClient,
+    experiment_ids: list[str],
+    *,
+    tags: Mapping[str, str] | None = None,
+    held_lock: str | None = None,
 ) -> list[str]:
-    """Mark FAILED the RUNNING runs matching ``filter_string`` whose recorded lock is free.
+    """Mark FAILED the RUNNING runs (with ``tags``, if given) whose owner process is gone.
 
     ``held_lock``: a lock path the caller holds; a run recorded with it cannot have a live owner.
+    Returns the run ids marked.
     """
     orphaned = []
-    runs = client.search_runs([experiment_id], filter_string=f"attributes.status = 'RUNNING' and {filter_string}")
-    for run in runs:
-        tags = run.data.tags
-        lock, host = tags.get(TAG_LOCK, ""), tags.get(TAG_HOST, "")
-        owned_by_us = held_lock is not None and lock == held_lock and host == socket.gethostname()
-        if owned_by_us or _lock_is_free(lock, host):
-            fail_run(client, run.info.run_id, "worker died before ending this run (found RUNNING, lock free)")
+    for run in search_runs(client, experiment_ids, tags=tags, status="RUNNING"):
+        recorded = run.data.tags
+        if TAG_ROLE not in recorded:  # not a run of the studies (e.g. one a user opened by hand)
+            continue
+        owned_by_us = held_lock is not None and recorded.get(TAG_LOCK) == held_lock \
+            and recorded.get(TAG_HOST) == socket.gethostname()  # fmt: skip
+        if owned_by_us or owner_is_gone(recorded):
+            owner = recorded.get(TAG_OWNER) or f"lock {recorded.get(TAG_LOCK, '')}"
+            fail_run(client, run.info.run_id, f"worker died before ending this run (its process {owner} is gone; "
+                                              f"found RUNNING by {Owner.current()})")  # fmt: skip
             orphaned.append(run.info.run_id)
     return orphaned
 
 
 def find_finished_cell(client: MlflowClient, experiment_id: str, cell_digest: str) -> Run | None:
     """The newest FINISHED cell run with this ``mvvbench.cell_digest``, or None."""
-    runs = client.search_runs(
-        [experiment_id],
-        filter_string=(
-            f"tags.`{TAG_CELL_DIGEST}` = '{cell_digest}' and tags.`{TAG_ROLE}` = 'cell' "
-            "and attributes.status = 'FINISHED'"
-        ),
-        order_by=["attributes.start_time DESC"],
-        max_results=1,
-    )
+    runs = search_runs(client, [experiment_id], tags={TAG_CELL_DIGEST: cell_digest, TAG_ROLE: "cell"},
+                       status="FINISHED", order_by=["attributes.start_time DESC"], max_results=1)  # fmt: skip
     return runs[0] if runs else None
 
 
@@ -325,19 +394,15 @@ def sweep_run(
     sweep_dir: str,
     lock_path: str,
     profile: str,
+    owner: Owner,
 ) -> str:
     """The RUNNING parent run of the sweep in ``sweep_dir`` for ``table``, created if missing.
 
-    Jobs of one sweep share it; the caller holds a lock so only one job creates it.
+    Jobs of one sweep share it; the caller holds a lock so only one job creates it. ``owner``: the
+    process that ends it (the sweep's launching process, or the cell's own when run alone).
     """
-    runs = client.search_runs(
-        [experiment_id],
-        filter_string=(
-            f"tags.`{TAG_ROLE}` = 'sweep' and tags.`{TAG_SWEEP_DIR}` = '{sweep_dir}' "
-            "and attributes.status = 'RUNNING'"
-        ),
-        max_results=1,
-    )
+    runs = search_runs(client, [experiment_id], tags={TAG_ROLE: "sweep", TAG_SWEEP_DIR: sweep_dir},
+                       status="RUNNING", max_results=1)  # fmt: skip
     if runs:
         return runs[0].info.run_id
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
@@ -349,7 +414,8 @@ def sweep_run(
             TAG_TABLE: table,
             TAG_SWEEP_DIR: sweep_dir,
             TAG_LOCK: lock_path,
-            TAG_HOST: socket.gethostname(),
+            TAG_HOST: owner.host,
+            TAG_OWNER: str(owner),
             TAG_PROFILE: profile,
             TAG_GIT: git_commit(),
         },
@@ -358,18 +424,14 @@ def sweep_run(
 
 
 def end_sweep_runs(client: MlflowClient, experiment_ids: list[str], sweep_dir: str, *, error: str | None) -> None:
-    """End the sweep's parent runs: FINISHED when every child finished, else FAILED naming them."""
-    runs = client.search_runs(
-        experiment_ids,
-        filter_string=(
-            f"tags.`{TAG_ROLE}` = 'sweep' and tags.`{TAG_SWEEP_DIR}` = '{sweep_dir}' "
-            "and attributes.status = 'RUNNING'"
-        ),
-    )
-    for run in runs:
-        children = client.search_runs(
-            [run.info.experiment_id], filter_string=f"tags.`{TAG_PARENT}` = '{run.info.run_id}'"
-        )
+    """End the sweep's parent runs: FINISHED when every child finished, else FAILED naming them.
+
+    A child still RUNNING whose process is gone (a job the launcher's end killed) is marked FAILED first.
+    """
+    for run in search_runs(client, experiment_ids, tags={TAG_ROLE: "sweep", TAG_SWEEP_DIR: sweep_dir},
+                           status="RUNNING"):  # fmt: skip
+        fail_orphaned_runs(client, [run.info.experiment_id], tags={TAG_PARENT: run.info.run_id})
+        children = search_runs(client, [run.info.experiment_id], tags={TAG_PARENT: run.info.run_id})
         failed = [c.data.tags.get(TAG_ROW, c.info.run_id) for c in children if c.info.status != "FINISHED"]
         if error is None and not failed:
             client.set_terminated(run.info.run_id, status="FINISHED")
@@ -463,6 +525,7 @@ def cell_run(
             TAG_GIT: git_commit(),
             TAG_LOCK: lock_path,
             TAG_HOST: socket.gethostname(),
+            TAG_OWNER: str(Owner.current()),
         },
     )
     cell = CellRun(client, tracking_uri, experiment.name, run.info.run_id)
