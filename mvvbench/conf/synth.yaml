@@ -8,6 +8,10 @@ defaults:
 
 output: ???          # ROM: a .mcap file (or a directory, holding rom.mcap); Ballet: a directory
 seed: 0
+executor: local      # where studio.workers render: local (processes on this machine) | ray (docs/scale_out.md)
+ray:
+  address: null      # null: a cluster of num_cpus on loopback for this call; host:port or auto: an existing one
+  num_cpus: null     # that local cluster's CPUs (null: all of this machine's)
 
 studio:              # sizes: overridden by the profile
   workers: auto      # render processes; 0 = in this process; auto = one per CPU core

@@ -10,9 +10,16 @@
   ``blur_sigma_max_deg``;
 - ``train``: ``seed``, ``epochs``, ``cnn2_epochs`` (optional: CNN2's epochs when they differ
   from CNN1's), ``batch_size``, ``optimizer``, ``lr``, ``momentum``, ``weight_decay``,
-  ``scheduler``, ``warmup_epochs`` (default 0), ``accelerator``, ``devices``, ``precision``,
-  ``deterministic``, ``num_workers``, ``stats_frames``, ``cpu_threads`` (null: torch's default),
-  ``enable_progress_bar``.
+  ``scheduler``, ``warmup_epochs`` (default 0), ``accelerator``, ``devices``, ``strategy``,
+  ``precision``, ``deterministic``, ``num_workers``, ``stats_frames``, ``cpu_threads`` (null:
+  torch's default; under DDP shared out among the ranks), ``enable_progress_bar``.
+
+``devices: N`` with ``strategy: ddp`` trains data-parallel (DDP) in N processes spawned from this
+one (gloo on CPUs, NCCL on GPUs), each on ``batch_size / N`` frames a step, so the optimisation
+sees the same global batch as one process. Spawned, not re-launched: Lightning's default DDP
+launcher would run the whole calling script (a sweep cell, a test session) again per rank. The
+ranks train and rank 0 writes the checkpoints and logs the curves; this process receives the
+final weights and does the rest (summary, MLflow's final figures, the stage cache) once.
 
 Every epoch writes ``last.ckpt`` in ``checkpoint_dir``; calling again with the same directory
 resumes from it (``ckpt_path="last"``), so a killed run continues from its last epoch and a
@@ -29,6 +36,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import multiprocessing
 import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -39,12 +47,20 @@ import numpy as np
 import torch
 from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 from lightning.pytorch.loggers import Logger
+from lightning.pytorch.plugins.environments import LightningEnvironment
+from lightning.pytorch.strategies import DDPStrategy, Strategy
 from omegaconf import DictConfig, OmegaConf
 
 from mvvbench.models.augment import representation_of
 from mvvbench.models.cnn1 import CNN1
 from mvvbench.models.cnn2 import CNN2
-from mvvbench.models.data import HistogramDataModule, HistogramSet, Task, make_loader, shell_statistics
+from mvvbench.models.data import (
+    HistogramDataModule,
+    HistogramSet,
+    Task,
+    make_loader,
+    shell_statistics,
+)
 from mvvbench.models.network import HistogramNetwork
 
 Network = TypeVar("Network", bound=HistogramNetwork)
@@ -52,6 +68,7 @@ _CONFIG_FILE = "fit_config.json"
 SUMMARY_FILE = "training_summary.json"
 # Settings that change how a run looks, not what it computes.
 _PRESENTATION_KEYS = ("enable_progress_bar", "num_workers", "cpu_threads")
+STRATEGIES = ("auto", "ddp")
 
 
 def _sections(cfg: Mapping[str, Any] | DictConfig) -> dict[str, dict[str, Any]]:
@@ -107,6 +124,41 @@ def _check_or_record_config(checkpoint_dir: Path, record: dict[str, Any]) -> Non
     path.write_text(text)
 
 
+def _parallelism(train: dict[str, Any]) -> tuple[int, str | Strategy]:
+    """``train.devices`` (a count) and the Lightning strategy of ``train.strategy`` (module docstring)."""
+    devices, name = train.get("devices", 1), str(train.get("strategy", "auto"))
+    if not isinstance(devices, int) or devices < 1:
+        raise ValueError(f"train.devices must be a count >= 1, got {devices!r}")
+    if name not in STRATEGIES:
+        raise ValueError(f"train.strategy must be one of {'|'.join(STRATEGIES)}, got {name!r}")
+    if devices == 1:
+        return 1, "auto"
+    if name != "ddp":
+        raise ValueError(f"train.devices={devices} needs train.strategy=ddp")
+    if int(train["batch_size"]) % devices:
+        raise ValueError(f"train.batch_size={train['batch_size']} does not split over train.devices={devices}")
+    if multiprocessing.get_start_method(allow_none=True) not in (None, *multiprocessing.get_all_start_methods()):
+        # A spawned rank inherits the start method of a parallel launcher's worker (joblib's loky) and cannot start.
+        raise ValueError("train.strategy=ddp cannot spawn its ranks inside a joblib launcher worker; "
+                         "use hydra/launcher=basic or submitit_slurm (docs/scale_out.md)")
+    # This process starts the ranks itself: a scheduler's environment (SLURM) must not assign them.
+    return devices, DDPStrategy(start_method="spawn", cluster_environment=LightningEnvironment())
+
+
+class _TorchThreads(Callback):
+    """``torch.set_num_threads`` for the fit in each training process, restored after it."""
+
+    def __init__(self, threads: int) -> None:
+        self.threads, self.before = threads, threads
+
+    def setup(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
+        self.before = torch.get_num_threads()
+        torch.set_num_threads(self.threads)
+
+    def teardown(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
+        torch.set_num_threads(self.before)
+
+
 def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: HistogramSet | None,
          sections: dict[str, dict[str, Any]], checkpoint_dir: Path | str, logger: Logger | None,
          callbacks: Sequence[Callback], extra_record: dict[str, Any]) -> Network:
@@ -122,16 +174,22 @@ def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: Histogr
                  "histogram_shape": list(train_data.histogram_shape)},
         **extra_record,
     })
-    datamodule = HistogramDataModule(train_data, val_data, task=task, batch_size=int(train["batch_size"]),
+    devices, strategy = _parallelism(train)
+    datamodule = HistogramDataModule(train_data, val_data, task=task, batch_size=int(train["batch_size"]) // devices,
                                      num_workers=int(train.get("num_workers", 0)))
+    if logger is not None and devices > 1:
+        getattr(logger, "experiment", None)  # create the run now: rank 0 and this process then share it
+    threads = [_TorchThreads(max(1, int(train["cpu_threads"]) // devices))] if train.get("cpu_threads") else []
     trainer = L.Trainer(
         max_epochs=int(train["epochs"]),
         accelerator=train.get("accelerator", "auto"),
-        devices=train.get("devices", 1),
+        devices=devices,
+        strategy=strategy,
         precision=train.get("precision", "32-true"),
         deterministic=train.get("deterministic", "warn"),
         logger=logger if logger is not None else False,
-        callbacks=[*callbacks, ModelCheckpoint(dirpath=checkpoint_dir, filename="{epoch:03d}", save_last="link", save_top_k=1)],
+        callbacks=[*callbacks, *threads,
+                   ModelCheckpoint(dirpath=checkpoint_dir, filename="{epoch:03d}", save_last="link", save_top_k=1)],
         enable_progress_bar=bool(train.get("enable_progress_bar", True)),
         enable_model_summary=False,
         num_sanity_val_steps=0,
@@ -143,9 +201,6 @@ def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: Histogr
     # The trainer switches deterministic algorithms on for the whole process; put it back after.
     deterministic_before = (torch.are_deterministic_algorithms_enabled(),
                             torch.is_deterministic_algorithms_warn_only_enabled())
-    threads_before = torch.get_num_threads()
-    if train.get("cpu_threads"):
-        torch.set_num_threads(int(train["cpu_threads"]))
     with warnings.catch_warnings():
         # num_workers=0 is deliberate (see HistogramDataModule); Lightning's hint about it is noise.
         warnings.filterwarnings("ignore", message=r".*does not have many workers.*")
@@ -155,13 +210,16 @@ def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: Histogr
             trainer.fit(model, datamodule=datamodule, ckpt_path=resume)
         finally:
             torch.use_deterministic_algorithms(deterministic_before[0], warn_only=deterministic_before[1])
-            torch.set_num_threads(threads_before)
     model.eval()
-    summary = training_summary(model, task, train_data, val_data, epochs=trainer.current_epoch)
+    epochs, step = trainer.current_epoch, trainer.global_step
+    if devices > 1:  # the ranks' loop progress stays with them; their last checkpoint has it
+        saved = torch.load(checkpoint_dir / "last.ckpt", map_location="cpu", weights_only=True)
+        epochs, step = int(saved["epoch"]) + 1, int(saved["global_step"])
+    summary = training_summary(model, task, train_data, val_data, epochs=epochs)
     (checkpoint_dir / SUMMARY_FILE).write_text(json.dumps(summary, indent=2))
     if logger is not None:
         final = {f"train/final_{k}": float(v) for k, v in summary.items() if isinstance(v, float)}
-        logger.log_metrics({**final, "epoch": max(0, trainer.current_epoch - 1)}, step=trainer.global_step)
+        logger.log_metrics({**final, "epoch": max(0, epochs - 1)}, step=step)
         logger.save()
     model.training_summary = summary
     return model

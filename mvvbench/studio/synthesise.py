@@ -1,4 +1,4 @@
-"""Plan a dataset's frames, render them (in a process pool when it pays) and write MCAP captures.
+"""Plan a dataset's frames, render them (in a process pool or on Ray when it pays) and write MCAP captures.
 
 ROM: one file; performer by performer, repetition by repetition, the 20 pose classes in
 order, each with per-repetition joint variation, random facing and placement; labels
@@ -10,7 +10,6 @@ from procedural keyframes or BVH recordings (``dataset.motion``).
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -23,9 +22,16 @@ from tqdm import tqdm
 import mvvbench
 from mvvbench.capture.format import CaptureMetadata, FrameLabel, FramePose
 from mvvbench.capture.writer import CaptureWriter
+from mvvbench.executors import Executor, worker_pool
 from mvvbench.skeleton.bvh import load_bvh
 from mvvbench.skeleton.kinematics import forward_kinematics_per_frame
-from mvvbench.studio.poses import ballet_motion, grounded_roots, rom_pose_classes, vary, with_yaw
+from mvvbench.studio.poses import (
+    ballet_motion,
+    grounded_roots,
+    rom_pose_classes,
+    vary,
+    with_yaw,
+)
 from mvvbench.studio.studio import Studio, rng_for
 
 GENERATOR = "mvvbench.studio"
@@ -156,10 +162,13 @@ def _tasks(seed: int, index: int, sequence: SequencePlan) -> Iterator[tuple]:
         yield seed, index, first, sequence.performer[sl], sequence.local_rotations[sl], sequence.root_positions[sl]
 
 
-def worker_count(cfg: DictConfig, total_frames: int) -> int:
-    """Processes to render with: ``studio.workers`` (``auto``: the CPU count), never more than frames justify."""
-    requested = (os.cpu_count() or 1) if cfg.studio.workers == "auto" else int(cfg.studio.workers)
-    return max(0, min(requested, total_frames // (2 * _FRAMES_PER_TASK)))
+def worker_count(cfg: DictConfig, total_frames: int, executor: Executor) -> int:
+    """Processes to render with: ``studio.workers`` (``auto``: the CPU count; on Ray, the pool stops at
+    the cluster's), never more than frames justify."""
+    justified = total_frames // (2 * _FRAMES_PER_TASK)
+    if cfg.studio.workers == "auto":
+        return justified if executor.kind == "ray" else min(os.cpu_count() or 1, justified)
+    return max(0, min(int(cfg.studio.workers), justified))
 
 
 # ----------------------------------------------------------------------------- writing
@@ -177,12 +186,12 @@ def synthesise(cfg: DictConfig, output: Path) -> list[Path]:
     for seq in sequences:
         seq.path.parent.mkdir(parents=True, exist_ok=True)
     total = sum(s.frame_count for s in sequences)
-    workers = worker_count(cfg, total)
+    executor = Executor.from_config(cfg)
+    workers = worker_count(cfg, total, executor)
     progress = tqdm(total=total, desc=f"synth {cfg.dataset.name}", unit="frame", disable=not cfg.studio.progress)
     pool = None
     if workers > 0:
-        context = multiprocessing.get_context("spawn")
-        pool = context.Pool(workers, initializer=_init_worker, initargs=(OmegaConf.to_container(cfg, resolve=True),))
+        pool = worker_pool(executor, workers, _init_worker, (OmegaConf.to_container(cfg, resolve=True),))
     try:
         for index, seq in enumerate(sequences):
             if pool is None:

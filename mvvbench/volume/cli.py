@@ -13,6 +13,7 @@ if TYPE_CHECKING:
 
 def run(cfg: DictConfig) -> Path:
     """Extract (or fetch from ``cache_dir``) the capture's features and write them to ``output``."""
+    from mvvbench.executors import Executor
     from mvvbench.volume.features import FeatureSet, extract_features
 
     if OmegaConf.is_missing(cfg, "capture") or OmegaConf.is_missing(cfg, "output"):
@@ -26,6 +27,7 @@ def run(cfg: DictConfig) -> Path:
         cfg.representation,
         cache_dir=Path(cfg.cache_dir),
         workers=cfg.workers,
+        executor=Executor.from_config(cfg),
         chunk_frames=int(cfg.chunk_frames),
     )
     features = FeatureSet.load(stored)

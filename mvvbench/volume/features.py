@@ -36,6 +36,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from mvvbench.executors import Executor, worker_pool
 from mvvbench.volume import fidelity
 from mvvbench.volume.config import RepresentationConfig
 from mvvbench.volume.mattes import decode_image, fit_background
@@ -186,11 +187,14 @@ def _process_chunk(frames: tuple[int, int]) -> tuple[int, np.ndarray, np.ndarray
     return start, histograms, centroids, thresholds, fidelities
 
 
-def _worker_count(workers: int | str, frames: int) -> int:
+def _worker_count(workers: int | str, frames: int, executor: Executor) -> int:
     """``auto``: one process per core for long captures, and one (this process) inside a worker of a
     parallel launcher (Hydra's joblib), where the cores are shared out already and a spawned child
-    could not start: it inherits the launcher's start method (``loky``), unknown to it."""
+    could not start: it inherits the launcher's start method (``loky``), unknown to it. On Ray,
+    as many actors as the frames pay for; the pool stops at the cluster's CPUs."""
     if workers == "auto":
+        if executor.kind == "ray":
+            return max(1, frames // MIN_FRAMES_PER_WORKER)
         if multiprocessing.get_start_method(allow_none=True) not in (None, *multiprocessing.get_all_start_methods()):
             return 1
         return max(1, min(os.cpu_count() or 1, frames // MIN_FRAMES_PER_WORKER))
@@ -199,7 +203,8 @@ def _worker_count(workers: int | str, frames: int) -> int:
     return int(workers)
 
 
-def _write_features(capture: Any, front: FrontEnd, out: Path, *, workers: int, chunk_frames: int, progress: bool) -> dict[str, Any]:
+def _write_features(capture: Any, front: FrontEnd, out: Path, *, workers: int, executor: Executor, chunk_frames: int,
+                    progress: bool) -> dict[str, Any]:  # fmt: skip
     frames = capture.frame_count
     histograms = np.lib.format.open_memmap(out / "histograms.npy", mode="w+", dtype=np.float32, shape=(frames, *front.histogram_shape()))
     centroids = np.lib.format.open_memmap(out / "centroids.npy", mode="w+", dtype=np.float64, shape=(frames, 3))
@@ -210,14 +215,13 @@ def _write_features(capture: Any, front: FrontEnd, out: Path, *, workers: int, c
     bar = tqdm(total=frames, desc=f"features {Path(capture.path).name}", unit="frame", disable=not progress)
     pool = None
     try:
-        if workers == 1:
+        if workers == 1 and executor.kind == "local":
             _open_worker_capture(capture)
             results = map(_process_chunk, chunks)
         else:
-            # Spawn, not fork: a child forked from a process whose OpenCV thread pool has run can
-            # deadlock. Each worker receives the front end (projection map included) once.
-            context = multiprocessing.get_context("spawn")
-            pool = context.Pool(workers, initializer=_init_worker, initargs=(str(capture.path), front))
+            # Each worker receives the front end (projection map included) once.
+            pool = worker_pool(executor, workers, _init_worker, (str(capture.path), front))
+            workers = pool.size
             results = pool.imap(_process_chunk, chunks)
         for start, h, c, t, f in results:
             stop = start + len(h)
@@ -234,7 +238,8 @@ def _write_features(capture: Any, front: FrontEnd, out: Path, *, workers: int, c
     empty = int(np.isnan(centroids[:, 0]).sum())
     del histograms, centroids, thresholds
     np.save(out / "fidelity.npy", fidelities)
-    return {"frames": frames, "empty_frames": empty, "fidelity": fidelity.summarise(fidelities)}
+    return {"frames": frames, "empty_frames": empty, "workers": workers, "executor": executor.kind,
+            "fidelity": fidelity.summarise(fidelities)}
 
 
 def _write_ground_truth(capture: Any, out: Path) -> bool:
@@ -262,6 +267,7 @@ def extract_features(
     *,
     cache_dir: str | os.PathLike[str],
     workers: int | str = "auto",
+    executor: Executor | None = None,
     chunk_frames: int = 16,
     progress: bool = True,
 ) -> Path:
@@ -273,6 +279,7 @@ def extract_features(
             :class:`RepresentationConfig`.
         cache_dir: root of the content-addressed store.
         workers: processes over frames ('auto': one per core when the capture is long enough).
+        executor: where they run (this machine by default, or a Ray cluster: ``mvvbench.executors``).
         chunk_frames: frames per worker task.
         progress: show a tqdm bar.
     Returns:
@@ -289,8 +296,10 @@ def extract_features(
 
         def compute(work: Any) -> dict[str, Any]:
             front = capture_front_end(capture, config)
-            count = _worker_count(workers, capture.frame_count)
-            summary = _write_features(capture, front, work.out_dir, workers=count, chunk_frames=chunk_frames, progress=progress)
+            runner = executor or Executor()
+            count = _worker_count(workers, capture.frame_count, runner)
+            summary = _write_features(capture, front, work.out_dir, workers=count, executor=runner, chunk_frames=chunk_frames,
+                                      progress=progress)  # fmt: skip
             has_poses = _write_ground_truth(capture, work.out_dir)
             meta = {
                 "capture_digest": capture.digest,
@@ -299,7 +308,6 @@ def extract_features(
                 "decode_reduction": front.reduction,
                 "histogram_shape": list(front.histogram_shape()),
                 "has_poses": has_poses,
-                "workers": count,
                 **summary,
                 "versions": _versions(),
             }

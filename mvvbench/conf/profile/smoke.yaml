@@ -21,7 +21,8 @@ train:
   weight_decay: 1.0e-4
   scheduler: cosine         # cosine | none
   accelerator: auto         # cpu here; cuda on a GPU machine, unchanged code
-  devices: 1
+  devices: 1               # > 1: data-parallel over that many processes (needs strategy: ddp)
+  strategy: auto            # auto (one process) | ddp (DDP ranks spawned per fit; gloo on CPU, NCCL on GPU)
   precision: 32-true
   deterministic: warn       # deterministic algorithms; warn (not fail) for ops CUDA lacks them for
   num_workers: 0            # loader processes (the joblib launcher has crashed with more)

@@ -1,0 +1,124 @@
+"""Scale-out: synthesis and features on a local Ray cluster, CNN1/CNN2 with DDP over 2 CPU processes.
+
+Each starts its own engine (a 2-CPU Ray cluster on loopback, 2 gloo ranks), so they are slow.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig, OmegaConf
+
+from mvvbench.capture import open_capture
+from mvvbench.executors import Executor
+from mvvbench.models.data import HistogramSet
+from mvvbench.models.train import fit_cnn1, fit_cnn2
+from mvvbench.paths import CONF_DIR
+from mvvbench.studio import synthesise
+from mvvbench.volume.features import ARRAYS, FeatureSet, extract_features
+
+pytestmark = pytest.mark.slow
+RAY = ["executor=ray", "ray.num_cpus=2"]
+REPRESENTATION = {"histogram": {"bins": 16}, "decode": {"reduction": 2}}
+
+
+def _compose(name: str, overrides: list[str]) -> DictConfig:
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(name, overrides=overrides)
+
+
+@pytest.fixture(scope="module")
+def one_process_capture(tmp_path_factory) -> Path:
+    """The smoke ROM capture (60 frames) rendered in this process."""
+    cfg = _compose("synth", ["dataset=rom", "profile=smoke", "output=unused", "studio.workers=0"])
+    (path,) = synthesise(cfg, tmp_path_factory.mktemp("one") / "rom.mcap")
+    return path
+
+
+@pytest.fixture
+def ray_installed():
+    """Ray (the ``cluster`` extra), checked after the test: a pool shuts down the cluster it started."""
+    ray = pytest.importorskip("ray")
+    yield
+    assert not ray.is_initialized(), "a pool left the Ray cluster it started running"
+
+
+def test_ray_synth_writes_the_same_capture_as_one_process(one_process_capture, ray_installed, tmp_path) -> None:
+    cfg = _compose("synth", ["dataset=rom", "profile=smoke", "output=unused", "studio.workers=2", *RAY])
+    (path,) = synthesise(cfg, tmp_path / "rom.mcap")
+    with open_capture(one_process_capture) as alone, open_capture(path) as distributed:
+        assert distributed.frame_count == alone.frame_count == 60
+        for i in range(alone.frame_count):
+            assert distributed.encoded_images(i) == alone.encoded_images(i), f"frame {i}"
+        assert distributed.digest == alone.digest
+    assert path.read_bytes() == one_process_capture.read_bytes()
+
+
+def test_ray_features_equal_one_process_array_for_array(one_process_capture, ray_installed, tmp_path) -> None:
+    alone = FeatureSet.load(extract_features(one_process_capture, REPRESENTATION, cache_dir=tmp_path / "a", workers=1,
+                                             progress=False))  # fmt: skip
+    features = _compose("features", [f"capture={one_process_capture}", f"output={tmp_path / 'ray'}", "profile=smoke",
+                                     f"cache_dir={tmp_path / 'b'}", "workers=2", "chunk_frames=4", "track=false", *RAY])  # fmt: skip
+    distributed = FeatureSet.load(extract_features(
+        one_process_capture, REPRESENTATION, cache_dir=features.cache_dir, workers=features.workers,
+        executor=Executor.from_config(features), chunk_frames=features.chunk_frames, progress=False,
+    ))  # fmt: skip
+    assert (distributed.meta["executor"], distributed.meta["workers"]) == ("ray", 2)
+    assert (alone.meta["executor"], alone.meta["workers"]) == ("local", 1)
+    for name in (*ARRAYS, "fidelity"):
+        ours = np.load(distributed.path / f"{name}.npy")
+        reference = np.load(alone.path / f"{name}.npy")
+        assert ours.dtype == reference.dtype and ours.shape == reference.shape, name
+        assert ours.tobytes() == reference.tobytes(), name
+
+
+def test_features_cli_config_reaches_ray(one_process_capture, ray_installed, tmp_path) -> None:
+    from mvvbench.volume.cli import run
+
+    cfg = _compose("features", [f"capture={one_process_capture}", f"output={tmp_path / 'out.npz'}", "profile=smoke",
+                                f"cache_dir={tmp_path / 'c'}", "workers=2", "track=false", *RAY])  # fmt: skip
+    written = run(cfg)
+    (stored,) = (tmp_path / "c").rglob("meta.json")
+    assert written.is_file() and FeatureSet.load(stored.parent).meta["executor"] == "ray"
+
+
+def _posed_frames(count: int, seed: int) -> HistogramSet:
+    """(count, 5, 32, 32) histograms with a bright patch per pose class on noise; each class has its
+    own joint positions (plus 2 cm of noise), so a network can beat the mean pose."""
+    rng = np.random.default_rng(seed)
+    classes = np.arange(count) % 20
+    histograms = 0.2 * rng.random((count, 5, 32, 32), dtype=np.float32)
+    for i, c in enumerate(classes):
+        row, col = 8 * (c % 4), (c * 5) % 27
+        histograms[i, c % 5, row : row + 6, col : col + 6] += 1.0
+    poses = np.random.default_rng(99).normal(scale=0.3, size=(20, 21, 3))
+    joints = poses[classes] + rng.normal(scale=0.02, size=(count, 21, 3))
+    return HistogramSet(histograms, pose_class=classes, centroids=np.zeros((count, 3)), joint_positions=joints)
+
+
+def _smoke_training(**train: object) -> DictConfig:
+    """The smoke profile's CNN1 (conf/model/cnn1.yaml on the profile's train section), CPU, 6 epochs."""
+    profile = OmegaConf.load(CONF_DIR / "profile" / "smoke.yaml")
+    return OmegaConf.merge({"model": OmegaConf.load(CONF_DIR / "model" / "cnn1.yaml"), "augment": {"name": "none"}},
+                           {"train": profile.train}, {"train": {"accelerator": "cpu", "epochs": 6, "cpu_threads": 2, **train}})  # fmt: skip
+
+
+def test_ddp_on_two_processes_trains_cnn1_and_cnn2_as_well_as_one(tmp_path) -> None:
+    data = _posed_frames(320, seed=0)
+    results = {}
+    for devices in (1, 2):
+        cfg = _smoke_training(devices=devices, strategy="ddp")
+        cnn1 = fit_cnn1(data, None, cfg, checkpoint_dir=tmp_path / f"cnn1_{devices}")
+        cnn2 = fit_cnn2(data, None, cfg, checkpoint_dir=tmp_path / f"cnn2_{devices}", init_from=cnn1)
+        results[devices] = cnn1.training_summary, cnn2.training_summary
+        assert (tmp_path / f"cnn1_{devices}" / "last.ckpt").is_file()
+    for devices, (cnn1, cnn2) in results.items():
+        assert cnn1["epochs"] == cnn2["epochs"] == 6, devices
+        assert cnn1["train_accuracy"] > 0.5, (devices, cnn1)  # chance: 0.05
+        assert cnn2["train_mpjpe_mm"] < 0.6 * cnn2["train_mean_pose_mpjpe_mm"], (devices, cnn2)
+    (one, _), (two, _) = results[1], results[2]
+    assert abs(one["train_accuracy"] - two["train_accuracy"]) < 0.25, (one, two)
+    assert abs(results[1][1]["train_mpjpe_mm"] - results[2][1]["train_mpjpe_mm"]) < 0.3 * results[1][1]["train_mpjpe_mm"]
