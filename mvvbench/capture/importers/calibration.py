@@ -28,6 +28,7 @@ Formats (``datasets/README.md`` shows examples):
 from __future__ import annotations
 
 import json
+import re
 import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
@@ -41,11 +42,14 @@ from mvvbench.capture.format import camera_frame_id
 FORMATS = ("json", "opencv", "qualisys")
 _OPENCV_SUFFIXES = (".yaml", ".yml", ".xml", ".gz")
 _QUALISYS_TO_OPENCV_AXES = np.diag([1.0, -1.0, -1.0])
+_ROTATION_TOLERANCE = 1e-6  # |R R^T - I|, as Camera's own check
+_QUALISYS_ROUNDING = 1e-3  # QTM rounds its rotation rows (snapped to the nearest rotation); more is no rotation
 
 
 def detect_format(path: Path) -> str:
     """``qualisys`` for ``*.qca.txt``, ``opencv`` for FileStorage suffixes, and for JSON: ``json``
-    if it holds a ``cameras`` list, else ``opencv`` (FileStorage JSON)."""
+    if it holds a ``cameras`` key, else ``opencv`` (FileStorage JSON); a JSON file whose root is not
+    an object is neither."""
     name = path.name.lower()
     if name.endswith(".qca.txt") or name.endswith(".qca"):
         return "qualisys"
@@ -56,7 +60,10 @@ def detect_format(path: Path) -> str:
             data = json.loads(path.read_text())
         except (OSError, ValueError) as error:
             raise CaptureError(f"calibration is not readable JSON: {error}", path=path) from None
-        return "json" if isinstance(data, dict) and isinstance(data.get("cameras"), list) else "opencv"
+        if not isinstance(data, dict):
+            raise CaptureError(f"calibration JSON must be an object ({{\"cameras\": [...]}} or OpenCV's "
+                               f"cam0, cam1, ... maps), not a {type(data).__name__}", path=path)
+        return "json" if "cameras" in data else "opencv"
     raise CaptureError("cannot tell the calibration format from the name; set calibration_format", path=path)
 
 
@@ -81,19 +88,48 @@ def load_calibration(path: str | Path, *, calibration_format: str = "auto", subp
     return cameras
 
 
-def _camera(path: Path, index: int, **fields: object) -> Camera:
+def _camera(path: Path, index: int, *, label: str | None = None, **fields: object) -> Camera:
+    """Camera ``index`` (``cam<index>``) from its file fields, refused with a ``CaptureError`` naming
+    the camera (``label``: how the file names it, default ``camera <index>``) and the field when a
+    value is missing its shape, not finite or degenerate (:func:`_check_fields`)."""
+    label = label or f"camera {index}"
+    values: dict[str, np.ndarray] = {}
+    for name, shape in (("K", (3, 3)), ("dist", (-1,)), ("R", (3, 3)), ("t", (3,)), ("width", ()), ("height", ())):
+        try:
+            values[name] = np.asarray(fields[name], dtype=np.float64).reshape(shape)
+        except (ValueError, TypeError) as error:
+            raise CaptureError(f"{label}: {name}: {error}", path=path) from None
+    problem = _check_fields(**values)
+    if problem:
+        raise CaptureError(f"{label}: {problem}", path=path)
     try:
-        return Camera(
-            camera_frame_id(index),
-            np.asarray(fields["K"], dtype=np.float64).reshape(3, 3),
-            np.asarray(fields["dist"], dtype=np.float64).reshape(-1),
-            np.asarray(fields["R"], dtype=np.float64).reshape(3, 3),
-            np.asarray(fields["t"], dtype=np.float64).reshape(3),
-            int(fields["width"]),
-            int(fields["height"]),
-        )
-    except (ValueError, TypeError) as error:
-        raise CaptureError(f"camera {index}: {error}", path=path) from None
+        return Camera(camera_frame_id(index), values["K"], values["dist"], values["R"], values["t"],
+                      int(values["width"]), int(values["height"]))
+    except ValueError as error:
+        raise CaptureError(f"{label}: {error}", path=path) from None
+
+
+def _check_fields(*, K: np.ndarray, dist: np.ndarray, R: np.ndarray, t: np.ndarray, width: np.ndarray,
+                  height: np.ndarray) -> str | None:
+    """What is wrong with one camera's values, or None: every number finite; ``K`` (3, 3) pixels with
+    ``fx, fy > 0`` and last row ``[0, 0, 1]``; ``R`` (3, 3) a rotation; width and height positive integers."""
+    for name, values in (("K", K), ("dist", dist), ("R", R), ("t", t)):
+        bad = ~np.isfinite(values)
+        if bad.any():
+            return f"{name} holds a non-finite value ({values[bad].flat[0]}); a calibration needs finite numbers"
+    for name, value in (("fx", K[0, 0]), ("fy", K[1, 1])):
+        if value <= 0:
+            return f"K: focal length {name} = {value:g} must be positive"
+    if not np.array_equal(K[2], [0.0, 0.0, 1.0]) or K[1, 0] != 0:
+        return f"K is not a camera matrix (it must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]]), got {K.tolist()}"
+    orthogonality = float(np.abs(R @ R.T - np.eye(3)).max())
+    determinant = float(np.linalg.det(R))
+    if orthogonality > _ROTATION_TOLERANCE or determinant < 0:
+        return f"R is not a rotation (|R R^T - I| = {orthogonality:.3g}, det R = {determinant:.6g})"
+    for name, value in (("width", width), ("height", height)):
+        if not (np.isfinite(value) and value >= 1 and value == np.floor(value)):
+            return f"{name} = {float(value):g} must be a positive whole number of pixels"
+    return None
 
 
 def _read_json(path: Path) -> list[Camera]:
@@ -101,8 +137,12 @@ def _read_json(path: Path) -> list[Camera]:
         data = json.loads(path.read_text())
     except ValueError as error:
         raise CaptureError(f"calibration is not valid JSON: {error}", path=path) from None
+    entries = data.get("cameras") if isinstance(data, dict) else None
+    if not isinstance(entries, list) or not all(isinstance(entry, dict) for entry in entries):
+        raise CaptureError('calibration JSON must be {"cameras": [{"K": ..., "dist": ..., "R": ..., "t": ..., '
+                           '"width": ..., "height": ...}, ...]}', path=path)
     cameras = []
-    for index, entry in enumerate(data.get("cameras", [])):
+    for index, entry in enumerate(entries):
         missing = [k for k in ("K", "dist", "R", "t", "width", "height") if k not in entry]
         if missing:
             raise CaptureError(f"camera {index} lacks {missing}", path=path)
@@ -135,8 +175,8 @@ def _node(camera: cv2.FileNode, *names: str) -> cv2.FileNode | None:
 def _read_opencv(path: Path) -> list[Camera]:
     try:
         storage = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
-    except cv2.error as error:
-        raise CaptureError(f"OpenCV cannot parse this calibration: {error.err}", path=path) from None
+    except (cv2.error, SystemError) as error:  # OpenCV's Python binding wraps its parse errors in SystemError
+        raise CaptureError(f"OpenCV cannot parse this calibration: {_opencv_reason(error)}", path=path) from None
     if not storage.isOpened():
         raise CaptureError("OpenCV cannot open this calibration file", path=path)
     root = storage.root()
@@ -155,12 +195,23 @@ def _read_opencv(path: Path) -> list[Camera]:
         height = _node(node, "height", "image_height")
         if K is None or dist is None or t is None or width is None or height is None or (R is None and rvec is None):
             raise CaptureError(f"{name} needs K, dist, R or rvec, t, width and height", path=path)
+        if R is None and (rvec.mat() is None or rvec.mat().size != 3):
+            raise CaptureError(f"{name}: rvec must be a matrix of 3 numbers (Rodrigues)", path=path)
         rotation = R.mat() if R is not None else cv2.Rodrigues(rvec.mat().reshape(3, 1))[0]
-        cameras.append(
-            _camera(path, index, K=K.mat(), dist=dist.mat(), R=rotation, t=t.mat(), width=width.real(), height=height.real())
-        )
+        cameras.append(_camera(path, index, label=name, K=K.mat(), dist=dist.mat(), R=rotation, t=t.mat(),
+                               width=width.real(), height=height.real()))
     storage.release()
     return cameras
+
+
+def _opencv_reason(error: BaseException) -> str:
+    """An OpenCV FileStorage parse error as ``line N: what`` (its text names the file and line)."""
+    cause = error if isinstance(error, cv2.error) else error.__cause__ or error.__context__
+    text = str(getattr(cause, "msg", None) or cause or error)
+    found = re.search(r"'[^']*\((\d+)\): ([^']*)'", text)
+    if found:
+        return f"line {found.group(1)}: {found.group(2).strip()}"
+    return getattr(cause, "err", None) or " ".join(text.split())
 
 
 def write_opencv(path: str | Path, cameras: list[Camera]) -> Path:
@@ -232,6 +283,12 @@ def _read_qualisys(path: Path, subpixels: float) -> list[Camera]:
             centre_m = np.array([_attribute(transform, axis) for axis in "xyz"]) / 1000.0
         except KeyError as error:
             raise CaptureError(f"Qualisys camera {serial} lacks {error.args[0]}", path=path) from None
+        except ValueError as error:
+            raise CaptureError(f"Qualisys camera {serial}: {error}", path=path) from None
+        label = f"Qualisys camera {serial}"
+        if not np.isfinite(rows).all() or np.abs(rows @ rows.T - np.eye(3)).max() > _QUALISYS_ROUNDING:
+            raise CaptureError(f"{label}: transform r11..r33 is not a rotation (finite, orthonormal rows), got {rows.tolist()}",
+                               path=path)
         R = _QUALISYS_TO_OPENCV_AXES @ nearest_rotation(rows)
-        cameras.append(_camera(path, index, K=K, dist=dist, R=R, t=-R @ centre_m, width=width, height=height))
+        cameras.append(_camera(path, index, label=label, K=K, dist=dist, R=R, t=-R @ centre_m, width=width, height=height))
     return cameras
