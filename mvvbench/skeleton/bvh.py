@@ -309,25 +309,36 @@ _CHANNELS = {"xposition", "yposition", "zposition", "xrotation", "yrotation", "z
 
 
 def parse_bvh(path: str | Path) -> BvhFile:
-    """Parse a BVH file of any hierarchy and channel order; raises :class:`BvhError` naming the file."""
+    """Parse a BVH file of any hierarchy and channel order; raises :class:`BvhError` naming the file
+    and, where the fault is on one, the line. The hierarchy is read with an explicit stack, so any
+    nesting depth parses."""
     path = Path(path)
     try:
         text = path.read_text(errors="replace")
     except OSError as e:
         raise BvhError(f"{path}: cannot read BVH file: {e}") from e
-    head, sep, motion_text = text.partition("MOTION")
-    if not sep:
-        raise BvhError(f"{path}: no MOTION section (not a BVH file, or truncated)")
-    tokens = [(tok, n + 1) for n, line in enumerate(head.splitlines()) for tok in line.split()]
+    lines = text.splitlines()
+    motion_at = next((n for n, line in enumerate(lines) if line.split()[:1] == ["MOTION"]), None)
+    if motion_at is None:
+        raise BvhError(f"{path}, line {len(lines)}: the file ends without a MOTION section (not a BVH file, or truncated)")
+    joints = _parse_hierarchy(path, [(tok, n + 1) for n, line in enumerate(lines[:motion_at]) for tok in line.split()])
+    frame_time, motion = _parse_motion(path, joints, lines, motion_at)
+    return BvhFile(path, joints, frame_time, motion)
+
+
+def _parse_hierarchy(path: Path, tokens: list[tuple[str, int]]) -> list[BvhJoint]:
+    """The joints of the HIERARCHY section, parents first, from its ``(token, line number)`` pairs."""
     if not tokens or tokens[0][0].upper() != "HIERARCHY":
-        raise BvhError(f"{path}: expected HIERARCHY at the start of the file")
+        raise BvhError(f"{path}, line {tokens[0][1] if tokens else 1}: expected HIERARCHY at the start of the file")
     joints: list[BvhJoint] = []
+    name_lines: list[int] = []  # where each joint's name is
     pos = 1
 
     def take(expected: str | None = None) -> tuple[str, int]:
         nonlocal pos
         if pos >= len(tokens):
-            raise BvhError(f"{path}: hierarchy ends unexpectedly" + (f" (expected {expected!r})" if expected else ""))
+            line = tokens[-1][1]
+            raise BvhError(f"{path}, line {line}: hierarchy ends unexpectedly" + (f" (expected {expected!r})" if expected else ""))
         tok, line = tokens[pos]
         pos += 1
         if expected is not None and tok.upper() != expected.upper():
@@ -339,76 +350,125 @@ def parse_bvh(path: str | Path) -> BvhFile:
         for _ in range(count):
             tok, line = take()
             try:
-                values.append(float(tok))
+                value = float(tok)
             except ValueError:
                 raise BvhError(f"{path}, line {line}: expected a number, got {tok!r}") from None
+            if not np.isfinite(value):
+                raise BvhError(f"{path}, line {line}: expected a finite number, got {tok!r}")
+            values.append(value)
         return np.array(values)
 
-    def joint(parent: int) -> None:
-        name, _ = take()
+    def open_joint(parent: int) -> int:
+        name, line = take()
+        name_lines.append(line)
         take("{")
         take("OFFSET")
-        index = len(joints)
         joints.append(BvhJoint(name, parent, numbers(3)))
-        while True:
-            tok, line = take()
-            key = tok.upper()
-            if key == "CHANNELS":
-                count_tok, _ = take()
-                if not count_tok.isdigit():
-                    raise BvhError(f"{path}, line {line}: expected a channel count, got {count_tok!r}")
-                channels = [take()[0] for _ in range(int(count_tok))]
-                bad = [c for c in channels if c.lower() not in _CHANNELS]
-                if bad:
-                    raise BvhError(f"{path}, line {line}: unknown channels {bad} of joint {name!r}")
-                joints[index].channels = channels
-            elif key == "JOINT":
-                joint(index)
-            elif key == "END":
-                take("Site")
-                take("{")
-                take("OFFSET")
-                joints[index].end_site = numbers(3)
-                take("}")
-            elif key == "}":
-                return
-            else:
-                raise BvhError(f"{path}, line {line}: unexpected {tok!r} in joint {name!r}")
+        return len(joints) - 1
 
     take("ROOT")
-    joint(-1)
+    open_joints = [open_joint(-1)]  # the joints whose closing brace is still to come, innermost last
+    while open_joints:
+        index = open_joints[-1]
+        name = joints[index].name
+        tok, line = take()
+        key = tok.upper()
+        if key == "CHANNELS":
+            count_tok, _ = take()
+            if not count_tok.isdigit():
+                raise BvhError(f"{path}, line {line}: expected a channel count, got {count_tok!r}")
+            channels = [take()[0] for _ in range(int(count_tok))]
+            bad = [c for c in channels if c.lower() not in _CHANNELS]
+            if bad:
+                raise BvhError(f"{path}, line {line}: unknown channels {bad} of joint {name!r}")
+            joints[index].channels = channels
+        elif key == "JOINT":
+            open_joints.append(open_joint(index))
+        elif key == "END":
+            take("Site")
+            take("{")
+            take("OFFSET")
+            joints[index].end_site = numbers(3)
+            take("}")
+        elif key == "}":
+            open_joints.pop()
+        else:
+            raise BvhError(f"{path}, line {line}: unexpected {tok!r} in joint {name!r}")
     if pos != len(tokens):
         raise BvhError(f"{path}, line {tokens[pos][1]}: unexpected {tokens[pos][0]!r} after the hierarchy")
-    names = [j.name for j in joints]
-    duplicates = sorted({n for n in names if names.count(n) > 1})
-    if duplicates:
-        raise BvhError(f"{path}: duplicate joint names {duplicates}")
+    first: dict[str, int] = {}
+    for joint, line in zip(joints, name_lines, strict=True):
+        if joint.name in first:
+            raise BvhError(f"{path}, line {line}: joint name {joint.name!r} again (first at line {first[joint.name]})")
+        first[joint.name] = line
+    return joints
 
-    lines = motion_text.strip().splitlines()
-    if len(lines) < 2 or not lines[0].lower().startswith("frames:") or not lines[1].lower().startswith("frame time:"):
-        raise BvhError(f"{path}: MOTION must start with 'Frames: N' and 'Frame Time: T'")
+
+def _parse_motion(path: Path, joints: list[BvhJoint], lines: list[str], motion_at: int) -> tuple[float, np.ndarray]:
+    """``(frame_time, motion (F, channels))`` of the MOTION section, which starts at ``lines[motion_at]``:
+    ``Frames: N``, ``Frame Time: T`` (seconds, finite, > 0), then one line of finite numbers per frame."""
+    rows = [(n + 1, line.split()) for n, line in enumerate(lines) if n > motion_at and line.strip()]
+    if len(rows) < 2 or not lines[rows[0][0] - 1].strip().lower().startswith("frames:") \
+            or not lines[rows[1][0] - 1].strip().lower().startswith("frame time:"):
+        raise BvhError(f"{path}, line {motion_at + 1}: MOTION must start with 'Frames: N' and 'Frame Time: T'")
+    (frames_line, _), (time_line, _) = rows[:2]
     try:
-        frames = int(lines[0].split(":", 1)[1])
-        frame_time = float(lines[1].split(":", 1)[1])
+        frames = int(lines[frames_line - 1].split(":", 1)[1])
     except ValueError:
-        raise BvhError(f"{path}: cannot read the frame count or frame time in {lines[:2]}") from None
-    if frames < 0 or not frame_time > 0:
-        raise BvhError(f"{path}: frame count {frames} and frame time {frame_time} must be positive")
-    n_channels = sum(len(j.channels) for j in joints)
+        raise BvhError(f"{path}, line {frames_line}: cannot read the frame count in {lines[frames_line - 1].strip()!r}") from None
     try:
-        values = np.array(" ".join(lines[2:]).split(), dtype=np.float64)
-    except ValueError as e:
-        raise BvhError(f"{path}: motion data holds a non-number: {e}") from None
-    if values.size > frames * n_channels and n_channels and values.size % n_channels == 0:
+        frame_time = float(lines[time_line - 1].split(":", 1)[1])
+    except ValueError:
+        raise BvhError(f"{path}, line {time_line}: cannot read the frame time in {lines[time_line - 1].strip()!r}") from None
+    if frames < 0:
+        raise BvhError(f"{path}, line {frames_line}: frame count {frames} must not be negative")
+    if not (np.isfinite(frame_time) and frame_time > 0):
+        raise BvhError(f"{path}, line {time_line}: frame time {frame_time} must be a positive, finite number of seconds")
+    n_channels = sum(len(j.channels) for j in joints)
+    data = rows[2:]
+    if len(data) > frames and n_channels and all(len(row) == n_channels for _, row in data):
         # an off-by-one frame count is common in exported files: keep the frames the header declares
-        warnings.warn(f"{path}: header declares {frames} frames, data holds {values.size // n_channels}; reading {frames}")
-        values = values[: frames * n_channels]
-    if values.size != frames * n_channels:
-        raise BvhError(
-            f"{path}: expected {frames} frames x {n_channels} channels = {frames * n_channels} values, "
-            f"got {values.size} (truncated file?)"
-        )
-    return BvhFile(path, joints, frame_time, values.reshape(frames, n_channels))
+        warnings.warn(f"{path}: header declares {frames} frames, data holds {len(data)}; reading {frames}")
+        data = data[:frames]
+    wrong = next(((frame, line, len(row)) for frame, (line, row) in enumerate(data) if len(row) != n_channels), None)
+    if wrong and wrong[0] < len(data) - 1:
+        raise BvhError(f"{path}, line {wrong[1]}: frame {wrong[0]} holds {wrong[2]} values; the hierarchy has "
+                       f"{n_channels} channels (one line per frame)")
+    got = sum(len(row) for _, row in data)
+    if got != frames * n_channels or wrong:
+        where = (f"its last line, {wrong[1]}, holds {wrong[2]} values" if wrong else
+                 f"the data ends at line {data[-1][0] if data else time_line} after {len(data)} of {frames} frames")
+        raise BvhError(f"{path}: expected {frames} frames x {n_channels} channels = {frames * n_channels} values, "
+                       f"got {got} ({where}: truncated file?)")
+    try:
+        motion = np.array([row for _, row in data], dtype=np.float64).reshape(frames, n_channels)
+    except ValueError:
+        line, tok = next((line, tok) for line, row in data for tok in row if not _is_number(tok))
+        raise BvhError(f"{path}, line {line}: motion value {tok!r} is not a number") from None
+    bad = np.argwhere(~np.isfinite(motion))
+    if bad.size:
+        frame, column = bad[0]
+        joint, channel = _channel_at(joints, int(column))
+        raise BvhError(f"{path}, line {data[frame][0]}: frame {frame}: {joint} {channel} is {motion[frame, column]}; "
+                       f"motion values must be finite")
+    return frame_time, motion
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
+def _channel_at(joints: list[BvhJoint], column: int) -> tuple[str, str]:
+    """``(joint name, channel name)`` of motion column ``column``."""
+    for joint in joints:
+        if column < len(joint.channels):
+            return joint.name, joint.channels[column]
+        column -= len(joint.channels)
+    raise IndexError(column)
 
 
 def file_forward_kinematics(bvh: BvhFile) -> tuple[np.ndarray, list[Rotation]]:
