@@ -58,7 +58,7 @@ def _ours(X: np.ndarray, poses: np.ndarray, queries: np.ndarray, **options: Any)
     fitted = time.perf_counter()
     estimate = model.predict(queries)
     return {"fit": fitted - start, "predict": time.perf_counter() - fitted, "estimate": estimate,
-            "kernel": model.hyperparameters}  # fmt: skip
+            "kernel": model.hyperparameters_}  # fmt: skip
 
 
 def _label(variant: str, inducing: int | None) -> str:
@@ -90,8 +90,8 @@ def main() -> None:
 
     def report(n: int, name: str, result: dict, base: dict) -> None:
         rows.append((n, name, result))
-        error = joint_angle_error_deg(result["estimate"], truth).mean()
-        base_error = joint_angle_error_deg(base["estimate"], truth).mean()
+        error = joint_angle_error_deg(truth, result["estimate"]).mean()
+        base_error = joint_angle_error_deg(truth, base["estimate"]).mean()
         speedup = (base["fit"] + base["predict"]) / (result["fit"] + result["predict"])
         print(f"{n:6d}  {name:50s} {result['fit']:8.1f} {result['predict']:9.2f} {error:8.3f}d  "
               f"{speedup:20.1f}x faster  {error / base_error:6.3f}x", flush=True)  # fmt: skip

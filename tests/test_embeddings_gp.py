@@ -10,7 +10,7 @@ import torch
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
-from mvvbench.embeddings import NearestNeighbourEmbedding, ProbabilisticPoseEmbedding
+from mvvbench.embeddings import NearestNeighbourEmbedding, predicts_std
 from mvvbench.embeddings.gp_regression import GaussianProcessEmbedding, SharedKernelGP, _SharedOutputGaussianNLL
 from mvvbench.embeddings.synthetic import smooth_pose_mapping
 from mvvbench.evaluation import joint_angle_error_deg
@@ -83,9 +83,9 @@ def test_gp_recovers_a_smooth_mapping_better_than_nearest_neighbour(variant):
     estimate = gp.fit(descriptors, poses).predict(queries)
     nn_estimate = NearestNeighbourEmbedding().fit(descriptors, poses).predict(queries)
     np.testing.assert_allclose(np.linalg.norm(estimate, axis=-1), 1.0)
-    gp_error = joint_angle_error_deg(estimate, truth).mean()
-    assert gp_error < 0.5 * joint_angle_error_deg(nn_estimate, truth).mean()
-    assert isinstance(gp, ProbabilisticPoseEmbedding)
+    gp_error = joint_angle_error_deg(truth, estimate).mean()
+    assert gp_error < 0.5 * joint_angle_error_deg(truth, nn_estimate).mean()
+    assert predicts_std(gp) and not predicts_std(NearestNeighbourEmbedding())
 
 
 def test_predictive_variance_grows_away_from_the_training_data():
@@ -94,20 +94,21 @@ def test_predictive_variance_grows_away_from_the_training_data():
     direction = np.random.default_rng(3).normal(size=8).astype(np.float32)
     direction /= np.linalg.norm(direction)
     path = descriptors[:1] + np.linspace(0.0, 20.0, 6)[:, None] * direction
-    _, variance = gp.predict_with_variance(path.astype(np.float32))
+    _, std = gp.predict(path.astype(np.float32), return_std=True)
+    variance = std**2
     assert (np.diff(variance) > -1e-9).all() and variance[-1] > 20 * variance[0]
-    _, seen = gp.predict_with_variance(descriptors[:50])
+    _, seen = gp.predict(descriptors[:50], return_std=True)
     unseen = descriptors[:50] + 10.0
-    assert gp.predict_with_variance(unseen)[1].min() > seen.max()
+    assert gp.predict(unseen, return_std=True)[1].min() > seen.max()
 
 
 def test_sparse_gp_fits_ten_thousand_pairs():
     descriptors, poses = smooth_pose_mapping(10_000, descriptor_dims=16, seed=4)
     gp = GaussianProcessEmbedding(variant="sparse", pca_dims=None, inducing_points=32, iterations=4)
-    estimate, variance = gp.fit(descriptors, poses).predict_with_variance(descriptors[:500])
-    assert estimate.shape == (500, 21, 4) and variance.shape == (500,)
-    assert np.isfinite(estimate).all() and (variance >= 0).all()
-    assert gp.hyperparameters["noise"] > 0
+    estimate, std = gp.fit(descriptors, poses).predict(descriptors[:500], return_std=True)
+    assert estimate.shape == (500, 21, 4) and std.shape == (500,)
+    assert np.isfinite(estimate).all() and (std >= 0).all()
+    assert gp.hyperparameters_["noise"] > 0
 
 
 def test_fitted_gp_survives_pickling():
@@ -124,5 +125,5 @@ def test_hyperparameters_from_a_subset_then_a_posterior_over_every_pair():
     options = {"variant": "exact", "pca_dims": None, "iterations": 10}
     all_pairs = GaussianProcessEmbedding(**options, hyperparameter_subset=80).fit(descriptors, poses)
     subset_only = GaussianProcessEmbedding(**options).fit(descriptors[:80], poses[:80])
-    error_all = joint_angle_error_deg(all_pairs.predict(queries), truth).mean()
-    assert error_all < 0.8 * joint_angle_error_deg(subset_only.predict(queries), truth).mean()
+    error_all = joint_angle_error_deg(truth, all_pairs.predict(queries)).mean()
+    assert error_all < 0.8 * joint_angle_error_deg(truth, subset_only.predict(queries)).mean()

@@ -7,7 +7,7 @@ import pickle
 import numpy as np
 import pytest
 
-from mvvbench.embeddings import NearestNeighbourEmbedding, ProbabilisticPoseEmbedding
+from mvvbench.embeddings import NearestNeighbourEmbedding, predicts_std
 from mvvbench.embeddings.gplvm import GPLVMEmbedding
 from mvvbench.embeddings.synthetic import smooth_pose_mapping
 from mvvbench.evaluation import joint_angle_error_deg
@@ -26,19 +26,19 @@ def test_gplvm_recovers_a_smooth_mapping_better_than_nearest_neighbour(fitted):
     queries, truth = smooth_pose_mapping(80, descriptor_dims=16, latent_dims=2, seed=1)
     estimate = model.predict(queries)
     np.testing.assert_allclose(np.linalg.norm(estimate, axis=-1), 1.0, atol=1e-6)
-    nn_error = joint_angle_error_deg(NearestNeighbourEmbedding().fit(descriptors, poses).predict(queries), truth).mean()
-    assert joint_angle_error_deg(estimate, truth).mean() < nn_error
-    assert isinstance(model, ProbabilisticPoseEmbedding)
+    nn_error = joint_angle_error_deg(truth, NearestNeighbourEmbedding().fit(descriptors, poses).predict(queries)).mean()
+    assert joint_angle_error_deg(truth, estimate).mean() < nn_error
+    assert predicts_std(model)
 
 
 def test_gplvm_latent_inference_improves_on_its_nearest_neighbour_start(fitted):
     model, _, _ = fitted
     queries, truth = smooth_pose_mapping(80, descriptor_dims=16, latent_dims=2, seed=2)
-    inferred = joint_angle_error_deg(model.predict(queries), truth).mean()
+    inferred = joint_angle_error_deg(truth, model.predict(queries)).mean()
     steps = model.inference_steps
     model.inference_steps = 0  # decode the nearest training latent as it is
     try:
-        start = joint_angle_error_deg(model.predict(queries), truth).mean()
+        start = joint_angle_error_deg(truth, model.predict(queries)).mean()
     finally:
         model.inference_steps = steps
     assert inferred < start
@@ -46,10 +46,10 @@ def test_gplvm_latent_inference_improves_on_its_nearest_neighbour_start(fitted):
 
 def test_gplvm_variance_is_larger_for_descriptors_unlike_any_training_one(fitted):
     model, descriptors, _ = fitted
-    _, seen = model.predict_with_variance(descriptors[:40])
-    _, unseen = model.predict_with_variance(descriptors[:40] + 3.0)
-    assert np.median(unseen) > 2 * np.median(seen)
-    assert (seen >= 0).all()
+    _, seen_std = model.predict(descriptors[:40], return_std=True)
+    _, unseen_std = model.predict(descriptors[:40] + 3.0, return_std=True)
+    assert np.median(unseen_std**2) > 2 * np.median(seen_std**2)
+    assert (seen_std >= 0).all()
 
 
 def test_fitted_gplvm_survives_pickling(fitted):

@@ -89,7 +89,7 @@ def test_ple_weights_a_query_between_two_samples_equally_and_a_sample_itself_ful
     assert weights[0, 0] == pytest.approx(weights[0, 1], rel=1e-6)
     indices, weights, _ = ple.neighbour_weights(descriptors[[30]])
     assert indices[0, 0] == 30 and weights[0, 0] > 1 - 1e-6
-    assert joint_angle_error_deg(ple.predict(descriptors[[30]]), poses[[30]]).max() < 1e-3
+    assert joint_angle_error_deg(poses[[30]], ple.predict(descriptors[[30]])).max() < 1e-3
 
 
 def test_ple_weights_sum_to_one_and_averaging_ignores_quaternion_signs():
@@ -101,7 +101,7 @@ def test_ple_weights_sum_to_one_and_averaging_ignores_quaternion_signs():
     np.testing.assert_allclose(weights.sum(axis=1), 1.0)
     flips = np.where(np.random.default_rng(4).random(poses.shape[:2] + (1,)) < 0.5, -1.0, 1.0)
     flipped = PiecewiseLinearEmbedding().fit(descriptors, poses * flips).predict(queries)
-    np.testing.assert_allclose(joint_angle_error_deg(flipped, ple.predict(queries)), 0.0, atol=1e-4)
+    np.testing.assert_allclose(joint_angle_error_deg(ple.predict(queries), flipped), 0.0, atol=1e-4)
     np.testing.assert_allclose(np.linalg.norm(flipped, axis=-1), 1.0)
 
 
@@ -109,8 +109,8 @@ def test_nn_and_ple_recover_a_smooth_mapping_and_ple_interpolates_better():
     descriptors, poses = smooth_pose_mapping(1500, descriptor_dims=32, latent_dims=2, seed=5)
     queries, truth = smooth_pose_mapping(100, descriptor_dims=32, latent_dims=2, seed=6)
     mean_pose = np.broadcast_to(mean_rotation_per_joint(poses), truth.shape)
-    baseline = joint_angle_error_deg(mean_pose, truth).mean()
-    nn_error = joint_angle_error_deg(NearestNeighbourEmbedding().fit(descriptors, poses).predict(queries), truth).mean()
-    ple_error = joint_angle_error_deg(PiecewiseLinearEmbedding().fit(descriptors, poses).predict(queries), truth).mean()
+    baseline = joint_angle_error_deg(truth, mean_pose).mean()
+    nn_error = joint_angle_error_deg(truth, NearestNeighbourEmbedding().fit(descriptors, poses).predict(queries)).mean()
+    ple_error = joint_angle_error_deg(truth, PiecewiseLinearEmbedding().fit(descriptors, poses).predict(queries)).mean()
     assert nn_error < 0.2 * baseline
     assert ple_error < nn_error

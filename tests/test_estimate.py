@@ -154,7 +154,7 @@ def test_estimate_writes_both_topics_in_their_schemas_a_bvh_and_the_table_metric
     reference = world["reference"]
     with open_capture(world["test"]) as capture:
         poses = capture.poses()
-    expected = pose_error_summary(reference.positions, poses.positions, reference.rotations, poses.local_rotations)
+    expected = pose_error_summary(poses.positions, reference.positions, poses.local_rotations, reference.rotations)
     assert result["frames"] == 12
     for name, value in expected.items():
         tracked = [v for k, v in result["metrics"].items() if k.split("/")[-1] == name]

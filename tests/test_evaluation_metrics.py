@@ -48,35 +48,37 @@ def test_ninety_degree_rotation_gives_ninety():
     axes /= np.linalg.norm(axes, axis=-1, keepdims=True)
     turn = Rotation.from_rotvec((np.pi / 2 * axes).reshape(-1, 3))
     q_est = (Rotation.from_quat(q_true.reshape(-1, 4), scalar_first=True) * turn).as_quat(scalar_first=True)
-    np.testing.assert_allclose(joint_angle_error_deg(q_est.reshape(5, 21, 4), q_true), 90.0, atol=1e-6)
+    np.testing.assert_allclose(joint_angle_error_deg(q_true, q_est.reshape(5, 21, 4)), 90.0, atol=1e-6)
 
 
 def test_angle_error_is_at_most_180_and_matches_the_relative_rotation_magnitude():
     rng = np.random.default_rng(2)
     q_est, q_true = _random_quaternions(rng, (50, 21)), _random_quaternions(rng, (50, 21))
-    angles = joint_angle_error_deg(q_est, q_true)
+    angles = joint_angle_error_deg(q_true, q_est)
     relative = Rotation.from_quat(q_est.reshape(-1, 4), scalar_first=True).inv() * Rotation.from_quat(
         q_true.reshape(-1, 4), scalar_first=True
     )
     np.testing.assert_allclose(angles.ravel(), np.degrees(relative.magnitude()), atol=1e-6)
     assert angles.max() <= 180.0
-    assert per_frame_angle_error_deg(q_est, q_true).shape == (50,)
+    assert per_frame_angle_error_deg(q_true, q_est).shape == (50,)
 
 
 def test_angle_error_names_a_zero_quaternion():
     q = _random_quaternions(np.random.default_rng(3), (2, 21))
     bad = q.copy()
     bad[1, 4] = 0.0
-    with pytest.raises(ValueError, match=r"zero quaternion at index \(1, 4\)"):
+    with pytest.raises(ValueError, match=r"estimate holds a zero quaternion at index \(1, 4\)"):
+        joint_angle_error_deg(q, bad)
+    with pytest.raises(ValueError, match=r"ground truth holds a zero quaternion at index \(1, 4\)"):
         joint_angle_error_deg(bad, q)
 
 
 def test_mpjpe_of_a_translated_skeleton_equals_the_translation():
     p = _skeleton_positions(np.random.default_rng(4), 6)
     shift = np.array([0.03, -0.04, 0.0])  # 50 mm
-    assert mpjpe_mm(p + shift, p) == pytest.approx(50.0)
-    assert cumulative_position_error_mm(p + shift, p) == pytest.approx(21 * 50.0)
-    np.testing.assert_allclose(joint_position_error_mm(p + shift, p), 50.0)
+    assert mpjpe_mm(p, p + shift) == pytest.approx(50.0)
+    assert cumulative_position_error_mm(p, p + shift) == pytest.approx(21 * 50.0)
+    np.testing.assert_allclose(joint_position_error_mm(p, p + shift), 50.0)
 
 
 def test_pa_mpjpe_ignores_a_similarity_transform_but_not_a_deformation():
@@ -84,18 +86,18 @@ def test_pa_mpjpe_ignores_a_similarity_transform_but_not_a_deformation():
     p = _skeleton_positions(rng, 4)
     rotation = Rotation.from_rotvec([0.3, -1.1, 0.7])
     moved = 1.3 * rotation.apply(p.reshape(-1, 3)).reshape(p.shape) + np.array([0.5, 2.0, -1.0])
-    assert pa_mpjpe_mm(moved, p) == pytest.approx(0.0, abs=1e-6)
+    assert pa_mpjpe_mm(p, moved) == pytest.approx(0.0, abs=1e-6)
     deformed = p.copy()
     deformed[:, 8] += np.array([0.2, 0.0, 0.0])
     moved_deformed = 1.3 * rotation.apply(deformed.reshape(-1, 3)).reshape(p.shape) + np.array([0.5, 2.0, -1.0])
-    assert pa_mpjpe_mm(deformed, p) > 1.0
-    assert pa_mpjpe_mm(moved_deformed, p) == pytest.approx(pa_mpjpe_mm(deformed, p), rel=1e-9)
+    assert pa_mpjpe_mm(p, deformed) > 1.0
+    assert pa_mpjpe_mm(p, moved_deformed) == pytest.approx(pa_mpjpe_mm(p, deformed), rel=1e-9)
 
 
 def test_pa_mpjpe_does_not_use_a_reflection():
     p = _skeleton_positions(np.random.default_rng(6), 3)
     mirrored = p * np.array([-1.0, 1.0, 1.0])
-    assert pa_mpjpe_mm(mirrored, p) > 1.0
+    assert pa_mpjpe_mm(p, mirrored) > 1.0
 
 
 def test_pck_counts_joints_strictly_inside_the_threshold():
@@ -103,7 +105,7 @@ def test_pck_counts_joints_strictly_inside_the_threshold():
     est = p.copy()
     est[0, :10, 0] = 0.1  # 100 mm: inside
     est[1, :, 0] = 0.2  # 200 mm: outside
-    assert pck(est, p, threshold_mm=150.0) == pytest.approx(21 / 42)
+    assert pck(p, est, threshold_mm=150.0) == pytest.approx(21 / 42)
 
 
 def test_temporal_jitter_is_zero_for_the_truth_and_positive_for_a_noisy_estimate():
@@ -112,18 +114,18 @@ def test_temporal_jitter_is_zero_for_the_truth_and_positive_for_a_noisy_estimate
     truth = np.sin(2 * np.pi * t + np.arange(21)[None, :, None] * np.ones(3)) * 0.3
     assert temporal_jitter_mm(truth, truth) == pytest.approx(0.0)
     noisy = truth + rng.normal(scale=0.02, size=truth.shape)
-    figures = temporal_consistency(noisy, truth)
+    figures = temporal_consistency(truth, noisy)
     assert figures["jitter_mm"] == pytest.approx(figures["estimate_motion_mm"] - figures["truth_motion_mm"])
     assert figures["jitter_mm"] > 10.0
     # An estimate lagging by a constant offset moves like the truth: no extra jitter.
-    assert temporal_jitter_mm(truth + 0.1, truth) == pytest.approx(0.0, abs=1e-9)
+    assert temporal_jitter_mm(truth, truth + 0.1) == pytest.approx(0.0, abs=1e-9)
 
 
 def test_pose_error_summary_has_the_tracking_contract_keys():
     rng = np.random.default_rng(8)
     p = _skeleton_positions(rng, 5)
     q = _random_quaternions(rng, (5, 21))
-    summary = pose_error_summary(p + 0.01, p, q, q)
+    summary = pose_error_summary(p, p + 0.01, q, q)
     assert set(summary) == {
         "position_error_mm", "position_error_cumulative_mm", "position_error_yaw_aligned_mm", "pa_mpjpe_mm",
         "pck150_pct", "temporal_jitter_mm", "angle_error_deg", "angle_error_nonroot_deg", "root_yaw_error_deg",
@@ -144,28 +146,36 @@ def test_yaw_aligned_error_forgives_a_turn_about_the_vertical_through_the_root()
     rng = np.random.default_rng(10)
     p_true = _skeleton_positions(rng, 6)
     p_est = _turned_about_vertical(p_true, p_true[:, 0], rng.uniform(-np.pi, np.pi, 6))
-    assert mpjpe_mm(p_est, p_true) > 50.0
-    assert yaw_aligned_mpjpe_mm(p_est, p_true) == pytest.approx(0.0, abs=1e-6)
-    np.testing.assert_allclose(yaw_aligned(p_est, p_true), p_true, atol=1e-9)
+    assert mpjpe_mm(p_true, p_est) > 50.0
+    assert yaw_aligned_mpjpe_mm(p_true, p_est) == pytest.approx(0.0, abs=1e-6)
+    np.testing.assert_allclose(yaw_aligned(truth_m=p_true, estimate_m=p_est), p_true, atol=1e-9)
+
+
+def test_yaw_aligned_turns_the_estimate_about_its_own_root_not_the_truth():
+    rng = np.random.default_rng(14)
+    p_true, p_est = _skeleton_positions(rng, 3), _skeleton_positions(rng, 3)
+    aligned = yaw_aligned(p_true, p_est)
+    np.testing.assert_allclose(aligned[:, 0], p_est[:, 0])
+    np.testing.assert_allclose(aligned[..., 2], p_est[..., 2])
 
 
 def test_yaw_aligned_error_keeps_tilt_height_and_root_errors():
     rng = np.random.default_rng(11)
     p_true = _skeleton_positions(rng, 4)
     lifted = p_true + np.array([0.0, 0.0, 0.05])  # 50 mm too high: no turn about Z can fix it
-    assert yaw_aligned_mpjpe_mm(lifted, p_true) == pytest.approx(50.0)
+    assert yaw_aligned_mpjpe_mm(p_true, lifted) == pytest.approx(50.0)
     tilt = Rotation.from_euler("x", 0.3)
     tilted = np.stack([tilt.apply(f - f[0]) + f[0] for f in p_true])
-    assert yaw_aligned_mpjpe_mm(tilted, p_true) > 10.0
+    assert yaw_aligned_mpjpe_mm(p_true, tilted) > 10.0
     turned = _turned_about_vertical(lifted, lifted[:, 0], np.full(4, 1.0))
-    assert yaw_aligned_mpjpe_mm(turned, p_true) == pytest.approx(50.0)
+    assert yaw_aligned_mpjpe_mm(p_true, turned) == pytest.approx(50.0)
     assert yaw_aligned_mpjpe_mm(p_true, p_true) == pytest.approx(0.0)
 
 
 def test_yaw_aligned_error_never_exceeds_the_squared_error_it_minimises():
     rng = np.random.default_rng(12)
     p_est, p_true = _skeleton_positions(rng, 20), _skeleton_positions(rng, 20)
-    aligned = yaw_aligned(p_est, p_true)
+    aligned = yaw_aligned(p_true, p_est)
     before = ((p_est - p_true) ** 2).sum(axis=(1, 2))
     after = ((aligned - p_true) ** 2).sum(axis=(1, 2))
     assert np.all(after <= before + 1e-12)
@@ -182,16 +192,16 @@ def test_nonroot_angle_error_ignores_the_root_and_root_yaw_error_reads_the_facin
     turned[:, 0] = (Rotation.from_euler("z", yaw[:, None]) * Rotation.from_quat(q[:, 0], scalar_first=True)).as_quat(
         scalar_first=True)  # fmt: skip
     p = _skeleton_positions(rng, 8)
-    summary = pose_error_summary(p, p, turned, q)
+    summary = pose_error_summary(p, p, q, turned)
     assert summary["angle_error_nonroot_deg"] == pytest.approx(0.0, abs=1e-5)
     assert summary["angle_error_deg"] == pytest.approx(np.degrees(np.abs(yaw)).mean() / 21, rel=1e-6)
-    np.testing.assert_allclose(root_yaw_error_deg(turned, q), np.degrees(np.abs(yaw)), atol=1e-6)
-    np.testing.assert_allclose(root_yaw_error_deg(-turned, q), np.degrees(np.abs(yaw)), atol=1e-6)
+    np.testing.assert_allclose(root_yaw_error_deg(q, turned), np.degrees(np.abs(yaw)), atol=1e-6)
+    np.testing.assert_allclose(root_yaw_error_deg(q, -turned), np.degrees(np.abs(yaw)), atol=1e-6)
 
 
 def test_position_error_names_mismatched_shapes():
     with pytest.raises(ValueError, match=r"\(3, 21, 3\).*\(4, 21, 3\)"):
-        mpjpe_mm(np.zeros((3, 21, 3)), np.zeros((4, 21, 3)))
+        mpjpe_mm(np.zeros((4, 21, 3)), np.zeros((3, 21, 3)))
     with pytest.raises(ValueError, match=r"\(..., J, 3\).*\(3, 21, 4\)"):
         mpjpe_mm(np.zeros((3, 21, 4)), np.zeros((3, 21, 4)))
 

@@ -42,5 +42,5 @@ def test_the_test_sequences_poses_have_near_neighbours_in_the_training_sequences
     training = np.concatenate([p.local_rotations for name, p in quick_plans.items() if name != "turns"])
     nearest, _ = nearest_pose_indices(facing_free(test.local_rotations), facing_free(training))
     # Joints 1..20: the root's facing is the facing stage's business, its tilt is nil here.
-    errors = joint_angle_error_deg(training[nearest], test.local_rotations)[:, 1:].mean(axis=1)
+    errors = joint_angle_error_deg(test.local_rotations, training[nearest])[:, 1:].mean(axis=1)
     assert errors.mean() < 5.0 and errors.max() < 8.0, (errors.mean(), errors.max())

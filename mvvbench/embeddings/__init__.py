@@ -2,12 +2,16 @@
 
 ``make_embedding(cfg)`` builds NN, PLE, GP or GP-LVM from ``conf/embedding/*.yaml``; every
 embedding follows ``PoseEmbedding`` (``fit(descriptors (N, D), poses (N, 21, 4) wxyz)``,
-``predict(descriptors) -> (M, 21, 4)``), the GP variants also ``ProbabilisticPoseEmbedding``.
+``predict(descriptors) -> (M, 21, 4)``), the GP variants also ``ProbabilisticPoseEmbedding``
+(``predict(descriptors, return_std=True)``; ``predicts_std`` tells them apart). Embeddings and the
+SVM are scikit-learn estimators (``get_params``, ``set_params``, ``sklearn.base.clone``).
 ``joint_positions_from_rotations`` turns estimated rotations into joint positions.
 Heavy modules (torch, gpytorch) load only when a GP embedding is built.
 """
 
-from mvvbench.embeddings.base import NotFittedError, PoseEmbedding, ProbabilisticPoseEmbedding
+from sklearn.exceptions import NotFittedError
+
+from mvvbench.embeddings.base import PoseEmbedding, ProbabilisticPoseEmbedding, predicts_std
 from mvvbench.embeddings.factory import EMBEDDING_METHODS, make_classifier, make_embedding
 from mvvbench.embeddings.nearest import DescriptorIndex, NearestNeighbourEmbedding
 from mvvbench.embeddings.piecewise_linear import PiecewiseLinearEmbedding
@@ -27,4 +31,5 @@ __all__ = [
     "make_classifier",
     "make_embedding",
     "mean_root_offset",
+    "predicts_std",
 ]

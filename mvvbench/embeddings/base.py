@@ -2,10 +2,15 @@
 
 Every embedding is fitted on training pairs ``c_i -> q_i`` and maps new descriptors to local
 joint rotations: unit quaternions, wxyz, one per joint of ``mvvbench.skeleton.joints``.
+Embeddings and the SVM are scikit-learn estimators: ``__init__`` stores its arguments,
+``fit`` validates them and sets the fitted attributes (names ending in ``_``), and ``predict``
+before ``fit`` raises scikit-learn's ``NotFittedError`` (a ``ValueError`` and an
+``AttributeError``).
 """
 
 from __future__ import annotations
 
+import inspect
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -28,13 +33,18 @@ class PoseEmbedding(Protocol):
         ...
 
 
-@runtime_checkable
 class ProbabilisticPoseEmbedding(PoseEmbedding, Protocol):
-    """An embedding that also says how sure it is (the GP variants)."""
+    """An embedding that also says how sure it is (the GP variants); tell one by :func:`predicts_std`."""
 
-    def predict_with_variance(self, descriptors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M, 21, 4) unit wxyz quaternions and (M,) predictive variance (mean over the 84 outputs)."""
+    def predict(self, descriptors: np.ndarray, *, return_std: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+        """(M, 21, 4) unit wxyz quaternions; with ``return_std`` also the (M,) predictive standard
+        deviation (root of the mean latent variance over the 84 quaternion components)."""
         ...
+
+
+def predicts_std(embedding: object) -> bool:
+    """Whether ``embedding.predict`` takes ``return_std`` (scikit-learn's way to ask for uncertainty)."""
+    return "return_std" in inspect.signature(embedding.predict).parameters
 
 
 def check_training_pairs(descriptors: np.ndarray, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -73,13 +83,3 @@ def _check_finite(values: np.ndarray, name: str) -> None:
     if not np.isfinite(values).all():
         row = int(np.argwhere(~np.isfinite(values))[0][0])
         raise ValueError(f"{name} hold NaN or inf (first in row {row})")
-
-
-class NotFittedError(RuntimeError):
-    """``predict`` was called before ``fit``."""
-
-
-def require_fitted(state: object, embedding: object) -> None:
-    """Raise ``NotFittedError`` when ``state`` (set by ``fit``) is still None."""
-    if state is None:
-        raise NotFittedError(f"{type(embedding).__name__}.predict called before fit")

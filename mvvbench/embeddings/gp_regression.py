@@ -20,8 +20,9 @@ Variants:
 ``hyperparameter_subset`` fits the hyperparameters on that many random pairs and then
 conditions on all of them: for the exact variant one O(N^3) factorisation replaces dozens.
 
-The predictive variance returned is that of the latent function (noise excluded): it is the
-same for all outputs and grows towards the amplitude away from the training descriptors.
+The predictive variance is that of the latent function (noise excluded): it is the same for
+all outputs and grows towards the amplitude away from the training descriptors;
+``predict(..., return_std=True)`` returns its root.
 """
 
 from __future__ import annotations
@@ -32,9 +33,11 @@ from typing import Any, Literal
 import gpytorch
 import numpy as np
 import torch
+from sklearn.base import BaseEstimator
+from sklearn.utils.validation import check_is_fitted
 from tqdm.auto import tqdm
 
-from mvvbench.embeddings.base import check_query, check_training_pairs, require_fitted
+from mvvbench.embeddings.base import check_query, check_training_pairs
 from mvvbench.embeddings.preprocessing import DescriptorReducer, PoseStandardiser
 
 GPVariant = Literal["exact", "sparse"]
@@ -192,8 +195,14 @@ class SharedKernelGP(torch.nn.Module):
         return mean, variance.clamp_min(0.0)
 
 
-class GaussianProcessEmbedding:
-    """P_nle by GP regression: reduced descriptors -> 84 quaternion components, shared RBF kernel."""
+class GaussianProcessEmbedding(BaseEstimator):
+    """P_nle by GP regression: reduced descriptors -> 84 quaternion components, shared RBF kernel.
+
+    ``device`` is ``auto`` (CUDA when available), ``cpu`` or any torch device string; ``dtype``
+    a torch dtype name. Fitted attributes: ``gp_`` (:class:`SharedKernelGP`), ``reducer_``
+    (:class:`DescriptorReducer`), ``pose_standardiser_`` (:class:`PoseStandardiser`),
+    ``device_`` and ``dtype_`` (the torch device and dtype it runs on), ``n_features_in_`` (D).
+    """
 
     def __init__(
         self,
@@ -209,10 +218,6 @@ class GaussianProcessEmbedding:
         dtype: str = "float64",
         seed: int = 0,
     ) -> None:
-        if variant not in ("exact", "sparse"):
-            raise ValueError(f"unknown GP variant {variant!r}; expected 'exact' or 'sparse'")
-        if iterations < 1 or inducing_points < 1 or predict_batch < 1:
-            raise ValueError("iterations, inducing_points and predict_batch must be positive")
         self.variant = variant
         self.pca_dims = pca_dims
         self.inducing_points = inducing_points
@@ -220,58 +225,66 @@ class GaussianProcessEmbedding:
         self.ard = ard
         self.hyperparameter_subset = hyperparameter_subset
         self.predict_batch = predict_batch
-        self.device = resolve_device(device)
-        self.dtype = getattr(torch, dtype)
+        self.device = device
+        self.dtype = dtype
         self.seed = seed
-        self._gp: SharedKernelGP | None = None
 
     def fit(self, descriptors: np.ndarray, poses: np.ndarray) -> GaussianProcessEmbedding:
         """Fit kernel, amplitude and noise on ``descriptors`` (N, D) and ``poses`` (N, 21, 4) unit wxyz."""
+        if self.variant not in ("exact", "sparse"):
+            raise ValueError(f"unknown GP variant {self.variant!r}; expected 'exact' or 'sparse'")
+        if self.iterations < 1 or self.inducing_points < 1 or self.predict_batch < 1:
+            raise ValueError("iterations, inducing_points and predict_batch must be positive")
         descriptors, poses = check_training_pairs(descriptors, poses)
-        self._dimension = descriptors.shape[1]
-        self._reducer = DescriptorReducer(self.pca_dims, seed=self.seed)
-        self._poses = PoseStandardiser()
-        X = self._tensor(self._reducer.fit_transform(descriptors))
-        Y = self._tensor(self._poses.fit_transform(poses))
+        self.device_ = resolve_device(self.device)
+        self.dtype_ = getattr(torch, self.dtype)
+        self.n_features_in_ = descriptors.shape[1]
+        self.reducer_ = DescriptorReducer(self.pca_dims, seed=self.seed)
+        self.pose_standardiser_ = PoseStandardiser()
+        X = self._tensor(self.reducer_.fit_transform(descriptors))
+        Y = self._tensor(self.pose_standardiser_.fit_transform(poses))
         subset = slice(None)
         if self.hyperparameter_subset is not None and self.hyperparameter_subset < len(X):
             generator = torch.Generator().manual_seed(self.seed)
-            subset = torch.randperm(len(X), generator=generator)[: self.hyperparameter_subset].to(self.device)
+            subset = torch.randperm(len(X), generator=generator)[: self.hyperparameter_subset].to(self.device_)
         gp = SharedKernelGP(X[subset], Y[subset], variant=self.variant, inducing_points=self.inducing_points,
                             ard=self.ard, seed=self.seed)  # fmt: skip
         gp.fit(self.iterations)
         # Hyperparameters from the subset, posterior over every pair (an O(N^3) factorisation once).
         gp.X, gp.Y = X, Y
         gp.cache_posterior()
-        self._gp = gp
+        self.gp_ = gp
         return self
 
     def _tensor(self, values: np.ndarray) -> torch.Tensor:
-        return torch.as_tensor(values, dtype=self.dtype, device=self.device)
+        return torch.as_tensor(values, dtype=self.dtype_, device=self.device_)
 
     @property
-    def hyperparameters(self) -> dict[str, float]:
+    def hyperparameters_(self) -> dict[str, float]:
         """Fitted amplitude alpha, length scale (mean over dimensions if ARD) and noise s^2, standardised units."""
-        require_fitted(self._gp, self)
+        check_is_fitted(self)
         return {
-            "amplitude": float(self._gp.kernel.outputscale.detach()),
-            "lengthscale": float(self._gp.kernel.base_kernel.lengthscale.detach().mean()),
-            "noise": float(self._gp.noise.detach()),
+            "amplitude": float(self.gp_.kernel.outputscale.detach()),
+            "lengthscale": float(self.gp_.kernel.base_kernel.lengthscale.detach().mean()),
+            "noise": float(self.gp_.noise.detach()),
         }
 
-    def predict_with_variance(self, descriptors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M, 21, 4) unit wxyz and (M,) latent predictive variance (mean over the 84 components)."""
-        require_fitted(self._gp, self)
-        queries = self._reducer.transform(check_query(descriptors, self._dimension))
+    def predict(self, descriptors: np.ndarray, *, return_std: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+        """(M, 21, 4) unit wxyz posterior-mean poses for ``descriptors`` (M, D).
+
+        With ``return_std`` also the (M,) predictive standard deviation of the latent function
+        (noise excluded), quaternion units: the root of the mean variance over the 84 components.
+        """
+        check_is_fitted(self)
+        queries = self.reducer_.transform(check_query(descriptors, self.n_features_in_))
         means, variances = [], []
         for start in range(0, len(queries), self.predict_batch):
-            mean, variance = self._gp.posterior(self._tensor(queries[start : start + self.predict_batch]))
+            mean, variance = self.gp_.posterior(self._tensor(queries[start : start + self.predict_batch]))
             means.append(mean.cpu().numpy())
             variances.append(variance.cpu().numpy())
-        mean = np.concatenate(means) if means else np.zeros((0, self._gp.Y.shape[1]))
+        mean = np.concatenate(means) if means else np.zeros((0, self.gp_.Y.shape[1]))
+        poses = self.pose_standardiser_.inverse(mean)
+        if not return_std:
+            return poses
         variance = np.concatenate(variances) if variances else np.zeros(0)
-        return self._poses.inverse(mean), self._poses.component_variance(variance)
-
-    def predict(self, descriptors: np.ndarray) -> np.ndarray:
-        """(M, 21, 4) unit wxyz posterior-mean poses for ``descriptors`` (M, D)."""
-        return self.predict_with_variance(descriptors)[0]
+        return poses, np.sqrt(self.pose_standardiser_.component_variance(variance))

@@ -11,7 +11,8 @@ is shared, each output has its own inducing values and noise.
 At test time a new descriptor c* is explained, not regressed: starting from the latent mean
 of its nearest training descriptor, x* follows Adam steps on
 ``-log p(c* | x*) - log p(x*)`` under the descriptor decoder's predictive marginals; the pose
-decoder's mean at x* is the estimate, its latent variance the confidence.
+decoder's mean at x* is the estimate, its latent variance the confidence
+(``predict(..., return_std=True)`` returns its root).
 """
 
 from __future__ import annotations
@@ -21,9 +22,11 @@ import numpy as np
 import torch
 from gpytorch.models.gplvm import BayesianGPLVM, VariationalLatentVariable
 from gpytorch.variational import CholeskyVariationalDistribution, VariationalStrategy
+from sklearn.base import BaseEstimator
+from sklearn.utils.validation import check_is_fitted
 from tqdm.auto import tqdm
 
-from mvvbench.embeddings.base import check_query, check_training_pairs, require_fitted
+from mvvbench.embeddings.base import check_query, check_training_pairs
 from mvvbench.embeddings.gp_regression import resolve_device
 from mvvbench.embeddings.nearest import DescriptorIndex
 from mvvbench.embeddings.preprocessing import DescriptorReducer, PoseStandardiser
@@ -68,8 +71,16 @@ def _pca_scores(values: np.ndarray, dims: int) -> np.ndarray:
     return scores / max(float(scores.std()), 1e-12)
 
 
-class GPLVMEmbedding:
-    """P_nle by a GP-LVM over C x Q, with latent inference for new descriptors."""
+class GPLVMEmbedding(BaseEstimator):
+    """P_nle by a GP-LVM over C x Q, with latent inference for new descriptors.
+
+    ``device`` is ``auto`` (CUDA when available), ``cpu`` or any torch device string; ``dtype``
+    a torch dtype name. Fitted attributes: ``model_`` (:class:`JointSpaceGPLVM`) and
+    ``likelihood_`` (its Gaussian likelihood, one noise per output), ``latent_means_`` (N, L)
+    training latents, ``reducer_`` and ``descriptor_scale_`` (Dc,) (descriptor -> standardised
+    ``c``), ``descriptor_index_`` (:class:`DescriptorIndex` over the standardised training ``c``),
+    ``descriptor_dims_`` (Dc), ``pose_standardiser_``, ``device_``, ``dtype_``, ``n_features_in_`` (D).
+    """
 
     def __init__(
         self,
@@ -87,13 +98,6 @@ class GPLVMEmbedding:
         dtype: str = "float32",
         seed: int = 0,
     ) -> None:
-        for name, value in (("latent_dims", latent_dims), ("inducing_points", inducing_points),
-                            ("iterations", iterations), ("batch_size", batch_size),
-                            ("inference_batch", inference_batch)):  # fmt: skip
-            if value < 1:
-                raise ValueError(f"{name} must be positive, got {value}")
-        if inference_steps < 0:
-            raise ValueError(f"inference_steps must be >= 0, got {inference_steps}")
         self.pca_dims = pca_dims
         self.latent_dims = latent_dims
         self.inducing_points = inducing_points
@@ -103,33 +107,41 @@ class GPLVMEmbedding:
         self.inference_steps = inference_steps
         self.inference_learning_rate = inference_learning_rate
         self.inference_batch = inference_batch
-        self.device = resolve_device(device)
-        self.dtype = getattr(torch, dtype)
+        self.device = device
+        self.dtype = dtype
         self.seed = seed
-        self._model: JointSpaceGPLVM | None = None
 
     def _tensor(self, values: np.ndarray) -> torch.Tensor:
-        return torch.as_tensor(values, dtype=self.dtype, device=self.device)
+        return torch.as_tensor(values, dtype=self.dtype_, device=self.device_)
 
     def fit(self, descriptors: np.ndarray, poses: np.ndarray) -> GPLVMEmbedding:
         """Learn latents and decoders from ``descriptors`` (N, D) and ``poses`` (N, 21, 4) unit wxyz."""
+        for name, value in (("latent_dims", self.latent_dims), ("inducing_points", self.inducing_points),
+                            ("iterations", self.iterations), ("batch_size", self.batch_size),
+                            ("inference_batch", self.inference_batch)):  # fmt: skip
+            if value < 1:
+                raise ValueError(f"{name} must be positive, got {value}")
+        if self.inference_steps < 0:
+            raise ValueError(f"inference_steps must be >= 0, got {self.inference_steps}")
         descriptors, poses = check_training_pairs(descriptors, poses)
+        self.device_ = resolve_device(self.device)
+        self.dtype_ = getattr(torch, self.dtype)
         torch.manual_seed(self.seed)  # q(u)'s start and the ELBO's latent samples draw from torch's generator
-        self._dimension = descriptors.shape[1]
-        self._reducer = DescriptorReducer(self.pca_dims, seed=self.seed)
-        reduced = self._reducer.fit_transform(descriptors)
-        self._descriptor_scale = np.where(reduced.std(axis=0) > 1e-8, reduced.std(axis=0), 1.0)
-        c = reduced / self._descriptor_scale
-        self._poses = PoseStandardiser()
-        q = self._poses.fit_transform(poses)
-        self._descriptor_dims = c.shape[1]
+        self.n_features_in_ = descriptors.shape[1]
+        self.reducer_ = DescriptorReducer(self.pca_dims, seed=self.seed)
+        reduced = self.reducer_.fit_transform(descriptors)
+        self.descriptor_scale_ = np.where(reduced.std(axis=0) > 1e-8, reduced.std(axis=0), 1.0)
+        c = reduced / self.descriptor_scale_
+        self.pose_standardiser_ = PoseStandardiser()
+        q = self.pose_standardiser_.fit_transform(poses)
+        self.descriptor_dims_ = c.shape[1]
         joint = np.concatenate([c, q], axis=1)
         Y = self._tensor(joint)
         latent_init = self._tensor(_pca_scores(joint, self.latent_dims))
         model = JointSpaceGPLVM(latent_init, joint.shape[1], self.inducing_points, self.seed)
-        model = model.to(self.device, self.dtype)
+        model = model.to(self.device_, self.dtype_)
         likelihood = gpytorch.likelihoods.GaussianLikelihood(batch_shape=torch.Size([joint.shape[1]]))
-        likelihood = likelihood.to(self.device, self.dtype)
+        likelihood = likelihood.to(self.device_, self.dtype_)
         elbo = gpytorch.mlls.VariationalELBO(likelihood, model, num_data=len(Y))
         optimiser = torch.optim.Adam([*model.parameters(), *likelihood.parameters()], lr=self.learning_rate)
         generator = torch.Generator().manual_seed(self.seed)
@@ -137,7 +149,7 @@ class GPLVMEmbedding:
         model.train()
         likelihood.train()
         for _ in tqdm(range(self.iterations), desc="GP-LVM ELBO", leave=False, disable=None):
-            rows = torch.randperm(len(Y), generator=generator)[:batch].to(self.device)
+            rows = torch.randperm(len(Y), generator=generator)[:batch].to(self.device_)
             optimiser.zero_grad()
             latent_sample = model.sample_latent_variable()[rows]
             loss = -elbo(model(latent_sample), Y[rows].T).sum()
@@ -147,55 +159,58 @@ class GPLVMEmbedding:
             parameter.requires_grad_(False)
         model.eval()
         likelihood.eval()
-        self._model, self._likelihood = model, likelihood
-        self._latent_means = model.X.q_mu.detach()
+        self.model_, self.likelihood_ = model, likelihood
+        self.latent_means_ = model.X.q_mu.detach()
         # The eval-mode strategy caches chol(k(Z, Z)) from its first call, sliced out of a kernel
         # over [Z, x]; built without grad it carries no graph into the latent inference steps.
         with torch.no_grad():
-            model(self._latent_means[:1])
-        self._descriptor_index = DescriptorIndex(c.astype(np.float32))
+            model(self.latent_means_[:1])
+        self.descriptor_index_ = DescriptorIndex(c.astype(np.float32))
         return self
 
     def _marginals(self, latent: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Decoder predictive mean and latent variance, each (data_dim, M), at latent points (M, L)."""
-        output = self._model(latent)
+        output = self.model_(latent)
         return output.mean, output.variance
 
     def _infer_latent(self, c: torch.Tensor, start: torch.Tensor) -> torch.Tensor:
         """Latent points (M, L) that best explain standardised descriptors ``c`` (M, Dc), from ``start``."""
         latent = start.clone().requires_grad_(True)
         optimiser = torch.optim.Adam([latent], lr=self.inference_learning_rate)
-        noise = self._likelihood.noise.reshape(-1, 1)[: self._descriptor_dims]
+        noise = self.likelihood_.noise.reshape(-1, 1)[: self.descriptor_dims_]
         for _ in range(self.inference_steps):
             optimiser.zero_grad()
             mean, variance = self._marginals(latent)
-            total = variance[: self._descriptor_dims] + noise
-            data_term = 0.5 * ((c.T - mean[: self._descriptor_dims]) ** 2 / total + torch.log(total)).sum()
+            total = variance[: self.descriptor_dims_] + noise
+            data_term = 0.5 * ((c.T - mean[: self.descriptor_dims_]) ** 2 / total + torch.log(total)).sum()
             loss = data_term + 0.5 * (latent**2).sum()
             loss.backward()
             optimiser.step()
         return latent.detach()
 
-    def predict_with_variance(self, descriptors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M, 21, 4) unit wxyz pose-decoder means and (M,) latent variance (mean over the 84 components)."""
-        require_fitted(self._model, self)
-        queries = check_query(descriptors, self._dimension)
-        c = (self._reducer.transform(queries) / self._descriptor_scale).astype(np.float32)
-        _, nearest = self._descriptor_index.query(c, k=1)
+    def predict(self, descriptors: np.ndarray, *, return_std: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+        """(M, 21, 4) unit wxyz pose-decoder means for ``descriptors`` (M, D).
+
+        With ``return_std`` also the (M,) latent predictive standard deviation, quaternion units:
+        the root of the mean over the 84 components of their variance.
+        """
+        check_is_fitted(self)
+        queries = check_query(descriptors, self.n_features_in_)
+        c = (self.reducer_.transform(queries) / self.descriptor_scale_).astype(np.float32)
+        _, nearest = self.descriptor_index_.query(c, k=1)
         means, variances = [], []
         for begin in tqdm(range(0, len(c), self.inference_batch), desc="GP-LVM latent inference", leave=False,
                           disable=None):  # fmt: skip
             rows = slice(begin, begin + self.inference_batch)
-            latent = self._infer_latent(self._tensor(c[rows]), self._latent_means[nearest[rows, 0]])
+            latent = self._infer_latent(self._tensor(c[rows]), self.latent_means_[nearest[rows, 0]])
             with torch.no_grad():
                 mean, variance = self._marginals(latent)
-            means.append(mean[self._descriptor_dims :].T.cpu().numpy().astype(np.float64))
-            variances.append(variance[self._descriptor_dims :].mean(dim=0).cpu().numpy().astype(np.float64))
+            means.append(mean[self.descriptor_dims_ :].T.cpu().numpy().astype(np.float64))
+            variances.append(variance[self.descriptor_dims_ :].mean(dim=0).cpu().numpy().astype(np.float64))
         mean = np.concatenate(means) if means else np.zeros((0, 84))
+        poses = self.pose_standardiser_.inverse(mean)
+        if not return_std:
+            return poses
         variance = np.concatenate(variances) if variances else np.zeros(0)
         # Mean of per-component variances in quaternion units (the pose standardiser's scales).
-        return self._poses.inverse(mean), self._poses.component_variance(variance)
-
-    def predict(self, descriptors: np.ndarray) -> np.ndarray:
-        """(M, 21, 4) unit wxyz pose estimates for ``descriptors`` (M, D)."""
-        return self.predict_with_variance(descriptors)[0]
+        return poses, np.sqrt(self.pose_standardiser_.component_variance(variance))

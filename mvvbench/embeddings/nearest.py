@@ -12,8 +12,10 @@ from typing import Literal
 
 import numpy as np
 from scipy.spatial import cKDTree
+from sklearn.base import BaseEstimator
+from sklearn.utils.validation import check_is_fitted
 
-from mvvbench.embeddings.base import check_query, check_training_pairs, require_fitted
+from mvvbench.embeddings.base import check_query, check_training_pairs
 
 SearchAlgorithm = Literal["brute", "kdtree"]
 _BRUTE_CHUNK_ELEMENTS = 1 << 24  # query x train distances held at once (64 MiB of float32)
@@ -70,23 +72,26 @@ class DescriptorIndex:
         return np.take_along_axis(distances, order, 1), np.take_along_axis(indices, order, 1)
 
 
-class NearestNeighbourEmbedding:
-    """P_nn: the pose of the nearest training descriptor (eq. 10); no generalisation beyond training."""
+class NearestNeighbourEmbedding(BaseEstimator):
+    """P_nn: the pose of the nearest training descriptor (eq. 10); no generalisation beyond training.
+
+    Fitted attributes: ``index_`` (:class:`DescriptorIndex` over the training descriptors),
+    ``poses_`` (N, 21, 4) unit wxyz training poses, ``n_features_in_`` (D).
+    """
 
     def __init__(self, *, algorithm: SearchAlgorithm = "brute") -> None:
         self.algorithm = algorithm
-        self._index: DescriptorIndex | None = None
-        self._poses: np.ndarray | None = None
 
     def fit(self, descriptors: np.ndarray, poses: np.ndarray) -> NearestNeighbourEmbedding:
         """Index ``descriptors`` (N, D) float32 with their ``poses`` (N, 21, 4) unit wxyz."""
         descriptors, poses = check_training_pairs(descriptors, poses)
-        self._index = DescriptorIndex(descriptors, self.algorithm)
-        self._poses = poses
+        self.index_ = DescriptorIndex(descriptors, self.algorithm)
+        self.poses_ = poses
+        self.n_features_in_ = descriptors.shape[1]
         return self
 
     def predict(self, descriptors: np.ndarray) -> np.ndarray:
         """(M, 21, 4) unit wxyz: the training pose nearest to each of ``descriptors`` (M, D)."""
-        require_fitted(self._index, self)
-        _, indices = self._index.query(descriptors, k=1)
-        return self._poses[indices[:, 0]].copy()
+        check_is_fitted(self)
+        _, indices = self.index_.query(descriptors, k=1)
+        return self.poses_[indices[:, 0]].copy()

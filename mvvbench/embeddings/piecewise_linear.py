@@ -26,8 +26,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
+from sklearn.base import BaseEstimator
+from sklearn.utils.validation import check_is_fitted
 
-from mvvbench.embeddings.base import check_query, check_training_pairs, require_fitted
+from mvvbench.embeddings.base import check_query, check_training_pairs
 from mvvbench.embeddings.nearest import DescriptorIndex, SearchAlgorithm
 from mvvbench.embeddings.pose_vectors import weighted_quaternion_average
 
@@ -35,8 +37,13 @@ _LIMIT_GROWTH = 4.0
 _LIMIT_TRIES = 4
 
 
-class PiecewiseLinearEmbedding:
-    """P_ple: K geodesic neighbours on a kNN graph over the training descriptors."""
+class PiecewiseLinearEmbedding(BaseEstimator):
+    """P_ple: K geodesic neighbours on a kNN graph over the training descriptors.
+
+    Fitted attributes: ``index_`` (:class:`DescriptorIndex`), ``descriptors_`` (N, D) float64 and
+    ``poses_`` (N, 21, 4) unit wxyz training pairs, ``graph_`` (N, N) sparse edge lengths,
+    ``distance_floor_`` (the smallest geodesic distance a weight divides by), ``n_features_in_`` (D).
+    """
 
     def __init__(
         self,
@@ -46,34 +53,34 @@ class PiecewiseLinearEmbedding:
         projection_candidates: int = 3,
         algorithm: SearchAlgorithm = "brute",
     ) -> None:
-        for name, value in (("neighbours", neighbours), ("graph_neighbours", graph_neighbours),
-                            ("projection_candidates", projection_candidates)):  # fmt: skip
-            if value < 1:
-                raise ValueError(f"{name} must be at least 1, got {value}")
         self.neighbours = neighbours
         self.graph_neighbours = graph_neighbours
         self.projection_candidates = projection_candidates
         self.algorithm = algorithm
-        self._index: DescriptorIndex | None = None
 
     def fit(self, descriptors: np.ndarray, poses: np.ndarray) -> PiecewiseLinearEmbedding:
         """Build the graph over ``descriptors`` (N >= 2, D) float32; ``poses`` (N, 21, 4) unit wxyz."""
+        for name, value in (("neighbours", self.neighbours), ("graph_neighbours", self.graph_neighbours),
+                            ("projection_candidates", self.projection_candidates)):  # fmt: skip
+            if value < 1:
+                raise ValueError(f"{name} must be at least 1, got {value}")
         descriptors, poses = check_training_pairs(descriptors, poses)
         n = descriptors.shape[0]
         if n < 2:
             raise ValueError(f"the piecewise linear embedding needs at least 2 training pairs, got {n}")
-        self._index = DescriptorIndex(descriptors, self.algorithm)
-        self._descriptors = descriptors.astype(np.float64)
-        self._poses = poses
-        self._graph = self._knn_graph(min(self.graph_neighbours, n - 1))
-        lengths = self._graph.data
+        self.index_ = DescriptorIndex(descriptors, self.algorithm)
+        self.descriptors_ = descriptors.astype(np.float64)
+        self.poses_ = poses
+        self.n_features_in_ = descriptors.shape[1]
+        self.graph_ = self._knn_graph(min(self.graph_neighbours, n - 1))
+        lengths = self.graph_.data
         # Floor for a geodesic distance of 0 (a query on a training sample): weight ~ 1 on it.
-        self._distance_floor = 1e-9 * max(float(np.median(lengths)), 1e-12)
+        self.distance_floor_ = 1e-9 * max(float(np.median(lengths)), 1e-12)
         return self
 
     def _knn_graph(self, k: int) -> csr_matrix:
-        n = len(self._index)
-        distances, indices = self._index.query(self._index.descriptors, k=k + 1)
+        n = len(self.index_)
+        distances, indices = self.index_.query(self.index_.descriptors, k=k + 1)
         not_self = indices != np.arange(n)[:, None]
         # Keep the first k neighbours other than the node itself (duplicates may come first).
         keep = not_self & (np.cumsum(not_self, axis=1) <= k)
@@ -94,17 +101,17 @@ class PiecewiseLinearEmbedding:
             geodesic distances (M, K) float64, nearest first; K = ``neighbours``. A query whose
             graph component holds fewer than K nodes gets zero-weight padding (distance inf).
         """
-        require_fitted(self._index, self)
-        queries = check_query(descriptors, self._descriptors.shape[1]).astype(np.float64)
+        check_is_fitted(self)
+        queries = check_query(descriptors, self.n_features_in_).astype(np.float64)
         k = self.neighbours
         indices = np.zeros((len(queries), k), dtype=np.int64)
         weights = np.zeros((len(queries), k))
         geodesic = np.full((len(queries), k), np.inf)
-        candidates = min(self.projection_candidates, len(self._index))
-        _, nearest_nodes = self._index.query(queries.astype(np.float32), k=candidates)
+        candidates = min(self.projection_candidates, len(self.index_))
+        _, nearest_nodes = self.index_.query(queries.astype(np.float32), k=candidates)
         for row, (query, nodes) in enumerate(zip(queries, nearest_nodes)):
             found_indices, found_distances = self._geodesic_neighbours(query, nodes, k)
-            inverse = 1.0 / np.maximum(found_distances, self._distance_floor)
+            inverse = 1.0 / np.maximum(found_distances, self.distance_floor_)
             count = len(found_indices)
             indices[row, :count] = found_indices
             indices[row, count:] = found_indices[0]
@@ -114,21 +121,21 @@ class PiecewiseLinearEmbedding:
 
     def _geodesic_neighbours(self, query: np.ndarray, nodes: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Up to k (index, geodesic distance) pairs, nearest first, for one query (D,)."""
-        starts = np.concatenate([np.full(self._graph.indptr[u + 1] - self._graph.indptr[u], u) for u in nodes])
-        ends = np.concatenate([self._graph.indices[self._graph.indptr[u] : self._graph.indptr[u + 1]] for u in nodes])
-        origin = self._descriptors[starts]
-        direction = self._descriptors[ends] - origin
+        starts = np.concatenate([np.full(self.graph_.indptr[u + 1] - self.graph_.indptr[u], u) for u in nodes])
+        ends = np.concatenate([self.graph_.indices[self.graph_.indptr[u] : self.graph_.indptr[u + 1]] for u in nodes])
+        origin = self.descriptors_[starts]
+        direction = self.descriptors_[ends] - origin
         edge_length_sq = np.einsum("ed,ed->e", direction, direction)
         t = np.clip(np.einsum("ed,ed->e", query - origin, direction) / edge_length_sq, 0.0, 1.0)
         off_manifold = np.linalg.norm(query - (origin + t[:, None] * direction), axis=1)
         best = int(np.argmin(off_manifold))
         u, v, t_best, h = int(starts[best]), int(ends[best]), float(t[best]), float(off_manifold[best])
         edge_length = float(np.sqrt(edge_length_sq[best]))
-        limit = 2.0 * float(np.linalg.norm(self._descriptors[nodes[-1]] - query)) + edge_length
+        limit = 2.0 * float(np.linalg.norm(self.descriptors_[nodes[-1]] - query)) + edge_length
         for attempt in range(_LIMIT_TRIES + 1):
             if attempt == _LIMIT_TRIES:
                 limit = np.inf
-            path = dijkstra(self._graph, indices=[u, v], limit=limit)
+            path = dijkstra(self.graph_, indices=[u, v], limit=limit)
             distance = h + np.minimum(t_best * edge_length + path[0], (1.0 - t_best) * edge_length + path[1])
             # A node beyond the search limit is at least this far, so nodes up to here are final.
             certain = h + min(t_best, 1.0 - t_best) * edge_length + limit
@@ -142,4 +149,4 @@ class PiecewiseLinearEmbedding:
     def predict(self, descriptors: np.ndarray) -> np.ndarray:
         """(M, 21, 4) unit wxyz: the geodesic-weighted, sign-aligned average of K training poses."""
         indices, weights, _ = self.neighbour_weights(descriptors)
-        return weighted_quaternion_average(self._poses[indices], weights)
+        return weighted_quaternion_average(self.poses_[indices], weights)

@@ -12,6 +12,8 @@ truth; at test time it reads the estimated pose and turns the offset to the esti
 from __future__ import annotations
 
 import numpy as np
+from sklearn.base import BaseEstimator
+from sklearn.utils.validation import check_is_fitted
 
 from mvvbench.embeddings.yaw import facing_free, yaw_of
 from mvvbench.skeleton.joints import NUM_JOINTS
@@ -36,19 +38,19 @@ def _pose_features(rotations: np.ndarray, bone_offsets: np.ndarray) -> np.ndarra
     return positions.reshape(len(rotations), -1)
 
 
-class PoseRootOffset:
+class PoseRootOffset(BaseEstimator):
     """Ridge regression of ``hips - centroid`` (facing frame) on the pose; see the module docstring.
 
     Args:
         alpha: ridge penalty on squared metres of joint position (0.1 is where the quick
             profile's held-out Ballet error flattens; 1e-3..1 all do about as well).
+
+    Fitted attribute: ``ridge_``, the ``Ridge`` from (F, 63) hip-relative joint positions to the
+    (F, 3) facing-frame offset.
     """
 
     def __init__(self, *, alpha: float = 0.1) -> None:
-        if not alpha > 0:
-            raise ValueError(f"alpha must be positive, got {alpha}")
         self.alpha = alpha
-        self._model = None
 
     def fit(self, rotations: np.ndarray, bone_offsets: np.ndarray, hips: np.ndarray,
             centroids: np.ndarray) -> PoseRootOffset:  # fmt: skip
@@ -56,17 +58,18 @@ class PoseRootOffset:
         offsets, (N, 3) true hips and (N, 3) hull centroids, world metres."""
         from sklearn.linear_model import Ridge
 
+        if not self.alpha > 0:
+            raise ValueError(f"alpha must be positive, got {self.alpha}")
         hips, centroids = np.asarray(hips, dtype=np.float64), np.asarray(centroids, dtype=np.float64)
         if hips.shape != (len(rotations), 3) or centroids.shape != hips.shape:
             raise ValueError(f"expected hips and centroids ({len(rotations)}, 3), got {hips.shape}, {centroids.shape}")
         target = _turned(hips - centroids, -yaw_of(np.asarray(rotations, dtype=np.float64)[:, 0]))
-        self._model = Ridge(alpha=self.alpha).fit(_pose_features(rotations, bone_offsets), target)
+        self.ridge_ = Ridge(alpha=self.alpha).fit(_pose_features(rotations, bone_offsets), target)
         return self
 
     def predict(self, rotations: np.ndarray, bone_offsets: np.ndarray) -> np.ndarray:
         """(F, 3) world offsets, metres, for estimated rotations (F, 21, 4) facing their root's yaw."""
-        if self._model is None:
-            raise ValueError("PoseRootOffset is not fitted: call fit() first")
+        check_is_fitted(self)
         rotations = np.asarray(rotations, dtype=np.float64)
-        local = self._model.predict(_pose_features(rotations, bone_offsets))
+        local = self.ridge_.predict(_pose_features(rotations, bone_offsets))
         return _turned(local, yaw_of(rotations[:, 0]))

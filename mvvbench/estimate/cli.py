@@ -113,7 +113,7 @@ def tracked_metrics(estimates: Any, positions_true: np.ndarray, rotations_true: 
     from mvvbench.experiments import tracking
 
     q_est = estimates.rotations
-    metrics = pose_error_summary(estimates.positions, positions_true, q_est, None if q_est is None else rotations_true)
+    metrics = pose_error_summary(positions_true, estimates.positions, None if q_est is None else rotations_true, q_est)
     if estimates.variance is not None:
         metrics["mean_predictive_variance"] = float(np.mean(estimates.variance))
     return tracking.tracked_metrics(metrics)

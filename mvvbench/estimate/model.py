@@ -240,13 +240,15 @@ class Estimator:
 
             with times.timing("descriptor"):
                 descriptors = extract(self.network, histograms, self.descriptor_layer, progress=False).astype(np.float32)
+        from mvvbench.embeddings.base import predicts_std
+
         variance = None
         with times.timing("embedding"):
             if self.method == "MEAN":
                 rotations = np.repeat(self.mean_pose[None], frames, axis=0)
-            elif hasattr(self.embedding, "predict_with_variance"):
-                rotations, variance = self.embedding.predict_with_variance(descriptors)
-                variance = np.asarray(variance, dtype=np.float64)
+            elif predicts_std(self.embedding):
+                rotations, std = self.embedding.predict(descriptors, return_std=True)
+                variance = np.asarray(std, dtype=np.float64) ** 2
             else:
                 rotations = self.embedding.predict(descriptors)
             if self.facing is not None:

@@ -1,7 +1,7 @@
 """Evaluation metrics (sec. 4): classification scores and pose errors, as plain functions.
 
-Inputs follow docs/conventions.md: quaternions wxyz (..., 21, 4), joint positions in metres
-(..., 21, 3); position errors are reported in millimetres.
+Every metric takes ``(truth, estimate)``. Inputs follow docs/conventions.md: quaternions wxyz
+(..., 21, 4), joint positions in metres (..., 21, 3); position errors are reported in millimetres.
 """
 
 from mvvbench.evaluation.classification import accuracy, confusion_matrix, mean_average_precision

@@ -1,8 +1,9 @@
 """Pose errors for Table 2 (sec. 4.1, eqs. 16-17): joint angles in degrees, positions in mm.
 
-Quaternions are wxyz, (..., 21, 4); positions are metres, (..., 21, 3), any common frame
-(world or centroid-relative, the same for estimate and truth) with +Z up. Errors come back
-in degrees and millimetres.
+Every metric takes ``(truth, estimate)``, like scikit-learn's ``(y_true, y_pred)``.
+Quaternions (``*_wxyz``) are wxyz, (..., 21, 4); positions (``*_m``) are metres, (..., 21, 3),
+any common frame (world or centroid-relative, the same for estimate and truth) with +Z up.
+Errors come back in degrees and millimetres.
 
 Joint 0's (the hips') local rotation is the performer's orientation in the world, facing
 (yaw about +Z) included, which a rotation-invariant descriptor cannot know. Beside the
@@ -20,19 +21,19 @@ from mvvbench.evaluation._checks import MM_PER_M, joint_arrays
 from mvvbench.evaluation.temporal import temporal_jitter_mm
 
 
-def joint_angle_error_deg(q_est: np.ndarray, q_true: np.ndarray) -> np.ndarray:
-    """Per-joint rotation angle between estimate and truth, degrees in [0, 180].
+def joint_angle_error_deg(truth_wxyz: np.ndarray, estimate_wxyz: np.ndarray) -> np.ndarray:
+    """Per-joint rotation angle between truth and estimate, degrees in [0, 180].
 
     ``q_r = q_est^-1 q_true`` and ``theta = 2 atan2(|q_r,v|, |q_r,w|)`` (eqs. 16-17); taking
     ``|q_r,w|`` makes q and -q the same rotation.
 
     Args:
-        q_est, q_true: (..., J, 4) quaternions, wxyz; need not be exactly unit norm.
+        truth_wxyz, estimate_wxyz: (..., J, 4) quaternions, wxyz; need not be exactly unit norm.
 
     Returns:
         (..., J) float64 degrees.
     """
-    q_est, q_true = joint_arrays(q_est, q_true, 4, "quaternions")
+    q_true, q_est = joint_arrays(truth_wxyz, estimate_wxyz, 4, "quaternions")
     for name, q in (("estimate", q_est), ("ground truth", q_true)):
         norms = np.linalg.norm(q, axis=-1)
         if (norms < 1e-8).any():
@@ -45,34 +46,38 @@ def joint_angle_error_deg(q_est: np.ndarray, q_true: np.ndarray) -> np.ndarray:
     return np.degrees(angle).reshape(q_est.shape[:-1])
 
 
-def per_frame_angle_error_deg(q_est: np.ndarray, q_true: np.ndarray) -> np.ndarray:
-    """(...,) mean over the J joints of ``joint_angle_error_deg``, degrees."""
-    return joint_angle_error_deg(q_est, q_true).mean(axis=-1)
+def per_frame_angle_error_deg(truth_wxyz: np.ndarray, estimate_wxyz: np.ndarray) -> np.ndarray:
+    """(...,) mean over the J joints of ``joint_angle_error_deg`` of (..., J, 4) wxyz, degrees."""
+    return joint_angle_error_deg(truth_wxyz, estimate_wxyz).mean(axis=-1)
 
 
-def joint_position_error_mm(p_est: np.ndarray, p_true: np.ndarray) -> np.ndarray:
+def joint_position_error_mm(truth_m: np.ndarray, estimate_m: np.ndarray) -> np.ndarray:
     """Per-joint Euclidean distance, (..., J) float64 mm, from (..., J, 3) positions in metres."""
-    p_est, p_true = joint_arrays(p_est, p_true, 3, "joint positions")
+    p_true, p_est = joint_arrays(truth_m, estimate_m, 3, "joint positions")
     return np.linalg.norm(p_est - p_true, axis=-1) * MM_PER_M
 
 
-def per_frame_position_error_mm(p_est: np.ndarray, p_true: np.ndarray) -> np.ndarray:
-    """(...,) mean per-joint position error of each frame, mm."""
-    return joint_position_error_mm(p_est, p_true).mean(axis=-1)
+def per_frame_position_error_mm(truth_m: np.ndarray, estimate_m: np.ndarray) -> np.ndarray:
+    """(...,) mean per-joint position error of each frame, mm, from (..., J, 3) positions in metres."""
+    return joint_position_error_mm(truth_m, estimate_m).mean(axis=-1)
 
 
-def mpjpe_mm(p_est: np.ndarray, p_true: np.ndarray) -> float:
-    """Mean per-joint position error over all joints and frames, mm (positions in metres)."""
-    return float(joint_position_error_mm(p_est, p_true).mean())
+def mpjpe_mm(truth_m: np.ndarray, estimate_m: np.ndarray) -> float:
+    """Mean per-joint position error over all joints and frames, mm, from (..., J, 3) positions in metres."""
+    return float(joint_position_error_mm(truth_m, estimate_m).mean())
 
 
-def cumulative_position_error_mm(p_est: np.ndarray, p_true: np.ndarray) -> float:
-    """The paper's "total cumulative" error: sum over the J joints of a frame, mean over frames, mm."""
-    return float(joint_position_error_mm(p_est, p_true).sum(axis=-1).mean())
+def cumulative_position_error_mm(truth_m: np.ndarray, estimate_m: np.ndarray) -> float:
+    """The paper's "total cumulative" error: sum over the J joints of a frame, mean over frames, mm.
+
+    Args:
+        truth_m, estimate_m: (..., J, 3) positions, metres.
+    """
+    return float(joint_position_error_mm(truth_m, estimate_m).sum(axis=-1).mean())
 
 
-def _procrustes_aligned(p_est: np.ndarray, p_true: np.ndarray) -> np.ndarray:
-    """``p_est`` (F, J, 3) moved onto ``p_true`` per frame by the least-squares similarity transform."""
+def _procrustes_aligned(p_true: np.ndarray, p_est: np.ndarray) -> np.ndarray:
+    """``p_est`` (F, J, 3) moved onto ``p_true`` (F, J, 3) per frame by the least-squares similarity transform."""
     mu_est = p_est.mean(axis=1, keepdims=True)
     mu_true = p_true.mean(axis=1, keepdims=True)
     x = p_est - mu_est
@@ -88,20 +93,20 @@ def _procrustes_aligned(p_est: np.ndarray, p_true: np.ndarray) -> np.ndarray:
     return scale[:, None, None] * np.einsum("fji,fik->fjk", x, rotation) + mu_true
 
 
-def yaw_aligned(p_est: np.ndarray, p_true: np.ndarray) -> np.ndarray:
-    """``p_est`` turned per frame about the vertical axis through its root (joint 0) to best match ``p_true``.
+def yaw_aligned(truth_m: np.ndarray, estimate_m: np.ndarray) -> np.ndarray:
+    """``estimate_m`` turned per frame about the vertical axis through its root (joint 0) to best match ``truth_m``.
 
     The angle minimising the squared joint distances has a closed form: with ``a`` the
     estimate's and ``b`` the truth's horizontal joint offsets from the estimate's root,
     ``theta = atan2(sum a x b, sum a . b)``; heights and the root stay where they are.
 
     Args:
-        p_est, p_true: (..., J, 3) positions, metres, +Z up.
+        truth_m, estimate_m: (..., J, 3) positions, metres, +Z up.
 
     Returns:
-        (..., J, 3) float64, metres.
+        (..., J, 3) float64 aligned estimate, metres.
     """
-    p_est, p_true = joint_arrays(p_est, p_true, 3, "joint positions")
+    p_true, p_est = joint_arrays(truth_m, estimate_m, 3, "joint positions")
     root = p_est[..., :1, :2]
     a = p_est[..., :2] - root
     b = p_true[..., :2] - root
@@ -115,58 +120,63 @@ def yaw_aligned(p_est: np.ndarray, p_true: np.ndarray) -> np.ndarray:
     return aligned
 
 
-def yaw_aligned_mpjpe_mm(p_est: np.ndarray, p_true: np.ndarray) -> float:
-    """MPJPE after ``yaw_aligned``: the position error left once the estimate faces the truth's way, mm."""
-    return mpjpe_mm(yaw_aligned(p_est, p_true), p_true)
+def yaw_aligned_mpjpe_mm(truth_m: np.ndarray, estimate_m: np.ndarray) -> float:
+    """MPJPE after ``yaw_aligned``: the position error left once the estimate faces the truth's way, mm.
+
+    Args:
+        truth_m, estimate_m: (..., J, 3) positions, metres, +Z up.
+    """
+    return mpjpe_mm(truth_m, yaw_aligned(truth_m, estimate_m))
 
 
-def root_yaw_error_deg(q_est: np.ndarray, q_true: np.ndarray) -> np.ndarray:
+def root_yaw_error_deg(truth_wxyz: np.ndarray, estimate_wxyz: np.ndarray) -> np.ndarray:
     """(...,) degrees in [0, 180]: the difference in facing (twist about world +Z) of the root rotations.
 
     Args:
-        q_est, q_true: (..., J, 4) wxyz local rotations; joint 0 is the root, in world axes.
+        truth_wxyz, estimate_wxyz: (..., J, 4) wxyz local rotations; joint 0 is the root, in world axes.
     """
-    q_est, q_true = joint_arrays(q_est, q_true, 4, "quaternions")
+    q_true, q_est = joint_arrays(truth_wxyz, estimate_wxyz, 4, "quaternions")
     yaw_est = 2.0 * np.arctan2(q_est[..., 0, 3], q_est[..., 0, 0])
     yaw_true = 2.0 * np.arctan2(q_true[..., 0, 3], q_true[..., 0, 0])
     return np.degrees(np.abs((yaw_est - yaw_true + np.pi) % (2 * np.pi) - np.pi))
 
 
-def pa_mpjpe_mm(p_est: np.ndarray, p_true: np.ndarray) -> float:
+def pa_mpjpe_mm(truth_m: np.ndarray, estimate_m: np.ndarray) -> float:
     """MPJPE after aligning each estimated frame to the truth by scale, rotation and translation, mm.
 
     Args:
-        p_est, p_true: (..., J, 3) positions, metres.
+        truth_m, estimate_m: (..., J, 3) positions, metres.
     """
-    p_est, p_true = joint_arrays(p_est, p_true, 3, "joint positions")
+    p_true, p_est = joint_arrays(truth_m, estimate_m, 3, "joint positions")
     J = p_est.shape[-2]
-    aligned = _procrustes_aligned(p_est.reshape(-1, J, 3), p_true.reshape(-1, J, 3))
-    return mpjpe_mm(aligned, p_true.reshape(-1, J, 3))
+    aligned = _procrustes_aligned(p_true.reshape(-1, J, 3), p_est.reshape(-1, J, 3))
+    return mpjpe_mm(p_true.reshape(-1, J, 3), aligned)
 
 
-def pck(p_est: np.ndarray, p_true: np.ndarray, threshold_mm: float = 150.0) -> float:
+def pck(truth_m: np.ndarray, estimate_m: np.ndarray, threshold_mm: float = 150.0) -> float:
     """Fraction in [0, 1] of joints (all frames) whose position error is below ``threshold_mm``.
 
     Args:
-        p_est, p_true: (..., J, 3) positions, metres.
+        truth_m, estimate_m: (..., J, 3) positions, metres.
         threshold_mm: distance in millimetres; must be positive.
     """
     if not threshold_mm > 0:
         raise ValueError(f"threshold_mm must be positive, got {threshold_mm}")
-    return float((joint_position_error_mm(p_est, p_true) < threshold_mm).mean())
+    return float((joint_position_error_mm(truth_m, estimate_m) < threshold_mm).mean())
 
 
 def pose_error_summary(
-    p_est: np.ndarray,
-    p_true: np.ndarray,
-    q_est: np.ndarray | None = None,
-    q_true: np.ndarray | None = None,
+    truth_m: np.ndarray,
+    estimate_m: np.ndarray,
+    truth_wxyz: np.ndarray | None = None,
+    estimate_wxyz: np.ndarray | None = None,
 ) -> dict[str, float]:
     """The Table 2 metrics of one cell, keyed as docs/tracking.md names them.
 
     Args:
-        p_est, p_true: (T, J, 3) positions of consecutive test frames, metres.
-        q_est, q_true: (T, J, 4) wxyz local rotations, or None for methods without angles (REG).
+        truth_m, estimate_m: (T, J, 3) positions of consecutive test frames, metres.
+        truth_wxyz, estimate_wxyz: (T, J, 4) wxyz local rotations, or None for methods without
+            angles (REG).
 
     Returns:
         ``position_error_mm``, ``position_error_cumulative_mm``, ``position_error_yaw_aligned_mm``
@@ -175,18 +185,18 @@ def pose_error_summary(
         (joints 1..20: the root's rotation, facing included, left out) and ``root_yaw_error_deg``.
     """
     summary = {
-        "position_error_mm": mpjpe_mm(p_est, p_true),
-        "position_error_yaw_aligned_mm": yaw_aligned_mpjpe_mm(p_est, p_true),
-        "position_error_cumulative_mm": cumulative_position_error_mm(p_est, p_true),
-        "pa_mpjpe_mm": pa_mpjpe_mm(p_est, p_true),
-        "pck150_pct": 100.0 * pck(p_est, p_true, threshold_mm=150.0),
-        "temporal_jitter_mm": temporal_jitter_mm(p_est, p_true),
+        "position_error_mm": mpjpe_mm(truth_m, estimate_m),
+        "position_error_yaw_aligned_mm": yaw_aligned_mpjpe_mm(truth_m, estimate_m),
+        "position_error_cumulative_mm": cumulative_position_error_mm(truth_m, estimate_m),
+        "pa_mpjpe_mm": pa_mpjpe_mm(truth_m, estimate_m),
+        "pck150_pct": 100.0 * pck(truth_m, estimate_m, threshold_mm=150.0),
+        "temporal_jitter_mm": temporal_jitter_mm(truth_m, estimate_m),
     }
-    if (q_est is None) != (q_true is None):
-        raise ValueError("pass both q_est and q_true, or neither")
-    if q_est is not None:
-        angles = joint_angle_error_deg(q_est, q_true)
+    if (truth_wxyz is None) != (estimate_wxyz is None):
+        raise ValueError("pass both truth_wxyz and estimate_wxyz, or neither")
+    if truth_wxyz is not None:
+        angles = joint_angle_error_deg(truth_wxyz, estimate_wxyz)
         summary["angle_error_deg"] = float(angles.mean())
         summary["angle_error_nonroot_deg"] = float(angles[..., 1:].mean())
-        summary["root_yaw_error_deg"] = float(root_yaw_error_deg(q_est, q_true).mean())
+        summary["root_yaw_error_deg"] = float(root_yaw_error_deg(truth_wxyz, estimate_wxyz).mean())
     return summary

@@ -136,13 +136,13 @@ def _embed(inputs: StageInputs) -> dict[str, Any]:
     train, test = _split(features, config["test_sequences"], str(inputs.paths["features"]))
     descriptors = np.load(inputs.paths["descriptors"] / "descriptors.npy", mmap_mode="r")
     rotations = _training_targets(np.asarray(features.local_rotations, dtype=np.float64)[train], config["yaw"])
-    from mvvbench.embeddings import make_embedding
+    from mvvbench.embeddings import make_embedding, predicts_std
 
     embedding = make_embedding(config["embedding"]).fit(np.asarray(descriptors[train]), rotations)
     extra = {}
-    if hasattr(embedding, "predict_with_variance"):
-        q_est, variance = embedding.predict_with_variance(np.asarray(descriptors[test]))
-        extra["variance"] = np.asarray(variance, dtype=np.float64)
+    if predicts_std(embedding):
+        q_est, std = embedding.predict(np.asarray(descriptors[test]), return_std=True)
+        extra["variance"] = np.asarray(std, dtype=np.float64) ** 2
     else:
         q_est = embedding.predict(np.asarray(descriptors[test]))
     _place(inputs, features, train, test, q_est, extra)
@@ -220,7 +220,7 @@ def _evaluate(inputs: StageInputs) -> None:
     has_angles = "q_est" in estimate.files
     q_true = np.asarray(features.local_rotations, dtype=np.float64)[frames] if has_angles else None
     q_est = estimate["q_est"] if has_angles else None
-    metrics = pose_error_summary(p_est, p_true, q_est, q_true)
+    metrics = pose_error_summary(p_true, p_est, q_true, q_est)
     if "variance" in estimate.files:
         metrics["mean_predictive_variance"] = float(np.mean(estimate["variance"]))
     out = inputs.work.out_dir
@@ -228,8 +228,8 @@ def _evaluate(inputs: StageInputs) -> None:
     artifacts = out / ARTIFACTS_DIR
     artifacts.mkdir()
     frame_index = np.asarray(features.frame_index)[frames]
-    position = per_frame_position_error_mm(p_est, p_true)
-    angle = per_frame_angle_error_deg(q_est, q_true) if has_angles else None
+    position = per_frame_position_error_mm(p_true, p_est)
+    angle = per_frame_angle_error_deg(q_true, q_est) if has_angles else None
     with open(artifacts / "per_frame_errors.csv", "w") as stream:
         stream.write("frame_index,angle_error_deg,position_error_mm\n")
         for i, frame in enumerate(frame_index):
