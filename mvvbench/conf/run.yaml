@@ -62,7 +62,7 @@ table2:
 hydra:
   job:
     chdir: false
-  run:  # ${mvvbench.unique:} = <pid>-<random hex> (mvvbench.experiments.cli): runs started in the same second get folders of their own
+  run:  # ${mvvbench.unique:} = <pid>-<random hex> (mvvbench.experiments.runner): runs started in the same second get folders of their own
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}-${mvvbench.unique:}
   sweep:  # unique for the same reason: two sweeps never share (and overwrite) job records
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}-${mvvbench.unique:}

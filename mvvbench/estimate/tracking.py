@@ -198,9 +198,7 @@ def _running_cell(tracking_uri: str, cell_digest: str) -> str:
 
     client = tracking.client_for(tracking_uri)
     experiments = [e.experiment_id for e in client.search_experiments()]
-    runs = client.search_runs(
-        experiments, filter_string=f"tags.`{tracking.TAG_CELL_DIGEST}` = '{cell_digest}' and attributes.status = 'RUNNING'"
-    )  # fmt: skip
+    runs = tracking.search_runs(client, experiments, tags={tracking.TAG_CELL_DIGEST: cell_digest}, status="RUNNING")
     if len(runs) != 1:
         raise RuntimeError(f"estimator logging: expected one running cell run of digest {cell_digest[:12]}, found {len(runs)}"
                            " (set tracking.log_models=none to run the cell without it)")  # fmt: skip

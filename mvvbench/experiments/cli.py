@@ -1,23 +1,15 @@
 """``mvvbench run``: the Hydra task function, a thin shell around :func:`run_cell`, and the check
 that the captures an experiment reads (and the tracking store) are there before Hydra launches
-any job.
-
-Importing it registers the resolver ``${mvvbench.unique:}`` (``conf/run.yaml``'s run and sweep
-folders): ``<pid>-<random hex>``, the same within one config (Hydra copies a sweep's resolver
-cache into each job's config), so runs and sweeps started in the same second get folders of
-their own. Job processes import this module too (it holds the task function).
-"""
+any job."""
 
 from __future__ import annotations
 
 import itertools
-import os
-import secrets
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from mvvbench.experiments.runner import run_cell
 from mvvbench.experiments.tracking import raise_on_sigterm
@@ -30,13 +22,6 @@ if TYPE_CHECKING:
 _CAPTURE_KEYS = frozenset({"experiment", "data_dir", "experiment.rom_capture", "experiment.ballet_captures",
                            "table2.method"})
 
-
-def unique_suffix() -> str:
-    """``<pid>-<6 random hex digits>``: unique among processes of one host, and across hosts."""
-    return f"{os.getpid()}-{secrets.token_hex(3)}"
-
-
-OmegaConf.register_new_resolver("mvvbench.unique", unique_suffix, use_cache=True, replace=True)
 
 
 def main(cfg: DictConfig) -> dict[str, float]:

@@ -4,6 +4,12 @@ A table module builds a :class:`Cell` (its row, its params and the stage graph e
 evaluation stage whose folder holds ``metrics.json`` and ``artifacts/``); :func:`run_cell`
 does the rest the same way for every table: the cell's lock, reuse by ``mvvbench.cell_digest``,
 the parent sweep run, params, config, datasets, metrics and artifacts (``docs/tracking.md``).
+
+Importing it registers the resolver ``${mvvbench.unique:}`` of ``conf/run.yaml``'s run and sweep
+folders: ``<pid>-<random hex>``, one value within one config (Hydra copies a sweep's resolver
+cache into each job's config), so runs and sweeps started in the same second get folders of
+their own. Every process that composes or runs ``run`` imports it (the task function's module,
+the sweep callback).
 """
 
 from __future__ import annotations
@@ -12,6 +18,7 @@ import hashlib
 import importlib
 import json
 import os
+import secrets
 import sys
 import uuid
 from collections.abc import Callable, Mapping
@@ -35,6 +42,14 @@ MODEL_FILES = ("model.ckpt", "model.pkl")
 # The sweep's launching process (``mvvbench.experiments.owner``), set by ``callbacks.SweepTracking``
 # for the job processes it starts: it owns the sweep's parent run, which a job creates.
 SWEEP_OWNER_VAR = "MVVBENCH_SWEEP_OWNER"
+
+
+def unique_suffix() -> str:
+    """``<pid>-<6 random hex digits>``: unique among the processes of a host, and across hosts."""
+    return f"{os.getpid()}-{secrets.token_hex(3)}"
+
+
+OmegaConf.register_new_resolver("mvvbench.unique", unique_suffix, use_cache=True, replace=True)
 
 
 @dataclass(frozen=True)

@@ -19,10 +19,8 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import urlparse
 
-from mvvbench.experiments.tracking import EXPERIMENTS, evaluation_metrics
+from mvvbench.experiments.tracking import EXPERIMENTS, TAG_ROLE, evaluation_metrics, search_runs
 from mvvbench.report.errors import ReportError
-
-PAGE_SIZE = 1000
 
 
 @dataclass(frozen=True, order=True)
@@ -120,20 +118,6 @@ def cell_key(table: str, row: str, params: dict[str, str], run_id: str) -> CellK
     raise ReportError(f"run {run_id}: tag mvvbench.table={table!r} is neither table1 nor table2")
 
 
-def _search_all(client, experiment_ids: list[str], filter_string: str) -> list:
-    from mlflow.entities import ViewType
-
-    runs, token = [], None
-    while True:
-        page = client.search_runs(
-            experiment_ids, filter_string, run_view_type=ViewType.ACTIVE_ONLY, max_results=PAGE_SIZE, page_token=token
-        )
-        runs.extend(page)
-        token = page.token
-        if not token:
-            return runs
-
-
 def load_tracked_runs(tracking_uri: str) -> TrackedRuns:
     """Read every sweep and cell run of the two studies from ``tracking_uri``."""
     from mlflow.tracking import MlflowClient
@@ -148,10 +132,10 @@ def load_tracked_runs(tracking_uri: str) -> TrackedRuns:
             run.info.run_id, run.info.run_name or run.info.run_id, run.data.tags.get("mvvbench.table", ""),
             int(run.info.start_time or 0),
         )
-        for run in _search_all(client, experiment_ids, "tags.`mvvbench.role` = 'sweep'")
+        for run in search_runs(client, experiment_ids, tags={TAG_ROLE: "sweep"})
     }  # fmt: skip
     cells, ignored = [], Counter()
-    for run in _search_all(client, experiment_ids, "tags.`mvvbench.role` = 'cell'"):
+    for run in search_runs(client, experiment_ids, tags={TAG_ROLE: "cell"}):
         if run.info.status != "FINISHED":
             ignored[run.info.status] += 1
             continue
