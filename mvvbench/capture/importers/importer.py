@@ -120,8 +120,11 @@ def _ground_truth(source: GroundTruthSource, times_s: np.ndarray) -> tuple[list,
 
     try:
         clip = load_bvh(source.path, joint_map=source.joint_map, scale=source.scale)
-    except BvhError as error:
-        raise CaptureError(str(error), path=source.path) from None
+    except BvhError as error:  # named once: "gt.bvh: line 3: ...", not "gt.bvh: gt.bvh, line 3: ..."
+        message = str(error)
+        for separator in (": ", ", "):
+            message = message.removeprefix(f"{source.path}{separator}")
+        raise CaptureError(message, path=source.path) from None
     clip_times = times_s + source.time_offset_s
     inside = ~np.isnan(clip_positions(clip, clip_times))
     if not inside.all():
