@@ -100,7 +100,7 @@ def read_record(
         )
     if length > limits.max_uncompressed_bytes:
         raise CaptureError(
-            f"the {_opcode_name(found)} record here declares {length} bytes, {_beyond(limits)}", path=path, offset=offset
+            f"the {_opcode_name(found)} record here declares {length} bytes, {beyond_limit(limits)}", path=path, offset=offset
         )
     return found, file.read(length)
 
@@ -156,7 +156,7 @@ def chunk_records(chunk: Chunk, *, limits: ReadLimits, path: Path, offset: int) 
     declared = chunk.uncompressed_size
     if declared > limits.max_uncompressed_bytes:
         raise CaptureError(
-            f"chunk declares {declared} bytes uncompressed, {_beyond(limits)}; refused before inflating", path=path, offset=offset
+            f"chunk declares {declared} bytes uncompressed, {beyond_limit(limits)}; refused before inflating", path=path, offset=offset
         )
     data = inflate(chunk.compression, chunk.data, declared, path=path, offset=offset)
     if len(data) != declared:
@@ -277,7 +277,8 @@ def stream_chunks(file: BinaryIO, size: int, *, limits: ReadLimits, path: Path) 
         offset += length
 
 
-def _beyond(limits: ReadLimits) -> str:
+def beyond_limit(limits: ReadLimits) -> str:
+    """The words that say a size is over ``limits``, and where to change it."""
     return (
         f"beyond the reader's limit of {limits.max_uncompressed_bytes} bytes"
         f" ({limits.max_uncompressed_bytes / _MIB:g} MiB: max_uncompressed_mib in conf/{LIMITS_FILE})"

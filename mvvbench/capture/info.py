@@ -1,4 +1,5 @@
-"""``mvvbench info PATH``: a capture's summary and its validation; exit code 1 when invalid."""
+"""``mvvbench info PATH``: a capture's summary and its validation; exit code 1 and one line on
+stderr when invalid (valid means both a streaming and the indexed reader accept the file)."""
 
 from __future__ import annotations
 
@@ -71,4 +72,6 @@ def main(argv: list[str]) -> None:
         raise SystemExit(1) from None
     print(f"validation  {report}")
     if not report.ok:
+        more = f" (and {len(report.problems) - 1} more problems, listed above)" if len(report.problems) > 1 else ""
+        print(f"error: invalid capture: {report.problems[0]}{more}", file=sys.stderr)
         raise SystemExit(1)

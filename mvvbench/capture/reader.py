@@ -176,8 +176,7 @@ class Capture:
             )
         if footer_at - summary_start > self.limits.max_uncompressed_bytes:
             raise CaptureError(
-                f"the summary section is {footer_at - summary_start} bytes, beyond the reader's limit of"
-                f" {self.limits.max_uncompressed_bytes} bytes (max_uncompressed_mib in conf/{chunks.LIMITS_FILE})",
+                f"the summary section is {footer_at - summary_start} bytes, {chunks.beyond_limit(self.limits)}",
                 path=self.path,
                 offset=summary_start,
             )
