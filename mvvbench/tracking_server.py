@@ -41,7 +41,7 @@ DB_NAME = "mlflow"
 AUTH_DB_NAME = "mlflow_auth"
 DB_ROLE = "mlflow"
 _SOCKET_PATH_MAX = 100  # a Unix socket path must fit in 108 bytes (sun_path)
-_STOP_TIMEOUT_S = 30.0
+_STOP_TIMEOUT_S = 15.0
 
 
 class TrackingServerError(RuntimeError):
@@ -88,7 +88,7 @@ def _as_postgres_user(command: Sequence[str]) -> list[str]:
 
 
 def _run(command: Sequence[str], cwd: Path) -> None:
-    result = subprocess.run(command, cwd=cwd, capture_output=True, text=True)
+    result = subprocess.run(command, check=False, cwd=cwd, capture_output=True, text=True)
     if result.returncode != 0:
         raise TrackingServerError(f"{' '.join(command)} failed ({result.returncode}): {(result.stderr or result.stdout).strip()}")
 
@@ -102,7 +102,7 @@ def _prepare_owner(pg: Path) -> None:
     except KeyError:
         _run(["useradd", "--system", "--no-create-home", "--shell", "/usr/sbin/nologin", PG_USER], pg)
     shutil.chown(pg, user=PG_USER, group=pwd.getpwnam(PG_USER).pw_gid)
-    if subprocess.run(_as_postgres_user(["test", "-w", str(pg)]), cwd="/").returncode != 0:
+    if subprocess.run(_as_postgres_user(["test", "-w", str(pg)]), check=False, cwd="/").returncode != 0:
         raise TrackingServerError(f"user {PG_USER} cannot write {pg}: every folder above it must be searchable by "
                                   f"{PG_USER} (chmod o+x), e.g. a folder under /srv or /tmp")  # fmt: skip
 
@@ -163,13 +163,13 @@ def _log_tail(path: Path, lines: int = 20) -> str:
     return "\n".join(path.read_text(errors="replace").splitlines()[-lines:]) if path.is_file() else "(no log)"
 
 
-def _auth_env(paths: dict[str, Path], directory: Path) -> dict[str, str]:
+def _auth_env(paths: dict[str, Path], directory: Path, default_permission: str) -> dict[str, str]:
     """The environment of a ``basic-auth`` server: its config file, written here, and a session key."""
     if not os.environ.get("MLFLOW_AUTH_ADMIN_PASSWORD"):
         raise TrackingServerError("--auth needs MLFLOW_AUTH_ADMIN_PASSWORD (the admin's password, set on the first start)")
     paths["auth_ini"].write_text(
         "[mlflow]\n"
-        "default_permission = READ\n"
+        f"default_permission = {default_permission}\n"
         f"database_uri = {database_uri(directory, AUTH_DB_NAME)}\n"
         f"admin_username = {os.environ.get('MLFLOW_AUTH_ADMIN_USERNAME', 'admin')}\n"
         "authorization_function = mlflow.server.auth:authenticate_request_basic_auth\n"
@@ -206,11 +206,15 @@ def _stop_process_group(pgid: int) -> None:
 
 
 def start(directory: str | os.PathLike[str], *, host: str = "127.0.0.1", port: int = 5000, workers: int = 4,
-          auth: bool = False, timeout_s: float = 180.0) -> ServerInfo:  # fmt: skip
+          allowed_hosts: str | None = None, auth: bool = False, default_permission: str = "READ",
+          timeout_s: float = 180.0) -> ServerInfo:  # fmt: skip
     """Start PostgreSQL and ``mlflow server`` under ``directory``; returns once ``/health`` answers.
 
-    ``auth``: MLflow's ``basic-auth`` app (admin from ``MLFLOW_AUTH_ADMIN_USERNAME``, default
-    ``admin``, and ``MLFLOW_AUTH_ADMIN_PASSWORD``). Raises :class:`TrackingServerError` with the
+    ``allowed_hosts``: the Host headers MLflow accepts besides localhost and private addresses
+    (e.g. the server's DNS name). ``auth``: MLflow's ``basic-auth`` app (admin from
+    ``MLFLOW_AUTH_ADMIN_USERNAME``, default ``admin``, and ``MLFLOW_AUTH_ADMIN_PASSWORD``, at least
+    12 characters); ``default_permission`` on experiments a user did not create (READ, EDIT,
+    MANAGE, NO_PERMISSIONS). Raises :class:`TrackingServerError` with the
     reason, having stopped whatever it had started.
     """
     directory = Path(directory).resolve()
@@ -230,11 +234,12 @@ def start(directory: str | os.PathLike[str], *, host: str = "127.0.0.1", port: i
     try:
         _ensure_databases(directory, [DB_NAME, AUTH_DB_NAME] if auth else [DB_NAME])
         if auth:
-            env.update(_auth_env(paths, directory))
+            env.update(_auth_env(paths, directory, default_permission))
         url = f"http://{host}:{port}"
         command = [sys.executable, "-m", "mlflow", "server", "--backend-store-uri", database_uri(directory),
                    "--serve-artifacts", "--artifacts-destination", str(paths["artifacts"]),
                    "--host", host, "--port", str(port), "--workers", str(workers),
+                   *(["--allowed-hosts", allowed_hosts] if allowed_hosts else []),
                    *(["--app-name", "basic-auth"] if auth else [])]  # fmt: skip
         with open(paths["mlflow_log"], "ab") as log:
             process = subprocess.Popen(command, cwd=directory, env=env, stdout=log, stderr=subprocess.STDOUT,
@@ -274,11 +279,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--host", default="127.0.0.1", help="interface mlflow server binds (default loopback)")
     parser.add_argument("--port", type=int, default=5000, help="mlflow server's port (default 5000)")
     parser.add_argument("--workers", type=int, default=4, help="mlflow server's worker processes (default 4)")
+    parser.add_argument("--allowed-hosts", help="Host headers accepted besides localhost and private IPs, e.g. mlflow.lab.org:5000")
     parser.add_argument("--auth", action="store_true", help="MLflow's basic-auth app (needs MLFLOW_AUTH_ADMIN_PASSWORD)")
+    parser.add_argument("--default-permission", default="READ", choices=("READ", "EDIT", "MANAGE", "NO_PERMISSIONS"),
+                        help="with --auth: users' permission on experiments they did not create (default READ)")
     args = parser.parse_args(argv)
     try:
         if args.action == "start":
-            info = start(args.dir, host=args.host, port=args.port, workers=args.workers, auth=args.auth)
+            info = start(args.dir, host=args.host, port=args.port, workers=args.workers, allowed_hosts=args.allowed_hosts,
+                         auth=args.auth, default_permission=args.default_permission)  # fmt: skip
             print(f"mlflow server at {info.url} (pid {info.pid}); backend {info.backend_store_uri}; artifacts {info.artifacts}")
             print(f"use it: mvvbench run ... tracking_uri={info.url}  (or export MLFLOW_TRACKING_URI={info.url})")
         else:

@@ -129,8 +129,8 @@ def test_cell_artifacts_download_through_the_server_from_its_own_artifact_root(s
 def test_report_over_http_draws_table1_from_the_servers_runs(server, swept):
     out = swept / "report"
     result = subprocess.run([sys.executable, "-m", "mvvbench.cli", "report", server.url, f"out_dir={out}", "progress=false"],
-                            cwd=swept, env={**os.environ, "PYTHONPATH": str(REPO)}, capture_output=True, text=True,
-                            timeout=300)  # fmt: skip
+                            check=False, cwd=swept, env={**os.environ, "PYTHONPATH": str(REPO)}, capture_output=True,
+                            text=True, timeout=300)  # fmt: skip
     assert result.returncode == 0, result.stderr[-4000:]
     assert f"Tracking URI: {server.url}" in (out / "table1.md").read_text()
     cells = {c.info.run_id: c for c in _runs(server.url, "cell")}
