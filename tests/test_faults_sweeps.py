@@ -76,10 +76,13 @@ def _closed_port() -> str:
 
 
 @pytest.mark.parametrize("kind", ["garbage", "refused", "silent"])
-@pytest.mark.parametrize("command", ["run", "report"])
+@pytest.mark.parametrize("command", ["run", "report", "estimate"])
 def test_a_bad_or_unreachable_tracking_uri_fails_at_once_in_one_line_naming_it(tmp_path, silent_server, kind, command):
     uri = {"garbage": "garbage://x", "refused": _closed_port(), "silent": silent_server}[kind]
-    args = ["run", "experiment=table1", "profile=smoke", f"tracking_uri={uri}"] if command == "run" else ["report", uri]
+    (tmp_path / "capture.mcap").touch()  # estimate checks that its capture exists first
+    args = {"run": ["run", "experiment=table1", "profile=smoke", f"tracking_uri={uri}"], "report": ["report", uri],
+            "estimate": ["estimate", "capture.mcap", "model=models:/mvvbench-table2-NN-fc1024-dyn/1",
+                         f"tracking_uri={uri}"]}[command]  # fmt: skip
     started = time.monotonic()
     result = _mvvbench(args, tmp_path, timeout=120)
     elapsed = time.monotonic() - started

@@ -86,6 +86,10 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     capture_path = Path(str(cfg.capture)).expanduser()
     if not cfg.follow and not capture_path.is_file():
         raise FileNotFoundError(f"{capture_path}: no such capture (with --follow it may still be about to appear)")
+    if str(cfg.model_uri).startswith(("models:/", "runs:/")):  # read from the tracking store: fail at once if it is not there
+        from mvvbench.console import require_reachable
+
+        require_reachable(str(cfg.tracking_uri))
     estimator = load_estimator(str(cfg.model_uri), tracking_uri=str(cfg.tracking_uri))
     name = estimator.info.get("registered_name", estimator.method)
     _say(f"estimate: {estimator.method} ({name}) on {capture_path.name}" + (" (following)" if cfg.follow else ""))
