@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -159,16 +159,15 @@ def _value(cfg: DictConfig, key: str) -> Any:
     return value
 
 
-def check(cfg: DictConfig | Mapping[str, Any]) -> None:
+def check(cfg: DictConfig) -> None:
     """Raise :class:`ConfigValueError` at the first value of ``cfg`` that its rule refuses."""
-    node = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(dict(cfg))
     for key, rule in load_rules().items():
-        value = _value(node, key)
+        value = _value(cfg, key)
         if value is not _ABSENT:
             rule.check(value)
 
 
-def check_overrides(config_name: str, overrides: Sequence[str], *, conf_dir: Path = CONF_DIR) -> None:
+def check_overrides(config_name: str, overrides: Sequence[str]) -> None:
     """Check the config ``mvvbench CMD OVERRIDES`` composes (``overrides``: ``key=value`` ones, no
     Hydra flags) and, for a ``-m`` sweep, every swept value: a key with a rule by its rule (a
     ``range(0,100)`` costs nothing), another sweep (a group, an interpolation) by composing each value."""
@@ -178,7 +177,8 @@ def check_overrides(config_name: str, overrides: Sequence[str], *, conf_dir: Pat
 
     listed_sweeps = (ValueType.CHOICE_SWEEP, ValueType.SIMPLE_CHOICE_SWEEP, ValueType.RANGE_SWEEP)
     rules = load_rules()
-    fixed, one_at_a_time = [], []
+    fixed: list[str] = []
+    one_at_a_time: list[str] = []
     for override in OverridesParser.create().parse_overrides(list(overrides)):
         if not override.is_sweep_override():
             fixed.append(override.input_line)
@@ -193,6 +193,6 @@ def check_overrides(config_name: str, overrides: Sequence[str], *, conf_dir: Pat
         else:
             key = override.get_key_element()
             one_at_a_time += [f"{key}={value}" for value in override.sweep_string_iterator()]
-    with initialize_config_dir(config_dir=str(conf_dir), version_base="1.3"):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         for extra in [[], *([value] for value in one_at_a_time)]:
             check(compose(config_name, overrides=[*fixed, *extra]))

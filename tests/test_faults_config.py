@@ -12,7 +12,13 @@ from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig, OmegaConf
 
 from mvvbench import cli
-from mvvbench.config_checks import ConfigValueError, Rule, check, check_overrides, load_rules
+from mvvbench.config_checks import (
+    ConfigValueError,
+    Rule,
+    check,
+    check_overrides,
+    load_rules,
+)
 from mvvbench.paths import CONF_DIR
 
 PROFILES = sorted(path.stem for path in (CONF_DIR / "profile").glob("*.yaml"))
@@ -82,11 +88,20 @@ def test_every_rule_names_a_key_that_a_command_has():
 
 def test_choice_lists_agree_with_the_code():
     from mvvbench.capture.importers.calibration import FORMATS
-    from mvvbench.capture.importers.frame_size import PAD_FILLS, SIZE_ANCHORS, SIZE_MISMATCH_MODES
+    from mvvbench.capture.importers.frame_size import (
+        PAD_FILLS,
+        SIZE_ANCHORS,
+        SIZE_MISMATCH_MODES,
+    )
     from mvvbench.estimate.tracking import LOG_MODELS
     from mvvbench.experiments import table1, table2
     from mvvbench.models.network import OPTIMIZERS, SCHEDULERS
-    from mvvbench.models.trunk import ARCHS, DESCRIPTOR_LAYERS, LONGITUDE_PADDINGS, NORMS
+    from mvvbench.models.trunk import (
+        ARCHS,
+        DESCRIPTOR_LAYERS,
+        LONGITUDE_PADDINGS,
+        NORMS,
+    )
     from mvvbench.volume import config, histogram, hull, mattes, projection, threshold
 
     expected = {
@@ -184,7 +199,7 @@ def test_rule_descriptions_read_as_ranges():
 
 
 def _mvvbench(cwd: Path, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mvvbench.cli", *args], cwd=cwd, capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "mvvbench.cli", *args], cwd=cwd, capture_output=True, text=True, check=False)
 
 
 def test_cli_refuses_a_bad_value_in_one_line_before_any_work(tmp_path):

@@ -104,7 +104,7 @@ def test_mvvbench_import_reports_a_bad_calibration_in_one_line(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "mvvbench.cli", "import", f"views=[{tmp_path / 'view'},{tmp_path / 'view'}]",
          f"calibration={path}", f"output={tmp_path / 'out.mcap'}", "frame_rate=25", "progress=false"],
-        capture_output=True, text=True, cwd=tmp_path,
+        capture_output=True, text=True, cwd=tmp_path, check=False,
     )  # fmt: skip
     assert proc.returncode != 0
     assert proc.stderr.strip().splitlines() == [f"mvvbench import: {path}: camera 1: K: focal length fx = 0 must be positive"]
