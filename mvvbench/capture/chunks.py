@@ -127,7 +127,7 @@ def parse_record(opcode: int, body: bytes, *, path: Path, offset: int) -> McapRe
         raise CaptureError(f"the {_opcode_name(opcode)} record here does not parse: {error!r}", path=path, offset=offset) from None
 
 
-def parse_chunk(body: bytes, *, path: Path, offset: int) -> Chunk:
+def parse_chunk(body: bytes, *, path: Path, offset: int | None) -> Chunk:
     """The Chunk record of ``body``, its compressed records not yet inflated; its inner lengths are checked first."""
     head = _CHUNK_HEAD.size
     if len(body) < head:
@@ -150,7 +150,7 @@ def parse_chunk(body: bytes, *, path: Path, offset: int) -> Chunk:
     return Chunk.read(ReadDataStream(io.BytesIO(body)))  # the library's parser, now that every length is known good
 
 
-def chunk_records(chunk: Chunk, *, limits: ReadLimits, path: Path, offset: int) -> list[McapRecord]:
+def chunk_records(chunk: Chunk, *, limits: ReadLimits, path: Path, offset: int | None) -> list[McapRecord]:
     """The records of ``chunk``: refused before inflation if it declares more than the limit,
     inflated no further than its declared size, and its CRC verified."""
     declared = chunk.uncompressed_size
@@ -180,7 +180,7 @@ def chunk_records(chunk: Chunk, *, limits: ReadLimits, path: Path, offset: int) 
         raise CaptureError(f"the records inside the chunk do not parse: {error!r}", path=path, offset=offset) from None
 
 
-def inflate(compression: str, data: bytes, declared: int, *, path: Path, offset: int) -> bytes:
+def inflate(compression: str, data: bytes, declared: int, *, path: Path, offset: int | None) -> bytes:
     """``data`` decompressed, at most ``declared + 1`` bytes of it (one more shows a chunk that lies)."""
     try:
         if compression == "":

@@ -114,6 +114,7 @@ class Capture:
         self.path = Path(path)
         self.limits = limits or chunks.configured_limits()
         self.recovered = False
+        self.timestamps_ns: np.ndarray = np.zeros(0, dtype=np.int64)
         self._frame_of_time: dict[int, int] = {}
         try:
             self._file = open(self.path, "rb")
@@ -352,7 +353,7 @@ class Capture:
             named = [t for t in topics if t in held] or topics
             if at is not None:
                 frame = self._frame_of_time.get(at)
-            elif len(getattr(self, "timestamps_ns", ())):
+            elif len(self.timestamps_ns):
                 first = int(np.searchsorted(self.timestamps_ns, index.message_start_time))
                 frame = first if first < len(self.timestamps_ns) else None
             else:

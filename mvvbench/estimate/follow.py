@@ -25,11 +25,10 @@ from typing import Any
 import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
-from mcap.records import Channel, Chunk, Message, Metadata
-from mcap.stream_reader import breakup_chunk
+from mcap.records import Channel, Message, Metadata
 
+from mvvbench.capture import chunks, messages
 from mvvbench.capture import format as fmt
-from mvvbench.capture import messages
 from mvvbench.capture.camera import Camera
 from mvvbench.capture.errors import CaptureError
 from mvvbench.capture.schemas import MESSAGE_CLASSES
@@ -114,7 +113,8 @@ class GrowingCapture:
     def _record(self, opcode: int, body: bytes, frames: list[LiveFrame]) -> None:
         stream = ReadDataStream(io.BytesIO(body))
         if opcode == Opcode.CHUNK:
-            for record in breakup_chunk(Chunk.read(stream)):
+            chunk = chunks.parse_chunk(body, path=self.path, offset=None)  # bounded, CRC-checked (issue 10)
+            for record in chunks.chunk_records(chunk, limits=chunks.configured_limits(), path=self.path, offset=None):
                 self._inner(record, frames)
         elif opcode == Opcode.METADATA:
             self._inner(Metadata.read(stream), frames)
