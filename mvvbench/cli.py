@@ -229,8 +229,9 @@ def _run_hydra(name: str, sub: Subcommand, rest: list[str]) -> None:
     Hydra's own error printer (a banner and a trimmed traceback) is switched off with its
     documented ``HYDRA_FULL_ERROR``, so that errors reach :func:`main`, for this call only. The
     config's values are checked first (:mod:`mvvbench.config_checks`: the command line's, every
-    swept value included, then each job's own). A single run's error is held and raised after Hydra returns (Hydra would first print "Error
-    executing job with overrides ..."); a sweep's jobs fail as Hydra records them, cell by cell.
+    swept value included, then each job's own). A single run's error is held and raised after
+    Hydra returns (Hydra would first print "Error executing job with overrides ..."); a sweep's
+    jobs fail as Hydra records them, cell by cell.
     """
     function = _checked(_load(sub.target))
     import hydra
