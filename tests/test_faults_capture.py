@@ -31,6 +31,7 @@ from mcap.records import (
     MessageIndex,
     Statistics,
 )
+from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from mvvbench.capture import CaptureError, CaptureWriter, info, open_capture
@@ -431,6 +432,35 @@ def test_the_streaming_reader_accepts_a_good_file(good):
         streamed = [c.offset for c in capture.stream_chunks()]
         assert streamed == [c.chunk_start_offset for c in chunk_indexes(good)]
         assert capture.validate().ok
+
+
+def test_data_section_crc_is_checked_by_the_streaming_walk_as_mcap_computes_it(good, tmp_path):
+    data = bytearray(good.read_bytes())
+    end = data_end_offset(bytes(data))
+    data[end + 9 : end + 13] = struct.pack("<I", zlib.crc32(data[:end]))  # mcap's writer leaves it 0
+    with_crc = tmp_path / "crc.mcap"
+    with_crc.write_bytes(bytes(data))
+    with open(with_crc, "rb") as stream:
+        assert sum(1 for _ in StreamReader(stream, validate_crcs=True).records)  # mcap's own convention agrees
+    with open_capture(with_crc) as capture:
+        assert capture.validate().ok
+    with open_capture(good) as capture:
+        record = capture.summary.metadata_indexes[0]
+    bad = flipped(with_crc, tmp_path / "metadata.mcap", record.offset + record.length - 2)  # a metadata value
+    with open_capture(bad) as capture:
+        problems = capture.validate().problems
+    assert [p.message.split(" (")[0] for p in problems] == ["the streaming reader refuses the file: the data section fails its CRC"]
+    assert problems[0].offset == end
+
+
+def test_a_flipped_byte_in_the_frame_time_attachment_is_refused_at_open(good, tmp_path):
+    with open_capture(good) as capture:
+        index = capture.summary.attachment_indexes[0]
+    assert index.name == fmt.TIMESTAMPS_ATTACHMENT
+    bad = flipped(good, tmp_path / "times.mcap", index.offset + index.length - 4 - 3)  # inside the last frame time
+    with pytest.raises(CaptureError, match=r"attachment 'mvvbench.timestamps_ns' fails its CRC") as caught:
+        open_capture(bad)
+    assert caught.value.offset == index.offset
 
 
 # ---- a flipped bit in the summary section ----------------------------------------------------
