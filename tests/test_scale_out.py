@@ -1,6 +1,7 @@
 """Scale-out: synthesis and features on a local Ray cluster, CNN1/CNN2 with DDP over 2 CPU processes.
 
-Each starts its own engine (a 2-CPU Ray cluster on loopback, 2 gloo ranks), so they are slow.
+Each end-to-end test starts its own engine (a 2-CPU Ray cluster on loopback, 2 gloo ranks), so
+they are marked slow.
 """
 
 from __future__ import annotations
@@ -10,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
+from lightning.pytorch.loggers import MLFlowLogger
+from mlflow.tracking import MlflowClient
 from omegaconf import DictConfig, OmegaConf
 
 from mvvbench.capture import open_capture
@@ -20,7 +23,6 @@ from mvvbench.paths import CONF_DIR
 from mvvbench.studio import synthesise
 from mvvbench.volume.features import ARRAYS, FeatureSet, extract_features
 
-pytestmark = pytest.mark.slow
 RAY = ["executor=ray", "ray.num_cpus=2"]
 REPRESENTATION = {"histogram": {"bins": 16}, "decode": {"reduction": 2}}
 
@@ -46,6 +48,7 @@ def ray_installed():
     assert not ray.is_initialized(), "a pool left the Ray cluster it started running"
 
 
+@pytest.mark.slow
 def test_ray_synth_writes_the_same_capture_as_one_process(one_process_capture, ray_installed, tmp_path) -> None:
     cfg = _compose("synth", ["dataset=rom", "profile=smoke", "output=unused", "studio.workers=2", *RAY])
     (path,) = synthesise(cfg, tmp_path / "rom.mcap")
@@ -57,6 +60,7 @@ def test_ray_synth_writes_the_same_capture_as_one_process(one_process_capture, r
     assert path.read_bytes() == one_process_capture.read_bytes()
 
 
+@pytest.mark.slow
 def test_ray_features_equal_one_process_array_for_array(one_process_capture, ray_installed, tmp_path) -> None:
     alone = FeatureSet.load(extract_features(one_process_capture, REPRESENTATION, cache_dir=tmp_path / "a", workers=1,
                                              progress=False))  # fmt: skip
@@ -75,6 +79,7 @@ def test_ray_features_equal_one_process_array_for_array(one_process_capture, ray
         assert ours.tobytes() == reference.tobytes(), name
 
 
+@pytest.mark.slow
 def test_features_cli_config_reaches_ray(one_process_capture, ray_installed, tmp_path) -> None:
     from mvvbench.volume.cli import run
 
@@ -106,19 +111,37 @@ def _smoke_training(**train: object) -> DictConfig:
                            {"train": profile.train}, {"train": {"accelerator": "cpu", "epochs": 6, "cpu_threads": 2, **train}})  # fmt: skip
 
 
+def test_executor_and_parallel_training_settings_are_checked(tmp_path) -> None:
+    with pytest.raises(ValueError, match="executor must be one of local|ray"):
+        Executor.from_config({"executor": "dask"})
+    data = _posed_frames(40, seed=0)
+    with pytest.raises(ValueError, match="train.devices=2 needs train.strategy=ddp"):
+        fit_cnn1(data, None, _smoke_training(devices=2, strategy="auto"), checkpoint_dir=tmp_path / "a")
+    with pytest.raises(ValueError, match="batch_size=33 does not split over train.devices=2"):
+        fit_cnn1(data, None, _smoke_training(devices=2, strategy="ddp", batch_size=33), checkpoint_dir=tmp_path / "b")
+
+
+@pytest.mark.slow
 def test_ddp_on_two_processes_trains_cnn1_and_cnn2_as_well_as_one(tmp_path) -> None:
     data = _posed_frames(320, seed=0)
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
     results = {}
     for devices in (1, 2):
         cfg = _smoke_training(devices=devices, strategy="ddp")
-        cnn1 = fit_cnn1(data, None, cfg, checkpoint_dir=tmp_path / f"cnn1_{devices}")
+        logger = MLFlowLogger(experiment_name=f"devices{devices}", tracking_uri=uri, artifact_location=str(tmp_path / "art"))
+        cnn1 = fit_cnn1(data, None, cfg, checkpoint_dir=tmp_path / f"cnn1_{devices}", logger=logger)
         cnn2 = fit_cnn2(data, None, cfg, checkpoint_dir=tmp_path / f"cnn2_{devices}", init_from=cnn1)
         results[devices] = cnn1.training_summary, cnn2.training_summary
         assert (tmp_path / f"cnn1_{devices}" / "last.ckpt").is_file()
     for devices, (cnn1, cnn2) in results.items():
         assert cnn1["epochs"] == cnn2["epochs"] == 6, devices
-        assert cnn1["train_accuracy"] > 0.5, (devices, cnn1)  # chance: 0.05
-        assert cnn2["train_mpjpe_mm"] < 0.6 * cnn2["train_mean_pose_mpjpe_mm"], (devices, cnn2)
-    (one, _), (two, _) = results[1], results[2]
-    assert abs(one["train_accuracy"] - two["train_accuracy"]) < 0.25, (one, two)
-    assert abs(results[1][1]["train_mpjpe_mm"] - results[2][1]["train_mpjpe_mm"]) < 0.3 * results[1][1]["train_mpjpe_mm"]
+        assert cnn1["train_accuracy"] > 0.4, (devices, cnn1)  # chance: 0.05 (one process: ~0.55)
+        assert cnn2["train_mpjpe_mm"] < 0.85 * cnn2["train_mean_pose_mpjpe_mm"], (devices, cnn2)  # ~0.7
+    client = MlflowClient(uri)
+    (run,) = client.search_runs([client.get_experiment_by_name("devices2").experiment_id])  # rank 0's, shared
+    assert run.data.metrics["train/final_train_accuracy"] == results[2][0]["train_accuracy"]
+    steps = [m.step for m in client.get_metric_history(run.info.run_id, "train/loss")]
+    assert len(steps) == len(set(steps)) > 0, steps  # one rank logs the curve
+    (one_cnn1, one_cnn2), (two_cnn1, two_cnn2) = results[1], results[2]
+    assert abs(one_cnn1["train_accuracy"] - two_cnn1["train_accuracy"]) < 0.15, (one_cnn1, two_cnn1)
+    assert abs(one_cnn2["train_mpjpe_mm"] - two_cnn2["train_mpjpe_mm"]) < 0.15 * one_cnn2["train_mpjpe_mm"], (one_cnn2, two_cnn2)

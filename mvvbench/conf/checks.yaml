@@ -26,7 +26,8 @@ train.optimizer: {one_of: [adamw, sgd]}
 train.momentum: {type: number, min: 0, max: 1}
 train.weight_decay: {type: number, min: 0}
 train.scheduler: {one_of: [cosine, none]}
-train.devices: {type: int, min: 1, or: [auto]}
+train.devices: {type: int, min: 1}
+train.strategy: {one_of: [auto, ddp]}
 train.deterministic: {one_of: [true, false, warn]}
 train.num_workers: {type: int, min: 0}
 train.stats_frames: {type: int, min: 1}
@@ -170,6 +171,10 @@ dataset.motion.start_s: {type: number, min: 0}
 workers: {type: int, min: 1, or: [auto]}
 chunk_frames: {type: int, min: 1}
 track: {type: bool}
+
+# --- where synth and features run (conf/synth.yaml, conf/features.yaml; mvvbench.executors) ---
+executor: {one_of: [local, ray]}
+ray.num_cpus: {type: int, min: 1, or: [null]}
 
 # --- mvvbench import (conf/import.yaml) ---
 calibration_format: {one_of: [auto, json, opencv, qualisys]}

@@ -1,5 +1,19 @@
 # @package _global_
 # Profile "paper". Each section belongs to one stage; edit only your own.
+#
+# On a cluster (docs/scale_out.md): a shared filesystem for data_dir and cache_dir, an MLflow
+# server for tracking_uri (SQLite is one machine's), and the same environment on every node.
+#  1. Captures and features on Ray (`ray start --head` on one node, `ray start --address=...`
+#     on the others), one actor per CPU; the features land in cache_dir, keyed by capture and
+#     representation only, so the cells below find them there:
+#       mvvbench synth dataset=rom profile=paper output=data/rom.mcap executor=ray ray.address=auto
+#       mvvbench features data/rom.mcap output=/tmp/rom.npz profile=paper executor=ray ray.address=auto track=false
+#  2. Table cells as SLURM jobs through Hydra's submitit launcher, one task per cell job, and
+#  3. CNN1/CNN2 with DDP over that job's GPUs (ranks spawned inside the job, NCCL):
+#       mvvbench run -m experiment=table1 profile=paper hydra/launcher=submitit_slurm \
+#         hydra.launcher.partition=gpu hydra.launcher.gpus_per_node=2 hydra.launcher.tasks_per_node=1 \
+#         hydra.launcher.cpus_per_task=16 hydra.launcher.mem_gb=64 hydra.launcher.timeout_min=720 \
+#         train.devices=2 train.strategy=ddp tracking_uri=http://mlflow-host:5000
 profile_name: paper
 
 # CNN1/CNN2 training (mvvbench.models.train): the paper's sizes (sec. 3.2.1), for a GPU.
