@@ -72,9 +72,12 @@ class _Collector:
         self._kinds: dict[str, int] = defaultdict(int)
 
     def add(self, kind: str, message: str, **where: object) -> None:
+        self.add_error(kind, CaptureError(message, path=self.path, **where))
+
+    def add_error(self, kind: str, error: CaptureError) -> None:
         self._kinds[kind] += 1
         if self._kinds[kind] <= self.max_per_kind:
-            self.problems.append(CaptureError(message, path=self.path, **where))
+            self.problems.append(error)
         elif self._kinds[kind] == self.max_per_kind + 1:
             self.problems.append(CaptureError(f"(further problems of this kind not listed: {kind})", path=self.path))
 
@@ -148,7 +151,7 @@ def _chunks_of_both_readers(capture: Capture, out: _Collector) -> Iterator[tuple
                 if disagreements:
                     out.add("index", f"the chunk record disagrees with its chunk index entry ({'; '.join(disagreements)})", offset=streamed.offset)
             if streamed.problem is not None:
-                out.problems.append(streamed.problem)
+                out.add_error("chunk", streamed.problem)
             elif index is not None or not capture.recovered:
                 yield streamed.offset, streamed.records
         walk_complete = True
@@ -164,7 +167,7 @@ def _chunks_of_both_readers(capture: Capture, out: _Collector) -> Iterator[tuple
         try:
             records = capture.chunk_records(index)
         except CaptureError as error:
-            out.problems.append(error)
+            out.add_error("chunk", error)
             continue
         yield offset, records
 
