@@ -15,8 +15,10 @@ import sys
 import zlib
 from pathlib import Path
 
+import lz4.frame
 import numpy as np
 import pytest
+import zstandard
 from capture_support import metadata, random_poses, rectangle_image, ring_cameras
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
@@ -36,7 +38,12 @@ from mcap.writer import CompressionType, Writer
 
 from mvvbench.capture import CaptureError, CaptureWriter, info, open_capture
 from mvvbench.capture import format as fmt
-from mvvbench.capture.chunks import LIMITS_FILE, ReadLimits, configured_limits
+from mvvbench.capture.chunks import (
+    LIMITS_FILE,
+    ReadLimits,
+    chunk_records,
+    configured_limits,
+)
 
 FRAMES = 8
 BOMB_ZEROS = 1 << 30  # the decompression bomb's message: 1 GiB of zeros
@@ -371,6 +378,26 @@ def info_with_peak(*paths: Path) -> tuple[list[tuple[int, str]], int]:
     )
     assert result.returncode == 0, result.stderr
     return tuple(json.loads(result.stdout.strip().splitlines()[-1]))
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4"])
+@pytest.mark.parametrize(
+    ("declared", "expected"),
+    [(1000, "chunk inflates to more than the 1000 bytes it declares"), (3 << 20, "chunk inflates to 1048576 bytes, not the 3145728")],
+)
+def test_a_chunk_that_misstates_its_size_is_refused_with_either_codec(compression, declared, expected):
+    records = bytes(1 << 20)
+    packed = zstandard.compress(records) if compression == "zstd" else lz4.frame.compress(records)
+    chunk = Chunk(compression=compression, data=packed, message_start_time=0, message_end_time=0, uncompressed_crc=0, uncompressed_size=declared)
+    with pytest.raises(CaptureError, match=re.escape(expected)):
+        chunk_records(chunk, limits=ReadLimits(256 << 20), path=Path("x.mcap"), offset=8)
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4"])
+def test_garbage_compressed_data_is_a_capture_error_with_either_codec(compression):
+    chunk = Chunk(compression=compression, data=b"not compressed at all", message_start_time=0, message_end_time=0, uncompressed_crc=0, uncompressed_size=100)
+    with pytest.raises(CaptureError, match=rf"x.mcap: byte offset 8: chunk (does not decompress \({compression}\)|inflates to)"):
+        chunk_records(chunk, limits=ReadLimits(256 << 20), path=Path("x.mcap"), offset=8)
 
 
 def test_info_on_decompression_bombs_exits_1_and_peaks_far_below_the_bomb(good, bombs):
