@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from sklearn.base import BaseEstimator, clone
 from sklearn.exceptions import NotFittedError as SklearnNotFittedError
+from sklearn.utils.estimator_checks import parametrize_with_checks
 from sklearn.utils.validation import check_is_fitted
 
 from mvvbench.embeddings import (
@@ -32,7 +33,6 @@ from mvvbench.embeddings.synthetic import smooth_pose_mapping
 from mvvbench.skeleton.joints import Skeleton
 
 pytest.importorskip("sklearn", minversion="1.6", reason="expected_failed_checks needs scikit-learn >= 1.6")
-from sklearn.utils.estimator_checks import parametrize_with_checks  # noqa: E402
 
 
 def _embeddings() -> list[BaseEstimator]:
@@ -42,8 +42,9 @@ def _embeddings() -> list[BaseEstimator]:
         PiecewiseLinearEmbedding(neighbours=3, graph_neighbours=3),
         GaussianProcessEmbedding(variant="exact", pca_dims=4, iterations=3, device="cpu"),
         GaussianProcessEmbedding(variant="sparse", pca_dims=4, inducing_points=8, iterations=3, device="cpu"),
-        GPLVMEmbedding(pca_dims=4, latent_dims=2, inducing_points=8, iterations=3, batch_size=16, inference_steps=2,
-                       device="cpu"),  # fmt: skip
+        GPLVMEmbedding(
+            pca_dims=4, latent_dims=2, inducing_points=8, iterations=3, batch_size=16, inference_steps=2, device="cpu"
+        ),
     ]
 
 
@@ -69,8 +70,10 @@ _SVM_EXPECTED_FAILURES = {
     "check_classifiers_regression_target": _CLASS_INDICES + " (refused, but not as 'Unknown label type')",
     "check_requires_y_none": _CLASS_INDICES + " (y=None is refused, but not with scikit-learn's message)",
     "check_supervised_y_2d": _CLASS_INDICES + " (a (N, 1) column is refused rather than ravelled)",
-    "check_classifiers_train": "decision_function has one column per class of num_classes (the MAP's input), "
-                               "also for two classes, where scikit-learn expects one margin",  # fmt: skip
+    "check_classifiers_train": (
+        "decision_function has one column per class of num_classes (the MAP's input), also for two classes, "
+        "where scikit-learn expects one margin"
+    ),
     "check_estimator_sparse_array": _DENSE_ONLY,
     "check_estimator_sparse_matrix": _DENSE_ONLY,
     "check_estimator_sparse_tag": _DENSE_ONLY,
@@ -81,7 +84,8 @@ def _expected_failed_checks(estimator: BaseEstimator) -> dict[str, str]:
     if isinstance(estimator, SVMClassifier):
         return _SVM_EXPECTED_FAILURES
     reasons = dict.fromkeys(_FITS_GENERIC_DATA, _POSE_TARGETS)
-    reasons.update({name: _DENSE_ONLY + "; and " + _POSE_TARGETS for name in _SVM_EXPECTED_FAILURES if "sparse" in name})
+    sparse = [name for name in _SVM_EXPECTED_FAILURES if "sparse" in name]
+    reasons.update({name: f"{_DENSE_ONLY}; and {_POSE_TARGETS}" for name in sparse})
     return reasons
 
 

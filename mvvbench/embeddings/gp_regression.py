@@ -269,7 +269,9 @@ class GaussianProcessEmbedding(BaseEstimator):
             "noise": float(self.gp_.noise.detach()),
         }
 
-    def predict(self, descriptors: np.ndarray, *, return_std: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    def predict(
+        self, descriptors: np.ndarray, *, return_std: bool = False
+    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """(M, 21, 4) unit wxyz posterior-mean poses for ``descriptors`` (M, D).
 
         With ``return_std`` also the (M,) predictive standard deviation of the latent function

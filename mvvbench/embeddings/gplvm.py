@@ -31,7 +31,6 @@ from mvvbench.embeddings.gp_regression import resolve_device
 from mvvbench.embeddings.nearest import DescriptorIndex
 from mvvbench.embeddings.preprocessing import DescriptorReducer, PoseStandardiser
 
-
 _INITIAL_LATENT_LOG_SIGMA = float(np.log(np.expm1(0.1)))  # softplus^-1 of a 0.1 standard deviation
 
 
@@ -188,7 +187,9 @@ class GPLVMEmbedding(BaseEstimator):
             optimiser.step()
         return latent.detach()
 
-    def predict(self, descriptors: np.ndarray, *, return_std: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    def predict(
+        self, descriptors: np.ndarray, *, return_std: bool = False
+    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """(M, 21, 4) unit wxyz pose-decoder means for ``descriptors`` (M, D).
 
         With ``return_std`` also the (M,) latent predictive standard deviation, quaternion units:
