@@ -208,7 +208,7 @@ def test_follow_estimates_frames_as_a_background_writer_appends_them(world, tmp_
     np.testing.assert_allclose(positions, world["reference"].positions, atol=1e-6)
     assert len(reader.poses) == 12
     latency = latency_summary([r for _, r in results])
-    assert {"decode", "volume", "descriptor", "embedding", "total"} <= set(latency)
+    assert {"mattes", "volume", "descriptor", "embedding", "total"} <= set(latency)
     assert all(v["median_ms"] > 0 for k, v in latency.items() if k != "placement")
 
 

@@ -40,7 +40,8 @@ METHODS = ("NN", "PLE", "GP", "GPLVM", "REG", "MEAN")
 EMBEDDINGS = ("NN", "PLE", "GP", "GPLVM")
 ROOTS = ("centroid", "centroid_plus_train_offset", "centroid_plus_pose_offset")
 # Stage names of the per-stage timings, in pipeline order.
-STAGES = ("decode", "volume", "descriptor", "embedding", "placement")
+# mattes: JPEG decode and chroma key of every view; volume: PVH, threshold and histogram.
+STAGES = ("mattes", "volume", "descriptor", "embedding", "placement")
 # Batches up to this size run the back end on one thread (torch, BLAS, OpenMP): splitting one
 # small frame across threads costs more in synchronisation than it saves. Measured on a busy
 # 2-core machine at the quick profile's sizes: CNN1-small 2 ms on one thread, 26-260 ms on two;
@@ -186,19 +187,21 @@ class Estimator:
 
     # ---- the front end -------------------------------------------------------------------
 
-    def front_end(self, capture: Any) -> Any:
-        """The :class:`~mvvbench.volume.pipeline.FrontEnd` of an open capture, as the features stage builds it."""
+    def front_end(self, capture: Any, *, threads: int | str = "auto") -> Any:
+        """The :class:`~mvvbench.volume.pipeline.FrontEnd` of an open capture, as the features stage
+        builds it, keying its views on ``threads`` threads (``auto``: one per core)."""
         from mvvbench.volume.features import capture_front_end, representation_config
+        from mvvbench.volume.pipeline import thread_count
 
-        return capture_front_end(capture, representation_config(self.representation))
+        return capture_front_end(capture, representation_config(self.representation), threads=thread_count(threads, len(capture.cameras)))
 
     def frame_volume(self, front: Any, encoded: list[bytes], times: StageTimes | None = None) -> tuple[np.ndarray, np.ndarray]:
         """One frame's encoded views -> ((K, N, N) float32 histogram, (3,) float64 centroid, world metres)."""
         times = times or StageTimes()
-        with times.timing("decode"):
-            images = front.decode(encoded)
+        with times.timing("mattes"):
+            mattes = front.mattes_from_encoded(encoded)
         with times.timing("volume"):
-            volume = front.process_mattes(front.mattes_from_images(images))
+            volume = front.process_mattes(mattes)
         times.frames += 1
         return volume.histogram, np.asarray(volume.centroid, dtype=np.float64)
 

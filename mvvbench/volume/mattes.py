@@ -66,15 +66,49 @@ def decode_image(data: bytes, *, reduction: int = 1, width: int | None = None, h
 
 def blue_dominance(image: np.ndarray, *, out: np.ndarray | None = None) -> np.ndarray:
     """Eq. 1 on a (H, W, 3) uint8 BGR image -> (H, W) float32 in [0, 1] (into ``out`` if given)."""
+    return _blue_dominance(image, out)[0]
+
+
+def _blue_dominance(image: np.ndarray, out: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 1 and the (H, W) float32 ``R + G + B + 1e-6`` it divides by (integer sums are exact in float32)."""
     if image.ndim != 3 or image.shape[2] != 3:
         raise ValueError(f"expected a (H, W, 3) BGR image, got shape {image.shape}")
     bgr = image.astype(np.float32)
     total = cv2.transform(bgr, _SUM_BGR)
     not_blue = cv2.transform(bgr, _SUM_GR)
     if out is None:
-        return cv2.divide(not_blue, total)
+        return cv2.divide(not_blue, total), total
     cv2.divide(not_blue, total, dst=out)
-    return out
+    return out, total
+
+
+def keyed_blue_dominance(
+    image: np.ndarray, *, out: np.ndarray | None = None, dark: float, black: float | str, softness: float, margin: float
+) -> np.ndarray:
+    """The chroma key of one view: eq. 1, the dark gate, then the clip levels (module docstring).
+
+    The same matte as ``key_levels(gate_dark(blue_dominance(image), image, dark=dark), ...)``,
+    with the gate read off eq. 1's own sum rather than a second pass over the image.
+
+    Args:
+        image: (H, W, 3) uint8 BGR.
+        out: (H, W) float32 to write the matte into (allocated when None).
+        dark: R + G + B below this (8-bit units, in [0, 255)) is unlit: matte 0; 0 disables the gate.
+        black: the screen's level, in [0, 1), or ``"auto"`` (:func:`screen_level` + ``margin``).
+        softness: the key's ramp width above ``black``.
+        margin: added to the screen's level when ``black`` is ``"auto"``.
+    Returns:
+        (H, W) float32 matte in [0, 1] (``out`` when given).
+    """
+    matte, total = _blue_dominance(image, out)
+    if dark > 0:
+        if not 0 < dark < 255:
+            raise ValueError(f"key dark level must lie in (0, 255), got {dark}")
+        # R + G + B is an integer, so R + G + B + 1e-6 < dark exactly when R + G + B < dark
+        # (for any dark not within 1e-6 above an integer).
+        matte[total < dark] = 0.0
+    level = screen_level(matte, margin=margin) if black == "auto" else float(black)
+    return key_levels(matte, black=level, softness=softness)
 
 
 def screen_level(matte: np.ndarray, *, margin: float, bins: int = 200, smooth_bins: float = 3.0, stride: int = 3) -> float:

@@ -7,8 +7,10 @@ or :meth:`FrontEnd.process_mattes` per frame.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -23,9 +25,24 @@ from mvvbench.volume.histogram import (
     spherical_histogram,
 )
 from mvvbench.volume.hull import Hull, probabilistic_visual_hull, weighted_centroid
-from mvvbench.volume.mattes import blue_dominance, decode_image, difference_matte, gate_dark, key_levels, screen_level
+from mvvbench.volume.mattes import blue_dominance, decode_image, difference_matte, keyed_blue_dominance
 from mvvbench.volume.projection import BoundPyramid, MatteStack, ProjectionMap, choose_reduction
 from mvvbench.volume.threshold import ThresholdResult, dynamic_threshold
+
+
+def thread_count(setting: int | str, cameras: int) -> int:
+    """Threads for a front end's views: ``auto`` is the cores this process may run on (at most one
+    per camera), and 1 inside a worker process of a pool, whose siblings hold the other cores."""
+    if setting == "auto":
+        import multiprocessing
+        import os
+
+        if multiprocessing.parent_process() is not None:
+            return 1
+        return max(1, min(len(os.sched_getaffinity(0)), cameras))
+    if isinstance(setting, bool) or not isinstance(setting, int) or setting < 1:
+        raise ValueError(f"threads must be 'auto' or an integer >= 1, got {setting!r}")
+    return setting
 
 
 @dataclass(frozen=True)
@@ -54,6 +71,8 @@ class FrontEnd:
         config: the representation.
         backgrounds: per camera a (H, W, 3) uint8 background image, full or reduced size
             (``matte.source: background`` needs them, here or through :meth:`set_backgrounds`).
+        threads: threads that decode and key a frame's views side by side (1: in the caller's
+            thread). A run-time choice: the output does not depend on it.
     """
 
     def __init__(
@@ -64,8 +83,13 @@ class FrontEnd:
         config: RepresentationConfig,
         *,
         backgrounds: Sequence[np.ndarray] | None = None,
+        threads: int = 1,
     ) -> None:
+        if threads < 1:
+            raise ValueError(f"threads must be >= 1, got {threads}")
         self.cameras = list(cameras)
+        self.threads = threads
+        self._pool: ThreadPoolExecutor | None = None
         self.config = config
         self.grid = VoxelGrid(volume_min, volume_max, config.voxel_size_m, cell=config.cell)
         reduction = config.decode_reduction
@@ -90,10 +114,12 @@ class FrontEnd:
 
     def __getstate__(self) -> dict:
         # The matte stack's views alias its buffer, which pickling would break: rebuild them.
-        return {k: v for k, v in self.__dict__.items() if k not in ("_stack", "_pyramid")}
+        # A thread pool does not pickle: the copy starts its own when it needs one.
+        return {k: v for k, v in self.__dict__.items() if k not in ("_stack", "_pyramid", "_pool")}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
+        self._pool = None
         self._stack = self.projection.new_matte_stack()
         self._pyramid = BoundPyramid.empty(self.projection)
 
@@ -113,40 +139,58 @@ class FrontEnd:
         """Per camera (H, W, 3) uint8 BGR images (full or reduced size) -> this frame's mattes."""
         if len(images) != len(self.cameras):
             raise ValueError(f"expected {len(self.cameras)} images (one per camera), got {len(images)}")
-        for c, (image, view) in enumerate(zip(images, self._stack.views)):
-            image = self._shrink(image, c)
-            if self.config.matte_source == "blue_dominance":
-                blue_dominance(image, out=view)
-                self._key(view, image)
-            elif self.backgrounds is None:
-                raise ValueError("matte.source 'background' needs background images: call set_backgrounds first")
-            else:
-                difference_matte(image, self.backgrounds[c], scale=self.config.difference_scale, out=view)
+        self._check_backgrounds()
+        self._each_camera(lambda c: self._matte(c, images[c]))
         return self._stack
 
-    def _key(self, matte: np.ndarray, image: np.ndarray) -> None:
-        """Apply the chroma key's dark gate and clip levels to one view's eq. 1 matte, in place."""
-        cfg = self.config
-        if cfg.key_black is None:
+    def mattes_from_encoded(self, encoded: Sequence[bytes]) -> MatteStack:
+        """Encoded images, one per camera -> this frame's mattes (each view decoded and keyed in turn,
+        on :attr:`threads` threads)."""
+        if len(encoded) != len(self.cameras):
+            raise ValueError(f"expected {len(self.cameras)} images (one per camera), got {len(encoded)}")
+        self._check_backgrounds()
+        self._each_camera(lambda c: self._matte(c, self._decode_one(c, encoded[c])))
+        return self._stack
+
+    def _check_backgrounds(self) -> None:
+        if self.config.matte_source == "background" and self.backgrounds is None:
+            raise ValueError("matte.source 'background' needs background images: call set_backgrounds first")
+
+    def _each_camera(self, job: Callable[[int], Any]) -> None:
+        """``job(c)`` for every camera index, on :attr:`threads` threads (OpenCV and NumPy release the GIL)."""
+        if self.threads <= 1:
+            for c in range(len(self.cameras)):
+                job(c)
             return
-        gate_dark(matte, image, dark=cfg.key_dark)
-        black = cfg.key_black
-        if black == "auto":
-            black = screen_level(matte, margin=cfg.key_margin)
-        key_levels(matte, black=float(black), softness=cfg.key_softness)
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(max_workers=self.threads, thread_name_prefix="mvvbench-matte")
+        for future in [self._pool.submit(job, c) for c in range(len(self.cameras))]:
+            future.result()
+
+    def _matte(self, camera_index: int, image: np.ndarray) -> None:
+        """One view's matte, written into the stack."""
+        cfg, view = self.config, self._stack.views[camera_index]
+        image = self._shrink(image, camera_index)
+        if cfg.matte_source == "background":
+            difference_matte(image, self.backgrounds[camera_index], scale=cfg.difference_scale, out=view)
+        elif cfg.key_black is None:
+            blue_dominance(image, out=view)
+        else:
+            keyed_blue_dominance(image, out=view, dark=cfg.key_dark, black=cfg.key_black, softness=cfg.key_softness, margin=cfg.key_margin)
+
+    def _decode_one(self, camera_index: int, data: bytes) -> np.ndarray:
+        camera = self.cameras[camera_index]
+        return decode_image(data, reduction=self.reduction, width=camera.width, height=camera.height)
 
     def decode(self, encoded: Sequence[bytes]) -> list[np.ndarray]:
         """Encoded images, one per camera -> BGR uint8 at the projection map's reduced size."""
         if len(encoded) != len(self.cameras):
             raise ValueError(f"expected {len(self.cameras)} images (one per camera), got {len(encoded)}")
-        return [
-            decode_image(data, reduction=self.reduction, width=cam.width, height=cam.height)
-            for data, cam in zip(encoded, self.cameras)
-        ]
+        return [self._decode_one(c, data) for c, data in enumerate(encoded)]
 
     def process_encoded(self, encoded: Sequence[bytes]) -> FrameVolume:
         """Encoded images (one per camera) -> :class:`FrameVolume`."""
-        return self.process_mattes(self.mattes_from_images(self.decode(encoded)))
+        return self.process_mattes(self.mattes_from_encoded(encoded))
 
     def hull(self, mattes: MatteStack | Sequence[np.ndarray]) -> Hull:
         cfg = self.config
