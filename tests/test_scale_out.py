@@ -108,7 +108,7 @@ def _smoke_training(**train: object) -> DictConfig:
     """The smoke profile's CNN1 (conf/model/cnn1.yaml on the profile's train section), CPU, 6 epochs."""
     profile = OmegaConf.load(CONF_DIR / "profile" / "smoke.yaml")
     return OmegaConf.merge({"model": OmegaConf.load(CONF_DIR / "model" / "cnn1.yaml"), "augment": {"name": "none"}},
-                           {"train": profile.train}, {"train": {"accelerator": "cpu", "epochs": 6, "cpu_threads": 2, **train}})  # fmt: skip
+                           {"train": profile.train}, {"train": {"accelerator": "cpu", "epochs": 6, "cpu_threads": 1, **train}})  # fmt: skip
 
 
 def test_executor_and_parallel_training_settings_are_checked(tmp_path) -> None:
