@@ -84,11 +84,13 @@ def swept(server: tracking_server.ServerInfo, tmp_path_factory: pytest.TempPathF
     root = tmp_path_factory.mktemp("sweeps")
     synthesise(_compose("synth", ["dataset=rom", "profile=smoke", f"output={root}/data/rom.mcap"]), root / "data" / "rom.mcap")
     sweeps = {name: _sweep(root, server.url, name) for name in ("first", "second")}
-    for name, process in sweeps.items():
-        try:
+    try:
+        for process in sweeps.values():
             process.wait(timeout=900)
-        finally:
-            process.kill()
+    finally:
+        for process in sweeps.values():
+            process.kill()  # a no-op for a sweep that ended
+    for name, process in sweeps.items():
         assert process.returncode == 0, f"sweep {name}:\n" + (root / f"{name}.log").read_text()[-4000:]
     return root
 
@@ -157,6 +159,8 @@ def auth_server() -> Iterator[tracking_server.ServerInfo]:
 
 
 def test_basic_auth_refuses_anonymous_requests_and_lets_its_user_log_a_run(auth_server, monkeypatch):
+    from mlflow.exceptions import MlflowException
+
     search = f"{auth_server.url}/api/2.0/mlflow/experiments/search?max_results=1"
     with pytest.raises(urllib.error.HTTPError) as refused:
         urllib.request.urlopen(search, timeout=30)
@@ -171,5 +175,5 @@ def test_basic_auth_refuses_anonymous_requests_and_lets_its_user_log_a_run(auth_
     logged = client.get_run(run.info.run_id)
     assert logged.info.status == "FINISHED" and logged.data.metrics == {"value": 1.5}
     monkeypatch.setenv("MLFLOW_TRACKING_PASSWORD", "wrong")
-    with pytest.raises(Exception, match="401|credentials|Unauthorized"):
+    with pytest.raises(MlflowException, match="401"):
         client.get_run(run.info.run_id)
