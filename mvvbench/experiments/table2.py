@@ -318,7 +318,7 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
         else:
             name = method.lower()
             embedding = {"method": name, name: container(cfg.embedding[name])}  # conf/embedding/<name>.yaml
-            estimate = Stage("embedding", "1", {**placement, "embedding": embedding}, inputs, _embed)
+            estimate = Stage("embedding", "2", {**placement, "embedding": embedding}, inputs, _embed)
     dynthresh = bool(representation["dynthresh"]["enabled"])
     title = f"{method}, FC {fc}, dynamic threshold {'on' if dynthresh else 'off'}"
     evaluate = Stage("table2_evaluate", "1", {"title": title}, {"estimate": estimate, "features": ballet_features},
