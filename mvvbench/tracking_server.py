@@ -34,6 +34,7 @@ import urllib.request
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from urllib.parse import quote
 
 PG_USER = "postgres"  # the user the PostgreSQL processes run as when this runs as root
 PG_PORT = 5432  # names the socket file only: the cluster listens on no TCP port
@@ -67,8 +68,8 @@ def postgres_bin_dir() -> Path | None:
     on_path = shutil.which("initdb")
     if on_path:
         return Path(on_path).parent
-    versions = sorted(Path("/usr/lib/postgresql").glob("*/bin/initdb"), key=lambda p: int(p.parts[-3]) if p.parts[-3].isdigit() else 0)
-    return versions[-1].parent if versions else None
+    versions = [path.parent for path in Path("/usr/lib/postgresql").glob("*/bin/initdb") if path.parts[-3].isdigit()]
+    return max(versions, key=lambda bin_dir: int(bin_dir.parts[-2])) if versions else None
 
 
 def _paths(directory: Path) -> dict[str, Path]:
@@ -80,7 +81,7 @@ def _paths(directory: Path) -> dict[str, Path]:
 
 def database_uri(directory: Path, database: str = DB_NAME) -> str:
     """The SQLAlchemy URI of ``database`` in the cluster under ``directory`` (over its socket)."""
-    return f"postgresql+psycopg://{DB_ROLE}@/{database}?host={_paths(directory)['pg']}&port={PG_PORT}"
+    return f"postgresql+psycopg://{DB_ROLE}@/{database}?host={quote(str(_paths(directory)['pg']))}&port={PG_PORT}"
 
 
 def _as_postgres_user(command: Sequence[str]) -> list[str]:
@@ -112,15 +113,17 @@ def _init_cluster(bin_dir: Path, paths: dict[str, Path]) -> None:
     pg.mkdir(parents=True, exist_ok=True)
     pg.chmod(0o700)
     if len(str(pg / f".s.PGSQL.{PG_PORT}")) > _SOCKET_PATH_MAX:
-        raise TrackingServerError(f"{pg} is too long a path for PostgreSQL's socket (at most {_SOCKET_PATH_MAX - 12} characters)")
+        raise TrackingServerError(f"{pg}: too long a path for PostgreSQL's socket file (at most {_SOCKET_PATH_MAX} "
+                                  "characters with the file's name); pick a shorter --dir")  # fmt: skip
     _prepare_owner(pg)
     if (paths["data"] / "PG_VERSION").is_file():
         return
     _run(_as_postgres_user([str(bin_dir / "initdb"), "-D", str(paths["data"]), "-U", DB_ROLE, "--auth=trust",
                             "--encoding=UTF8", "--locale=C"]), pg)  # fmt: skip
+    quoted = str(pg).replace("'", "''")  # a quote inside a postgresql.conf string is doubled
     with open(paths["data"] / "postgresql.conf", "a") as conf:
         conf.write(f"\n# mvvbench.tracking_server: the socket in {pg} only, no TCP\n"
-                   f"listen_addresses = ''\nunix_socket_directories = '{pg}'\nport = {PG_PORT}\n")  # fmt: skip
+                   f"listen_addresses = ''\nunix_socket_directories = '{quoted}'\nport = {PG_PORT}\n")  # fmt: skip
 
 
 def _ensure_databases(directory: Path, names: Sequence[str]) -> None:
