@@ -48,11 +48,6 @@ class ValidationReport:
     def ok(self) -> bool:
         return not self.problems
 
-    def raise_if_invalid(self) -> None:
-        """Raise the first problem (a CaptureError) if there is one."""
-        if self.problems:
-            raise self.problems[0]
-
     def __str__(self) -> str:
         if self.ok:
             return f"{self.path}: valid ({self.frames_checked} frames checked)"

@@ -43,9 +43,8 @@ ROOTS = ("centroid", "centroid_plus_train_offset", "centroid_plus_pose_offset")
 # mattes: JPEG decode and chroma key of every view; volume: PVH, threshold and histogram.
 STAGES = ("mattes", "volume", "descriptor", "embedding", "placement")
 # Batches up to this size run the back end on one thread (torch, BLAS, OpenMP): splitting one
-# small frame across threads costs more in synchronisation than it saves. Measured on a busy
-# 2-core machine at the quick profile's sizes: CNN1-small 2 ms on one thread, 26-260 ms on two;
-# the facing's alignment with 320 training frames 4 ms, 20-100 ms.
+# small frame across threads costs more in synchronisation than it saves (on a busy 2-core machine
+# at the quick profile's sizes, CNN1-small and the facing's alignment ran many times slower on two).
 ONE_THREAD_FRAMES = 8
 _THREADPOOLS: list[Any] = []  # one threadpoolctl controller, made on first use (it scans the loaded libraries)
 

@@ -54,11 +54,6 @@ class Hull:
     occupancy: np.ndarray
     positions: np.ndarray
 
-    @property
-    def unlisted_count(self) -> int:
-        """How many voxels of the grid are not enumerated (occupancy taken as 0)."""
-        return self.grid.voxel_count - int(self.slots.size)
-
     def dense(self) -> np.ndarray:
         """(nx, ny, nz) float32 occupancy over the whole grid."""
         return self.grid.to_dense(self.slots, self.occupancy)
