@@ -2,7 +2,8 @@
 
 A rotation has two unit quaternions, q and -q. Averaging or regressing quaternion
 components is only meaningful once every sample of a joint lies in one hemisphere, so these
-helpers flip signs towards a reference before any arithmetic and renormalise afterwards.
+helpers flip signs towards a reference before any arithmetic (``quaternion.align_signs``) and
+renormalise afterwards (:func:`normalise_or_fallback`: regressed components may be near zero).
 All quaternions are wxyz, poses are (..., 21, 4).
 """
 
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mvvbench.skeleton import quaternion as quat
 from mvvbench.skeleton.joints import NUM_JOINTS
 
 POSE_VECTOR_SIZE = NUM_JOINTS * 4
@@ -27,16 +29,7 @@ def mean_rotation_per_joint(poses: np.ndarray) -> np.ndarray:
     return mean * np.where(mean[:, :1] < 0, -1.0, 1.0)
 
 
-def align_signs(poses: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """``poses`` (..., 21, 4) with each quaternion negated where its dot with ``reference`` is negative.
-
-    ``reference``: (21, 4) or broadcastable to ``poses``.
-    """
-    dots = np.sum(poses * reference, axis=-1, keepdims=True)
-    return np.where(dots < 0, -poses, poses)
-
-
-def normalise(poses: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+def normalise_or_fallback(poses: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     """Unit-norm quaternions from regressed components (..., 21, 4); near-zero ones become ``fallback``."""
     norms = np.linalg.norm(poses, axis=-1, keepdims=True)
     degenerate = norms < 1e-9
@@ -55,9 +48,9 @@ def weighted_quaternion_average(poses: np.ndarray, weights: np.ndarray) -> np.nd
         (M, 21, 4) unit wxyz.
     """
     anchor = poses[np.arange(poses.shape[0]), np.argmax(weights, axis=1)]  # (M, 21, 4)
-    aligned = align_signs(poses, anchor[:, None])
+    aligned = quat.align_signs(poses, anchor[:, None])
     mean = np.einsum("mk,mkji->mji", weights, aligned)
-    return normalise(mean, anchor)
+    return normalise_or_fallback(mean, anchor)
 
 
 def to_vectors(poses: np.ndarray) -> np.ndarray:

@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 from sklearn.decomposition import PCA
 
-from mvvbench.embeddings.pose_vectors import align_signs, from_vectors, mean_rotation_per_joint, normalise, to_vectors
+from mvvbench.embeddings.pose_vectors import from_vectors, mean_rotation_per_joint, normalise_or_fallback, to_vectors
+from mvvbench.skeleton import quaternion as quat
 
 
 class DescriptorReducer:
@@ -49,7 +50,7 @@ class PoseStandardiser:
     def fit_transform(self, poses: np.ndarray) -> np.ndarray:
         """Fit the reference and component scales on training poses; return their (N, 84) targets."""
         self.reference = mean_rotation_per_joint(poses)
-        vectors = to_vectors(align_signs(poses, self.reference))
+        vectors = to_vectors(quat.align_signs(poses, self.reference))
         self.mean = vectors.mean(axis=0)
         std = vectors.std(axis=0)
         self.scale = np.where(std > 1e-8, std, 1.0)
@@ -57,7 +58,7 @@ class PoseStandardiser:
 
     def inverse(self, targets: np.ndarray) -> np.ndarray:
         """(M, 21, 4) unit wxyz from (M, 84) standardised targets."""
-        return normalise(from_vectors(targets * self.scale + self.mean), self.reference)
+        return normalise_or_fallback(from_vectors(targets * self.scale + self.mean), self.reference)
 
     def component_variance(self, standardised_variance: np.ndarray) -> np.ndarray:
         """(M,) mean over the 84 components of a shared standardised variance (M,), in quaternion units^2."""
