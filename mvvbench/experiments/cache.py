@@ -184,7 +184,7 @@ class StageCache:
             started = time.time()
             try:
                 summary = compute(StageWork(out_dir=tmp, checkpoint_dir=checkpoints))
-                (tmp / owner.OWNER_FILE).unlink()
+                (tmp / owner.OWNER_FILE).unlink(missing_ok=True)  # the content digest covers only what compute wrote
                 manifest = {
                     "stage": stage,
                     "digest": digest,
