@@ -217,14 +217,11 @@ def test_known_errors_are_ours_or_config_or_file_errors_and_bugs_are_not():
     assert not console.is_known(raised(lambda: [][1]))
 
 
-def test_one_line_folds_hydras_option_list_and_a_repeated_file_name():
-    from hydra import compose, initialize_config_dir
-
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        try:
-            compose("synth", overrides=["profile=nope"])
-        except Exception as error:  # noqa: BLE001
-            line = console.one_line(error)
+def test_one_line_folds_hydras_option_list_and_a_repeated_file_name(compose_config):
+    try:
+        compose_config("synth", ["profile=nope"])
+    except Exception as error:  # noqa: BLE001
+        line = console.one_line(error)
     assert "\n" not in line and "profile/nope" in line and "available: paper, quick, smoke, study" in line
     assert console.one_line(ValueError("a.bvh: a.bvh: truncated\n  at line 3")) == "a.bvh: truncated at line 3"
 

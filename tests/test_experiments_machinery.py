@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
+from config_support import compose_config
 from omegaconf import DictConfig
 
 from mvvbench.experiments import tracking
@@ -27,7 +27,6 @@ from mvvbench.experiments.runner import ARTIFACTS_DIR, METRICS_FILE, Cell, run_c
 from mvvbench.experiments.stages import Dataset, Stage, StageInputs, file_digest
 
 REPO = Path(__file__).resolve().parents[1]
-CONF = REPO / "conf"
 TESTS = Path(__file__).resolve().parent
 BUILDER = "test_experiments_machinery:build_tiny_cell"
 
@@ -130,8 +129,8 @@ def tiny_overrides(workspace: Path, store: str = "", **tiny: object) -> list[str
 
 
 def compose_run(overrides: list[str]) -> DictConfig:
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        return compose("run", overrides=overrides)
+    """The packaged ``run`` config with ``overrides`` (test_faults_sweeps imports this too)."""
+    return compose_config("run", overrides)
 
 
 def runs(workspace: Path, role: str = "cell") -> list:

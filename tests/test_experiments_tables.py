@@ -51,11 +51,11 @@ def _sweep(root: Path, table: str, name: str) -> subprocess.CompletedProcess:
 
 
 @pytest.fixture(scope="module")
-def workspace(tmp_path_factory) -> Path:
-    from mvvbench.experiments.main_job import _compose, synthesise_datasets
+def workspace(tmp_path_factory, compose_config) -> Path:
+    from mvvbench.experiments.main_job import synthesise_datasets
 
     root = tmp_path_factory.mktemp("tables")
-    synthesise_datasets(_compose("run", _overrides(root)), "smoke")
+    synthesise_datasets(compose_config("run", _overrides(root)), "smoke")
     for table in ("table1", "table2"):
         _sweep(root, table, f"{table}-first")
     return root

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import cloudpickle
 import pytest
-from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig, OmegaConf
 
 from mvvbench import cli
@@ -42,45 +41,48 @@ VARIANTS = {
 }
 
 
-def _compose(name: str, overrides: Sequence[str] = ()) -> DictConfig:
-    """Command ``name``'s config with ``overrides``, under the shipped config dir."""
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(name, overrides=[*COMMANDS[name], *overrides])
+@pytest.fixture(scope="module")
+def command_config(compose_config):
+    """``command_config(name, overrides=())``: command ``name``'s config, its mandatory values given."""
+
+    def composed(name: str, overrides: Sequence[str] = ()) -> DictConfig:
+        return compose_config(name, [*COMMANDS[name], *overrides])
+
+    return composed
 
 
-def _refusal(name: str, *overrides: str) -> str:
+def _refusal(cfg: DictConfig) -> str:
     with pytest.raises(ConfigValueError) as caught:
-        check(_compose(name, overrides))
+        check(cfg)
     return str(caught.value)
 
 
 @pytest.mark.parametrize("name", sorted(COMMANDS))
-def test_every_shipped_profile_and_option_passes(name):
+def test_every_shipped_profile_and_option_passes(name, command_config):
     """Each profile with the command's defaults (and each experiment), each other option at the quick profile."""
     profiles = [f"profile={profile}" for profile in PROFILES] if name != "estimate" else [None]  # no profile there
     experiments = ["experiment=table1", "experiment=table2"] if name == "run" else []
     for profile in profiles:
         for variant in [None, *experiments]:
-            check(_compose(name, [o for o in (profile, variant) if o]))
+            check(command_config(name, [o for o in (profile, variant) if o]))
     for variant in VARIANTS.get(name, []):
         if variant not in experiments:
-            check(_compose(name, [variant]))
+            check(command_config(name, [variant]))
 
 
 @pytest.mark.parametrize("experiment", ["table1", "table2"])
-def test_every_cell_of_the_shipped_sweeps_passes(experiment):
+def test_every_cell_of_the_shipped_sweeps_passes(experiment, compose_config):
     """The experiment file's own sweep axes at every profile (fold ranges, methods, FC widths from the
     profile); its group axes (table1_row) are composed option by option above."""
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose("run", overrides=[f"experiment={experiment}"], return_hydra_config=True)
+    cfg = compose_config("run", [f"experiment={experiment}"], return_hydra_config=True)
     axes = [f"{key}={value}" for key, value in cfg.hydra.sweeper.params.items() if not (CONF_DIR / key).is_dir()]
     assert axes
     for profile in PROFILES:
         check_overrides("run", [f"experiment={experiment}", f"profile={profile}", *axes])
 
 
-def test_every_rule_names_a_key_that_a_command_has():
-    configs = [_compose(name) for name in COMMANDS] + [_compose("synth", ["dataset=ballet"])]
+def test_every_rule_names_a_key_that_a_command_has(command_config):
+    configs = [command_config(name) for name in COMMANDS] + [command_config("synth", ["dataset=ballet"])]
     present = {key for key in load_rules() for cfg in configs
                if OmegaConf.select(cfg, key, default=KeyError) is not KeyError}  # fmt: skip
     assert set(load_rules()) - present == set()
@@ -151,14 +153,14 @@ def test_choice_lists_agree_with_the_code():
         ("estimate", "poll_s=0", "poll_s = 0: must be a number > 0"),
     ],
 )  # fmt: skip
-def test_a_value_out_of_range_is_refused_naming_key_and_range(name, override, message):
-    assert _refusal(name, override) == message
+def test_a_value_out_of_range_is_refused_naming_key_and_range(name, override, message, command_config):
+    assert _refusal(command_config(name, [override])) == message
 
 
 @pytest.mark.parametrize("override", ["studio.workers=auto", "studio.workers=0", "train.cnn2_epochs=null",
                                       "classifier.gamma=0.5", "experiment.fold=3", "train.deterministic=true"])
-def test_values_in_range_pass(override):
-    check(_compose("run", [override]))
+def test_values_in_range_pass(override, command_config):
+    check(command_config("run", [override]))
 
 
 def test_a_swept_value_is_refused_before_anything_runs():

@@ -17,7 +17,6 @@ from mvvbench.models.cnn2 import CNN2
 from mvvbench.models.data import HistogramSet
 from mvvbench.models.inference import predict_class_scores, predict_positions
 from mvvbench.models.train import SUMMARY_FILE, fit_cnn1, fit_cnn2, load_model, save_model
-from mvvbench.paths import CONF_DIR as CONF
 
 
 def config(epochs=2, augment="none", seed=0, lr=3e-3, dropout=0.0, **train):
@@ -170,14 +169,10 @@ def test_saved_model_loads_back_with_its_standardisation(tmp_path):
 
 @pytest.mark.parametrize("profile", ["smoke", "quick", "paper"])
 @pytest.mark.parametrize("model", ["cnn1", "cnn2"])
-def test_profile_and_group_configs_compose_into_a_network(profile, model):
+def test_profile_and_group_configs_compose_into_a_network(profile, model, compose_config):
     from mvvbench.models.train import network_kwargs
 
-    cfg = OmegaConf.merge(
-        {"model": OmegaConf.load(CONF / "model" / f"{model}.yaml"),
-         "augment": OmegaConf.load(CONF / "augment" / "da2.yaml")},
-        OmegaConf.load(CONF / "profile" / f"{profile}.yaml"),
-    )
+    cfg = compose_config("run", [f"model={model}", "augment=da2", f"profile={profile}"])
     sections = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("model", "augment", "train")}
     kwargs = network_kwargs(sections, in_channels=5)
     assert kwargs["fc_width"] == cfg.train.fc_widths[1]
@@ -313,12 +308,10 @@ def test_a_cnn2_saved_before_target_standardisation_loads_as_raw_metres(tmp_path
     assert loaded.target_scale.item() == 1.0 and not loaded.target_offset.any()
 
 
-def test_paper_profile_keeps_the_papers_network_and_training():
+def test_paper_profile_keeps_the_papers_network_and_training(compose_config):
     from mvvbench.models.train import network_kwargs
 
-    cfg = OmegaConf.merge({"model": OmegaConf.load(CONF / "model" / "cnn1.yaml"),
-                           "augment": OmegaConf.load(CONF / "augment" / "da2.yaml")},
-                          OmegaConf.load(CONF / "profile" / "paper.yaml"))
+    cfg = compose_config("run", ["model=cnn1", "augment=da2", "profile=paper"])
     sections = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("model", "augment", "train")}
     net = CNN1(**network_kwargs(sections, in_channels=5))
     assert sum(isinstance(m, torch.nn.LocalResponseNorm) for m in net.trunk.features) == 2

@@ -12,20 +12,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
 
 from mvvbench.embeddings.floors import nearest_pose_indices
 from mvvbench.embeddings.yaw import facing_free, yaw_of
 from mvvbench.evaluation import joint_angle_error_deg
-from mvvbench.paths import CONF_DIR
 from mvvbench.studio.studio import Studio
 from mvvbench.studio.synthesise import plan
 
 
 @pytest.fixture(scope="module")
-def quick_plans():
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose("synth", overrides=["profile=quick", "dataset=ballet", "output=unused"])
+def quick_plans(compose_config):
+    cfg = compose_config("synth", ["profile=quick", "dataset=ballet", "output=unused"])
     return {p.name: p for p in plan(cfg, Studio.from_config(cfg), Path("unused"))}
 
 

@@ -2,10 +2,8 @@
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
 
 from mvvbench.capture.camera import Camera
-from mvvbench.paths import CONF_DIR
 from mvvbench.skeleton.joints import NUM_JOINTS
 from mvvbench.studio.backdrop import make_backdrop
 from mvvbench.studio.poses import rom_pose_classes
@@ -14,9 +12,10 @@ from mvvbench.studio.raycast import Primitives, ViewRays, cast
 from mvvbench.studio.studio import Studio, rng_for
 
 
-def synth_config(*overrides: str):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose("synth", overrides=["profile=smoke", "output=unused", *overrides])
+@pytest.fixture(scope="module")
+def synth_config(compose_config):
+    """``synth_config(*overrides)``: the smoke ``synth`` config with ``overrides``."""
+    return lambda *overrides: compose_config("synth", ["profile=smoke", "output=unused", *overrides])
 
 
 def solids(capsules=(), ellipsoids=()) -> Primitives:
@@ -76,7 +75,7 @@ def test_distorted_camera_rays_still_hit_what_projects_there():
     assert hits.mask[v, u]
 
 
-def test_empty_studio_is_blue_enough_for_a_chroma_matte():
+def test_empty_studio_is_blue_enough_for_a_chroma_matte(synth_config):
     cfg = synth_config("dataset=rom")
     camera = Camera.look_at("c", np.array([4.0, 0.0, 2.5]), np.array([0.0, 0.0, 1.0]), focal_px=100.0, width=80, height=60)
     plate = make_backdrop(ViewRays.of(camera), cfg.backdrop, centre=np.zeros(3), wall_radius_m=6.0,
@@ -85,7 +84,7 @@ def test_empty_studio_is_blue_enough_for_a_chroma_matte():
     assert np.median(blue_fraction) > 0.5
 
 
-def test_rendering_is_deterministic_by_seed_and_noisy_across_seeds():
+def test_rendering_is_deterministic_by_seed_and_noisy_across_seeds(synth_config):
     cfg = synth_config("dataset=rom", "studio.image_width=64", "studio.image_height=48")
     studio = Studio.from_config(cfg)
     q = rom_pose_classes(cfg.dataset)[0].rotations
@@ -96,7 +95,7 @@ def test_rendering_is_deterministic_by_seed_and_noisy_across_seeds():
     assert a == b and a != c
 
 
-def test_rom_classes_are_twenty_with_mirrored_pairs():
+def test_rom_classes_are_twenty_with_mirrored_pairs(synth_config):
     classes = rom_pose_classes(synth_config("dataset=rom").dataset)
     names = [c.name for c in classes]
     assert len(names) == 20 == len(set(names))

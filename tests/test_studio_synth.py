@@ -5,10 +5,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
 
 from mvvbench.capture import open_capture
-from mvvbench.paths import CONF_DIR
 from mvvbench.skeleton.joints import NUM_JOINTS
 from mvvbench.studio import synthesise
 from mvvbench.studio.studio import Studio, rng_for
@@ -16,20 +14,21 @@ from mvvbench.studio.studio import Studio, rng_for
 CMU = Path("/usr/share/assimp/models/BVH/01_01.bvh")
 
 
-def synth_config(*overrides: str):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose("synth", overrides=["profile=smoke", "output=unused", *overrides])
+@pytest.fixture(scope="module")
+def synth_config(compose_config):
+    """``synth_config(*overrides)``: the smoke ``synth`` config with ``overrides``."""
+    return lambda *overrides: compose_config("synth", ["profile=smoke", "output=unused", *overrides])
 
 
 @pytest.fixture(scope="module")
-def rom(tmp_path_factory):
+def rom(tmp_path_factory, synth_config):
     cfg = synth_config("dataset=rom")
     (path,) = synthesise(cfg, tmp_path_factory.mktemp("rom") / "rom.mcap")
     return cfg, path
 
 
 @pytest.fixture(scope="module")
-def ballet(tmp_path_factory):
+def ballet(tmp_path_factory, synth_config):
     cfg = synth_config("dataset=ballet")
     return cfg, synthesise(cfg, tmp_path_factory.mktemp("ballet"))
 
@@ -86,7 +85,7 @@ def test_silhouette_shows_in_the_stored_images(rom):
             assert changed[uv[:, 1], uv[:, 0]].mean() > 0.8
 
 
-def test_same_seed_same_bytes_other_seed_other_bytes(rom, tmp_path):
+def test_same_seed_same_bytes_other_seed_other_bytes(rom, tmp_path, synth_config):
     cfg, path = rom
     again = synthesise(cfg, tmp_path / "again.mcap")[0]
     other = synthesise(synth_config("dataset=rom", "seed=1"), tmp_path / "other.mcap")[0]
@@ -111,7 +110,7 @@ def test_ballet_writes_five_sequences_in_the_papers_volume(ballet):
             assert np.all(positions[..., 2] > 0.0)
 
 
-def test_ballet_turns_rotate_the_dancer(ballet):
+def test_ballet_turns_rotate_the_dancer(ballet, synth_config):
     cfg, paths = ballet
     turns = next(p for p in paths if p.stem == "turns")
     cfg2 = synth_config("dataset=ballet", "studio.ballet.frames_per_sequence=60")
@@ -127,7 +126,7 @@ def test_ballet_turns_rotate_the_dancer(ballet):
 
 
 @pytest.mark.skipif(not CMU.is_file(), reason="Debian package assimp-testmodels is not installed")
-def test_ballet_from_a_bvh_recording(tmp_path):
+def test_ballet_from_a_bvh_recording(tmp_path, synth_config):
     cfg = synth_config("dataset=ballet", f"dataset.motion.source=bvh", f"dataset.motion.bvh_files=[{CMU}]",
                        "studio.ballet.frames_per_sequence=4")  # fmt: skip
     (path,) = synthesise(cfg, tmp_path)
@@ -136,6 +135,6 @@ def test_ballet_from_a_bvh_recording(tmp_path):
         assert capture.metadata.extra["motion_source"] == "bvh"
 
 
-def test_ballet_refuses_a_single_file_output(tmp_path):
+def test_ballet_refuses_a_single_file_output(tmp_path, synth_config):
     with pytest.raises(ValueError, match="give a directory"):
         synthesise(synth_config("dataset=ballet"), tmp_path / "ballet.mcap")

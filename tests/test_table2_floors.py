@@ -61,19 +61,17 @@ def test_the_pose_root_offset_learns_a_pose_dependent_offset_that_turns_with_the
 
 
 @pytest.fixture(scope="module")
-def smoke_ballet(tmp_path_factory) -> Path:
-    from mvvbench.experiments.main_job import _compose
+def smoke_ballet(tmp_path_factory, compose_config) -> Path:
     from mvvbench.studio import synthesise
 
     root = tmp_path_factory.mktemp("table2_floors")
-    synthesise(_compose("synth", ["dataset=ballet", "profile=smoke", "output=unused"]), root / "data" / "ballet")
+    synthesise(compose_config("synth", ["dataset=ballet", "profile=smoke", "output=unused"]), root / "data" / "ballet")
     return root
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("fold", ["paper", "0"])
-def test_mean_and_oracle_cells_run_without_cnn1_and_bracket_each_other(smoke_ballet, fold, monkeypatch):
-    from mvvbench.experiments.main_job import _compose
+def test_mean_and_oracle_cells_run_without_cnn1_and_bracket_each_other(smoke_ballet, fold, monkeypatch, compose_config):
     from mvvbench.experiments import tracking
     from mvvbench.experiments.runner import run_cell
 
@@ -86,7 +84,7 @@ def test_mean_and_oracle_cells_run_without_cnn1_and_bracket_each_other(smoke_bal
     assert not (root / "data" / "rom.mcap").exists()
     results = {}
     for method in ("MEAN", "ORACLE"):
-        cfg = _compose("run", [*overrides, f"table2.method={method}"])
+        cfg = compose_config("run", [*overrides, f"table2.method={method}"])
         result = run_cell(cfg)
         run = tracking.client_for(f"sqlite:///{root}/mlflow.db").get_run(result.run_id)
         assert run.data.params["fold"] == fold and run.data.params["method"] == method

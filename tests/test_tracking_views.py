@@ -14,7 +14,6 @@ import signal
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig, OmegaConf
 
 from mvvbench.experiments import tracking
@@ -22,7 +21,6 @@ from mvvbench.experiments.cache import StageCache
 from mvvbench.experiments.callbacks import SweepTracking
 from mvvbench.experiments.runner import ARTIFACTS_DIR, METRICS_FILE, OUTCOME_FILE, Cell, SweepContext, run_cell
 from mvvbench.experiments.stages import Dataset, Stage, StageInputs, file_digest
-from mvvbench.paths import CONF_DIR
 
 BUILDER = "test_tracking_views:build_view_cell"
 METHOD_NODES = {"NN": "embedding.nn", "PLE": "embedding.ple", "GP": "embedding.gp", "GPLVM": "embedding.gplvm"}
@@ -119,9 +117,14 @@ def overrides(workspace: Path, *extra: str, error: float = 100.0, fail: bool = F
     ]
 
 
-def composed(args: list[str], *, hydra: bool = False) -> DictConfig:
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose("run", overrides=args, return_hydra_config=hydra)
+@pytest.fixture(scope="module")
+def composed(compose_config):
+    """``composed(args, hydra=False)``: the ``run`` config with ``args`` (``hydra=True`` keeps the hydra node)."""
+
+    def run_config(args: list[str], *, hydra: bool = False) -> DictConfig:
+        return compose_config("run", args, return_hydra_config=hydra)
+
+    return run_config
 
 
 def cell_runs(workspace: Path, table: str) -> list:
@@ -156,7 +159,7 @@ def test_every_experiment_opens_on_its_runs_and_carries_a_description(tmp_path):
 # ---- a cell's params -------------------------------------------------------------------------
 
 
-def test_table2_cells_log_the_params_that_describe_them_and_only_their_own_methods_options(workspace):
+def test_table2_cells_log_the_params_that_describe_them_and_only_their_own_methods_options(workspace, composed):
     for method in ("NN", "GP", "REG", "MEAN"):
         run_cell(composed(overrides(workspace, "experiment=table2", f"table2.method={method}")))
     cfg = composed(overrides(workspace, "experiment=table2"))
@@ -183,7 +186,7 @@ def test_table2_cells_log_the_params_that_describe_them_and_only_their_own_metho
     assert reg and all(k.startswith(("regression_model.", "augment.")) for k in reg)
 
 
-def test_table1_cells_carry_their_rows_options_and_nothing_of_table2(workspace):
+def test_table1_cells_carry_their_rows_options_and_nothing_of_table2(workspace, composed):
     for row in ("cnn1_da2_svm", "dft_svm"):
         run_cell(composed(overrides(workspace, "experiment=table1", f"table1_row={row}")))
     by_row = {run.data.params["row"]: run.data.params for run in cell_runs(workspace, "table1")}
@@ -199,7 +202,7 @@ def test_table1_cells_carry_their_rows_options_and_nothing_of_table2(workspace):
 # ---- a cell's metrics ------------------------------------------------------------------------
 
 
-def test_cells_of_a_table_share_their_result_metrics_and_keep_the_rest_under_prefixes(workspace):
+def test_cells_of_a_table_share_their_result_metrics_and_keep_the_rest_under_prefixes(workspace, composed):
     for method in ("NN", "GP", "REG", "MEAN"):
         run_cell(composed(overrides(workspace, "experiment=table2", f"table2.method={method}")))
     runs = {run.data.params["method"]: run for run in cell_runs(workspace, "table2")}
@@ -214,7 +217,7 @@ def test_cells_of_a_table_share_their_result_metrics_and_keep_the_rest_under_pre
     assert table1 == [set(tracking.RESULT_METRICS["table1"])] * 2
 
 
-def test_training_curves_go_under_train_and_the_fit_does_not_end_the_cells_run(workspace):
+def test_training_curves_go_under_train_and_the_fit_does_not_end_the_cells_run(workspace, composed):
     cfg = composed(overrides(workspace, "experiment=table2", "table2.method=GP"))
     result = run_cell(cfg)
     client = tracking.client_for(store_of(workspace))
@@ -256,7 +259,7 @@ def _job(sweep_dir: Path, number: int) -> Path:
     return job
 
 
-def test_sweep_parent_logs_its_table_and_summary_and_the_sweep_prints_where_it_went(workspace, capsys):
+def test_sweep_parent_logs_its_table_and_summary_and_the_sweep_prints_where_it_went(workspace, capsys, composed):
     sweep_dir = workspace / "sweep"
     callback = SweepTracking()
     sigterm = signal.getsignal(signal.SIGTERM)  # on_multirun_start turns SIGTERM into an exception
