@@ -72,7 +72,7 @@ def _show_warning_in_one_line(message: Warning | str, category: type[Warning], f
 # Exception types whose message says what is wrong and what to do: printed as one line.
 _KNOWN_TYPES = frozenset({
     "mvvbench.capture.errors.CaptureError",
-    "mvvbench.skeleton.bvh.BvhError",
+    "mvvbench.skeleton.bvh_file.BvhError",
     "mvvbench.report.errors.ReportError",
     "mvvbench.capture.images.ImageHeaderError",
     "mlflow.exceptions.MlflowException",

@@ -17,8 +17,9 @@ from mvvbench.capture.importers.calibration import load_calibration, write_json
 from mvvbench.capture.importers.frame_size import SizeFit, scaled_camera
 from mvvbench.capture.importers.importer import GroundTruthSource, ImportSpec, import_capture
 from mvvbench.paths import CONF_DIR
-from mvvbench.skeleton.bvh import MotionClip, save_bvh
+from mvvbench.skeleton.bvh_writer import save_bvh
 from mvvbench.skeleton.joints import Skeleton
+from mvvbench.skeleton.motion import MotionClip
 
 
 @pytest.fixture(scope="module")

@@ -143,7 +143,7 @@ def test_estimate_writes_both_topics_in_their_schemas_a_bvh_and_the_table_metric
     from mvvbench.estimate import cli
     from mvvbench.estimate.writer import BONE_COLOUR
     from mvvbench.evaluation import pose_error_summary
-    from mvvbench.skeleton.bvh import load_bvh
+    from mvvbench.skeleton.bvh_reader import load_bvh
     from mvvbench.skeleton.kinematics import forward_kinematics
 
     folder = world["estimator"].save(tmp_path / "estimator")

@@ -13,8 +13,11 @@ from mvvbench.capture.camera import Camera
 from mvvbench.capture.errors import CaptureError
 from mvvbench.capture.importers.calibration import load_calibration, write_opencv
 from mvvbench.skeleton import quaternion as quat
-from mvvbench.skeleton.bvh import BvhError, MotionClip, load_bvh, parse_bvh, save_bvh
+from mvvbench.skeleton.bvh_file import BvhError, parse_bvh
+from mvvbench.skeleton.bvh_reader import load_bvh
+from mvvbench.skeleton.bvh_writer import save_bvh
 from mvvbench.skeleton.joints import NUM_JOINTS, Skeleton
+from mvvbench.skeleton.motion import MotionClip
 
 NAN, INF = float("nan"), float("inf")
 GOOD = {"name": "cam0", "width": 320, "height": 240, "K": [[500, 0, 160], [0, 500, 120], [0, 0, 1]],

@@ -104,7 +104,7 @@ def test_synth_and_info_run_from_an_empty_folder(installed, tmp_path) -> None:
 
 @pytest.mark.slow
 def test_joint_maps_load_from_the_installed_package(installed) -> None:
-    code = "from mvvbench.skeleton.bvh import load_joint_map; m = load_joint_map('cmu'); print(m.name, m.joints['left_toe'][0].joint)"
+    code = "from mvvbench.skeleton.bvh_joint_maps import load_joint_map; m = load_joint_map('cmu'); print(m.name, m.joints['left_toe'][0].joint)"
     name, left_toe = _run([str(installed.venv / "bin" / "python"), "-c", code], installed.venv, installed.env).split()
     assert Path(name).resolve().is_relative_to(installed.venv.resolve()) and left_toe == "LeftToeBase"
 
@@ -120,5 +120,5 @@ def test_named_joint_maps_come_from_MVVBENCH_CONF_when_set(tmp_path):
     (tmp_path / "bvh").mkdir()
     shutil.copy2(REPO / "conf" / "bvh" / "cmu.yaml", tmp_path / "bvh" / "studio.yaml")
     env = {**os.environ, CONF_ENV_VAR: str(tmp_path)}
-    code = "from mvvbench.skeleton.bvh import load_joint_map; print(load_joint_map('studio').name)"
+    code = "from mvvbench.skeleton.bvh_joint_maps import load_joint_map; print(load_joint_map('studio').name)"
     assert Path(_run([sys.executable, "-c", code], tmp_path, env).strip()) == tmp_path.resolve() / "bvh" / "studio.yaml"

@@ -7,20 +7,13 @@ import pytest
 import yaml
 
 from mvvbench.skeleton import quaternion as quat
-from mvvbench.skeleton.bvh import (
-    BvhError,
-    MotionClip,
-    axis_to_world,
-    file_forward_kinematics,
-    joint_map_dir,
-    load_bvh,
-    load_joint_map,
-    parse_bvh,
-    retarget_position_error,
-    save_bvh,
-)
+from mvvbench.skeleton.bvh_file import BvhError, axis_to_world, file_forward_kinematics, parse_bvh
+from mvvbench.skeleton.bvh_joint_maps import joint_map_dir, load_joint_map
+from mvvbench.skeleton.bvh_reader import load_bvh, retarget_position_error
+from mvvbench.skeleton.bvh_writer import save_bvh
 from mvvbench.skeleton.joints import JOINT_INDEX, JOINT_NAMES, MIRROR_INDEX, NUM_JOINTS, PARENTS, Skeleton
 from mvvbench.skeleton.kinematics import forward_kinematics, mirror_local_rotations
+from mvvbench.skeleton.motion import MotionClip
 
 BVH_DIR = Path("/usr/share/assimp/models/BVH")
 CMU = BVH_DIR / "01_01.bvh"

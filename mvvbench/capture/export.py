@@ -78,8 +78,9 @@ def export_capture(
 
 
 def _write_ground_truth(capture, path: Path) -> None:
-    from mvvbench.skeleton.bvh import MotionClip, save_bvh
+    from mvvbench.skeleton.bvh_writer import save_bvh
     from mvvbench.skeleton.joints import Skeleton
+    from mvvbench.skeleton.motion import MotionClip
 
     rotations, _, roots, offsets = capture.poses()
     if not np.allclose(offsets, offsets[0], atol=1e-12):

@@ -134,8 +134,9 @@ def write_bvh(path: str | Path, rotations: np.ndarray | None, positions: np.ndar
               frame_rate: float) -> Path:  # fmt: skip
     """A BVH of the estimates: rotations (F, 21, 4) wxyz, positions (F, 21, 3) world metres (the root
     follows joint 0), bone offsets (21, 3) metres, frame rate in Hz."""
-    from mvvbench.skeleton.bvh import MotionClip, save_bvh
+    from mvvbench.skeleton.bvh_writer import save_bvh
     from mvvbench.skeleton.joints import Skeleton
+    from mvvbench.skeleton.motion import MotionClip
 
     if rotations is None:
         raise ValueError(f"{path}: this model (REG) estimates joint positions only and a BVH needs joint rotations;"

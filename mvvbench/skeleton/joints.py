@@ -31,6 +31,8 @@ _PARENT_NAMES: dict[str, str | None] = {
 }  # fmt: skip
 PARENTS: tuple[int, ...] = tuple(-1 if p is None else JOINT_INDEX[p] for p in map(_PARENT_NAMES.get, JOINT_NAMES))
 NUM_JOINTS = len(JOINT_NAMES)
+# Each joint's children, in joint order (the hips and the chest branch; leaves have none).
+CHILDREN: tuple[tuple[int, ...], ...] = tuple(tuple(k for k in range(NUM_JOINTS) if PARENTS[k] == j) for j in range(NUM_JOINTS))
 # Joint index of each joint's left/right counterpart (itself on the midline).
 MIRROR_INDEX: tuple[int, ...] = tuple(
     JOINT_INDEX[name.replace("left_", "@").replace("right_", "left_").replace("@", "right_")] for name in JOINT_NAMES

@@ -6,8 +6,8 @@ import numpy as np
 
 from mvvbench.capture.format import FramePose
 from mvvbench.skeleton import quaternion as quat
-from mvvbench.skeleton.bvh import MotionClip
 from mvvbench.skeleton.kinematics import forward_kinematics
+from mvvbench.skeleton.motion import MotionClip
 
 
 def clip_positions(clip: MotionClip, times_s: np.ndarray) -> np.ndarray:

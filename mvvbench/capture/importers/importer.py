@@ -116,7 +116,8 @@ def import_capture(spec: ImportSpec) -> Path:
 
 def _ground_truth(source: GroundTruthSource, times_s: np.ndarray) -> tuple[list, np.ndarray]:
     """Poses at the video frame times (None where dropped) and which frames to keep."""
-    from mvvbench.skeleton.bvh import BvhError, load_bvh
+    from mvvbench.skeleton.bvh_file import BvhError
+    from mvvbench.skeleton.bvh_reader import load_bvh
 
     try:
         clip = load_bvh(source.path, joint_map=source.joint_map, scale=source.scale)
