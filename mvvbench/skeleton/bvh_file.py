@@ -1,11 +1,12 @@
 """A BVH file as written: its units and axes, parsing, and its own kinematics.
 
-Everything here is in the file's units and axes. Units: :data:`UNITS_IN_METRES` (metres per file
-unit). Axes: BVH files are usually Y up with the performer facing +Z (left towards +X); ours are
-Z up, facing +Y, left towards -X. A file vector ``v`` becomes ``C @ v`` with the rows of ``C``
-(:func:`axis_to_world`) the file's (right, forward, up) directions, right = forward x up; a file
-rotation ``R`` becomes ``C R C^T``. For Y up / +Z forward, ``C = [[-1, 0, 0], [0, 0, 1], [0, 1, 0]]``.
-Rotation channels are Euler angles in degrees, applied in the file's channel order.
+Parsed joints, motion and kinematics are in the file's units and axes. Units:
+:data:`UNITS_IN_METRES` (metres per file unit). Axes: BVH files are usually Y up with the
+performer facing +Z (left towards +X); ours are Z up, facing +Y, left towards -X. A file vector
+``v`` becomes ``C @ v`` with the rows of ``C`` (:func:`axis_to_world`) the file's (right, forward,
+up) directions, right = forward x up; a file rotation ``R`` becomes ``C R C^T``. For Y up / +Z
+forward, ``C = [[-1, 0, 0], [0, 0, 1], [0, 1, 0]]``. Rotation channels are intrinsic Euler angles
+in degrees, in the file's channel order; position channels replace the joint's offset.
 """
 
 from __future__ import annotations
