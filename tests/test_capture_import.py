@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from capture_support import random_poses, write_small_capture
-from hydra import compose, initialize_config_dir
 
 from mvvbench.capture import CaptureError, open_capture
 from mvvbench.capture.export import export_capture
@@ -16,7 +15,6 @@ from mvvbench.capture.importers import cli
 from mvvbench.capture.importers.calibration import load_calibration, write_json
 from mvvbench.capture.importers.frame_size import SizeFit, scaled_camera
 from mvvbench.capture.importers.importer import GroundTruthSource, ImportSpec, import_capture
-from mvvbench.paths import CONF_DIR
 from mvvbench.skeleton.bvh_writer import save_bvh
 from mvvbench.skeleton.joints import Skeleton
 from mvvbench.skeleton.motion import MotionClip
@@ -174,16 +172,14 @@ def test_qualisys_camera_without_intrinsics_is_named(tmp_path):
         load_calibration(path)
 
 
-def test_import_command_runs_from_the_hydra_config(tmp_path, source):
+def test_import_command_runs_from_the_hydra_config(tmp_path, source, compose_config):
     exported = export_capture(source.path, tmp_path / "layout")
     overrides = [
         f"output={tmp_path / 'cli.mcap'}", f"views=[{','.join(str(exported / f'cam{c}') for c in range(3))}]",
         f"calibration={exported / 'calibration.json'}", "frame_rate=25", f"bvh.path={exported / 'ground_truth.bvh'}",
         "bvh.joint_map=mvvbench", "metadata.dataset=studio_take", "progress=false", "profile=smoke",
     ]  # fmt: skip
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="import", overrides=overrides)
-    path = cli.run(cfg)
+    path = cli.run(compose_config("import", overrides))
     with open_capture(path) as capture:
         assert capture.metadata.dataset == "studio_take" and capture.metadata.sequence == "cli"
         assert capture.frame_count == 5 and capture.has_poses
@@ -261,7 +257,7 @@ def test_scale_resizes_the_intrinsics_to_the_video(source, tmp_path):
         assert back.frame(0).images[0].shape == (30, 40, 3)
 
 
-def test_size_options_come_from_the_hydra_config(tmp_path, source):
+def test_size_options_come_from_the_hydra_config(tmp_path, source, compose_config):
     exported = export_capture(source.path, tmp_path / "layout")
     recalibrated(exported, [replace(c, height=c.height + 2) for c in source.cameras], "tall.json")
     overrides = [
@@ -269,8 +265,7 @@ def test_size_options_come_from_the_hydra_config(tmp_path, source):
         f"calibration={exported / 'tall.json'}", "frame_rate=25", "progress=false", "profile=smoke",
         "size_mismatch=pad", "size_anchor=centre", "size_pad=black",
     ]  # fmt: skip
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        spec = cli.spec_from_config(compose(config_name="import", overrides=overrides))
+    spec = cli.spec_from_config(compose_config("import", overrides))
     assert spec.size_fit == SizeFit("pad", anchor="centre", pad="black")
     with pytest.raises(ValueError, match="size_mismatch must be one of refuse|scale|crop|pad, got 'stretch'"):
         SizeFit("stretch")

@@ -23,12 +23,6 @@ SMOKE = ["profile=smoke", "representation.voxel_size_m=0.1"]
 TRAIN, TEST = ("arabesque", "plie"), "turns"
 
 
-def _compose(name: str, overrides: list[str]):
-    from mvvbench.experiments.main_job import _compose as compose
-
-    return compose(name, overrides)
-
-
 def _front_end_arrays(estimator: Estimator, path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(histograms, centroids, rotations, bone offsets, joint positions) of every frame of a capture."""
     with open_capture(path) as capture:
@@ -40,7 +34,7 @@ def _front_end_arrays(estimator: Estimator, path: Path) -> tuple[np.ndarray, np.
 
 
 @pytest.fixture(scope="module")
-def world(tmp_path_factory) -> dict:
+def world(tmp_path_factory, compose_config) -> dict:
     """Smoke Ballet captures and a tiny NN estimator fitted on two of them."""
     from mvvbench.embeddings import make_embedding
     from mvvbench.embeddings.root_offset import PoseRootOffset
@@ -52,8 +46,8 @@ def world(tmp_path_factory) -> dict:
     from mvvbench.studio import synthesise
 
     root = tmp_path_factory.mktemp("estimate")
-    synthesise(_compose("synth", ["dataset=ballet", "profile=smoke", f"output={root / 'ballet'}"]), root / "ballet")
-    cfg = _compose("run", SMOKE)
+    synthesise(compose_config("synth", ["dataset=ballet", "profile=smoke", f"output={root / 'ballet'}"]), root / "ballet")
+    cfg = compose_config("run", SMOKE)
     representation = container(cfg.representation)
     sections = {k: container(cfg[k]) for k in ("model", "augment", "train")}
     network = CNN1(**network_kwargs(sections, in_channels=5)).eval()
@@ -213,7 +207,7 @@ def test_follow_estimates_frames_as_a_background_writer_appends_them(world, tmp_
 
 
 @pytest.mark.slow
-def test_estimating_the_test_sequence_gives_the_metrics_table2_tracked(tmp_path, monkeypatch):
+def test_estimating_the_test_sequence_gives_the_metrics_table2_tracked(tmp_path, monkeypatch, compose_config):
     """Table 2 cells at the smoke profile, tracked in a sqlite store, log and register their
     estimators; ``mvvbench estimate`` on the test sequence with the registered model prints
     (and returns) the metrics the cell tracked. NN covers CNN1 + embedding + facing; REG CNN2."""
@@ -225,9 +219,9 @@ def test_estimating_the_test_sequence_gives_the_metrics_table2_tracked(tmp_path,
     monkeypatch.chdir(tmp_path)  # the store's default artifact root is ./mlruns
     overrides = [*SMOKE, "experiment.feature_workers=1", f"data_dir={tmp_path}/data", f"cache_dir={tmp_path}/cache",
                  f"tracking_uri=sqlite:///{tmp_path}/mlflow.db", "experiment=table2"]  # fmt: skip
-    synthesise_datasets(_compose("run", overrides), "smoke")
+    synthesise_datasets(compose_config("run", overrides), "smoke")
     for method in ("NN", "REG"):
-        result = run_cell(_compose("run", [*overrides, f"table2.method={method}"]), sweep=SweepContext(f"test-{method}", single=True))
+        result = run_cell(compose_config("run", [*overrides, f"table2.method={method}"]), sweep=SweepContext(f"test-{method}", single=True))
         client = tracking.client_for(f"sqlite:///{tmp_path}/mlflow.db")
         (version,) = client.search_model_versions(f"name = 'mvvbench-table2-{method}-fc64-dyn'")
         assert version.run_id == result.run_id
