@@ -54,6 +54,9 @@ class Executor:
         return cls(str(cfg.get("executor", "local")), ray.get("address"), None if num_cpus is None else int(num_cpus))
 
 
+LOCAL = Executor()
+
+
 class Pool(Protocol):
     """The part of ``multiprocessing.pool.Pool`` the stages use, and ``size``: the workers it runs."""
 

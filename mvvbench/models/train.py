@@ -146,17 +146,13 @@ def _parallelism(train: dict[str, Any]) -> tuple[int, str | Strategy]:
 
 
 class _TorchThreads(Callback):
-    """``torch.set_num_threads`` for the fit in each training process, restored after it."""
+    """``torch.set_num_threads`` in each training process: this one, or every spawned rank."""
 
     def __init__(self, threads: int) -> None:
-        self.threads, self.before = threads, threads
+        self.threads = threads
 
     def setup(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
-        self.before = torch.get_num_threads()
         torch.set_num_threads(self.threads)
-
-    def teardown(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
-        torch.set_num_threads(self.before)
 
 
 def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: HistogramSet | None,
@@ -201,6 +197,7 @@ def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: Histogr
     # The trainer switches deterministic algorithms on for the whole process; put it back after.
     deterministic_before = (torch.are_deterministic_algorithms_enabled(),
                             torch.is_deterministic_algorithms_warn_only_enabled())
+    threads_before = torch.get_num_threads()
     with warnings.catch_warnings():
         # num_workers=0 is deliberate (see HistogramDataModule); Lightning's hint about it is noise.
         warnings.filterwarnings("ignore", message=r".*does not have many workers.*")
@@ -210,6 +207,7 @@ def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: Histogr
             trainer.fit(model, datamodule=datamodule, ckpt_path=resume)
         finally:
             torch.use_deterministic_algorithms(deterministic_before[0], warn_only=deterministic_before[1])
+            torch.set_num_threads(threads_before)
     model.eval()
     epochs, step = trainer.current_epoch, trainer.global_step
     if devices > 1:  # the ranks' loop progress stays with them; their last checkpoint has it

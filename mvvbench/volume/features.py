@@ -36,7 +36,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from mvvbench.executors import Executor, worker_pool
+from mvvbench.executors import LOCAL, Executor, worker_pool
 from mvvbench.volume import fidelity
 from mvvbench.volume.config import RepresentationConfig
 from mvvbench.volume.mattes import decode_image, fit_background
@@ -188,7 +188,7 @@ def _process_chunk(frames: tuple[int, int]) -> tuple[int, np.ndarray, np.ndarray
     return start, histograms, centroids, thresholds, fidelities
 
 
-def _worker_count(workers: int | str, frames: int, executor: Executor) -> int:
+def _worker_count(workers: int | str, frames: int, executor: Executor = LOCAL) -> int:
     """``auto``: one process per core for long captures, and one (this process) inside a worker of a
     parallel launcher (Hydra's joblib), where the cores are shared out already and a spawned child
     could not start: it inherits the launcher's start method (``loky``), unknown to it. On Ray,
@@ -268,7 +268,7 @@ def extract_features(
     *,
     cache_dir: str | os.PathLike[str],
     workers: int | str = "auto",
-    executor: Executor | None = None,
+    executor: Executor = LOCAL,
     chunk_frames: int = 16,
     progress: bool = True,
 ) -> Path:
@@ -297,9 +297,8 @@ def extract_features(
 
         def compute(work: Any) -> dict[str, Any]:
             front = capture_front_end(capture, config)
-            runner = executor or Executor()
-            count = _worker_count(workers, capture.frame_count, runner)
-            summary = _write_features(capture, front, work.out_dir, workers=count, executor=runner, chunk_frames=chunk_frames,
+            count = _worker_count(workers, capture.frame_count, executor)
+            summary = _write_features(capture, front, work.out_dir, workers=count, executor=executor, chunk_frames=chunk_frames,
                                       progress=progress)  # fmt: skip
             has_poses = _write_ground_truth(capture, work.out_dir)
             meta = {
