@@ -2,11 +2,11 @@
 # The experiment file picks the table and carries its sweep; the profile sizes everything.
 defaults:
   - model: cnn1
-  - model@regression_model: cnn2      # REG (Table 2): CNN2, same FC width as model.fc
+  - model@regression_model: cnn2      # REG (Table 2): CNN2 at CNN1's FC width (model.fc)
   - augment: da2
   - optional representation: spatial  # the volume stage's group (spatial | dft)
   - embedding@embedding: [nn, ple, gp, gplvm]  # every method's options in one node; table2.method picks one
-  - classifier@classifier: svm        # Table 1's SVM
+  - classifier: svm                   # Table 1's SVM
   - _self_
   - table1_row: null                  # Table 1 rows (conf/table1_row/); its sweep picks them
   - experiment: null
@@ -24,9 +24,6 @@ tracking:
   log_models: paper_split           # Table 2 cells that log their estimator as an MLflow model, registered per method (`mvvbench estimate model=models:/...`): all | paper_split (one model per method, FC width and threshold, ~16 MB each at quick) | none
 # Captures written by `mvvbench synth` (the main job writes them here).
 data_dir: data
-
-regression_model:
-  fc: ${model.fc}
 
 embedding:                          # conf/embedding/{nn,ple,gp,gplvm}.yaml merged; table2.method picks one
   method: null

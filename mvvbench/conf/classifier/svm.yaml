@@ -1,4 +1,3 @@
-# @package _group_
 # RBF SVM on standardised inputs (CNN1 descriptors or flattened DFT histograms).
 name: svm
 description: RBF SVM on standardised descriptors or DFT histograms

@@ -4,7 +4,7 @@
 name: cnn2
 arch: ${train.arch}
 conv_widths: ${train.conv_widths}
-fc: ${train.fc_widths[1]}
+fc: ${model.fc}                    # CNN1's width: REG is compared at each FC column of Table 2
 dropout: ${train.dropout}
 norm: ${train.norm}
 longitude_padding: ${train.longitude_padding}
