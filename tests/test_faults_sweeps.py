@@ -235,8 +235,9 @@ def _kill_args(workspace: Path) -> list[str]:
 
 
 @pytest.mark.slow
-def test_sigterm_mid_sweep_ends_its_runs_failed_and_the_resumed_sweep_finishes_each_cell_once(workspace):
-    args = _kill_args(workspace)
+@pytest.mark.parametrize("launcher", [[], ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]], ids=["basic", "joblib"])
+def test_sigterm_mid_sweep_ends_its_runs_failed_and_the_resumed_sweep_finishes_each_cell_once(workspace, launcher):
+    args = [*_kill_args(workspace), *launcher]
     command = [sys.executable, "-m", "mvvbench.cli", "run", "-m", f"hydra.sweep.dir={workspace}/terminated", *args]
     process = subprocess.Popen(command, cwd=workspace, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True)  # fmt: skip
@@ -248,8 +249,9 @@ def test_sigterm_mid_sweep_ends_its_runs_failed_and_the_resumed_sweep_finishes_e
         if process.poll() is None:
             process.kill()
     assert process.returncode != 0
-    assert _statuses(workspace) == ["FAILED"] and _statuses(workspace, "sweep") == ["FAILED"], "none left RUNNING"
-    assert "SIGTERM" in runs(workspace)[0].data.tags[tracking.TAG_ERROR]
+    assert "RUNNING" not in _statuses(workspace) and _statuses(workspace, "sweep") == ["FAILED"], "none left RUNNING"
+    errors = [r.data.tags[tracking.TAG_ERROR] for r in runs(workspace) if r.info.status == "FAILED"]
+    assert errors and all("SIGTERM" in e or "worker died" in e for e in errors), errors
 
     resumed = sweep(workspace, args, sweep_dir="resumed")
     assert resumed.returncode == 0, resumed.stderr[-3000:]
