@@ -187,3 +187,33 @@ def test_auto_workers_use_the_cores_for_long_captures_and_one_process_inside_a_j
     assert _auto_worker_count(10**6) == (os.cpu_count() or 1)
     # A loky worker's start method is 'loky': a spawned feature process could not start there.
     assert Parallel(n_jobs=2)(delayed(_auto_worker_count)(10**6) for _ in range(2)) == [1, 1]
+
+
+def test_threads_change_nothing_but_speed() -> None:
+    """Views keyed on threads, and frames processed side by side, give the volumes of one frame
+    after another, bit for bit and in frame order (the threads only overlap the work)."""
+    cameras, frames = studio_frames(7)
+    encoded = [[cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for image in f] for f in frames]
+    config = RepresentationConfig(bins=16)
+    alone = FrontEnd(cameras, VOLUME_MIN, VOLUME_MAX, config)
+    expected = [alone.process_encoded(views) for views in encoded]
+    threaded_views = FrontEnd(cameras, VOLUME_MIN, VOLUME_MAX, config, threads=3)
+    side_by_side = list(alone.process_frames(iter(encoded), threads=2))
+    for i, want in enumerate(expected):
+        for got in (threaded_views.process_encoded(encoded[i]), side_by_side[i]):
+            assert np.array_equal(got.histogram, want.histogram) and np.array_equal(got.centroid, want.centroid)
+            assert np.array_equal(got.hull.slots, want.hull.slots) and got.threshold.value == want.threshold.value
+
+
+def test_the_keyed_matte_is_eq1_gated_and_clipped() -> None:
+    """keyed_blue_dominance equals eq. 1, then the dark gate, then the clip levels, step by step."""
+    from mvvbench.volume.mattes import gate_dark, key_levels, keyed_blue_dominance, screen_level
+
+    rng = np.random.default_rng(3)
+    image = rng.integers(0, 256, (90, 120, 3), dtype=np.uint8)
+    image[:30] = rng.integers(0, 10, (30, 120, 3))  # an unlit band: R + G + B <= 27, below the gate
+    steps = gate_dark(blue_dominance(image), image, dark=30.0)
+    expected = key_levels(steps.copy(), black=screen_level(steps, margin=0.05), softness=0.12)
+    keyed = keyed_blue_dominance(image, dark=30.0, black="auto", softness=0.12, margin=0.05)
+    assert np.array_equal(keyed, expected)
+    assert np.all(keyed[:30] == 0.0)

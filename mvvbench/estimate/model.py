@@ -50,7 +50,8 @@ _THREADPOOLS: list[Any] = []  # one threadpoolctl controller, made on first use 
 
 
 class StageTimes:
-    """Seconds spent per stage (``STAGES``), summed over calls; ``frames`` counts front-end frames."""
+    """Seconds spent per stage (``STAGES``), summed over calls; ``frames`` counts front-end frames.
+    A capture's batch runs its frames side by side: its decode, key and volume all count as ``volume``."""
 
     def __init__(self) -> None:
         self.seconds: dict[str, float] = {name: 0.0 for name in STAGES}
@@ -268,11 +269,17 @@ class Estimator:
 
         times = times or StageTimes()
         frames = np.arange(capture.frame_count) if frames is None else np.asarray(frames, dtype=np.int64)
-        front = self.front_end(capture)
+        from mvvbench.volume.pipeline import thread_count
+
+        front = self.front_end(capture, threads=1)
         histograms = np.empty((len(frames), *front.histogram_shape()), np.float32)
         centroids = np.empty((len(frames), 3))
-        for row, i in enumerate(tqdm(frames, desc="front end", unit="frame", disable=not progress, leave=False)):
-            histograms[row], centroids[row] = self.frame_volume(front, capture.encoded_images(int(i)), times)
+        views = (capture.encoded_images(int(i)) for i in frames)
+        volumes = front.process_frames(views, threads=thread_count("auto", len(frames)))
+        with times.timing("volume"):  # frames side by side: decode, key and volume counted together
+            for row, volume in enumerate(tqdm(volumes, total=len(frames), desc="front end", unit="frame", disable=not progress, leave=False)):
+                histograms[row], centroids[row] = volume.histogram, volume.centroid
+        times.frames += len(frames)
         return self.estimate(histograms, centroids, capture_bone_offsets(capture, frames, self.skeleton), times)
 
     # ---- on disk -------------------------------------------------------------------------

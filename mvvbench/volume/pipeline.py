@@ -7,7 +7,10 @@ or :meth:`FrontEnd.process_mattes` per frame.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import copy
+import queue
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
@@ -30,16 +33,17 @@ from mvvbench.volume.projection import BoundPyramid, MatteStack, ProjectionMap, 
 from mvvbench.volume.threshold import ThresholdResult, dynamic_threshold
 
 
-def thread_count(setting: int | str, cameras: int) -> int:
-    """Threads for a front end's views: ``auto`` is the cores this process may run on (at most one
-    per camera), and 1 inside a worker process of a pool, whose siblings hold the other cores."""
+def thread_count(setting: int | str, jobs: int) -> int:
+    """Threads for ``jobs`` pieces of front-end work (a frame's views, or a capture's frames):
+    ``auto`` is the cores this process may run on (at most ``jobs``), and 1 inside a worker
+    process of a pool, whose siblings hold the other cores."""
     if setting == "auto":
         import multiprocessing
         import os
 
         if multiprocessing.parent_process() is not None:
             return 1
-        return max(1, min(len(os.sched_getaffinity(0)), cameras))
+        return max(1, min(len(os.sched_getaffinity(0)), jobs))
     if isinstance(setting, bool) or not isinstance(setting, int) or setting < 1:
         raise ValueError(f"threads must be 'auto' or an integer >= 1, got {setting!r}")
     return setting
@@ -248,6 +252,49 @@ class FrontEnd:
         if self.config.kind == "dft":
             histogram = dft_histogram(histogram)
         return FrameVolume(hull, centroid, threshold, histogram)
+
+    def process_frames(self, frames: Iterable[Sequence[bytes] | MatteStack], *, threads: int = 1) -> Iterator[FrameVolume]:
+        """Frames in order (each its encoded views, one per camera, or a :class:`MatteStack`) ->
+        their :class:`FrameVolume` in the same order, ``threads`` frames side by side.
+
+        Each thread works on a replica of this front end (its own matte stack and pyramid, the
+        projection map shared), and OpenCV and most of NumPy's loops release the GIL, so the
+        frames overlap on the cores. At most ``2 * threads`` frames are in flight.
+        """
+        if threads < 1:
+            raise ValueError(f"threads must be >= 1, got {threads}")
+        if threads == 1:
+            for frame in frames:
+                yield self.process_mattes(frame) if isinstance(frame, MatteStack) else self.process_encoded(frame)
+            return
+        replicas: queue.SimpleQueue[FrontEnd] = queue.SimpleQueue()
+        for _ in range(threads):
+            replicas.put(self._replica())
+
+        def work(frame: Sequence[bytes] | MatteStack) -> FrameVolume:
+            front = replicas.get()
+            try:
+                return front.process_mattes(frame) if isinstance(frame, MatteStack) else front.process_encoded(frame)
+            finally:
+                replicas.put(front)
+
+        with ThreadPoolExecutor(max_workers=threads, thread_name_prefix="mvvbench-frame") as pool:
+            pending: deque = deque()
+            for frame in frames:
+                pending.append(pool.submit(work, frame))
+                if len(pending) >= 2 * threads:
+                    yield pending.popleft().result()
+            while pending:
+                yield pending.popleft().result()
+
+    def _replica(self) -> FrontEnd:
+        """A front end sharing this one's cameras, projection map and sampler, with buffers of its own,
+        keying its views in its caller's thread."""
+        replica = copy.copy(self)
+        replica.threads, replica._pool = 1, None
+        replica._stack = self.projection.new_matte_stack()
+        replica._pyramid = BoundPyramid.empty(self.projection)
+        return replica
 
     def histogram_shape(self) -> tuple[int, int, int]:
         n = self.config.bins
