@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_experiments_machinery import _env, compose_run, runs, sweep, tiny_overrides, workspace  # noqa: F401
+from test_experiments_machinery import BUILDER, _env, compose_run, runs, sweep, tiny_overrides
 
 from mvvbench.experiments import tracking
 from mvvbench.experiments.cache import MANIFEST, StageCache
@@ -34,9 +34,17 @@ from mvvbench.paths import CONF_DIR
 FAIL_FAST_S = 30.0
 
 
+@pytest.fixture
+def workspace(tmp_path: Path) -> Path:
+    """A folder holding the tiny cell's data, ``data.npy`` (x, y = 3 x + noise)."""
+    x = np.random.default_rng(0).normal(size=64)
+    np.save(tmp_path / "data.npy", np.stack([x, 3.0 * x + 0.01 * np.random.default_rng(1).normal(size=64)], axis=1))
+    return tmp_path
+
+
 def _mvvbench(args: list[str], cwd: Path, *, timeout: float = 300) -> subprocess.CompletedProcess:
     command = [sys.executable, "-m", "mvvbench.cli", *args]
-    return subprocess.run(command, cwd=cwd, env=_env(), capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(command, cwd=cwd, env=_env(), capture_output=True, text=True, timeout=timeout, check=False)
 
 
 def _dead_owner() -> Owner:
@@ -126,8 +134,8 @@ def test_a_sweep_in_a_working_folder_named_with_an_apostrophe_tracks_every_cell(
     folder.mkdir()
     x = np.random.default_rng(0).normal(size=32)
     np.save(folder / "data.npy", np.stack([x, 3.0 * x], axis=1))
-    relative = ["tracking_uri=sqlite:///mlflow.db", "cache_dir=cache", "experiment.cell_builder="
-                "test_experiments_machinery:build_tiny_cell", "profile=smoke", "+tiny.data=data.npy",
+    relative = ["tracking_uri=sqlite:///mlflow.db", "cache_dir=cache", f"experiment.cell_builder={BUILDER}",
+                "profile=smoke", "+tiny.data=data.npy",
                 "+tiny.scale=1.0,2.0", "+tiny.epochs=2", "+tiny.lr=0.6", "+tiny.raise_at_epoch=-1",
                 "+tiny.kill_at_epoch=-1", "+tiny.marker=marker"]  # fmt: skip
     result = _mvvbench(["run", "-m", *relative], folder)
@@ -152,7 +160,7 @@ def test_sweeps_and_runs_started_in_the_same_second_get_folders_of_their_own():
         first, second = (compose("run", return_hydra_config=True) for _ in range(2))
     assert first.hydra.sweep.dir != second.hydra.sweep.dir and first.hydra.run.dir != second.hydra.run.dir
     assert str(first.hydra.sweep.dir).rsplit("/", 1)[-1].split("-")[3] == str(os.getpid()), "HH-MM-SS-PID-RANDOM"
-    assert first.hydra.sweep.dir == first.hydra.sweep.dir, "one value within one config"
+    assert Path(first.hydra.run.dir).name == Path(first.hydra.sweep.dir).name, "one value within one config"
 
 
 def test_a_sweep_given_the_folder_of_a_running_sweep_is_refused(workspace):
