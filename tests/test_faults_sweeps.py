@@ -173,11 +173,30 @@ def test_a_sweep_given_the_folder_of_a_running_sweep_is_refused(workspace):
     sigterm = signal.getsignal(signal.SIGTERM)  # on_multirun_start turns SIGTERM into an exception
     try:
         running.on_multirun_start(config)
-        with pytest.raises(ValueError, match="hydra.sweep.dir=.*shared is the folder of a sweep still running"):
+        with pytest.raises(SystemExit, match="hydra.sweep.dir=.*shared is the folder of a sweep still running"):
             second.on_multirun_start(config)
         running.on_multirun_end(config)
     finally:
         signal.signal(signal.SIGTERM, sigterm)
+
+
+@pytest.mark.slow
+def test_a_sweep_launched_into_the_folder_of_a_running_sweep_stops_in_one_line_before_any_job(workspace):
+    args = ["run", "-m", f"hydra.sweep.dir={workspace}/shared", *_kill_args(workspace)]
+    command = [sys.executable, "-m", "mvvbench.cli", *args]
+    running = subprocess.Popen(command, cwd=workspace, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)  # fmt: skip
+    try:
+        _wait_for_training(running, workspace)
+        second = _mvvbench(args, workspace)
+        assert running.poll() is None, "the first sweep was still running"
+    finally:
+        running.communicate(timeout=300)
+    assert second.returncode == 1 and "Launching" not in second.stdout + second.stderr
+    (line,) = second.stderr.strip().splitlines()
+    assert line.startswith("mvvbench run: hydra.sweep.dir=") and "still running" in line
+    assert running.returncode == 0
+    _finished_once_per_scale(workspace, [1.0, 2.0])
 
 
 @pytest.mark.slow

@@ -51,8 +51,10 @@ class SweepTracking(Callback):
         try:
             lock.acquire(timeout=0)
         except Timeout:
-            raise ValueError(f"hydra.sweep.dir={sweep_dir} is the folder of a sweep still running; give this "
-                             "sweep another (the default, multirun/DATE/TIME-PID-RANDOM, is unique)") from None  # fmt: skip
+            # SystemExit, not an Exception: Hydra turns a callback's exception into a warning and
+            # would launch the jobs into the running sweep's folder anyway.
+            raise SystemExit(f"mvvbench run: hydra.sweep.dir={sweep_dir} is the folder of a sweep still running; give "
+                             "this sweep another (the default, multirun/DATE/TIME-PID-RANDOM, is unique)") from None  # fmt: skip
         clean_up_after_dead_processes(client, experiment_ids, cache)
         os.environ[SWEEP_OWNER_VAR] = str(Owner.current())  # the jobs' parent runs are this process's to end
         self._open = (tracking_uri, experiment_ids, sweep_dir, lock)
