@@ -55,11 +55,11 @@ class SweepTracking(Callback):
             # would launch the jobs into the running sweep's folder anyway.
             raise SystemExit(f"mvvbench run: hydra.sweep.dir={sweep_dir} is the folder of a sweep still running; give "
                              "this sweep another (the default, multirun/DATE/TIME-PID-RANDOM, is unique)") from None  # fmt: skip
-        clean_up_after_dead_processes(client, experiment_ids, cache)
         os.environ[SWEEP_OWNER_VAR] = str(Owner.current())  # the jobs' parent runs are this process's to end
         self._open = (tracking_uri, experiment_ids, sweep_dir, lock)
         tracking.raise_on_sigterm()
         atexit.register(self._finish, "the sweep ended before all its jobs returned")
+        clean_up_after_dead_processes(client, experiment_ids, cache)  # last: should it raise, the sweep still ends its runs
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         atexit.unregister(self._finish)
