@@ -5,7 +5,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 TORCH_CPU ?= torch==2.13.0
 
-.PHONY: venv run test test-all bench clean
+.PHONY: venv run lint test test-all bench clean
 
 venv: $(VENV)/.installed
 
@@ -18,12 +18,17 @@ $(VENV)/.installed: pyproject.toml
 run: venv
 	$(VENV)/bin/mvvbench
 
+# The formatter and the linter ([tool.ruff] in pyproject.toml); `ruff format .` fixes the first.
+lint: venv
+	$(VENV)/bin/ruff format --check --quiet .
+	$(VENV)/bin/ruff check --quiet .
+
 # The fast tier: everything but the end-to-end tests (marked slow).
-test: venv
+test: venv lint
 	$(PY) -m pytest -q -p no:cacheprovider -m "not slow"
 
 # Both tiers: what .ci/run runs.
-test-all: venv
+test-all: venv lint
 	$(PY) -m pytest -q -p no:cacheprovider
 
 bench: venv
