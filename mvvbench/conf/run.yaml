@@ -54,7 +54,7 @@ table2:
   yaw_reference: histogram          # histogram: nearest training histograms after alignment | descriptor: among the yaw_candidates nearest CNN1 descriptors
   yaw_neighbours: 5                 # aligned training frames whose yaw + shift are averaged on the circle (inverse-distance weights)
   yaw_candidates: 10                # yaw_reference=descriptor: nearest descriptors searched
-  yaw_latitude_bands: 8             # sum latitude rows into this many bands before aligning (as accurate at quick, 28x cheaper at N = 227); null: every row
+  yaw_latitude_bands: 8             # sum latitude rows into this many bands before aligning (as accurate at quick, and cheaper as N grows); null: every row
 
 hydra:
   job:

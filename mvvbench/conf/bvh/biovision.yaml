@@ -2,7 +2,7 @@
 # ...Hip, ...Knee, ...Ankle, ...Toes), e.g. assimp's Boxing_Toes.bvh: Y up, facing +Z, centimetres.
 # Also fits the variants: two chest joints (Chest, Chest2: the upper one, where neck and collars
 # branch, is our chest, the lower one our spine), no Ab (spine then placed between hips and chest),
-# no toe joints (the ankle's End Site is the toe). Format: mvvbench/skeleton/bvh.py's docstring.
+# no toe joints (the ankle's End Site is the toe). Format: mvvbench/skeleton/bvh_joint_maps.py's docstring.
 up_axis: y
 forward_axis: z
 unit: cm

@@ -1,7 +1,7 @@
 # CMU Graphics Lab motion-capture database, cgspeed BVH conversion (e.g. 01_01.bvh):
 # Y up, performer facing +Z at rest; lengths in CMU's ASF unit (1/0.45 inch = 0.05644 m).
 # Extra file joints (LHipJoint, LowerBack, Neck, fingers, thumbs) are not mapped. A conversion
-# without toe joints takes the foot's End Site as the toe. Format: mvvbench/skeleton/bvh.py's docstring.
+# without toe joints takes the foot's End Site as the toe. Format: mvvbench/skeleton/bvh_joint_maps.py's docstring.
 up_axis: y
 forward_axis: z
 scale: 0.0564444

@@ -1,4 +1,4 @@
-# mvvbench's own BVH files (written by mvvbench.skeleton.bvh.save_bvh): our 21 joint names,
+# mvvbench's own BVH files (written by mvvbench.skeleton.bvh_writer.save_bvh): our 21 joint names,
 # Y up, performer facing +Z, centimetres.
 up_axis: y
 forward_axis: z

@@ -2,8 +2,8 @@
 # Profile "quick". Each section belongs to one stage; edit only your own.
 profile_name: quick
 
-# CNN1/CNN2 training (mvvbench.models.train): CNN1 on ~800 ROM frames ~90 s of one CPU core, CNN2 on
-# ~320 Ballet frames ~16 s (measured on a shared 2-core machine).
+# CNN1/CNN2 training (mvvbench.models.train): CNN1 on the ROM capture, CNN2 on the Ballet training
+# sequences, sized for a 2-core CPU (benchmarks/bench_training.py measures the rate).
 train:
   arch: small
   conv_widths: null         # the small arch's quarter-width convs
@@ -65,7 +65,7 @@ representation:
   histogram:
     bins: 64
 
-# Embeddings (mvvbench.embeddings, conf/embedding/): a minute or two per fit on a 2-core CPU; overrides embedding.<method>.*.
+# Embeddings (mvvbench.embeddings, conf/embedding/), sized for a 2-core CPU (benchmarks/bench_gp.py); overrides embedding.<method>.*.
 embedding:
   gp: {pca_dims: 32, inducing_points: 128, iterations: 60}
   # GP-LVM: 150 iterations and 25 inference steps fit in ~6 s of CPU rather than ~13 s (x 20 fits in the main

@@ -1,6 +1,6 @@
 # @package _global_
 # Profile "study": the quick profile's methods on data closer to the paper's sizes (paper: 25
-# ROM performers, ~25k ROM frames, 9435 Ballet frames), for a 2-core CPU within about two hours.
+# ROM performers, ~25k ROM frames, 9435 Ballet frames), sized for a 2-core CPU (the issue's budget: two hours).
 # Everything not named here is the quick profile's.
 defaults:
   - quick
