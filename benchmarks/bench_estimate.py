@@ -51,6 +51,19 @@ def compose(profile: str):
         return hydra_compose("run", overrides=overrides), hydra_compose("synth", ["dataset=ballet", f"profile={profile}"])
 
 
+def embedding_options(cfg, name: str) -> dict:
+    """conf/embedding/<name>.yaml at the profile of ``cfg``: what ``table2_method=<name>`` composes."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    from mvvbench.experiments.common import container
+    from mvvbench.paths import CONF_DIR
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        composed = hydra_compose("run", overrides=[f"profile={cfg.profile_name}", f"table2_method={name}"])
+    return container(composed.embedding[name])
+
+
 def front_end_arrays(estimator: Estimator, path: Path) -> dict[str, np.ndarray]:
     with open_capture(path) as capture:
         front = estimator.front_end(capture)
@@ -89,7 +102,7 @@ def fit_estimators(cfg, representation: dict, train: dict[str, np.ndarray]) -> d
                                     facing=facing, placement=placement)}  # fmt: skip
     for method in ("NN", "PLE", "GP"):
         name = method.lower()
-        embedding = make_embedding({"method": name, name: container(cfg.embedding[name])}).fit(descriptors, facing_free(rotations))
+        embedding = make_embedding({"method": name, name: embedding_options(cfg, name)}).fit(descriptors, facing_free(rotations))
         estimators[method] = Estimator(method, representation, skeleton, network=cnn1, descriptor_layer=str(cfg.model.descriptor_layer),
                                        embedding=embedding, facing=facing, placement=placement)  # fmt: skip
     return estimators

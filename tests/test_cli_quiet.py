@@ -190,9 +190,9 @@ def test_check_captures_asks_for_rom_only_where_a_method_embeds_cnn1_descriptors
     (tmp_path / "ballet").mkdir()
     write_small_capture(tmp_path / "ballet" / "turns.mcap", frames=2, cameras=2)
     base = ["experiment=table2", "profile=smoke", f"data_dir={tmp_path}"]
-    check_captures(CONF_DIR, [*base, "table2.method=REG,MEAN"], multirun=True)
+    check_captures(CONF_DIR, [*base, "table2_method=reg,mean"], multirun=True)
     with pytest.raises(FileNotFoundError, match=r"rom\.mcap: no rom capture"):
-        check_captures(CONF_DIR, [*base, "table2.method=REG,NN"], multirun=True)
+        check_captures(CONF_DIR, [*base, "table2_method=reg,nn"], multirun=True)
     with pytest.raises(FileNotFoundError, match=r"rom\.mcap"):  # the experiment's own sweep runs NN, PLE, ...
         check_captures(CONF_DIR, base, multirun=True)
     with pytest.raises(FileNotFoundError, match=r"rom\.mcap"):

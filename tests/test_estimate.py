@@ -47,7 +47,7 @@ def world(tmp_path_factory, compose_config) -> dict:
 
     root = tmp_path_factory.mktemp("estimate")
     synthesise(compose_config("synth", ["dataset=ballet", "profile=smoke", f"output={root / 'ballet'}"]), root / "ballet")
-    cfg = compose_config("run", SMOKE)
+    cfg = compose_config("run", [*SMOKE, "table2_method=nn"])
     representation = container(cfg.representation)
     sections = {k: container(cfg[k]) for k in ("model", "augment", "train")}
     network = CNN1(**network_kwargs(sections, in_channels=5)).eval()
@@ -221,7 +221,7 @@ def test_estimating_the_test_sequence_gives_the_metrics_table2_tracked(tmp_path,
                  f"tracking_uri=sqlite:///{tmp_path}/mlflow.db", "experiment=table2"]  # fmt: skip
     synthesise_datasets(compose_config("run", overrides), "smoke")
     for method in ("NN", "REG"):
-        result = run_cell(compose_config("run", [*overrides, f"table2.method={method}"]), sweep=SweepContext(f"test-{method}", single=True))
+        result = run_cell(compose_config("run", [*overrides, f"table2_method={method.lower()}"]), sweep=SweepContext(f"test-{method}", single=True))
         client = tracking.client_for(f"sqlite:///{tmp_path}/mlflow.db")
         (version,) = client.search_model_versions(f"name = 'mvvbench-table2-{method}-fc64-dyn'")
         assert version.run_id == result.run_id

@@ -34,6 +34,7 @@ COMMANDS = {
 VARIANTS = {
     "run": [f"experiment={e}" for e in ("table1", "table2")]
     + [f"table1_row={p.stem}" for p in sorted((CONF_DIR / "table1_row").glob("*.yaml"))]
+    + [f"table2_method={p.stem}" for p in sorted((CONF_DIR / "table2_method").glob("*.yaml"))]
     + [f"representation={p.stem}" for p in sorted((CONF_DIR / "representation").glob("*.yaml"))]
     + [f"augment={p.stem}" for p in sorted((CONF_DIR / "augment").glob("*.yaml"))],
     "synth": [f"dataset={p.stem}" for p in sorted((CONF_DIR / "dataset").glob("*.yaml"))],
@@ -83,6 +84,7 @@ def test_every_cell_of_the_shipped_sweeps_passes(experiment, compose_config):
 
 def test_every_rule_names_a_key_that_a_command_has(command_config):
     configs = [command_config(name) for name in COMMANDS] + [command_config("synth", ["dataset=ballet"])]
+    configs += [command_config("run", [f"table2_method={method}"]) for method in ("nn", "ple", "gp", "gplvm")]
     present = {key for key in load_rules() for cfg in configs
                if OmegaConf.select(cfg, key, default=KeyError) is not KeyError}  # fmt: skip
     assert set(load_rules()) - present == set()
@@ -135,12 +137,14 @@ def test_choice_lists_agree_with_the_code():
         ("run", "model.fc=abc", "model.fc = abc: must be an integer >= 1"),
         ("run", "train.lr=0", "train.lr = 0: must be a number > 0"),
         ("run", "train.lr=nan", "train.lr = nan: must be a number > 0"),
-        ("run", "embedding.gplvm.learning_rate=-0.1", "embedding.gplvm.learning_rate = -0.1: must be a number > 0"),
+        ("run", "table2_method=gplvm embedding.gplvm.learning_rate=-0.1",
+         "embedding.gplvm.learning_rate = -0.1: must be a number > 0"),
         ("run", "train.dropout=1.5", "train.dropout = 1.5: must be a number in [0, 1]"),
         ("run", "train.fc_widths=[32,0]", "train.fc_widths = [32, 0]: must be a list of 2 items, each an integer >= 1"),
         ("run", "representation.histogram.bins=1", "representation.histogram.bins = 1: must be an integer >= 2"),
         ("run", "main_job.sweep_jobs=0", "main_job.sweep_jobs = 0: must be an integer >= 1"),
-        ("run", "table2.method=KNN", "table2.method = KNN: must be one of NN, PLE, GP, GPLVM, REG, MEAN, ORACLE"),
+        ("run", "table2_method=nn table2.method=KNN",
+         "table2.method = KNN: must be one of NN, PLE, GP, GPLVM, REG, MEAN, ORACLE"),
         ("run", "representation.dynthresh.enabled=yes", "representation.dynthresh.enabled = yes: must be true or false"),
         ("run", "profile_name=fast", "profile_name = fast: must be one of paper, quick, smoke, study"),
         ("run", "representation.matte.key.black=1.0",
@@ -154,7 +158,7 @@ def test_choice_lists_agree_with_the_code():
     ],
 )  # fmt: skip
 def test_a_value_out_of_range_is_refused_naming_key_and_range(name, override, message, command_config):
-    assert _refusal(command_config(name, [override])) == message
+    assert _refusal(command_config(name, override.split())) == message
 
 
 @pytest.mark.parametrize("override", ["studio.workers=auto", "studio.workers=0", "train.cnn2_epochs=null",

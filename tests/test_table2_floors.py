@@ -36,6 +36,25 @@ def test_the_paper_fold_tests_on_the_last_sequence_and_the_folds_leave_each_one_
         held(fold=5, ballet_folds=5)
 
 
+@pytest.mark.parametrize("method", ["nn", "ple", "gp", "gplvm", "reg", "mean", "oracle"])
+def test_a_table2_method_composes_its_own_embedding_only(method, compose_config):
+    cfg = compose_config("run", ["experiment=table2", f"table2_method={method}"])
+    assert cfg.table2.method == method.upper()
+    if method in ("nn", "ple", "gp", "gplvm"):
+        assert cfg.embedding.method == method and set(cfg.embedding) == {"method", "description", method}
+    else:
+        assert cfg.get("embedding") is None
+
+
+def test_a_table2_method_that_does_not_match_the_composed_embedding_is_refused(compose_config):
+    from mvvbench.experiments.table2 import build_cell
+
+    for overrides, wanted in ((["table2.method=GP"], "table2_method=gp"), (["table2_method=reg", "table2.method=NN"], "table2_method=nn"),
+                              (["table2_method=gp", "table2.method=REG"], "table2_method=reg")):  # fmt: skip
+        with pytest.raises(ValueError, match=wanted):
+            build_cell(compose_config("run", ["experiment=table2", *overrides]), cache=None)
+
+
 def _random_poses(rng: np.random.Generator, count: int) -> np.ndarray:
     q = quat.from_axis_angle(rng.normal(0, 0.5, (count, 21, 3)))
     return with_root_yaw(q, rng.uniform(-np.pi, np.pi, count))
@@ -84,7 +103,7 @@ def test_mean_and_oracle_cells_run_without_cnn1_and_bracket_each_other(smoke_bal
     assert not (root / "data" / "rom.mcap").exists()
     results = {}
     for method in ("MEAN", "ORACLE"):
-        cfg = compose_config("run", [*overrides, f"table2.method={method}"])
+        cfg = compose_config("run", [*overrides, f"table2_method={method.lower()}"])
         result = run_cell(cfg)
         run = tracking.client_for(f"sqlite:///{root}/mlflow.db").get_run(result.run_id)
         assert run.data.params["fold"] == fold and run.data.params["method"] == method

@@ -161,8 +161,8 @@ def test_every_experiment_opens_on_its_runs_and_carries_a_description(tmp_path):
 
 def test_table2_cells_log_the_params_that_describe_them_and_only_their_own_methods_options(workspace, composed):
     for method in ("NN", "GP", "REG", "MEAN"):
-        run_cell(composed(overrides(workspace, "experiment=table2", f"table2.method={method}")))
-    cfg = composed(overrides(workspace, "experiment=table2"))
+        run_cell(composed(overrides(workspace, "experiment=table2", f"table2_method={method.lower()}")))
+    cfg = composed(overrides(workspace, "experiment=table2", "table2_method=gp"))
     identity = {"table", "row", "method", "fc", "dynthresh", "profile", "fold", "paper_split"}
     by_method = {run.data.params["method"]: run.data.params for run in cell_runs(workspace, "table2")}
     assert set(by_method) == {"NN", "GP", "REG", "MEAN"}
@@ -204,7 +204,7 @@ def test_table1_cells_carry_their_rows_options_and_nothing_of_table2(workspace, 
 
 def test_cells_of_a_table_share_their_result_metrics_and_keep_the_rest_under_prefixes(workspace, composed):
     for method in ("NN", "GP", "REG", "MEAN"):
-        run_cell(composed(overrides(workspace, "experiment=table2", f"table2.method={method}")))
+        run_cell(composed(overrides(workspace, "experiment=table2", f"table2_method={method.lower()}")))
     runs = {run.data.params["method"]: run for run in cell_runs(workspace, "table2")}
     unprefixed = {method: _unprefixed(run.data.metrics) for method, run in runs.items()}
     assert all(names == set(tracking.RESULT_METRICS["table2"]) for names in unprefixed.values()), unprefixed
@@ -218,7 +218,7 @@ def test_cells_of_a_table_share_their_result_metrics_and_keep_the_rest_under_pre
 
 
 def test_training_curves_go_under_train_and_the_fit_does_not_end_the_cells_run(workspace, composed):
-    cfg = composed(overrides(workspace, "experiment=table2", "table2.method=GP"))
+    cfg = composed(overrides(workspace, "experiment=table2", "table2_method=gp"))
     result = run_cell(cfg)
     client = tracking.client_for(store_of(workspace))
     run = client.get_run(result.run_id)
@@ -265,12 +265,12 @@ def test_sweep_parent_logs_its_table_and_summary_and_the_sweep_prints_where_it_w
     sigterm = signal.getsignal(signal.SIGTERM)  # on_multirun_start turns SIGTERM into an exception
     callback.on_multirun_start(composed(overrides(workspace, "experiment=table2", f"hydra.sweep.dir={sweep_dir}"),
                                         hydra=True))  # fmt: skip
-    earlier = run_cell(composed(overrides(workspace, "experiment=table2", "table2.method=PLE", error=70.0)))
+    earlier = run_cell(composed(overrides(workspace, "experiment=table2", "table2_method=ple", error=70.0)))
     jobs = [  # (method, fold, error): three computed, one reused from the earlier run, one failing
         ("NN", "0", 80.0), ("NN", "1", 90.0), ("REG", "0", 60.0), ("PLE", "paper", 70.0), ("GP", "0", 0.0),
     ]
     for number, (method, fold, error) in enumerate(jobs):
-        args = overrides(workspace, "experiment=table2", f"table2.method={method}", f"experiment.fold={fold}",
+        args = overrides(workspace, "experiment=table2", f"table2_method={method.lower()}", f"experiment.fold={fold}",
                          error=error, fail=method == "GP")  # fmt: skip
         context = SweepContext(str(sweep_dir.resolve()), single=False, job_dir=str(_job(sweep_dir, number)))
         try:

@@ -5,12 +5,14 @@ defaults:
   - model@regression_model: cnn2      # REG (Table 2): CNN2 at CNN1's FC width (model.fc)
   - augment: da2
   - optional representation: spatial  # the volume stage's group (spatial | dft)
-  - embedding@embedding: [nn, ple, gp, gplvm]  # every method's options in one node; table2.method picks one
+  - embedding: null                   # conf/embedding/: the Table 2 method's options (conf/table2_method/ picks one)
   - classifier: svm                   # Table 1's SVM
   - _self_
   - table1_row: null                  # Table 1 rows (conf/table1_row/); its sweep picks them
+  - table2_method: null               # Table 2 methods (conf/table2_method/); its sweep picks them
   - experiment: null
   - profile: quick
+  - optional embedding_size@embedding: ${profile}_${embedding}  # the profile's sizes of that embedding (conf/embedding_size/)
 
 # MLflow store (docs/tracking.md); MLFLOW_TRACKING_URI wins over the default, an override over both.
 tracking_uri: ${oc.env:MLFLOW_TRACKING_URI,sqlite:///mlflow.db}
@@ -24,10 +26,6 @@ tracking:
   log_models: paper_split           # Table 2 cells that log their estimator as an MLflow model, registered per method (`mvvbench estimate model=models:/...`): all | paper_split (one model per method, FC width and threshold, ~16 MB each at quick) | none
 # Captures written by `mvvbench synth` (the main job writes them here).
 data_dir: data
-
-embedding:                          # conf/embedding/{nn,ple,gp,gplvm}.yaml merged; table2.method picks one
-  method: null
-  description: options of every embedding method (table2.method picks the one a cell uses)
 
 experiment:
   table: null
@@ -48,7 +46,7 @@ table1:                             # set by conf/table1_row/<row>.yaml
   classifier: null                  # SVM | softmax
 
 table2:
-  method: NN                        # NN | PLE | GP | GPLVM | REG | MEAN (floor: mean training pose) | ORACLE (ceiling: nearest true training pose, true yaw)
+  method: NN                        # set by conf/table2_method/<method>.yaml: NN | PLE | GP | GPLVM | REG | MEAN (floor: mean training pose) | ORACLE (ceiling: nearest true training pose, true yaw)
   root: centroid_plus_pose_offset   # FK root of embedded poses: centroid | centroid_plus_train_offset (mean hips-centroid offset of the training frames) | centroid_plus_pose_offset (hips-centroid offset regressed on the estimated pose, facing frame; mvvbench.embeddings.root_offset)
   yaw: histogram_shift              # root facing of NN/PLE/GP/GPLVM/MEAN: histogram_shift (estimated by longitude alignment of histograms) | none (as regressed)
   yaw_reference: histogram          # histogram: nearest training histograms after alignment | descriptor: among the yaw_candidates nearest CNN1 descriptors

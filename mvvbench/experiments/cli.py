@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 # The overrides that change which captures a run reads; a sweep over any of them is checked value
 # by value (other sweeps are checked at their first value: they do not move the captures).
 _CAPTURE_KEYS = frozenset({"experiment", "data_dir", "experiment.rom_capture", "experiment.ballet_captures",
-                           "table2.method"})
+                           "table2_method", "table2.method"})
 
 
 
@@ -68,7 +68,7 @@ def check_captures(conf_dir: Path, overrides: Sequence[str], *, multirun: bool) 
     parser = OverridesParser.create()
     fixed, swept = [], []
     parsed = parser.parse_overrides(list(overrides))
-    method_given = any(override.key_or_group == "table2.method" for override in parsed)
+    method_given = any(override.key_or_group in ("table2_method", "table2.method") for override in parsed)
     for override in parsed:
         if not override.is_sweep_override():
             fixed.append(override.input_line)
@@ -95,10 +95,12 @@ def check_captures(conf_dir: Path, overrides: Sequence[str], *, multirun: bool) 
 
 
 def _swept_methods(cfg: DictConfig, parser: OverridesParser) -> list[str]:
-    """The Table 2 methods a sweep covers: the experiment's ``table2.method`` axis, if it has one."""
+    """The Table 2 methods a sweep covers: the experiment's ``table2_method`` axis (upper-cased, as
+    ``table2.method`` has them), if it has one."""
     params = cfg.hydra.sweeper.get("params") or {}
-    axis = params.get("table2.method")
+    axis = params.get("table2_method")
     if axis is None:
         return [str(cfg.table2.method)]
-    (override,) = parser.parse_overrides([f"table2.method={axis}"])
-    return list(override.sweep_string_iterator()) if override.is_sweep_override() else [str(override.value())]
+    (override,) = parser.parse_overrides([f"table2_method={axis}"])
+    values = list(override.sweep_string_iterator()) if override.is_sweep_override() else [str(override.value())]
+    return [value.upper() for value in values]

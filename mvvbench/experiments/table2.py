@@ -261,11 +261,16 @@ def _facing_config(cfg: DictConfig, split: dict[str, Any]) -> dict[str, Any]:
 
 
 def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
-    """The Table 2 cell of ``table2.method``, ``model.fc``, ``representation.dynthresh.enabled``
-    and ``experiment.fold``."""
+    """The Table 2 cell of ``table2_method`` (``table2.method`` and the embedding it composes), ``model.fc``,
+    ``representation.dynthresh.enabled`` and ``experiment.fold``."""
     method = str(cfg.table2.method)
     if method not in METHODS:
         raise ValueError(f"table2.method must be one of {METHODS}, got {method!r}")
+    composed = cfg.get("embedding")  # conf/embedding/<name>.yaml, which conf/table2_method/<name>.yaml picks
+    composed = None if composed is None else composed.get("method")
+    if composed != (method.lower() if method in EMBEDDINGS else None):
+        raise ValueError(f"table2.method={method} does not match the composed embedding ({composed}); choose the "
+                         f"method with table2_method={method.lower()}")
     yaw = str(cfg.table2.get("yaw", "none"))
     if yaw not in YAW_MODES:
         raise ValueError(f"table2.yaw must be one of {YAW_MODES}, got {yaw!r}")

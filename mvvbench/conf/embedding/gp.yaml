@@ -1,4 +1,3 @@
-# @package _group_
 # GP regression (eq. 15 as METHOD.md reads it): reduced descriptors -> 84 quaternion components.
 method: gp
 description: GP regression descriptors -> quaternions (eq. 15), exact or sparse

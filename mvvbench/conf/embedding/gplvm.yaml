@@ -1,4 +1,3 @@
-# @package _group_
 # GP-LVM (eq. 14): a latent space over the joint space C x Q, latent inference at test time.
 method: gplvm
 description: Bayesian GP-LVM over the joint space C x Q (eq. 14)

@@ -1,4 +1,3 @@
-# @package _group_
 # NN (sec. 3.3.1): the pose of the nearest training descriptor.
 method: nn
 description: nearest training descriptor (eq. 10)

@@ -1,4 +1,3 @@
-# @package _group_
 # PLE (sec. 3.3.2): K geodesic neighbours on a kNN graph over the training descriptors.
 method: ple
 description: geodesic-weighted K neighbours on a kNN graph (eq. 11)

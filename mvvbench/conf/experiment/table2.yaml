@@ -5,7 +5,9 @@
 # stage is computed once per threshold setting and shown in every FC column.
 # Cross-validation: the sweep runs the profile's `experiment.ballet_folds` folds of sequences (5:
 # leave one sequence out; the last fold tests on `turns`, the paper's split); `experiment.fold=paper`
-# on the command line runs the paper's split alone.
+# on the command line runs the paper's split alone. `table2_method=gp` runs one method (conf/table2_method/).
+defaults:
+  - override /table2_method: nn
 experiment:
   table: table2
   cell_builder: mvvbench.experiments.table2:build_cell
@@ -15,6 +17,6 @@ hydra:
       # The first axis varies slowest. Fold first and the widths and thresholds last, so that cells
       # side by side (main_job.sweep_jobs) train different CNN1s rather than wait for the same one.
       experiment.fold: range(0,${experiment.ballet_folds})
-      table2.method: NN,PLE,GP,GPLVM,REG,MEAN,ORACLE
+      table2_method: nn,ple,gp,gplvm,reg,mean,oracle
       model.fc: ${train.fc_widths[0]},${train.fc_widths[1]}
       representation.dynthresh.enabled: false,true

@@ -71,8 +71,3 @@ experiment:
 representation:
   histogram:
     bins: 227
-
-# Embeddings (mvvbench.embeddings, conf/embedding/): Ballet's ~7.5k training frames, GPU or patient CPU; overrides embedding.<method>.*.
-embedding:
-  gp: {pca_dims: 64, inducing_points: 512, iterations: 200}
-  gplvm: {pca_dims: 32, latent_dims: 8, inducing_points: 128, iterations: 1000, inference_steps: 100}

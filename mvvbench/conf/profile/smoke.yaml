@@ -55,8 +55,3 @@ experiment:
 representation:
   histogram:
     bins: 32
-
-# Embeddings (mvvbench.embeddings, conf/embedding/): seconds, for tests; overrides embedding.<method>.*.
-embedding:
-  gp: {pca_dims: 8, inducing_points: 32, iterations: 20}
-  gplvm: {pca_dims: 8, latent_dims: 4, inducing_points: 16, iterations: 40, inference_steps: 20}

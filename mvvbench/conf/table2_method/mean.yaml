@@ -1,0 +1,4 @@
+# @package _global_
+# Table 2 method MEAN (floor): the mean training pose; no embedding.
+table2:
+  method: MEAN

@@ -1,0 +1,4 @@
+# @package _global_
+# Table 2 method REG: CNN2 regresses the pose (conf/model/cnn2.yaml); no embedding.
+table2:
+  method: REG
