@@ -168,16 +168,16 @@ def test_saved_model_loads_back_with_its_standardisation(tmp_path):
 
 
 @pytest.mark.parametrize("profile", ["smoke", "quick", "paper"])
-@pytest.mark.parametrize("model", ["cnn1", "cnn2"])
-def test_profile_and_group_configs_compose_into_a_network(profile, model, compose_config):
+@pytest.mark.parametrize("model_key", ["model", "regression_model"])  # CNN1, and CNN2 as the REG cells take it
+def test_profile_and_group_configs_compose_into_a_network(profile, model_key, compose_config):
+    from mvvbench.experiments.common import training_config
     from mvvbench.models.train import network_kwargs
 
-    cfg = compose_config("run", [f"model={model}", "augment=da2", f"profile={profile}"])
-    sections = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("model", "augment", "train")}
-    kwargs = network_kwargs(sections, in_channels=5)
+    cfg = compose_config("run", ["augment=da2", f"profile={profile}"])
+    kwargs = network_kwargs(training_config(cfg, model_key), in_channels=5)
     assert kwargs["fc_width"] == cfg.train.fc_widths[1]
     assert kwargs["arch"] == ("paper" if profile == "paper" else "small")
-    net = (CNN1 if model == "cnn1" else CNN2)(**kwargs)
+    net = (CNN1 if model_key == "model" else CNN2)(**kwargs)
     assert net.trunk.spec.nominal_input in (64, 227)
 
 

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from mvvbench.models.data import held_out_names
 from mvvbench.report.findings import CONTRADICTED, REPRODUCED, UNDECIDED, table1_findings, table2_findings
 from mvvbench.report.folds import Estimate, fold_cells
 from mvvbench.report.formats import to_markdown
@@ -30,6 +29,8 @@ def cells_of(*runs: CellRun) -> dict[CellKey, CellRun]:
 
 
 def test_folds_hold_out_contiguous_groups_that_cover_every_name_once() -> None:
+    from mvvbench.models.data import held_out_names  # torch and lightning: imported here, not by the report tests
+
     names = [f"p{i:02d}" for i in range(12)]
     groups = [held_out_names(names, f, 5, 2) for f in range(5)]
     assert sorted(sum(groups, [])) == names
