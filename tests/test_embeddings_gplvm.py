@@ -15,15 +15,17 @@ from mvvbench.evaluation import joint_angle_error_deg
 
 @pytest.fixture(scope="module")
 def fitted() -> tuple[GPLVMEmbedding, np.ndarray, np.ndarray]:
-    descriptors, poses = smooth_pose_mapping(400, descriptor_dims=16, latent_dims=2, seed=0)
-    model = GPLVMEmbedding(pca_dims=6, latent_dims=2, inducing_points=32, iterations=250, batch_size=200,
-                           inference_steps=40, device="cpu")  # fmt: skip
+    # Small enough to fit in seconds (the fit's cost grows with iterations x batch x inducing points,
+    # each prediction's with queries x inference steps), with a wide margin on every check below.
+    descriptors, poses = smooth_pose_mapping(200, descriptor_dims=16, latent_dims=2, seed=0)
+    model = GPLVMEmbedding(pca_dims=6, latent_dims=2, inducing_points=16, iterations=100, batch_size=100,
+                           inference_steps=20, device="cpu")  # fmt: skip
     return model.fit(descriptors, poses), descriptors, poses
 
 
 def test_gplvm_recovers_a_smooth_mapping_better_than_nearest_neighbour(fitted):
     model, descriptors, poses = fitted
-    queries, truth = smooth_pose_mapping(80, descriptor_dims=16, latent_dims=2, seed=1)
+    queries, truth = smooth_pose_mapping(40, descriptor_dims=16, latent_dims=2, seed=1)
     estimate = model.predict(queries)
     np.testing.assert_allclose(np.linalg.norm(estimate, axis=-1), 1.0, atol=1e-6)
     nn_error = joint_angle_error_deg(truth, NearestNeighbourEmbedding().fit(descriptors, poses).predict(queries)).mean()
@@ -33,7 +35,7 @@ def test_gplvm_recovers_a_smooth_mapping_better_than_nearest_neighbour(fitted):
 
 def test_gplvm_latent_inference_improves_on_its_nearest_neighbour_start(fitted):
     model, _, _ = fitted
-    queries, truth = smooth_pose_mapping(80, descriptor_dims=16, latent_dims=2, seed=2)
+    queries, truth = smooth_pose_mapping(40, descriptor_dims=16, latent_dims=2, seed=2)
     inferred = joint_angle_error_deg(truth, model.predict(queries)).mean()
     steps = model.inference_steps
     model.inference_steps = 0  # decode the nearest training latent as it is
