@@ -27,7 +27,6 @@ from mvvbench.experiments.cache import MANIFEST, StageCache
 from mvvbench.experiments.callbacks import SweepTracking
 from mvvbench.experiments.owner import OWNER_FILE, Owner
 from mvvbench.experiments.runner import OUTCOME_FILE, SweepContext, clean_up_after_dead_processes, run_cell
-from mvvbench.paths import CONF_DIR
 
 # The issue asks for a failure within 15 s; the bound here is wider for a loaded 2-core machine
 # (the probe itself gives up after console.PROBE_TIMEOUT_S = 5 s; MLflow alone took > 10 min).
@@ -153,22 +152,16 @@ def test_a_sweep_in_a_working_folder_named_with_an_apostrophe_tracks_every_cell(
 # ---- sweeps started together -------------------------------------------------------------------
 
 
-def test_sweeps_and_runs_started_in_the_same_second_get_folders_of_their_own():
-    from hydra import compose, initialize_config_dir
-
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        first, second = (compose("run", return_hydra_config=True) for _ in range(2))
+def test_sweeps_and_runs_started_in_the_same_second_get_folders_of_their_own(compose_config):
+    first, second = (compose_config("run", return_hydra_config=True) for _ in range(2))
     assert first.hydra.sweep.dir != second.hydra.sweep.dir and first.hydra.run.dir != second.hydra.run.dir
     assert str(first.hydra.sweep.dir).rsplit("/", 1)[-1].split("-")[3] == str(os.getpid()), "HH-MM-SS-PID-RANDOM"
     assert Path(first.hydra.run.dir).name == Path(first.hydra.sweep.dir).name, "one value within one config"
 
 
-def test_a_sweep_given_the_folder_of_a_running_sweep_is_refused(workspace):
-    from hydra import compose, initialize_config_dir
-
-    args = [*tiny_overrides(workspace), f"hydra.sweep.dir={workspace}/shared"]
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        config = compose("run", overrides=args, return_hydra_config=True)
+def test_a_sweep_given_the_folder_of_a_running_sweep_is_refused(workspace, compose_config):
+    config = compose_config("run", [*tiny_overrides(workspace), f"hydra.sweep.dir={workspace}/shared"],
+                            return_hydra_config=True)  # fmt: skip
     running, second = SweepTracking(), SweepTracking()
     sigterm = signal.getsignal(signal.SIGTERM)  # on_multirun_start turns SIGTERM into an exception
     try:
