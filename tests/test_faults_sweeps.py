@@ -117,7 +117,7 @@ def test_filter_literal_reads_back_either_quote_and_search_matches_any_value_exa
 
 
 def test_a_cell_whose_sweep_folder_holds_both_quotes_is_tracked_and_its_parent_ended(workspace):
-    folder = workspace / "o'brien \"lab\"" / "outputs"
+    folder = workspace / 'o\'brien "lab"' / "outputs"
     result = run_cell(compose_run(tiny_overrides(workspace, epochs=2)), sweep=SweepContext(str(folder), single=True))
     (cell,) = runs(workspace)
     (parent,) = runs(workspace, "sweep")

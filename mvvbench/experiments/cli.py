@@ -19,9 +19,9 @@ if TYPE_CHECKING:
 
 # The overrides that change which captures a run reads; a sweep over any of them is checked value
 # by value (other sweeps are checked at their first value: they do not move the captures).
-_CAPTURE_KEYS = frozenset({"experiment", "data_dir", "experiment.rom_capture", "experiment.ballet_captures",
-                           "table2_method", "table2.method"})
-
+_CAPTURE_KEYS = frozenset(
+    {"experiment", "data_dir", "experiment.rom_capture", "experiment.ballet_captures", "table2_method", "table2.method"}
+)
 
 
 def main(cfg: DictConfig) -> dict[str, float]:

@@ -197,14 +197,17 @@ def run_cell(cfg: DictConfig, *, sweep: SweepContext | None = None) -> CellResul
         raise
     finally:
         if sweep.single:
-            tracking.end_sweep_runs(
-                client, [experiment_id], sweep.sweep_dir, error=None if error is None else repr(error)
-            )
+            tracking.end_sweep_runs(client, [experiment_id], sweep.sweep_dir, error=None if error is None else repr(error))
             sweep_lock.release()
 
 
 def _log_single_cell_table(
-    client: Any, experiment_ids: Mapping[str, str], sweep: SweepContext, lock_path: str, cell: Cell, profile: str,
+    client: Any,
+    experiment_ids: Mapping[str, str],
+    sweep: SweepContext,
+    lock_path: str,
+    cell: Cell,
+    profile: str,
     run_id: str,
 ) -> None:
     """A cell run alone has a parent run too: give it the one-cell table, as a sweep's parent has."""
@@ -218,9 +221,7 @@ def _log_single_cell_table(
               file=sys.stderr)  # fmt: skip
 
 
-def _record_outcome(
-    sweep: SweepContext, cell: Cell, profile: str, *, run_id: str, status: str, error: str = ""
-) -> None:
+def _record_outcome(sweep: SweepContext, cell: Cell, profile: str, *, run_id: str, status: str, error: str = "") -> None:
     """Leave the job's :data:`OUTCOME_FILE` (multirun jobs only)."""
     if sweep.job_dir is None:
         return

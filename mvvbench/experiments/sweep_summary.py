@@ -163,7 +163,11 @@ def _json_value(value: Any) -> Any:
 
 
 def log_sweep_tables(
-    client: Any, experiment_ids: Mapping[str, str], sweep_dir: str, lock_path: str, outcomes: tuple[Outcome, ...],
+    client: Any,
+    experiment_ids: Mapping[str, str],
+    sweep_dir: str,
+    lock_path: str,
+    outcomes: tuple[Outcome, ...],
     owner: Owner,
 ) -> SweepOutcomes:
     """Log each table's part of the sweep on its parent run (created, owned by ``owner``, when every
@@ -215,8 +219,7 @@ def summary_lines(result: SweepOutcomes, tracking_uri: str) -> list[str]:
             what = f"{outcome.table} {outcome.run_name}" if outcome.table else outcome.job_dir
             lines.append(f"[mvvbench]   failed: {what}: {outcome.error or 'see the job log'}")
     names = ", ".join(
-        tracking.EXPERIMENTS[t] + (f" (parent run {result.parents[t]})" if t in result.parents else "")
-        for t in result.tables
+        tracking.EXPERIMENTS[t] + (f" (parent run {result.parents[t]})" if t in result.parents else "") for t in result.tables
     )
     lines.append(f"[mvvbench] tracking: {tracking_uri}; experiment: {names or 'none'}")
     lines.append(f"[mvvbench] next: mvvbench report {tracking_uri}  (tables and figures under reports/)")

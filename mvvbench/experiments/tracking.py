@@ -200,9 +200,7 @@ def git_commit() -> str:
     """The package's git commit (``<sha>`` or ``<sha>-dirty``), ``unknown`` outside a checkout."""
     root = Path(__file__).resolve().parents[2]
     try:
-        sha = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True, timeout=10
-        ).stdout.strip()
+        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True, timeout=10).stdout.strip()
         dirty = subprocess.run(
             ["git", "status", "--porcelain", "--untracked-files=no", "--", "mvvbench", "conf"],
             cwd=root, capture_output=True, text=True, check=True, timeout=10,
@@ -237,9 +235,7 @@ def _node(config: Mapping[str, Any], dotted: str) -> Mapping[str, Any] | None:
 _LABEL_LEAVES = frozenset({"name", "description", "method"})
 
 
-def cell_params(
-    config: Mapping[str, Any], *, table: str, row: str, profile: str, params: Mapping[str, Any]
-) -> dict[str, str]:
+def cell_params(config: Mapping[str, Any], *, table: str, row: str, profile: str, params: Mapping[str, Any]) -> dict[str, str]:
     """The params that describe a cell, from its resolved config (``docs/tracking.md``).
 
     ``table``, ``row``, ``profile``, the table module's cell params (``params``: method or
@@ -535,4 +531,3 @@ def cell_run(
         fail_run(client, cell.run_id, error_text(error))
         raise
     client.set_terminated(cell.run_id, status="FINISHED")
-
