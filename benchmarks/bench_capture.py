@@ -22,10 +22,11 @@ from mvvbench.capture.camera import Camera
 def _rig(cameras: int, width: int, height: int) -> list[Camera]:
     angles = np.linspace(0, 2 * np.pi, cameras, endpoint=False)
     return [
-        Camera.look_at(f"cam{i}", np.array([2.5 * np.cos(a), 2.5 * np.sin(a), 1.6]), np.array([0, 0, 1.0]),
-                       focal_px=width, width=width, height=height)
+        Camera.look_at(
+            f"cam{i}", np.array([2.5 * np.cos(a), 2.5 * np.sin(a), 1.6]), np.array([0, 0, 1.0]), focal_px=width, width=width, height=height
+        )
         for i, a in enumerate(angles)
-    ]  # fmt: skip
+    ]
 
 
 def _images(rng: np.random.Generator, cameras: int, width: int, height: int) -> list[np.ndarray]:
@@ -77,7 +78,9 @@ def main() -> None:
                 [m for _, _, m in make_reader(f).iter_messages(log_time_order=False) if m.log_time == t]
         scan_s = (time.perf_counter() - start) / 5
         print(f"open:             {open_s * 1e3:8.2f} ms")
-        print(f"frame(i) indexed: {indexed_s * 1e3:8.2f} ms   linear-scan baseline {scan_s * 1e3:8.2f} ms   ratio {scan_s / indexed_s:6.1f}x faster")
+        print(
+            f"frame(i) indexed: {indexed_s * 1e3:8.2f} ms   linear-scan baseline {scan_s * 1e3:8.2f} ms   ratio {scan_s / indexed_s:6.1f}x faster"
+        )
 
         start = time.perf_counter()
         count = sum(1 for _ in capture)
@@ -85,7 +88,9 @@ def main() -> None:
         start = time.perf_counter()
         decoded = sum(len(frame.images) for frame in open_capture(path))
         decode_s = time.perf_counter() - start
-        print(f"stream encoded:   {count / stream_s:8.1f} frames/s;  with full JPEG decode {args.frames / decode_s:8.1f} frames/s ({decoded} images)")
+        print(
+            f"stream encoded:   {count / stream_s:8.1f} frames/s;  with full JPEG decode {args.frames / decode_s:8.1f} frames/s ({decoded} images)"
+        )
 
         fresh = open_capture(path)
         start = time.perf_counter()
@@ -95,7 +100,9 @@ def main() -> None:
         start = time.perf_counter()
         hashlib.sha256(path.read_bytes()).hexdigest()
         sha_s = time.perf_counter() - start
-        print(f"digest:           {digest_s * 1e3:8.2f} ms   whole-file sha256 baseline {sha_s * 1e3:8.2f} ms   ratio {sha_s / digest_s:6.1f}x  [{digest[:12]}]")
+        print(
+            f"digest:           {digest_s * 1e3:8.2f} ms   whole-file sha256 baseline {sha_s * 1e3:8.2f} ms   ratio {sha_s / digest_s:6.1f}x  [{digest[:12]}]"
+        )
         capture.close()
 
 

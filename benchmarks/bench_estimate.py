@@ -69,8 +69,13 @@ def front_end_arrays(estimator: Estimator, path: Path) -> dict[str, np.ndarray]:
         front = estimator.front_end(capture)
         volumes = [estimator.frame_volume(front, capture.encoded_images(i)) for i in range(capture.frame_count)]
         poses = capture.poses()
-    return {"histograms": np.stack([h for h, _ in volumes]), "centroids": np.stack([c for _, c in volumes]),
-            "rotations": poses.local_rotations, "bones": poses.bone_offsets, "positions": poses.positions}  # fmt: skip
+    return {
+        "histograms": np.stack([h for h, _ in volumes]),
+        "centroids": np.stack([c for _, c in volumes]),
+        "rotations": poses.local_rotations,
+        "bones": poses.bone_offsets,
+        "positions": poses.positions,
+    }
 
 
 def fit_estimators(cfg, representation: dict, train: dict[str, np.ndarray]) -> dict[str, Estimator]:
@@ -92,19 +97,36 @@ def fit_estimators(cfg, representation: dict, train: dict[str, np.ndarray]) -> d
     rotations = train["rotations"]
     skeleton = train["bones"].mean(axis=0)
     bands = int(cfg.table2.yaw_latitude_bands)
-    facing = FacingModel(longitude_spectra(train["histograms"], latitude_bands=bands), yaw_of(rotations[:, 0]),
-                         min(int(cfg.table2.yaw_neighbours), len(rotations)), bands)  # fmt: skip
-    placement = Placement("centroid_plus_pose_offset", pose_offset=PoseRootOffset().fit(
-        rotations, train["bones"], train["positions"][:, 0], train["centroids"]))  # fmt: skip
+    facing = FacingModel(
+        longitude_spectra(train["histograms"], latitude_bands=bands),
+        yaw_of(rotations[:, 0]),
+        min(int(cfg.table2.yaw_neighbours), len(rotations)),
+        bands,
+    )
+    placement = Placement(
+        "centroid_plus_pose_offset",
+        pose_offset=PoseRootOffset().fit(rotations, train["bones"], train["positions"][:, 0], train["centroids"]),
+    )
     descriptors = extract(cnn1, train["histograms"], str(cfg.model.descriptor_layer), progress=False)
-    estimators = {"REG": Estimator("REG", representation, skeleton, network=cnn2),
-                  "MEAN": Estimator("MEAN", representation, skeleton, mean_pose=mean_pose(facing_free(rotations)),
-                                    facing=facing, placement=placement)}  # fmt: skip
+    estimators = {
+        "REG": Estimator("REG", representation, skeleton, network=cnn2),
+        "MEAN": Estimator(
+            "MEAN", representation, skeleton, mean_pose=mean_pose(facing_free(rotations)), facing=facing, placement=placement
+        ),
+    }
     for method in ("NN", "PLE", "GP"):
         name = method.lower()
         embedding = make_embedding({"method": name, name: embedding_options(cfg, name)}).fit(descriptors, facing_free(rotations))
-        estimators[method] = Estimator(method, representation, skeleton, network=cnn1, descriptor_layer=str(cfg.model.descriptor_layer),
-                                       embedding=embedding, facing=facing, placement=placement)  # fmt: skip
+        estimators[method] = Estimator(
+            method,
+            representation,
+            skeleton,
+            network=cnn1,
+            descriptor_layer=str(cfg.model.descriptor_layer),
+            embedding=embedding,
+            facing=facing,
+            placement=placement,
+        )
     return estimators
 
 
@@ -121,8 +143,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="smoke-profile sizes (< 2 minutes)")
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--data", type=Path, help="a folder for the profile's Ballet captures: synthesised there when"
-                        " it has none, reused when it has (default: a temporary folder)")
+    parser.add_argument(
+        "--data",
+        type=Path,
+        help="a folder for the profile's Ballet captures: synthesised there when"
+        " it has none, reused when it has (default: a temporary folder)",
+    )
     args = parser.parse_args()
     import torch
 
@@ -138,8 +164,9 @@ def main() -> None:
             synthesise(synth_cfg, data)
             print(f"synthesised Ballet ({profile} profile) in {time.perf_counter() - started:.0f} s")
         representation = container(cfg.representation)
-        probe = Estimator("MEAN", representation, np.zeros((21, 3)), mean_pose=np.tile([1.0, 0, 0, 0], (21, 1)),
-                          placement=Placement("centroid"))  # fmt: skip
+        probe = Estimator(
+            "MEAN", representation, np.zeros((21, 3)), mean_pose=np.tile([1.0, 0, 0, 0], (21, 1)), placement=Placement("centroid")
+        )
         parts = [front_end_arrays(probe, data / f"{name}.mcap") for name in TRAIN]
         train = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
         estimators = fit_estimators(cfg, representation, train)
@@ -148,9 +175,11 @@ def main() -> None:
             bones = capture.poses().bone_offsets
             front = probe.front_end(capture)
         frames = len(encoded)
-        print(f"{profile} sizes: {len(front.cameras)} cameras {front.cameras[0].width}x{front.cameras[0].height}"
-              f" decoded at 1/{front.reduction}, histograms {front.histogram_shape()}, FC {cfg.model.fc},"
-              f" {len(train['rotations'])} training frames, {frames} test frames, torch threads {torch.get_num_threads()}")  # fmt: skip
+        print(
+            f"{profile} sizes: {len(front.cameras)} cameras {front.cameras[0].width}x{front.cameras[0].height}"
+            f" decoded at 1/{front.reduction}, histograms {front.histogram_shape()}, FC {cfg.model.fc},"
+            f" {len(train['rotations'])} training frames, {frames} test frames, torch threads {torch.get_num_threads()}"
+        )
 
         def front_only() -> None:
             for views in encoded:

@@ -33,9 +33,9 @@ from mvvbench.evaluation import joint_angle_error_deg
 
 def _bounded_lbfgs(maxiter: int) -> Callable[..., tuple[np.ndarray, float]]:
     """scikit-learn's optimizer protocol: L-BFGS-B on the negative log marginal likelihood, capped."""
+
     def optimise(objective: Any, theta: np.ndarray, bounds: np.ndarray) -> tuple[np.ndarray, float]:
-        result = scipy.optimize.minimize(objective, theta, method="L-BFGS-B", jac=True, bounds=bounds,
-                                         options={"maxiter": maxiter})  # fmt: skip
+        result = scipy.optimize.minimize(objective, theta, method="L-BFGS-B", jac=True, bounds=bounds, options={"maxiter": maxiter})
         return result.x, float(result.fun)
 
     return optimise
@@ -48,8 +48,7 @@ def _sklearn(X: np.ndarray, poses: np.ndarray, queries: np.ndarray, kernel: Kern
     model = GaussianProcessRegressor(kernel, optimizer=optimizer, n_restarts_optimizer=0).fit(X, Y)
     fitted = time.perf_counter()
     estimate = targets.inverse(model.predict(queries))
-    return {"fit": fitted - start, "predict": time.perf_counter() - fitted, "estimate": estimate,
-            "kernel": model.kernel_}  # fmt: skip
+    return {"fit": fitted - start, "predict": time.perf_counter() - fitted, "estimate": estimate, "kernel": model.kernel_}
 
 
 def _ours(X: np.ndarray, poses: np.ndarray, queries: np.ndarray, **options: Any) -> dict:
@@ -57,8 +56,7 @@ def _ours(X: np.ndarray, poses: np.ndarray, queries: np.ndarray, **options: Any)
     model = GaussianProcessEmbedding(pca_dims=None, **options).fit(X, poses)
     fitted = time.perf_counter()
     estimate = model.predict(queries)
-    return {"fit": fitted - start, "predict": time.perf_counter() - fitted, "estimate": estimate,
-            "kernel": model.hyperparameters_}  # fmt: skip
+    return {"fit": fitted - start, "predict": time.perf_counter() - fitted, "estimate": estimate, "kernel": model.hyperparameters_}
 
 
 def _label(variant: str, inducing: int | None) -> str:
@@ -84,8 +82,10 @@ def main() -> None:
     queries64 = queries.astype(np.float64)
     small, large = args.sizes
     print(f"GP regression {args.dims}-D descriptors -> 84 quaternion components, {args.test} held-out pairs")
-    print(f"{'N':>6}  {'model':50s} {'fit s':>8} {'predict s':>9} {'angle err':>9}  "
-          f"{'fit+predict vs sklearn':>22}  error vs sklearn", flush=True)  # fmt: skip
+    print(
+        f"{'N':>6}  {'model':50s} {'fit s':>8} {'predict s':>9} {'angle err':>9}  {'fit+predict vs sklearn':>22}  error vs sklearn",
+        flush=True,
+    )
     rows: list[tuple[int, str, dict]] = []
 
     def report(n: int, name: str, result: dict, base: dict) -> None:
@@ -93,8 +93,11 @@ def main() -> None:
         error = joint_angle_error_deg(truth, result["estimate"]).mean()
         base_error = joint_angle_error_deg(truth, base["estimate"]).mean()
         speedup = (base["fit"] + base["predict"]) / (result["fit"] + result["predict"])
-        print(f"{n:6d}  {name:50s} {result['fit']:8.1f} {result['predict']:9.2f} {error:8.3f}d  "
-              f"{speedup:20.1f}x faster  {error / base_error:6.3f}x", flush=True)  # fmt: skip
+        print(
+            f"{n:6d}  {name:50s} {result['fit']:8.1f} {result['predict']:9.2f} {error:8.3f}d  "
+            f"{speedup:20.1f}x faster  {error / base_error:6.3f}x",
+            flush=True,
+        )
 
     X, poses = smooth_pose_mapping(small, descriptor_dims=args.dims, seed=0)
     initial = ConstantKernel(1.0) * RBF(1.0) + WhiteKernel(0.01)

@@ -39,17 +39,19 @@ def main() -> None:
         searches = {
             "brute (matrix product)": lambda: DescriptorIndex(train, "brute").query(queries, k=args.k)[1],
             "scipy cKDTree": lambda: DescriptorIndex(train, "kdtree").query(queries, k=args.k)[1],
-            "sklearn KDTree": lambda: NearestNeighbors(n_neighbors=args.k, algorithm="kd_tree")
-            .fit(train)
-            .kneighbors(queries, return_distance=False),
+            "sklearn KDTree": lambda: (
+                NearestNeighbors(n_neighbors=args.k, algorithm="kd_tree").fit(train).kneighbors(queries, return_distance=False)
+            ),
         }
         results = {name: _timed(search) for name, search in searches.items()}
         base_time, base_indices = results["brute (matrix product)"]
         print(f"{args.train} train x {args.queries} queries, {dims}-D, k={args.k}:")
         for name, (seconds, indices) in results.items():
             agree = float(np.mean(np.sort(indices, axis=1) == np.sort(base_indices, axis=1)))
-            print(f"  {name:24s} {seconds:8.3f} s   {seconds / base_time:7.1f}x brute's time   "
-                  f"neighbours equal to brute's: {100 * agree:.1f}%")  # fmt: skip
+            print(
+                f"  {name:24s} {seconds:8.3f} s   {seconds / base_time:7.1f}x brute's time   "
+                f"neighbours equal to brute's: {100 * agree:.1f}%"
+            )
 
 
 if __name__ == "__main__":

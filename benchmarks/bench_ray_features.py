@@ -56,11 +56,18 @@ def write_capture(path: Path, frames: int) -> None:
     poses = []
     for p in range(8):
         solid = mannequin((-1.5 + 3.0 * p / 8, 0.4 * np.sin(p), 0.0), heading=0.8 * p)
-        poses.append([cv2.imencode(".jpg", studio_image(c, solid), [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes()
-                      for c in cameras])  # fmt: skip
-    metadata = fmt.CaptureMetadata(dataset="bench", generator="bench_ray_features", generator_version="1", seed=0,
-                                   volume_min=VOLUME_MIN, volume_max=VOLUME_MAX, frame_rate=25.0,
-                                   camera_count=len(cameras), sequence="bench")  # fmt: skip
+        poses.append([cv2.imencode(".jpg", studio_image(c, solid), [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for c in cameras])
+    metadata = fmt.CaptureMetadata(
+        dataset="bench",
+        generator="bench_ray_features",
+        generator_version="1",
+        seed=0,
+        volume_min=VOLUME_MIN,
+        volume_max=VOLUME_MAX,
+        frame_rate=25.0,
+        camera_count=len(cameras),
+        sequence="bench",
+    )
     with CaptureWriter(path, metadata=metadata, cameras=cameras) as writer:
         for i in range(frames):
             writer.write_frame(i * 40_000_000, poses[i % 8])
@@ -92,23 +99,29 @@ def main() -> None:
         tmp = Path(tmp)
         capture = tmp / "bench.mcap"
         write_capture(capture, frames)
-        alone_s, alone = timed(lambda r: extract_features(capture, REPRESENTATION, cache_dir=tmp / f"one{r}", workers=1,
-                                                          progress=False), repeats)  # fmt: skip
+        alone_s, alone = timed(
+            lambda r: extract_features(capture, REPRESENTATION, cache_dir=tmp / f"one{r}", workers=1, progress=False), repeats
+        )
         start = time.perf_counter()
         ray.init(address="local", num_cpus=WORKERS, _node_ip_address="127.0.0.1", include_dashboard=False, log_to_driver=False)
         cluster_s = time.perf_counter() - start
         try:
             executor = Executor("ray")
-            ray_s, distributed = timed(lambda r: extract_features(capture, REPRESENTATION, cache_dir=tmp / f"ray{r}",
-                                                                  workers=WORKERS, executor=executor, progress=False),
-                                       repeats)  # fmt: skip
+            ray_s, distributed = timed(
+                lambda r: extract_features(
+                    capture, REPRESENTATION, cache_dir=tmp / f"ray{r}", workers=WORKERS, executor=executor, progress=False
+                ),
+                repeats,
+            )
         finally:
             ray.shutdown()
         equal = all((alone / f"{n}.npy").read_bytes() == (distributed / f"{n}.npy").read_bytes() for n in (*ARRAYS, "fidelity"))
-    print(f"extract_features over {frames} frames (9 x 1280x720 JPEG, decode 1/2, N = 64), median of {repeats}: "
-          f"one process {alone_s:.1f} s ({frames / alone_s:.0f} frames/s); {WORKERS} Ray workers {ray_s:.1f} s "
-          f"({frames / ray_s:.0f} frames/s, actor start and writing included; cluster start {cluster_s:.1f} s apart) "
-          f"-> {alone_s / ray_s:.2f}x (target >= 1.6x); feature sets bitwise equal: {equal}")  # fmt: skip
+    print(
+        f"extract_features over {frames} frames (9 x 1280x720 JPEG, decode 1/2, N = 64), median of {repeats}: "
+        f"one process {alone_s:.1f} s ({frames / alone_s:.0f} frames/s); {WORKERS} Ray workers {ray_s:.1f} s "
+        f"({frames / ray_s:.0f} frames/s, actor start and writing included; cluster start {cluster_s:.1f} s apart) "
+        f"-> {alone_s / ray_s:.2f}x (target >= 1.6x); feature sets bitwise equal: {equal}"
+    )
     print(f"load average (1/5/15 min) after: {load()} on {os.cpu_count()} cores")
 
 

@@ -16,7 +16,7 @@ from hydra import compose, initialize_config_dir
 
 from mvvbench.paths import CONF_DIR
 from mvvbench.studio import synthesise
-from mvvbench.studio.studio import Studio, rng_for
+from mvvbench.studio.studio import Studio
 from mvvbench.studio.synthesise import plan, render_encoded
 
 
@@ -57,11 +57,14 @@ def main() -> None:
                 with open_capture(path) as capture:
                     frames += capture.frame_count
             rate = frames / elapsed
-            print(f"{dataset:6s} {args.profile}: {frames} frames x {cfg.dataset.rig.cameras} views at "
-                  f"{cfg.studio.image_width}x{cfg.studio.image_height}: {elapsed:6.1f} s, {rate:6.1f} frames/s "
-                  f"(one process, no writing: {baseline:5.1f} frames/s; pool+writing / baseline = {rate / baseline:4.2f}x)")  # fmt: skip
-    cpu = sum(getattr(resource.getrusage(who), f) for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
-              for f in ("ru_utime", "ru_stime"))  # fmt: skip
+            print(
+                f"{dataset:6s} {args.profile}: {frames} frames x {cfg.dataset.rig.cameras} views at "
+                f"{cfg.studio.image_width}x{cfg.studio.image_height}: {elapsed:6.1f} s, {rate:6.1f} frames/s "
+                f"(one process, no writing: {baseline:5.1f} frames/s; pool+writing / baseline = {rate / baseline:4.2f}x)"
+            )
+    cpu = sum(
+        getattr(resource.getrusage(who), f) for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN) for f in ("ru_utime", "ru_stime")
+    )
     print(f"CPU time of this run and its render workers: {cpu:.1f} s (wall time on an idle 2-core machine is about half)")
     print(f"total {args.profile}-profile wall time, both datasets (incl. baselines): {time.perf_counter() - total_start:.1f} s")
 

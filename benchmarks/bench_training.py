@@ -97,8 +97,7 @@ def lightning_seconds(data: HistogramSet, cfg) -> float:
 
 
 def _features(folders: list[str], network: str) -> HistogramSet:
-    names = ("histograms", "pose_class", "performer") if network == "cnn1" else (
-        "histograms", "centroids", "joint_positions", "sequence")
+    names = ("histograms", "pose_class", "performer") if network == "cnn1" else ("histograms", "centroids", "joint_positions", "sequence")
     arrays = {n: np.concatenate([np.load(Path(f) / f"{n}.npy", mmap_mode="r") for f in folders]) for n in names}
     return HistogramSet(**arrays, source=",".join(folders))
 
@@ -136,10 +135,16 @@ def fit_main(argv: list[str]) -> None:
         model = fit(train, None, fit_cfg, checkpoint_dir=checkpoint_dir)
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     summary = training_summary(model, task, train, test, epochs=model.training_summary["epochs"])
-    record = {"network": args.network, "profile": args.profile, "overrides": args.overrides,
-              "threads": torch.get_num_threads(), "fit_wall_s": round(wall, 1), "fit_cpu_s": round(cpu, 1),
-              "load_1min": round(os.getloadavg()[0], 1),
-              **{k.replace("val_", "test_"): round(v, 4) if isinstance(v, float) else v for k, v in summary.items()}}
+    record = {
+        "network": args.network,
+        "profile": args.profile,
+        "overrides": args.overrides,
+        "threads": torch.get_num_threads(),
+        "fit_wall_s": round(wall, 1),
+        "fit_cpu_s": round(cpu, 1),
+        "load_1min": round(os.getloadavg()[0], 1),
+        **{k.replace("val_", "test_"): round(v, 4) if isinstance(v, float) else v for k, v in summary.items()},
+    }
     if args.network == "cnn1":
         scores = predict_class_scores(model, test.read_histograms(np.arange(len(test))), progress=False)
         record["test_map"] = round(mean_average_precision(test.classes(np.arange(len(test))), scores), 4)
@@ -170,16 +175,32 @@ def main() -> None:
         torch.set_num_threads(args.threads)
 
     rng = np.random.default_rng(0)
-    data = HistogramSet(rng.random((args.frames, 5, args.size, args.size), dtype=np.float32),
-                        pose_class=rng.integers(0, 20, args.frames))
-    cfg = OmegaConf.create({
-        "model": {"arch": "small", "conv_widths": None, "fc": args.fc, "dropout": 0.5, "norm": args.norm,
-                  "longitude_padding": args.longitude_padding},
-        "augment": {"name": args.augment, "noise_std": 0.1, "blur_sigma_min_deg": 0.0, "blur_sigma_max_deg": 5.0},
-        "train": {"seed": 0, "epochs": args.epochs, "batch_size": args.batch_size, "optimizer": "adamw", "lr": 1e-3,
-                  "weight_decay": 1e-4, "scheduler": "none", "accelerator": "auto", "deterministic": "warn",
-                  "enable_progress_bar": False},
-    })
+    data = HistogramSet(rng.random((args.frames, 5, args.size, args.size), dtype=np.float32), pose_class=rng.integers(0, 20, args.frames))
+    cfg = OmegaConf.create(
+        {
+            "model": {
+                "arch": "small",
+                "conv_widths": None,
+                "fc": args.fc,
+                "dropout": 0.5,
+                "norm": args.norm,
+                "longitude_padding": args.longitude_padding,
+            },
+            "augment": {"name": args.augment, "noise_std": 0.1, "blur_sigma_min_deg": 0.0, "blur_sigma_max_deg": 5.0},
+            "train": {
+                "seed": 0,
+                "epochs": args.epochs,
+                "batch_size": args.batch_size,
+                "optimizer": "adamw",
+                "lr": 1e-3,
+                "weight_decay": 1e-4,
+                "scheduler": "none",
+                "accelerator": "auto",
+                "deterministic": "warn",
+                "enable_progress_bar": False,
+            },
+        }
+    )
     timed_samples = args.frames * (args.epochs - 1)
     plain, lightning = [], []
     for repeat in range(args.repeats):
@@ -188,8 +209,10 @@ def main() -> None:
         print(f"repeat {repeat}: plain {plain[-1]:8.1f} samples/s   lightning {lightning[-1]:8.1f} samples/s")
     p, lt = statistics.median(plain), statistics.median(lightning)
     device = "cuda" if torch.cuda.is_available() else f"cpu ({torch.get_num_threads()} threads)"
-    print(f"CNN1-small, {args.size}x{args.size}x5, fc {args.fc}, {args.norm}, {args.longitude_padding} padding, "
-          f"batch {args.batch_size}, {args.augment}, {device}")
+    print(
+        f"CNN1-small, {args.size}x{args.size}x5, fc {args.fc}, {args.norm}, {args.longitude_padding} padding, "
+        f"batch {args.batch_size}, {args.augment}, {device}"
+    )
     print(f"median plain PyTorch loop: {p:.1f} samples/s")
     print(f"median fit_cnn1 (Lightning): {lt:.1f} samples/s")
     print(f"ratio lightning / plain: {lt / p:.3f} ({'within' if lt / p >= 0.9 else 'NOT within'} 10%)")

@@ -24,13 +24,13 @@ same process. Run: ``.venv/bin/python benchmarks/bench_volume.py [--quick]``.
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
 import resource
 import statistics
 import sys
 import tempfile
 import time
 import tracemalloc
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -106,8 +106,14 @@ class DenseBaseline:
         occupancy[occupancy < self.front.config.min_occupancy] = 0.0  # below the carving bound: empty
         mu = occupancy @ self.centres / occupancy.sum()
         cfg, n = self.front.config, self.front.config.bins
-        threshold = dynamic_threshold(occupancy, levels=cfg.threshold_levels, grid=cfg.threshold_grid, log_min=cfg.threshold_log_min,
-                                      smooth_bins=cfg.threshold_smooth_bins, min_prominence=cfg.threshold_min_prominence).value  # fmt: skip
+        threshold = dynamic_threshold(
+            occupancy,
+            levels=cfg.threshold_levels,
+            grid=cfg.threshold_grid,
+            log_min=cfg.threshold_log_min,
+            smooth_bins=cfg.threshold_smooth_bins,
+            min_prominence=cfg.threshold_min_prominence,
+        ).value
         d = self.centres - mu
         r = np.linalg.norm(d, axis=1)
         near = r < cfg.r_max_m
@@ -136,10 +142,14 @@ def main() -> None:
     cameras = camera_ring(9, radius=7.0, target=(0.0, 0.0, 1.0), heights=(1.5, 2.8), focal_px=700.0, width=1280, height=720)
     t0 = time.perf_counter()
     front = FrontEnd(cameras, VOLUME_MIN, VOLUME_MAX, CONFIG)
-    print(f"projection map: {front.grid.voxel_count} voxels x {len(cameras)} cameras in {time.perf_counter() - t0:.1f} s "
-          f"(once per capture); mattes {front.projection.image_sizes[0]} (1/{front.reduction})")  # fmt: skip
+    print(
+        f"projection map: {front.grid.voxel_count} voxels x {len(cameras)} cameras in {time.perf_counter() - t0:.1f} s "
+        f"(once per capture); mattes {front.projection.image_sizes[0]} (1/{front.reduction})"
+    )
     frames = studio_images(cameras, 8)
-    decoded = [[cv2.resize(image, front.projection.image_sizes[c], interpolation=cv2.INTER_AREA) for c, image in enumerate(f)] for f in frames]
+    decoded = [
+        [cv2.resize(image, front.projection.image_sizes[c], interpolation=cv2.INTER_AREA) for c, image in enumerate(f)] for f in frames
+    ]
     stacks = []
     for images in decoded:
         stack = front.projection.new_matte_stack()
@@ -152,32 +162,44 @@ def main() -> None:
     dense_rate = median_rate(lambda: [baseline.process(s.views) for s in stacks[:dense_frames]], dense_frames, 3)
     fast_frames = 200 if args.quick else 400
     fast_rate = median_rate(lambda: [front.process_mattes(stacks[i % 8]) for i in range(fast_frames)], fast_frames, repeats)
-    threaded_rate = median_rate(lambda: list(front.process_frames((stacks[i % 8] for i in range(fast_frames)), threads=THREADS)),
-                                fast_frames, repeats)  # fmt: skip
+    threaded_rate = median_rate(
+        lambda: list(front.process_frames((stacks[i % 8] for i in range(fast_frames)), threads=THREADS)), fast_frames, repeats
+    )
     resampled = front.config
     front.config = replace(resampled, histogram_sampling="scatter")  # the baseline's histogram
     scatter_rate = median_rate(lambda: [front.process_mattes(stacks[i % 8]) for i in range(fast_frames)], fast_frames, repeats)
     reference, ours = baseline.process(stacks[3].views), front.process_mattes(stacks[3]).histogram
     front.config = resampled
     agreement = np.abs(reference - ours).sum() / reference.sum()
-    print(f"[1] PVH + histogram from mattes: dense NumPy baseline {dense_rate:.2f} frames/s; ours {fast_rate:.0f} frames/s "
-          f"(histogram sampling: {resampled.histogram_sampling}) -> {fast_rate / dense_rate:.0f}x, {scatter_rate:.0f} frames/s "
-          f"(scatter, the baseline's histogram) -> {scatter_rate / dense_rate:.0f}x; {THREADS} frames side by side in this "
-          f"process: {threaded_rate:.0f} frames/s -> {threaded_rate / dense_rate:.0f}x ({threaded_rate / fast_rate:.2f}x one thread); "
-          f"targets >= 20x and >= 250 frames/s. Scatter histograms agree with the baseline to {agreement:.1e} relative L1")  # fmt: skip
+    print(
+        f"[1] PVH + histogram from mattes: dense NumPy baseline {dense_rate:.2f} frames/s; ours {fast_rate:.0f} frames/s "
+        f"(histogram sampling: {resampled.histogram_sampling}) -> {fast_rate / dense_rate:.0f}x, {scatter_rate:.0f} frames/s "
+        f"(scatter, the baseline's histogram) -> {scatter_rate / dense_rate:.0f}x; {THREADS} frames side by side in this "
+        f"process: {threaded_rate:.0f} frames/s -> {threaded_rate / dense_rate:.0f}x ({threaded_rate / fast_rate:.2f}x one thread); "
+        f"targets >= 20x and >= 250 frames/s. Scatter histograms agree with the baseline to {agreement:.1e} relative L1"
+    )
 
     # 2. The whole front end from MCAP bytes.
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.mcap"
         count = 96 if args.quick else 384
-        metadata = fmt.CaptureMetadata(dataset="bench", generator="bench_volume", generator_version="1", seed=0,
-                                       volume_min=VOLUME_MIN, volume_max=VOLUME_MAX, frame_rate=25.0,
-                                       camera_count=len(cameras), sequence="bench")  # fmt: skip
+        metadata = fmt.CaptureMetadata(
+            dataset="bench",
+            generator="bench_volume",
+            generator_version="1",
+            seed=0,
+            volume_min=VOLUME_MIN,
+            volume_max=VOLUME_MAX,
+            frame_rate=25.0,
+            camera_count=len(cameras),
+            sequence="bench",
+        )
         encoded = [[cv2.imencode(".jpg", im, [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for im in f] for f in frames]
         with CaptureWriter(path, metadata=metadata, cameras=cameras) as writer:
             for i in range(count):
                 writer.write_frame(i * 40_000_000, encoded[i % 8])
         with open_capture(path) as capture:
+
             def stream() -> None:
                 for i in range(count):
                     front.process_encoded(capture.encoded_images(i))
@@ -189,14 +211,21 @@ def main() -> None:
         rates = []
         for r in range(3):
             start = time.perf_counter()
-            extract_features(path, {"histogram": {"bins": 64}, "decode": {"reduction": REDUCTION}}, cache_dir=Path(tmp) / f"c{r}",
-                             workers=2, progress=False)  # fmt: skip
+            extract_features(
+                path,
+                {"histogram": {"bins": 64}, "decode": {"reduction": REDUCTION}},
+                cache_dir=Path(tmp) / f"c{r}",
+                workers=2,
+                progress=False,
+            )
             rates.append(count / (time.perf_counter() - start))
-        print(f"[2] front end from MCAP bytes (read, decode 1/{REDUCTION}, matte, PVH, histogram): one process {stream_rate:.0f} frames/s, "
-              f"{threaded_stream_rate:.0f} frames/s with {THREADS} frames side by side ({threaded_stream_rate / stream_rate:.2f}x); "
-              f"extract_features over {count} frames, 2 workers, incl. the projection map, "
-              f"worker start and writing: {statistics.median(rates):.0f} frames/s "
-              f"(target >= 50 frames/s; {len(encoded[0][0]) // 1024} KiB per 1280x720 JPEG)")  # fmt: skip
+        print(
+            f"[2] front end from MCAP bytes (read, decode 1/{REDUCTION}, matte, PVH, histogram): one process {stream_rate:.0f} frames/s, "
+            f"{threaded_stream_rate:.0f} frames/s with {THREADS} frames side by side ({threaded_stream_rate / stream_rate:.2f}x); "
+            f"extract_features over {count} frames, 2 workers, incl. the projection map, "
+            f"worker start and writing: {statistics.median(rates):.0f} frames/s "
+            f"(target >= 50 frames/s; {len(encoded[0][0]) // 1024} KiB per 1280x720 JPEG)"
+        )
 
     # 3. Memory does not grow with sequence length.
     peaks = {}
@@ -210,8 +239,10 @@ def main() -> None:
     for i in range(3000):
         front.process_mattes(stacks[i % 8])
     rss_after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"[3] memory: tracemalloc peak {peaks[200]:.1f} MiB over 200 frames, {peaks[2000]:.1f} MiB over 2000 "
-          f"(ratio {peaks[2000] / peaks[200]:.2f}); max RSS {rss_before:.0f} MiB -> {rss_after:.0f} MiB after 3000 more frames")
+    print(
+        f"[3] memory: tracemalloc peak {peaks[200]:.1f} MiB over 200 frames, {peaks[2000]:.1f} MiB over 2000 "
+        f"(ratio {peaks[2000] / peaks[200]:.2f}); max RSS {rss_before:.0f} MiB -> {rss_after:.0f} MiB after 3000 more frames"
+    )
 
 
 if __name__ == "__main__":

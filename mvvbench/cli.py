@@ -45,12 +45,14 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         config="synth",
         usage="mvvbench synth dataset=rom|ballet profile=smoke|quick|study|paper output=PATH [key=value ...]",
         description="Render a synthetic multi-view capture in the blue-screen studio and write it as MCAP:\n"
-                    "ROM (20 pose classes x performers, one file) or Ballet (5 sequences, one file each).",
-        options=(("dataset=rom|ballet", "which dataset (default rom)"),
-                 ("profile=NAME", "sizes: performers, frames, resolution (smoke | quick | study | paper; default quick)"),
-                 ("output=PATH", "ROM: a .mcap file (or a folder for rom.mcap); Ballet: a folder"),
-                 ("studio.workers=N", "render processes (auto: one per core; 0: in this process)"),
-                 ("seed=N", "random seed of performers, clothing and motion")),
+        "ROM (20 pose classes x performers, one file) or Ballet (5 sequences, one file each).",
+        options=(
+            ("dataset=rom|ballet", "which dataset (default rom)"),
+            ("profile=NAME", "sizes: performers, frames, resolution (smoke | quick | study | paper; default quick)"),
+            ("output=PATH", "ROM: a .mcap file (or a folder for rom.mcap); Ballet: a folder"),
+            ("studio.workers=N", "render processes (auto: one per core; 0: in this process)"),
+            ("seed=N", "random seed of performers, clothing and motion"),
+        ),
     ),
     "import": Subcommand(
         "mvvbench.capture.importers.cli:main",
@@ -58,22 +60,22 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         config="import",
         usage="mvvbench import views=[cam0.mp4,...] calibration=PATH output=x.mcap [bvh.path=gt.bvh] [key=value ...]",
         description="Import real footage into the capture format: one video file or image folder per camera,\n"
-                    "a calibration (OpenCV YAML, JSON or Qualisys XML) and optional BVH ground truth.",
-        options=(("views=[A,B,...]", "one video or image folder per camera, in the calibration's camera order"),
-                 ("calibration=PATH", "the calibration file (calibration_format=auto|json|opencv|qualisys)"),
-                 ("output=PATH", "the .mcap file to write"),
-                 ("bvh.path=PATH", "ground-truth BVH (bvh.joint_map, bvh.time_offset_s, bvh.outside=error|drop)"),
-                 ("frame_rate=HZ", "needed for image folders; videos carry their own"),
-                 ("max_frames=N", "import at most N frames from start_frame")),
+        "a calibration (OpenCV YAML, JSON or Qualisys XML) and optional BVH ground truth.",
+        options=(
+            ("views=[A,B,...]", "one video or image folder per camera, in the calibration's camera order"),
+            ("calibration=PATH", "the calibration file (calibration_format=auto|json|opencv|qualisys)"),
+            ("output=PATH", "the .mcap file to write"),
+            ("bvh.path=PATH", "ground-truth BVH (bvh.joint_map, bvh.time_offset_s, bvh.outside=error|drop)"),
+            ("frame_rate=HZ", "needed for image folders; videos carry their own"),
+            ("max_frames=N", "import at most N frames from start_frame"),
+        ),
     ),
     "info": Subcommand(
         "mvvbench.capture.info:main",
         "print a capture's summary and validation: info PATH",
         usage="mvvbench info PATH [--recover] [--decode-images]",
-        description="Print a capture's summary (cameras, topics, frames, metadata) and validate it;\n"
-                    "exits 1 when the capture is invalid.",
-        options=(("--recover", "read what survives of a damaged file"),
-                 ("--decode-images", "also decode every image while validating")),
+        description="Print a capture's summary (cameras, topics, frames, metadata) and validate it;\nexits 1 when the capture is invalid.",
+        options=(("--recover", "read what survives of a damaged file"), ("--decode-images", "also decode every image while validating")),
     ),
     "features": Subcommand(
         "mvvbench.volume.cli:main",
@@ -82,12 +84,14 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         positionals=("capture",),
         usage="mvvbench features CAPTURE output=PATH [representation=spatial|dft] [key=value ...]",
         description="Compute the PVH and spherical histograms of every frame of a capture (cached by content)\n"
-                    "and write them as .npz or a folder of .npy; on studio captures, measure the PVH too.",
-        options=(("CAPTURE", "the .mcap capture"),
-                 ("output=PATH", "an .npz file, or a folder that receives one .npy per array"),
-                 ("representation=spatial|dft", "histogram kind (representation.histogram.bins=N, ...)"),
-                 ("profile=NAME", "sizes (smoke | quick | study | paper; default quick)"),
-                 ("track=true|false", "log the PVH fidelity to MLflow (tracking_uri=URI)")),
+        "and write them as .npz or a folder of .npy; on studio captures, measure the PVH too.",
+        options=(
+            ("CAPTURE", "the .mcap capture"),
+            ("output=PATH", "an .npz file, or a folder that receives one .npy per array"),
+            ("representation=spatial|dft", "histogram kind (representation.histogram.bins=N, ...)"),
+            ("profile=NAME", "sizes (smoke | quick | study | paper; default quick)"),
+            ("track=true|false", "log the PVH fidelity to MLflow (tracking_uri=URI)"),
+        ),
     ),
     "run": Subcommand(
         "mvvbench.experiments.cli:main",
@@ -96,27 +100,31 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         plain_output=False,
         usage="mvvbench run experiment=table1|table2 [-m] [profile=NAME] [key=value ...]",
         description="Run one cell of Table 1 or Table 2, or with -m the experiment's whole sweep, tracked in\n"
-                    "MLflow. Needs its captures under data_dir first (`mvvbench synth ...`, or the main job).",
-        options=(("experiment=table1|table2", "the table (Table 1: ROM classification; Table 2: Ballet poses)"),
-                 ("-m", "the experiment's whole sweep (add axes: model.fc=1024,4096)"),
-                 ("profile=NAME", "sizes (smoke | quick | study | paper; default quick)"),
-                 ("data_dir=PATH", "where the captures are (default data: rom.mcap, ballet/)"),
-                 ("tracking_uri=URI", "the MLflow store (default $MLFLOW_TRACKING_URI or sqlite:///mlflow.db)"),
-                 ("hydra/launcher=joblib", "run a sweep's cells in parallel processes")),
+        "MLflow. Needs its captures under data_dir first (`mvvbench synth ...`, or the main job).",
+        options=(
+            ("experiment=table1|table2", "the table (Table 1: ROM classification; Table 2: Ballet poses)"),
+            ("-m", "the experiment's whole sweep (add axes: model.fc=1024,4096)"),
+            ("profile=NAME", "sizes (smoke | quick | study | paper; default quick)"),
+            ("data_dir=PATH", "where the captures are (default data: rom.mcap, ballet/)"),
+            ("tracking_uri=URI", "the MLflow store (default $MLFLOW_TRACKING_URI or sqlite:///mlflow.db)"),
+            ("hydra/launcher=joblib", "run a sweep's cells in parallel processes"),
+        ),
     ),
     "estimate": Subcommand(
         "mvvbench.estimate.cli:main",
         "poses of a capture from a logged Table 2 model: estimate CAPTURE model=URI [output=x.mcap] [bvh=x.bvh] [--follow]",
         usage="mvvbench estimate CAPTURE model=URI [output=x.mcap] [bvh=x.bvh] [images=true] [--follow] [key=value ...]",
         description="Estimate the poses of a capture's frames with a method a Table 2 cell logged to MLflow, write\n"
-                    "them as MCAP and/or BVH, and print Table 2's metrics when the capture holds ground truth.",
-        options=(("CAPTURE", "the .mcap capture (with --follow: one being written)"),
-                 ("model=URI", "models:/NAME/VERSION, runs:/RUN_ID/estimator, or a model or estimator folder"),
-                 ("output=PATH", "MCAP of the estimates (/estimate/skeleton, /estimate/skeleton_scene)"),
-                 ("bvh=PATH", "BVH of the estimates (not REG: it has no rotations)"),
-                 ("images=true", "copy the input views into the output MCAP"),
-                 ("--follow", "estimate frames as they are appended; report per-stage latency"),
-                 ("tracking_uri=URI", "the MLflow store of models:/ and runs:/ (default $MLFLOW_TRACKING_URI or sqlite:///mlflow.db)")),
+        "them as MCAP and/or BVH, and print Table 2's metrics when the capture holds ground truth.",
+        options=(
+            ("CAPTURE", "the .mcap capture (with --follow: one being written)"),
+            ("model=URI", "models:/NAME/VERSION, runs:/RUN_ID/estimator, or a model or estimator folder"),
+            ("output=PATH", "MCAP of the estimates (/estimate/skeleton, /estimate/skeleton_scene)"),
+            ("bvh=PATH", "BVH of the estimates (not REG: it has no rotations)"),
+            ("images=true", "copy the input views into the output MCAP"),
+            ("--follow", "estimate frames as they are appended; report per-stage latency"),
+            ("tracking_uri=URI", "the MLflow store of models:/ and runs:/ (default $MLFLOW_TRACKING_URI or sqlite:///mlflow.db)"),
+        ),
     ),
     "report": Subcommand(
         "mvvbench.report.cli:main",
@@ -125,13 +133,15 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         positionals=("tracking_uri",),
         usage="mvvbench report [TRACKING_URI] [out_dir=PATH] [key=value ...]",
         description="Write Table 1 and 2 (Markdown, LaTeX, CSV), the findings and the figures into reports/,\n"
-                    "from the tracked MLflow runs alone.",
-        options=(("TRACKING_URI", "the MLflow store (default $MLFLOW_TRACKING_URI or sqlite:///mlflow.db)"),
-                 ("out_dir=PATH", "where to write (default reports)"),
-                 ("report.runs_profile=NAME", "report this profile's runs (default: each table's newest sweep)"),
-                 ("report.strict=true", "a figure whose inputs are missing is an error, not an omission")),
+        "from the tracked MLflow runs alone.",
+        options=(
+            ("TRACKING_URI", "the MLflow store (default $MLFLOW_TRACKING_URI or sqlite:///mlflow.db)"),
+            ("out_dir=PATH", "where to write (default reports)"),
+            ("report.runs_profile=NAME", "report this profile's runs (default: each table's newest sweep)"),
+            ("report.strict=true", "a figure whose inputs are missing is an error, not an omission"),
+        ),
     ),
-}  # fmt: skip
+}
 MAIN_JOB = "mvvbench.experiments.main_job:main"
 DEBUG_FLAG = "--debug"
 _HELP_FLAGS = ("-h", "--help")
@@ -150,8 +160,11 @@ def usage() -> str:
         "subcommands:",
     ]
     lines += [f"  {name:<{width}}  {sub.summary}" for name, sub in SUBCOMMANDS.items()]
-    lines += ["", "`mvvbench SUBCOMMAND --help` says more; --debug shows the traceback of an error.",
-              f"Configuration: {CONF_DIR} (Hydra; `mvvbench SUBCOMMAND --cfg job` prints it)."]
+    lines += [
+        "",
+        "`mvvbench SUBCOMMAND --help` says more; --debug shows the traceback of an error.",
+        f"Configuration: {CONF_DIR} (Hydra; `mvvbench SUBCOMMAND --cfg job` prints it).",
+    ]
     return "\n".join(lines)
 
 
@@ -164,8 +177,11 @@ def command_help(name: str) -> str:
         lines += ["", "main options:"]
         lines += [f"  {option:<{width}}  {what}" for option, what in sub.options]
     if sub.config is not None:
-        lines += ["", f"Any key of {CONF_DIR / (sub.config + '.yaml')} can be set as key=value;",
-                  f"`mvvbench {name} --cfg job` prints the whole config, --hydra-help Hydra's own flags."]
+        lines += [
+            "",
+            f"Any key of {CONF_DIR / (sub.config + '.yaml')} can be set as key=value;",
+            f"`mvvbench {name} --cfg job` prints the whole config, --hydra-help Hydra's own flags.",
+        ]
     return "\n".join(lines)
 
 
@@ -175,8 +191,23 @@ def _load(target: str) -> Callable[..., Any]:
 
 
 # Hydra's flags that take the next argument as their value.
-_HYDRA_VALUE_FLAGS = frozenset({"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
-                                "--config-dir", "-cd", "--info", "-i", "--experimental-rerun"})
+_HYDRA_VALUE_FLAGS = frozenset(
+    {
+        "--cfg",
+        "-c",
+        "--package",
+        "-p",
+        "--config-path",
+        "-cp",
+        "--config-name",
+        "-cn",
+        "--config-dir",
+        "-cd",
+        "--info",
+        "-i",
+        "--experimental-rerun",
+    }
+)
 # Hydra's flags that print something instead of running the command.
 _HYDRA_PRINT_FLAGS = frozenset({"--cfg", "-c", "--info", "-i", "--hydra-help", "--shell-completion", "-sc"})
 

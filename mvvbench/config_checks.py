@@ -84,8 +84,12 @@ class Rule:
             return False
         if not math.isfinite(value):
             return False
-        return ((self.min is None or value >= self.min) and (self.max is None or value <= self.max)
-                and (self.above is None or value > self.above) and (self.below is None or value < self.below))
+        return (
+            (self.min is None or value >= self.min)
+            and (self.max is None or value <= self.max)
+            and (self.above is None or value > self.above)
+            and (self.below is None or value < self.below)
+        )
 
     def describe(self) -> str:
         """What the key accepts, after "must be": ``null or an integer >= 1``, ``auto, null or a number in [0, 1)``."""

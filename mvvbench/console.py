@@ -25,11 +25,11 @@ from types import TracebackType
 # package loggers ("lightning.pytorch", ...) to INFO when it is imported, so the leaves that
 # actually log are set instead: a leaf's own level wins over its parent's.
 QUIET_LOGGERS = (
-    "lightning.pytorch.utilities.rank_zero",   # GPU/TPU available, the litlogger tip, "Trainer.fit stopped"
+    "lightning.pytorch.utilities.rank_zero",  # GPU/TPU available, the litlogger tip, "Trainer.fit stopped"
     "lightning.fabric.utilities.rank_zero",
     "lightning_utilities.core.rank_zero",
-    "lightning.pytorch.accelerators.cuda",     # LOCAL_RANK: 0 - CUDA_VISIBLE_DEVICES
-    "lightning.fabric.utilities.seed",         # Seed set to ...
+    "lightning.pytorch.accelerators.cuda",  # LOCAL_RANK: 0 - CUDA_VISIBLE_DEVICES
+    "lightning.fabric.utilities.seed",  # Seed set to ...
     "lightning.pytorch.trainer.connectors.checkpoint_connector",  # weights_only defaulting on resume
 )
 # Lightning's pytree helper still builds torch's deprecated LeafSpec; nothing a user can act on.
@@ -57,8 +57,9 @@ def configure(*, debug: bool = False) -> None:
         warnings.showwarning = _show_warning_in_one_line
 
 
-def _show_warning_in_one_line(message: Warning | str, category: type[Warning], filename: str, lineno: int,
-                              file: object = None, line: str | None = None) -> None:
+def _show_warning_in_one_line(
+    message: Warning | str, category: type[Warning], filename: str, lineno: int, file: object = None, line: str | None = None
+) -> None:
     """``warnings.showwarning`` without the source line: ``warning: <message>`` (and the category
     when it is not a plain UserWarning), on stderr."""
     kind = "" if category is UserWarning else f" ({category.__name__})"
@@ -70,19 +71,21 @@ def _show_warning_in_one_line(message: Warning | str, category: type[Warning], f
 
 
 # Exception types whose message says what is wrong and what to do: printed as one line.
-_KNOWN_TYPES = frozenset({
-    "mvvbench.capture.errors.CaptureError",
-    "mvvbench.skeleton.bvh_file.BvhError",
-    "mvvbench.report.errors.ReportError",
-    "mvvbench.capture.images.ImageHeaderError",
-    "mlflow.exceptions.MlflowException",
-    "requests.exceptions.ConnectionError",
-    "builtins.FileNotFoundError",
-    "builtins.NotADirectoryError",
-    "builtins.IsADirectoryError",
-    "builtins.PermissionError",
-    "builtins.ConnectionError",
-})  # fmt: skip
+_KNOWN_TYPES = frozenset(
+    {
+        "mvvbench.capture.errors.CaptureError",
+        "mvvbench.skeleton.bvh_file.BvhError",
+        "mvvbench.report.errors.ReportError",
+        "mvvbench.capture.images.ImageHeaderError",
+        "mlflow.exceptions.MlflowException",
+        "requests.exceptions.ConnectionError",
+        "builtins.FileNotFoundError",
+        "builtins.NotADirectoryError",
+        "builtins.IsADirectoryError",
+        "builtins.PermissionError",
+        "builtins.ConnectionError",
+    }
+)
 # Config errors: a key that does not exist, a value of the wrong type, a missing group option.
 _KNOWN_MODULES = ("omegaconf.", "hydra.")
 
@@ -135,8 +138,7 @@ def one_line(error: BaseException) -> str:
 
 # Schemes of the tracking stores MLflow opens (mlflow.store.db.db_types.DATABASE_ENGINES for the
 # databases, optionally with a driver: postgresql+psycopg://).
-_TRACKING_SCHEMES = frozenset({"", "file", "http", "https", "databricks", "databricks-uc", "uc",
-                               "postgresql", "mysql", "sqlite", "mssql"})  # fmt: skip
+_TRACKING_SCHEMES = frozenset({"", "file", "http", "https", "databricks", "databricks-uc", "uc", "postgresql", "mysql", "sqlite", "mssql"})
 # MLflow's own retry settings (each a timeout of 120 s, then 7 retries with backoff: about 15 min
 # against a host that accepts connections and never answers); a user's own setting wins.
 MLFLOW_HTTP_DEFAULTS = {"MLFLOW_HTTP_REQUEST_TIMEOUT": "30", "MLFLOW_HTTP_REQUEST_MAX_RETRIES": "2"}
@@ -177,8 +179,9 @@ def require_reachable(tracking_uri: str, *, timeout_s: float = PROBE_TIMEOUT_S) 
         reason = errno.group(1).strip() if errno else _flatten(str(error))
         raise TrackingUnavailable(f"tracking server {tracking_uri} is unreachable ({reason}); {start}") from None
     if answer.status_code not in (200, 401, 403):
-        raise TrackingUnavailable(f"tracking server {tracking_uri} does not answer as an MLflow server "
-                                  f"(GET /health: HTTP {answer.status_code}); check the URI")  # fmt: skip
+        raise TrackingUnavailable(
+            f"tracking server {tracking_uri} does not answer as an MLflow server (GET /health: HTTP {answer.status_code}); check the URI"
+        )
 
 
 def _flatten(text: str) -> str:

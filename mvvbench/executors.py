@@ -109,8 +109,13 @@ class RayPool:
             if executor.address is None:
                 os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # a throwaway cluster reports nothing
                 # "local": a new cluster even when another one runs on this machine.
-                ray.init(address="local", num_cpus=executor.num_cpus or os.cpu_count() or 1, _node_ip_address="127.0.0.1",
-                         include_dashboard=False, log_to_driver=False)  # fmt: skip
+                ray.init(
+                    address="local",
+                    num_cpus=executor.num_cpus or os.cpu_count() or 1,
+                    _node_ip_address="127.0.0.1",
+                    include_dashboard=False,
+                    log_to_driver=False,
+                )
             else:
                 ray.init(address=executor.address, include_dashboard=False, log_to_driver=False)
             self._started = True

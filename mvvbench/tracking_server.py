@@ -74,9 +74,15 @@ def postgres_bin_dir() -> Path | None:
 
 def _paths(directory: Path) -> dict[str, Path]:
     pg = directory / "postgres"
-    return {"pg": pg, "data": pg / "data", "log": pg / "postgres.log", "artifacts": directory / "artifacts",
-            "auth_ini": directory / "basic_auth.ini", "mlflow_log": directory / "mlflow.log",
-            "state": directory / "server.json"}  # fmt: skip
+    return {
+        "pg": pg,
+        "data": pg / "data",
+        "log": pg / "postgres.log",
+        "artifacts": directory / "artifacts",
+        "auth_ini": directory / "basic_auth.ini",
+        "mlflow_log": directory / "mlflow.log",
+        "state": directory / "server.json",
+    }
 
 
 def database_uri(directory: Path, database: str = DB_NAME) -> str:
@@ -104,8 +110,10 @@ def _prepare_owner(pg: Path) -> None:
         _run(["useradd", "--system", "--no-create-home", "--shell", "/usr/sbin/nologin", PG_USER], pg)
     shutil.chown(pg, user=PG_USER, group=pwd.getpwnam(PG_USER).pw_gid)
     if subprocess.run(_as_postgres_user(["test", "-w", str(pg)]), check=False, cwd="/").returncode != 0:
-        raise TrackingServerError(f"user {PG_USER} cannot write {pg}: every folder above it must be searchable by "
-                                  f"{PG_USER} (chmod o+x), e.g. a folder under /srv or /tmp")  # fmt: skip
+        raise TrackingServerError(
+            f"user {PG_USER} cannot write {pg}: every folder above it must be searchable by "
+            f"{PG_USER} (chmod o+x), e.g. a folder under /srv or /tmp"
+        )
 
 
 def _init_cluster(bin_dir: Path, paths: dict[str, Path]) -> None:
@@ -113,24 +121,31 @@ def _init_cluster(bin_dir: Path, paths: dict[str, Path]) -> None:
     pg.mkdir(parents=True, exist_ok=True)
     pg.chmod(0o700)
     if len(str(pg / f".s.PGSQL.{PG_PORT}")) > _SOCKET_PATH_MAX:
-        raise TrackingServerError(f"{pg}: too long a path for PostgreSQL's socket file (at most {_SOCKET_PATH_MAX} "
-                                  "characters with the file's name); pick a shorter --dir")  # fmt: skip
+        raise TrackingServerError(
+            f"{pg}: too long a path for PostgreSQL's socket file (at most {_SOCKET_PATH_MAX} "
+            "characters with the file's name); pick a shorter --dir"
+        )
     _prepare_owner(pg)
     if (paths["data"] / "PG_VERSION").is_file():
         return
-    _run(_as_postgres_user([str(bin_dir / "initdb"), "-D", str(paths["data"]), "-U", DB_ROLE, "--auth=trust",
-                            "--encoding=UTF8", "--locale=C"]), pg)  # fmt: skip
+    _run(
+        _as_postgres_user(
+            [str(bin_dir / "initdb"), "-D", str(paths["data"]), "-U", DB_ROLE, "--auth=trust", "--encoding=UTF8", "--locale=C"]
+        ),
+        pg,
+    )
     quoted = str(pg).replace("'", "''")  # a quote inside a postgresql.conf string is doubled
     with open(paths["data"] / "postgresql.conf", "a") as conf:
-        conf.write(f"\n# mvvbench.tracking_server: the socket in {pg} only, no TCP\n"
-                   f"listen_addresses = ''\nunix_socket_directories = '{quoted}'\nport = {PG_PORT}\n")  # fmt: skip
+        conf.write(
+            f"\n# mvvbench.tracking_server: the socket in {pg} only, no TCP\n"
+            f"listen_addresses = ''\nunix_socket_directories = '{quoted}'\nport = {PG_PORT}\n"
+        )
 
 
 def _ensure_databases(directory: Path, names: Sequence[str]) -> None:
     import psycopg
 
-    with psycopg.connect(host=str(_paths(directory)["pg"]), port=PG_PORT, user=DB_ROLE, dbname="postgres",
-                         autocommit=True) as connection:  # fmt: skip
+    with psycopg.connect(host=str(_paths(directory)["pg"]), port=PG_PORT, user=DB_ROLE, dbname="postgres", autocommit=True) as connection:
         present = {row[0] for row in connection.execute("SELECT datname FROM pg_database")}
         for name in names:
             if name not in present:
@@ -208,9 +223,17 @@ def _stop_process_group(pgid: int) -> None:
         time.sleep(0.2)
 
 
-def start(directory: str | os.PathLike[str], *, host: str = "127.0.0.1", port: int = 5000, workers: int = 4,
-          allowed_hosts: str | None = None, auth: bool = False, default_permission: str = "READ",
-          timeout_s: float = 180.0) -> ServerInfo:  # fmt: skip
+def start(
+    directory: str | os.PathLike[str],
+    *,
+    host: str = "127.0.0.1",
+    port: int = 5000,
+    workers: int = 4,
+    allowed_hosts: str | None = None,
+    auth: bool = False,
+    default_permission: str = "READ",
+    timeout_s: float = 180.0,
+) -> ServerInfo:
     """Start PostgreSQL and ``mlflow server`` under ``directory``; returns once ``/health`` answers.
 
     ``allowed_hosts``: the Host headers MLflow accepts besides localhost and private addresses
@@ -239,14 +262,29 @@ def start(directory: str | os.PathLike[str], *, host: str = "127.0.0.1", port: i
         if auth:
             env.update(_auth_env(paths, directory, default_permission))
         url = f"http://{host}:{port}"
-        command = [sys.executable, "-m", "mlflow", "server", "--backend-store-uri", database_uri(directory),
-                   "--serve-artifacts", "--artifacts-destination", str(paths["artifacts"]),
-                   "--host", host, "--port", str(port), "--workers", str(workers),
-                   *(["--allowed-hosts", allowed_hosts] if allowed_hosts else []),
-                   *(["--app-name", "basic-auth"] if auth else [])]  # fmt: skip
+        command = [
+            sys.executable,
+            "-m",
+            "mlflow",
+            "server",
+            "--backend-store-uri",
+            database_uri(directory),
+            "--serve-artifacts",
+            "--artifacts-destination",
+            str(paths["artifacts"]),
+            "--host",
+            host,
+            "--port",
+            str(port),
+            "--workers",
+            str(workers),
+            *(["--allowed-hosts", allowed_hosts] if allowed_hosts else []),
+            *(["--app-name", "basic-auth"] if auth else []),
+        ]
         with open(paths["mlflow_log"], "ab") as log:
-            process = subprocess.Popen(command, cwd=directory, env=env, stdout=log, stderr=subprocess.STDOUT,
-                                       stdin=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
+            process = subprocess.Popen(
+                command, cwd=directory, env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True
+            )
         info = ServerInfo(url, process.pid, database_uri(directory), str(paths["artifacts"]), auth)
         paths["state"].write_text(json.dumps(asdict(info), indent=2))
         deadline = time.monotonic() + timeout_s
@@ -284,13 +322,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=4, help="mlflow server's worker processes (default 4)")
     parser.add_argument("--allowed-hosts", help="Host headers accepted besides localhost and private IPs, e.g. mlflow.lab.org:5000")
     parser.add_argument("--auth", action="store_true", help="MLflow's basic-auth app (needs MLFLOW_AUTH_ADMIN_PASSWORD)")
-    parser.add_argument("--default-permission", default="READ", choices=("READ", "EDIT", "MANAGE", "NO_PERMISSIONS"),
-                        help="with --auth: users' permission on experiments they did not create (default READ)")
+    parser.add_argument(
+        "--default-permission",
+        default="READ",
+        choices=("READ", "EDIT", "MANAGE", "NO_PERMISSIONS"),
+        help="with --auth: users' permission on experiments they did not create (default READ)",
+    )
     args = parser.parse_args(argv)
     try:
         if args.action == "start":
-            info = start(args.dir, host=args.host, port=args.port, workers=args.workers, allowed_hosts=args.allowed_hosts,
-                         auth=args.auth, default_permission=args.default_permission)  # fmt: skip
+            info = start(
+                args.dir,
+                host=args.host,
+                port=args.port,
+                workers=args.workers,
+                allowed_hosts=args.allowed_hosts,
+                auth=args.auth,
+                default_permission=args.default_permission,
+            )
             print(f"mlflow server at {info.url} (pid {info.pid}); backend {info.backend_store_uri}; artifacts {info.artifacts}")
             print(f"use it: mvvbench run ... tracking_uri={info.url}  (or export MLFLOW_TRACKING_URI={info.url})")
         else:

@@ -33,10 +33,17 @@ def ring_cameras(count: int = 3, *, width: int = 40, height: int = 30, distorted
 
 def metadata(camera_count: int, **changes: object) -> CaptureMetadata:
     fields = dict(
-        dataset="unit", generator="tests", generator_version="1", seed=7, volume_min=[-1.5, -1.5, 0.0],
-        volume_max=[1.5, 1.5, 2.2], frame_rate=25.0, camera_count=camera_count, sequence="seq0",
+        dataset="unit",
+        generator="tests",
+        generator_version="1",
+        seed=7,
+        volume_min=[-1.5, -1.5, 0.0],
+        volume_max=[1.5, 1.5, 2.2],
+        frame_rate=25.0,
+        camera_count=camera_count,
+        sequence="seq0",
         extra={"performers": "p0"},
-    )  # fmt: skip
+    )
     fields.update(changes)
     return CaptureMetadata(**fields)
 
@@ -87,9 +94,14 @@ def write_small_capture(
     times = [1_000 + f * FRAME_PERIOD_NS for f in range(frames)]
     images = [[rectangle_image(c, f, cam.width, cam.height) for c, cam in enumerate(rig)] for f in range(frames)]
     with CaptureWriter(
-        path, metadata=metadata(cameras), cameras=rig, skeleton=Skeleton.standard(1.7), image_format=image_format,
-        chunk_size=chunk_size, compression=compression,
-    ) as writer:  # fmt: skip
+        path,
+        metadata=metadata(cameras),
+        cameras=rig,
+        skeleton=Skeleton.standard(1.7),
+        image_format=image_format,
+        chunk_size=chunk_size,
+        compression=compression,
+    ) as writer:
         for f in range(frames):
             writer.write_frame(times[f], images[f], pose=poses[f] if with_pose else None, label=labels[f])
     return SmallCapture(path, rig, images, poses, labels, times)

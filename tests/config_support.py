@@ -15,8 +15,7 @@ from omegaconf import DictConfig
 from mvvbench.paths import CONF_DIR
 
 
-def compose_config(config_name: str = "run", overrides: Sequence[str] = (), *,
-                   return_hydra_config: bool = False) -> DictConfig:  # fmt: skip
+def compose_config(config_name: str = "run", overrides: Sequence[str] = (), *, return_hydra_config: bool = False) -> DictConfig:
     """``config_name`` (``run``, ``synth``, ``features``, ``import``, ...) composed with ``overrides``.
 
     ``return_hydra_config=True`` keeps the ``hydra`` node (the sweeper's axes, the launcher).

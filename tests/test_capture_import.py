@@ -36,10 +36,14 @@ def assert_same_cameras(a, b):
 
 def import_back(exported: Path, output: Path, calibration: str, views: list[Path], **changes) -> Path:
     fields = dict(
-        output=output, views=views, calibration=exported / calibration, frame_rate=25.0,
-        ground_truth=GroundTruthSource(exported / "ground_truth.bvh", joint_map="mvvbench"), performer="p0",
+        output=output,
+        views=views,
+        calibration=exported / calibration,
+        frame_rate=25.0,
+        ground_truth=GroundTruthSource(exported / "ground_truth.bvh", joint_map="mvvbench"),
+        performer="p0",
         progress=False,
-    )  # fmt: skip
+    )
     return import_capture(ImportSpec(**{**fields, **changes}))
 
 
@@ -81,10 +85,14 @@ def test_bvh_time_offset_and_rate_conversion_pick_the_right_instants(tmp_path, s
     save_bvh(tmp_path / "gt.bvh", clip)
     exported = export_capture(source.path, tmp_path / "layout")
     spec = ImportSpec(
-        output=tmp_path / "offset.mcap", views=[exported / f"cam{c}" for c in range(3)], calibration=exported / "calibration.json",
-        frame_rate=25.0, ground_truth=GroundTruthSource(tmp_path / "gt.bvh", joint_map="mvvbench", time_offset_s=0.02),
-        max_frames=4, progress=False,
-    )  # fmt: skip
+        output=tmp_path / "offset.mcap",
+        views=[exported / f"cam{c}" for c in range(3)],
+        calibration=exported / "calibration.json",
+        frame_rate=25.0,
+        ground_truth=GroundTruthSource(tmp_path / "gt.bvh", joint_map="mvvbench", time_offset_s=0.02),
+        max_frames=4,
+        progress=False,
+    )
     with open_capture(import_capture(spec)) as imported:
         rotations, positions, roots, _ = imported.poses()
     expected = [1, 3, 5, 7]
@@ -94,15 +102,21 @@ def test_bvh_time_offset_and_rate_conversion_pick_the_right_instants(tmp_path, s
 
 def test_frames_outside_the_bvh_span_are_an_error_or_dropped(tmp_path, source):
     poses = random_poses(3, seed=2)
-    clip = MotionClip(Skeleton(poses[0].bone_offsets), np.stack([p.local_rotations for p in poses]), np.stack([p.root_position for p in poses]), 25.0)
+    clip = MotionClip(
+        Skeleton(poses[0].bone_offsets), np.stack([p.local_rotations for p in poses]), np.stack([p.root_position for p in poses]), 25.0
+    )
     save_bvh(tmp_path / "short.bvh", clip)
     exported = export_capture(source.path, tmp_path / "layout")
     spec = dict(
-        views=[exported / f"cam{c}" for c in range(3)], calibration=exported / "calibration.json", frame_rate=25.0,
+        views=[exported / f"cam{c}" for c in range(3)],
+        calibration=exported / "calibration.json",
+        frame_rate=25.0,
         progress=False,
-    )  # fmt: skip
+    )
     with pytest.raises(CaptureError, match="2 video frames fall outside the BVH's time span"):
-        import_capture(ImportSpec(output=tmp_path / "a.mcap", ground_truth=GroundTruthSource(tmp_path / "short.bvh", joint_map="mvvbench"), **spec))
+        import_capture(
+            ImportSpec(output=tmp_path / "a.mcap", ground_truth=GroundTruthSource(tmp_path / "short.bvh", joint_map="mvvbench"), **spec)
+        )
     dropping = GroundTruthSource(tmp_path / "short.bvh", joint_map="mvvbench", outside="drop")
     with pytest.warns(UserWarning, match="dropped"):
         path = import_capture(ImportSpec(output=tmp_path / "b.mcap", ground_truth=dropping, **spec))
@@ -119,7 +133,15 @@ def test_import_refuses_mismatched_views(tmp_path, source):
     with pytest.raises(CaptureError, match=r"different lengths \(cam0: 5, cam1: 5, cam2: 4\)"):
         import_capture(ImportSpec(output=tmp_path / "x.mcap", views=[exported / f"cam{c}" for c in range(3)], **base))
     with pytest.raises(CaptureError, match="image folders carry no frame rate"):
-        import_capture(ImportSpec(output=tmp_path / "x.mcap", views=[exported / f"cam{c}" for c in range(3)], calibration=base["calibration"], max_frames=4, progress=False))
+        import_capture(
+            ImportSpec(
+                output=tmp_path / "x.mcap",
+                views=[exported / f"cam{c}" for c in range(3)],
+                calibration=base["calibration"],
+                max_frames=4,
+                progress=False,
+            )
+        )
     assert not (tmp_path / "x.mcap").exists()
 
 
@@ -175,10 +197,16 @@ def test_qualisys_camera_without_intrinsics_is_named(tmp_path):
 def test_import_command_runs_from_the_hydra_config(tmp_path, source, compose_config):
     exported = export_capture(source.path, tmp_path / "layout")
     overrides = [
-        f"output={tmp_path / 'cli.mcap'}", f"views=[{','.join(str(exported / f'cam{c}') for c in range(3))}]",
-        f"calibration={exported / 'calibration.json'}", "frame_rate=25", f"bvh.path={exported / 'ground_truth.bvh'}",
-        "bvh.joint_map=mvvbench", "metadata.dataset=studio_take", "progress=false", "profile=smoke",
-    ]  # fmt: skip
+        f"output={tmp_path / 'cli.mcap'}",
+        f"views=[{','.join(str(exported / f'cam{c}') for c in range(3))}]",
+        f"calibration={exported / 'calibration.json'}",
+        "frame_rate=25",
+        f"bvh.path={exported / 'ground_truth.bvh'}",
+        "bvh.joint_map=mvvbench",
+        "metadata.dataset=studio_take",
+        "progress=false",
+        "profile=smoke",
+    ]
     path = cli.run(compose_config("import", overrides))
     with open_capture(path) as capture:
         assert capture.metadata.dataset == "studio_take" and capture.metadata.sequence == "cli"
@@ -211,8 +239,14 @@ def test_a_view_of_another_size_is_refused_naming_the_option(source, tmp_path):
 def test_pad_fills_frames_to_the_calibrated_size_and_keeps_K(source, tmp_path, anchor, fill, top):
     exported = export_capture(source.path, tmp_path / "layout")
     recalibrated(exported, [replace(c, height=c.height + 8) for c in source.cameras], "tall.json")  # 30 -> 38 rows
-    imported = import_back(exported, tmp_path / "pad.mcap", "tall.json", [exported / f"cam{c}" for c in range(3)],
-                           size_fit=SizeFit("pad", anchor=anchor, pad=fill), image_format="png")  # fmt: skip
+    imported = import_back(
+        exported,
+        tmp_path / "pad.mcap",
+        "tall.json",
+        [exported / f"cam{c}" for c in range(3)],
+        size_fit=SizeFit("pad", anchor=anchor, pad=fill),
+        image_format="png",
+    )
     with open_capture(imported) as back:
         for theirs, ours in zip(source.cameras, back.cameras, strict=True):
             np.testing.assert_array_equal(ours.K, theirs.K)
@@ -231,8 +265,14 @@ def test_crop_cuts_frames_to_the_calibrated_size_and_keeps_K(source, tmp_path, a
     exported = export_capture(source.path, tmp_path / "layout")
     smaller = [replace(c, width=c.width - 4, height=c.height - 6) for c in source.cameras]
     recalibrated(exported, smaller, "small.json")
-    imported = import_back(exported, tmp_path / "crop.mcap", "small.json", [exported / f"cam{c}" for c in range(3)],
-                           size_fit=SizeFit("crop", anchor=anchor), image_format="png")  # fmt: skip
+    imported = import_back(
+        exported,
+        tmp_path / "crop.mcap",
+        "small.json",
+        [exported / f"cam{c}" for c in range(3)],
+        size_fit=SizeFit("crop", anchor=anchor),
+        image_format="png",
+    )
     with open_capture(imported) as back:
         assert_same_cameras(smaller, back.cameras)
         for k in (0, 4):
@@ -261,10 +301,16 @@ def test_size_options_come_from_the_hydra_config(tmp_path, source, compose_confi
     exported = export_capture(source.path, tmp_path / "layout")
     recalibrated(exported, [replace(c, height=c.height + 2) for c in source.cameras], "tall.json")
     overrides = [
-        f"output={tmp_path / 'cli.mcap'}", f"views=[{','.join(str(exported / f'cam{c}') for c in range(3))}]",
-        f"calibration={exported / 'tall.json'}", "frame_rate=25", "progress=false", "profile=smoke",
-        "size_mismatch=pad", "size_anchor=centre", "size_pad=black",
-    ]  # fmt: skip
+        f"output={tmp_path / 'cli.mcap'}",
+        f"views=[{','.join(str(exported / f'cam{c}') for c in range(3))}]",
+        f"calibration={exported / 'tall.json'}",
+        "frame_rate=25",
+        "progress=false",
+        "profile=smoke",
+        "size_mismatch=pad",
+        "size_anchor=centre",
+        "size_pad=black",
+    ]
     spec = cli.spec_from_config(compose_config("import", overrides))
     assert spec.size_fit == SizeFit("pad", anchor="centre", pad="black")
     with pytest.raises(ValueError, match="size_mismatch must be one of refuse|scale|crop|pad, got 'stretch'"):

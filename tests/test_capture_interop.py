@@ -26,9 +26,7 @@ def node_listing(path: Path) -> dict:
         pytest.skip("node/npm not installed")
     if not (INTEROP / "node_modules").is_dir():
         subprocess.run(["npm", "install", "--no-audit", "--no-fund"], cwd=INTEROP, check=True, capture_output=True, timeout=300)
-    result = subprocess.run(
-        ["node", str(INTEROP / "list_channels.mjs"), str(path)], capture_output=True, text=True, timeout=120
-    )
+    result = subprocess.run(["node", str(INTEROP / "list_channels.mjs"), str(path)], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     return json.loads(result.stdout)
 

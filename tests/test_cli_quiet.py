@@ -23,8 +23,9 @@ def mvvbench(*args: str, cwd: Path, env: dict[str, str] | None = None, timeout: 
     """``mvvbench ARGS`` in ``cwd`` with a tracking store there; HYDRA_FULL_ERROR unset unless ``env`` sets it."""
     base = {k: v for k, v in os.environ.items() if k not in ("HYDRA_FULL_ERROR", "MLFLOW_TRACKING_URI")}
     base["MLFLOW_TRACKING_URI"] = f"sqlite:///{cwd / 'mlflow.db'}"
-    return subprocess.run([sys.executable, "-m", "mvvbench.cli", *args], cwd=cwd, env={**base, **(env or {})},
-                          capture_output=True, text=True, timeout=timeout)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "mvvbench.cli", *args], cwd=cwd, env={**base, **(env or {})}, capture_output=True, text=True, timeout=timeout
+    )
 
 
 def assert_one_line_error(proc: subprocess.CompletedProcess, prefix: str, *names: str) -> str:
@@ -42,9 +43,7 @@ def assert_one_line_error(proc: subprocess.CompletedProcess, prefix: str, *names
 @pytest.mark.parametrize("name", sorted(SUBCOMMANDS))
 def test_command_help_is_a_few_lines_saying_what_it_does_without_importing_hydra(name):
     code = (
-        "import sys; from mvvbench.cli import main; "
-        f"main([{name!r}, '--help']); "
-        f"print('HEAVY', [m for m in {HEAVY!r} if m in sys.modules])"
+        f"import sys; from mvvbench.cli import main; main([{name!r}, '--help']); print('HEAVY', [m for m in {HEAVY!r} if m in sys.modules])"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     text, heavy = proc.stdout.rsplit("HEAVY", 1)
@@ -93,8 +92,16 @@ def test_import_with_a_bad_bvh_is_one_line_naming_the_file(tmp_path):
     source = write_small_capture(tmp_path / "source.mcap", frames=3, cameras=2)
     layout = export_capture(source.path, tmp_path / "layout", calibration_format="json")
     (tmp_path / "bad.bvh").write_text("HIERARCHY\nROOT hips\n{\n")
-    proc = mvvbench("import", f"views=[{layout / 'cam0'},{layout / 'cam1'}]", f"calibration={layout / 'calibration.json'}",
-                    "output=o.mcap", "frame_rate=25", "bvh.path=bad.bvh", "progress=false", cwd=tmp_path)  # fmt: skip
+    proc = mvvbench(
+        "import",
+        f"views=[{layout / 'cam0'},{layout / 'cam1'}]",
+        f"calibration={layout / 'calibration.json'}",
+        "output=o.mcap",
+        "frame_rate=25",
+        "bvh.path=bad.bvh",
+        "progress=false",
+        cwd=tmp_path,
+    )
     line = assert_one_line_error(proc, "mvvbench import: ", "bad.bvh", "MOTION")
     assert line.count("bad.bvh") == 1
     assert not (tmp_path / "o.mcap").exists()
@@ -117,8 +124,7 @@ def test_an_unknown_config_key_is_one_line_naming_the_key(tmp_path):
 
 def test_run_without_captures_fails_before_launching_jobs_and_names_the_synth_command(tmp_path):
     proc = mvvbench("run", "-m", "experiment=table1", "profile=smoke", "data_dir=empty", cwd=tmp_path)
-    line = assert_one_line_error(proc, "mvvbench run: ", "empty/rom.mcap",
-                                 "mvvbench synth dataset=rom profile=smoke output=empty/rom.mcap")
+    line = assert_one_line_error(proc, "mvvbench run: ", "empty/rom.mcap", "mvvbench synth dataset=rom profile=smoke output=empty/rom.mcap")
     assert "Launching" not in proc.stdout + line
     assert not (tmp_path / "multirun").exists()
 
@@ -140,9 +146,11 @@ def closed_port() -> int:
 @pytest.mark.parametrize("command", ["report", "run", "features"])
 def test_an_unreachable_tracking_server_is_one_line_at_once(tmp_path, command):
     uri = f"http://127.0.0.1:{closed_port()}"
-    args = {"report": ["report", uri],
-            "run": ["run", "experiment=table1", "profile=smoke", f"tracking_uri={uri}"],
-            "features": ["features", "any.mcap", "output=f.npz", f"tracking_uri={uri}"]}[command]  # fmt: skip
+    args = {
+        "report": ["report", uri],
+        "run": ["run", "experiment=table1", "profile=smoke", f"tracking_uri={uri}"],
+        "features": ["features", "any.mcap", "output=f.npz", f"tracking_uri={uri}"],
+    }[command]
     proc = mvvbench(*args, cwd=tmp_path, timeout=60)
     assert_one_line_error(proc, f"mvvbench {command}: ", uri, "unreachable", "mlflow server")
 
@@ -151,8 +159,7 @@ def test_an_unreachable_tracking_server_is_one_line_at_once(tmp_path, command):
 def test_a_failing_cell_of_a_sweep_exits_non_zero_with_its_message(tmp_path):
     (tmp_path / "data").mkdir()
     (tmp_path / "data" / "rom.mcap").write_bytes(b"not an mcap file")
-    proc = mvvbench("run", "-m", "experiment=table1", "profile=smoke", "table1_row=joints_svm", "experiment.fold=paper",
-                    cwd=tmp_path)  # fmt: skip
+    proc = mvvbench("run", "-m", "experiment=table1", "profile=smoke", "table1_row=joints_svm", "experiment.fold=paper", cwd=tmp_path)
     assert proc.returncode != 0
     assert "Traceback" not in proc.stderr + proc.stdout
     ours = [line for line in proc.stderr.splitlines() if line.startswith("mvvbench run: ")]
@@ -251,8 +258,7 @@ print("SCORES", scores.shape)
 
 
 def test_a_small_fit_prints_no_info_lines_adverts_or_warnings(tmp_path):
-    proc = subprocess.run([sys.executable, "-W", "default", "-c", FIT, str(tmp_path)], capture_output=True, text=True,
-                          timeout=240)  # fmt: skip
+    proc = subprocess.run([sys.executable, "-W", "default", "-c", FIT, str(tmp_path)], capture_output=True, text=True, timeout=240)
     assert proc.returncode == 0, proc.stderr
     assert "SCORES (16, 4)" in proc.stdout
     output = proc.stdout + proc.stderr

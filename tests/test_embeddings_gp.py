@@ -31,8 +31,7 @@ def test_shared_output_likelihood_gradient_matches_autograd():
         rbf = torch.exp(-0.5 * distances**2 / torch.exp(2 * log_lengthscale))
         return rbf + torch.exp(log_noise) * torch.eye(12, dtype=torch.float64)
 
-    theta = (torch.tensor(0.1, dtype=torch.float64, requires_grad=True),
-             torch.tensor(-2.0, dtype=torch.float64, requires_grad=True))  # fmt: skip
+    theta = (torch.tensor(0.1, dtype=torch.float64, requires_grad=True), torch.tensor(-2.0, dtype=torch.float64, requires_grad=True))
     torch.autograd.gradcheck(lambda a, b: _SharedOutputGaussianNLL.apply(covariance(a, b), Y), theta)
     chol = torch.linalg.cholesky(covariance(*theta))
     direct = 0.5 * (Y * torch.cholesky_solve(Y, chol)).sum() + Y.shape[1] * torch.log(torch.diagonal(chol)).sum()
@@ -67,9 +66,7 @@ def test_sparse_bound_with_every_point_inducing_equals_the_exact_likelihood():
     sparse = SharedKernelGP(X, Y, variant="sparse", inducing_points=60, ard=False, seed=0)
     for gp in (exact, sparse):
         _set_hyperparameters(gp, lengthscale=1.2, amplitude=0.7, noise=0.05)
-    assert sparse.negative_log_marginal_likelihood().item() == pytest.approx(
-        exact.negative_log_marginal_likelihood().item(), rel=1e-5
-    )
+    assert sparse.negative_log_marginal_likelihood().item() == pytest.approx(exact.negative_log_marginal_likelihood().item(), rel=1e-5)
     few = SharedKernelGP(X, Y, variant="sparse", inducing_points=5, ard=False, seed=0)
     _set_hyperparameters(few, lengthscale=1.2, amplitude=0.7, noise=0.05)
     assert few.negative_log_marginal_likelihood().item() > exact.negative_log_marginal_likelihood().item()

@@ -18,8 +18,7 @@ def fitted() -> tuple[GPLVMEmbedding, np.ndarray, np.ndarray]:
     # Small enough to fit in seconds (the fit's cost grows with iterations x batch x inducing points,
     # each prediction's with queries x inference steps), with a wide margin on every check below.
     descriptors, poses = smooth_pose_mapping(200, descriptor_dims=16, latent_dims=2, seed=0)
-    model = GPLVMEmbedding(pca_dims=6, latent_dims=2, inducing_points=16, iterations=100, batch_size=100,
-                           inference_steps=20, device="cpu")  # fmt: skip
+    model = GPLVMEmbedding(pca_dims=6, latent_dims=2, inducing_points=16, iterations=100, batch_size=100, inference_steps=20, device="cpu")
     return model.fit(descriptors, poses), descriptors, poses
 
 

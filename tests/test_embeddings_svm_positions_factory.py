@@ -75,8 +75,7 @@ def test_positions_follow_per_frame_skeletons_and_rotations():
 
 
 def test_every_embedding_config_builds_its_embedding():
-    expected = {"nn": NearestNeighbourEmbedding, "ple": PiecewiseLinearEmbedding,
-                "gp": GaussianProcessEmbedding, "gplvm": GPLVMEmbedding}  # fmt: skip
+    expected = {"nn": NearestNeighbourEmbedding, "ple": PiecewiseLinearEmbedding, "gp": GaussianProcessEmbedding, "gplvm": GPLVMEmbedding}
     for name, cls in expected.items():
         cfg = OmegaConf.load(CONF / "embedding" / f"{name}.yaml")
         assert isinstance(make_embedding(cfg), cls)

@@ -29,8 +29,13 @@ def _front_end_arrays(estimator: Estimator, path: Path) -> tuple[np.ndarray, np.
         front = estimator.front_end(capture)
         volumes = [estimator.frame_volume(front, capture.encoded_images(i)) for i in range(capture.frame_count)]
         poses = capture.poses()
-    return (np.stack([h for h, _ in volumes]), np.stack([c for _, c in volumes]), poses.local_rotations,
-            poses.bone_offsets, poses.positions)  # fmt: skip
+    return (
+        np.stack([h for h, _ in volumes]),
+        np.stack([c for _, c in volumes]),
+        poses.local_rotations,
+        poses.bone_offsets,
+        poses.positions,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -51,19 +56,24 @@ def world(tmp_path_factory, compose_config) -> dict:
     representation = container(cfg.representation)
     sections = {k: container(cfg[k]) for k in ("model", "augment", "train")}
     network = CNN1(**network_kwargs(sections, in_channels=5)).eval()
-    probe = Estimator("MEAN", representation, np.zeros((21, 3)), mean_pose=np.tile([1.0, 0, 0, 0], (21, 1)),
-                      placement=Placement("centroid"))  # fmt: skip
+    probe = Estimator(
+        "MEAN", representation, np.zeros((21, 3)), mean_pose=np.tile([1.0, 0, 0, 0], (21, 1)), placement=Placement("centroid")
+    )
     parts = [_front_end_arrays(probe, root / "ballet" / f"{name}.mcap") for name in TRAIN]
     histograms, centroids, rotations, bones, positions = (np.concatenate(a) for a in zip(*parts, strict=True))
     descriptors = extract(network, histograms, "fc2", progress=False)
     embedding = make_embedding({"method": "nn", "nn": container(cfg.embedding.nn)}).fit(descriptors, facing_free(rotations))
     estimator = Estimator(
-        "NN", representation, bones.mean(axis=0), network=network, descriptor_layer="fc2", embedding=embedding,
+        "NN",
+        representation,
+        bones.mean(axis=0),
+        network=network,
+        descriptor_layer="fc2",
+        embedding=embedding,
         facing=FacingModel(longitude_spectra(histograms, latitude_bands=8), yaw_of(rotations[:, 0]), 5, 8),
-        placement=Placement("centroid_plus_pose_offset",
-                            pose_offset=PoseRootOffset().fit(rotations, bones, positions[:, 0], centroids)),
+        placement=Placement("centroid_plus_pose_offset", pose_offset=PoseRootOffset().fit(rotations, bones, positions[:, 0], centroids)),
         info={"registered_name": "mvvbench-test-NN"},
-    )  # fmt: skip
+    )
     test_path = root / "ballet" / f"{TEST}.mcap"
     with open_capture(test_path) as capture:
         reference = estimator.estimate_capture(capture)
@@ -103,15 +113,17 @@ def test_logged_model_loads_from_models_runs_and_local_uris_and_predicts_the_est
     run = client.create_run(client.create_experiment("estimate-test"))
     fluent = (mlflow.get_tracking_uri(), mlflow.get_registry_uri(), {k: v for k, v in os.environ.items() if k.startswith("MLFLOW_")})
     started = time.perf_counter()
-    info, version = log_estimator(world["estimator"], tracking_uri=uri, run_id=run.info.run_id,
-                                  registered_model_name="mvvbench-test-NN")  # fmt: skip
+    info, version = log_estimator(world["estimator"], tracking_uri=uri, run_id=run.info.run_id, registered_model_name="mvvbench-test-NN")
     assert time.perf_counter() - started < 20  # no environment inference (it takes minutes)
     client.set_terminated(run.info.run_id)
     assert version == "1" and info.signature.inputs.input_names() == ["capture", "frame", "views"]
     # Logging and loading leave MLflow's fluent state and environment as they found them (a later
     # cell of the same process composes ${oc.env:MLFLOW_TRACKING_URI}).
-    assert (mlflow.get_tracking_uri(), mlflow.get_registry_uri(),
-            {k: v for k, v in os.environ.items() if k.startswith("MLFLOW_")}) == fluent  # fmt: skip
+    assert (
+        mlflow.get_tracking_uri(),
+        mlflow.get_registry_uri(),
+        {k: v for k, v in os.environ.items() if k.startswith("MLFLOW_")},
+    ) == fluent
     (tmp_path / "dl").mkdir()
     with mlflow_store(uri):  # runs:/ finds the logged model through the fluent store, whatever tracking_uri says
         local = mlflow.artifacts.download_artifacts(f"runs:/{run.info.run_id}/estimator", dst_path=str(tmp_path / "dl"))
@@ -142,8 +154,7 @@ def test_estimate_writes_both_topics_in_their_schemas_a_bvh_and_the_table_metric
 
     folder = world["estimator"].save(tmp_path / "estimator")
     output, bvh = tmp_path / "estimates.mcap", tmp_path / "estimates.bvh"
-    overrides, _ = cli.overrides_of([str(world["test"]), f"model={folder}", f"output={output}", f"bvh={bvh}",
-                                     "--images", "progress=false"])  # fmt: skip
+    overrides, _ = cli.overrides_of([str(world["test"]), f"model={folder}", f"output={output}", f"bvh={bvh}", "--images", "progress=false"])
     result = cli.run(cli.compose(overrides))
     reference = world["reference"]
     with open_capture(world["test"]) as capture:
@@ -182,9 +193,10 @@ def test_follow_estimates_frames_as_a_background_writer_appends_them(world, tmp_
     finished_at: list[float] = []
 
     def write() -> None:
-        with open_capture(world["test"]) as source, CaptureWriter(
-            live, metadata=source.metadata, cameras=source.cameras, skeleton=source.skeleton, chunk_size=1 << 12
-        ) as writer:  # fmt: skip
+        with (
+            open_capture(world["test"]) as source,
+            CaptureWriter(live, metadata=source.metadata, cameras=source.cameras, skeleton=source.skeleton, chunk_size=1 << 12) as writer,
+        ):
             for frame in source:
                 writer.write_frame(frame.timestamp_ns, frame.encoded_images, pose=frame.pose, label=frame.label)
                 time.sleep(0.15)
@@ -193,8 +205,9 @@ def test_follow_estimates_frames_as_a_background_writer_appends_them(world, tmp_
     results = []
     thread = threading.Thread(target=write)
     thread.start()
-    reader = follow(live, world["estimator"], lambda result, _: results.append((time.perf_counter(), result)),
-                    poll_s=0.02, idle_timeout_s=20)  # fmt: skip
+    reader = follow(
+        live, world["estimator"], lambda result, _: results.append((time.perf_counter(), result)), poll_s=0.02, idle_timeout_s=20
+    )
     thread.join()
     assert reader.finished and len(results) == 12
     assert results[0][0] < finished_at[0]  # estimated while the capture was still being written
@@ -217,17 +230,29 @@ def test_estimating_the_test_sequence_gives_the_metrics_table2_tracked(tmp_path,
     from mvvbench.experiments.runner import SweepContext, run_cell
 
     monkeypatch.chdir(tmp_path)  # the store's default artifact root is ./mlruns
-    overrides = [*SMOKE, "experiment.feature_workers=1", f"data_dir={tmp_path}/data", f"cache_dir={tmp_path}/cache",
-                 f"tracking_uri=sqlite:///{tmp_path}/mlflow.db", "experiment=table2"]  # fmt: skip
+    overrides = [
+        *SMOKE,
+        "experiment.feature_workers=1",
+        f"data_dir={tmp_path}/data",
+        f"cache_dir={tmp_path}/cache",
+        f"tracking_uri=sqlite:///{tmp_path}/mlflow.db",
+        "experiment=table2",
+    ]
     synthesise_datasets(compose_config("run", overrides), "smoke")
     for method in ("NN", "REG"):
-        result = run_cell(compose_config("run", [*overrides, f"table2_method={method.lower()}"]), sweep=SweepContext(f"test-{method}", single=True))
+        result = run_cell(
+            compose_config("run", [*overrides, f"table2_method={method.lower()}"]), sweep=SweepContext(f"test-{method}", single=True)
+        )
         client = tracking.client_for(f"sqlite:///{tmp_path}/mlflow.db")
         (version,) = client.search_model_versions(f"name = 'mvvbench-table2-{method}-fc64-dyn'")
         assert version.run_id == result.run_id
         capture = client.get_run(result.run_id).data.tags[tracking.TAG_CAPTURE]
-        words = [capture, f"model=models:/mvvbench-table2-{method}-fc64-dyn/{version.version}", "progress=false",
-                 f"tracking_uri=sqlite:///{tmp_path}/mlflow.db"]  # fmt: skip
+        words = [
+            capture,
+            f"model=models:/mvvbench-table2-{method}-fc64-dyn/{version.version}",
+            "progress=false",
+            f"tracking_uri=sqlite:///{tmp_path}/mlflow.db",
+        ]
         estimated = cli.run(cli.compose(cli.overrides_of(words)[0]))
         tracked = client.get_run(result.run_id).data.metrics
         assert estimated["metrics"] and set(estimated["metrics"]) <= set(tracked), method

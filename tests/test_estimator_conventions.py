@@ -42,24 +42,40 @@ def _embeddings() -> list[BaseEstimator]:
         PiecewiseLinearEmbedding(neighbours=3, graph_neighbours=3),
         GaussianProcessEmbedding(variant="exact", pca_dims=4, iterations=3, device="cpu"),
         GaussianProcessEmbedding(variant="sparse", pca_dims=4, inducing_points=8, iterations=3, device="cpu"),
-        GPLVMEmbedding(
-            pca_dims=4, latent_dims=2, inducing_points=8, iterations=3, batch_size=16, inference_steps=2, device="cpu"
-        ),
+        GPLVMEmbedding(pca_dims=4, latent_dims=2, inducing_points=8, iterations=3, batch_size=16, inference_steps=2, device="cpu"),
     ]
 
 
 _POSE_TARGETS = "fit takes (N, 21, 4) wxyz pose targets; the check's generic 1-D y is not a pose"
 _FITS_GENERIC_DATA = (
-    "check_complex_data", "check_dict_unchanged", "check_dont_overwrite_parameters", "check_dtype_object",
-    "check_estimators_dtypes", "check_estimators_empty_data_messages", "check_estimators_fit_returns_self",
-    "check_estimators_nan_inf", "check_estimators_overwrite_params", "check_estimators_pickle",
-    "check_f_contiguous_array_estimator", "check_fit2d_1feature", "check_fit2d_1sample", "check_fit2d_predict1d",
-    "check_fit_check_is_fitted", "check_fit_idempotent", "check_fit_score_takes_y",
-    "check_methods_sample_order_invariance", "check_methods_subset_invariance", "check_n_features_in",
-    "check_n_features_in_after_fitting", "check_pipeline_consistency", "check_positive_only_tag_during_fit",
-    "check_readonly_memmap_input", "check_estimator_sparse_array", "check_estimator_sparse_matrix",
+    "check_complex_data",
+    "check_dict_unchanged",
+    "check_dont_overwrite_parameters",
+    "check_dtype_object",
+    "check_estimators_dtypes",
+    "check_estimators_empty_data_messages",
+    "check_estimators_fit_returns_self",
+    "check_estimators_nan_inf",
+    "check_estimators_overwrite_params",
+    "check_estimators_pickle",
+    "check_f_contiguous_array_estimator",
+    "check_fit2d_1feature",
+    "check_fit2d_1sample",
+    "check_fit2d_predict1d",
+    "check_fit_check_is_fitted",
+    "check_fit_idempotent",
+    "check_fit_score_takes_y",
+    "check_methods_sample_order_invariance",
+    "check_methods_subset_invariance",
+    "check_n_features_in",
+    "check_n_features_in_after_fitting",
+    "check_pipeline_consistency",
+    "check_positive_only_tag_during_fit",
+    "check_readonly_memmap_input",
+    "check_estimator_sparse_array",
+    "check_estimator_sparse_matrix",
     "check_estimator_sparse_tag",
-)  # fmt: skip
+)
 _DENSE_ONLY = "inputs are dense descriptors or histograms; a sparse matrix is refused but not by name"
 _CLASS_INDICES = "y must be int class indices in [0, num_classes) (Table 1's classes), not arbitrary labels"
 _SVM_EXPECTED_FAILURES = {
@@ -89,8 +105,7 @@ def _expected_failed_checks(estimator: BaseEstimator) -> dict[str, str]:
     return reasons
 
 
-@parametrize_with_checks([*_embeddings(), SVMClassifier(num_classes=3)],
-                         expected_failed_checks=_expected_failed_checks, xfail_strict=True)  # fmt: skip
+@parametrize_with_checks([*_embeddings(), SVMClassifier(num_classes=3)], expected_failed_checks=_expected_failed_checks, xfail_strict=True)
 def test_scikit_learn_estimator_checks(estimator, check):
     check(estimator)
 

@@ -127,9 +127,16 @@ def test_pose_error_summary_has_the_tracking_contract_keys():
     q = _random_quaternions(rng, (5, 21))
     summary = pose_error_summary(p, p + 0.01, q, q)
     assert set(summary) == {
-        "position_error_mm", "position_error_cumulative_mm", "position_error_yaw_aligned_mm", "pa_mpjpe_mm",
-        "pck150_pct", "temporal_jitter_mm", "angle_error_deg", "angle_error_nonroot_deg", "root_yaw_error_deg",
-    }  # fmt: skip
+        "position_error_mm",
+        "position_error_cumulative_mm",
+        "position_error_yaw_aligned_mm",
+        "pa_mpjpe_mm",
+        "pck150_pct",
+        "temporal_jitter_mm",
+        "angle_error_deg",
+        "angle_error_nonroot_deg",
+        "root_yaw_error_deg",
+    }
     assert summary["pck150_pct"] == pytest.approx(100.0)
     assert set(pose_error_summary(p, p)).isdisjoint({"angle_error_deg", "angle_error_nonroot_deg", "root_yaw_error_deg"})
 
@@ -189,8 +196,7 @@ def test_nonroot_angle_error_ignores_the_root_and_root_yaw_error_reads_the_facin
     q = _random_quaternions(rng, (8, 21))
     yaw = rng.uniform(-np.pi, np.pi, 8)
     turned = q.copy()
-    turned[:, 0] = (Rotation.from_euler("z", yaw[:, None]) * Rotation.from_quat(q[:, 0], scalar_first=True)).as_quat(
-        scalar_first=True)  # fmt: skip
+    turned[:, 0] = (Rotation.from_euler("z", yaw[:, None]) * Rotation.from_quat(q[:, 0], scalar_first=True)).as_quat(scalar_first=True)
     p = _skeleton_positions(rng, 8)
     summary = pose_error_summary(p, p, q, turned)
     assert summary["angle_error_nonroot_deg"] == pytest.approx(0.0, abs=1e-5)

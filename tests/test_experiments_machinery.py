@@ -341,8 +341,9 @@ def test_sweep_killed_mid_cell_resumes_to_the_results_of_an_uninterrupted_one(wo
 
     finished = {float(r.data.params["scale"]): r.data.metrics["w"] for r in runs(workspace) if r.info.status == "FINISHED"}
     for scale, w in finished.items():
-        clean = compose_run(tiny_overrides(workspace, store="clean-", scale=scale, epochs=4, kill_at_epoch=2,
-                                           marker=f"{workspace}/marker-{scale}"))  # fmt: skip
+        clean = compose_run(
+            tiny_overrides(workspace, store="clean-", scale=scale, epochs=4, kill_at_epoch=2, marker=f"{workspace}/marker-{scale}")
+        )
         assert run_cell(clean).metrics["w"] == w
 
 

@@ -43,8 +43,16 @@ def _overrides(root: Path) -> list[str]:
 def _sweep(root: Path, table: str, name: str) -> subprocess.CompletedProcess:
     env = {k: v for k, v in os.environ.items() if k not in ("MLFLOW_TRACKING_URI", "MLFLOW_RUN_ID")}
     env["PYTHONPATH"] = str(REPO)
-    command = [sys.executable, "-m", "mvvbench.cli", "run", "-m", f"experiment={table}",
-               f"hydra.sweep.dir={root}/sweeps/{name}", *_overrides(root)]  # fmt: skip
+    command = [
+        sys.executable,
+        "-m",
+        "mvvbench.cli",
+        "run",
+        "-m",
+        f"experiment={table}",
+        f"hydra.sweep.dir={root}/sweeps/{name}",
+        *_overrides(root),
+    ]
     result = subprocess.run(command, cwd=root, env=env, capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-4000:]
     return result
@@ -101,8 +109,9 @@ def test_table1_cells_are_tracked_as_the_contract_says(workspace):
         assert {"confusion_matrix.csv", "confusion_matrix.png", "config.yaml"} <= names
     for fold in FOLDS:
         by_row = {c.data.tags["mvvbench.row"]: c for c in cells if c.data.params["fold"] == fold}
-        assert by_row["CNN1+DA2"].data.tags["mvvbench.stage.cnn1"].split(":")[1] == (
-            by_row["CNN1+DA2+SVM"].data.tags["mvvbench.stage.cnn1"].split(":")[1]
+        assert (
+            by_row["CNN1+DA2"].data.tags["mvvbench.stage.cnn1"].split(":")[1]
+            == (by_row["CNN1+DA2+SVM"].data.tags["mvvbench.stage.cnn1"].split(":")[1])
         ), "CNN1+DA2 and CNN1+DA2+SVM share one trained CNN1 per fold"
 
 
@@ -116,7 +125,8 @@ def test_table2_grid_is_complete_and_each_cnn1_is_trained_once(workspace):
         metrics = cell.data.metrics
         assert cell.info.status == "FINISHED" and cell.data.tags["mvvbench.row"] == cell.data.params["method"]
         assert metrics["position_error_mm"] > 0 and metrics["position_error_cumulative_mm"] == pytest.approx(
-            21 * metrics["position_error_mm"], rel=1e-6)  # fmt: skip
+            21 * metrics["position_error_mm"], rel=1e-6
+        )
         assert ("rotations/angle_error_deg" in metrics) == (cell.data.params["method"] != "REG")
         assert metrics["position_error_yaw_aligned_mm"] <= metrics["position_error_mm"] + 1e-6
         assert ("gp/mean_predictive_variance" in metrics) == (cell.data.params["method"] in ("GP", "GPLVM"))

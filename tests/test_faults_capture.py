@@ -166,30 +166,51 @@ def with_extra_chunk(source: Path, target: Path, *, declared: int | None = None,
     size = len(prefix) + zeros
     compressed = zstd_rle_frame(prefix, zeros)
     chunk = Chunk(
-        compression="zstd", data=compressed, message_start_time=first_time, message_end_time=first_time,
-        uncompressed_crc=crc_of_zeros_after(prefix, zeros), uncompressed_size=size if declared is None else declared,
-    )  # fmt: skip
+        compression="zstd",
+        data=compressed,
+        message_start_time=first_time,
+        message_end_time=first_time,
+        uncompressed_crc=crc_of_zeros_after(prefix, zeros),
+        uncompressed_size=size if declared is None else declared,
+    )
     offset = data_end_offset(data)
     chunk_bytes = record_bytes(chunk)
     message_index = record_bytes(MessageIndex(channel_id=channel_id, records=[(first_time, len(channel_bytes))]))
     index = ChunkIndex(
-        message_start_time=first_time, message_end_time=first_time, chunk_start_offset=offset,
-        chunk_length=len(chunk_bytes), message_index_offsets={channel_id: offset + len(chunk_bytes)},
-        message_index_length=len(message_index), compression="zstd", compressed_size=len(compressed),
+        message_start_time=first_time,
+        message_end_time=first_time,
+        chunk_start_offset=offset,
+        chunk_length=len(chunk_bytes),
+        message_index_offsets={channel_id: offset + len(chunk_bytes)},
+        message_index_length=len(message_index),
+        compression="zstd",
+        compressed_size=len(compressed),
         uncompressed_size=chunk.uncompressed_size,
-    )  # fmt: skip
+    )
     stats = summary.statistics
     counts = {**stats.channel_message_counts, channel_id: 1}
     statistics = Statistics(
-        message_count=stats.message_count + 1, schema_count=stats.schema_count, channel_count=stats.channel_count + 1,
-        attachment_count=stats.attachment_count, metadata_count=stats.metadata_count, chunk_count=stats.chunk_count + 1,
-        message_start_time=stats.message_start_time, message_end_time=stats.message_end_time, channel_message_counts=counts,
-    )  # fmt: skip
+        message_count=stats.message_count + 1,
+        schema_count=stats.schema_count,
+        channel_count=stats.channel_count + 1,
+        attachment_count=stats.attachment_count,
+        metadata_count=stats.metadata_count,
+        chunk_count=stats.chunk_count + 1,
+        message_start_time=stats.message_start_time,
+        message_end_time=stats.message_end_time,
+        channel_message_counts=counts,
+    )
     head = data[:offset] + chunk_bytes + message_index + record_bytes(DataEnd(0))
     section = record_bytes(
-        *summary.schemas.values(), *summary.channels.values(), channel, statistics, *summary.chunk_indexes, index,
-        *summary.attachment_indexes, *summary.metadata_indexes,
-    )  # fmt: skip
+        *summary.schemas.values(),
+        *summary.channels.values(),
+        channel,
+        statistics,
+        *summary.chunk_indexes,
+        index,
+        *summary.attachment_indexes,
+        *summary.metadata_indexes,
+    )
     footer_bytes = record_bytes(Footer(summary_start=len(head), summary_offset_start=0, summary_crc=0))
     crc = zlib.crc32(section + footer_bytes[:-4])
     target.write_bytes(head + section + footer_bytes[:-4] + struct.pack("<I", crc) + b"\x89MCAP0\r\n")
@@ -388,14 +409,23 @@ def info_with_peak(*paths: Path) -> tuple[list[tuple[int, str]], int]:
 def test_a_chunk_that_misstates_its_size_is_refused_with_either_codec(compression, declared, expected):
     records = bytes(1 << 20)
     packed = zstandard.compress(records) if compression == "zstd" else lz4.frame.compress(records)
-    chunk = Chunk(compression=compression, data=packed, message_start_time=0, message_end_time=0, uncompressed_crc=0, uncompressed_size=declared)
+    chunk = Chunk(
+        compression=compression, data=packed, message_start_time=0, message_end_time=0, uncompressed_crc=0, uncompressed_size=declared
+    )
     with pytest.raises(CaptureError, match=re.escape(expected)):
         chunk_records(chunk, limits=ReadLimits(256 << 20), path=Path("x.mcap"), offset=8)
 
 
 @pytest.mark.parametrize("compression", ["zstd", "lz4"])
 def test_garbage_compressed_data_is_a_capture_error_with_either_codec(compression):
-    chunk = Chunk(compression=compression, data=b"not compressed at all", message_start_time=0, message_end_time=0, uncompressed_crc=0, uncompressed_size=100)
+    chunk = Chunk(
+        compression=compression,
+        data=b"not compressed at all",
+        message_start_time=0,
+        message_end_time=0,
+        uncompressed_crc=0,
+        uncompressed_size=100,
+    )
     with pytest.raises(CaptureError, match=rf"x.mcap: byte offset 8: chunk (does not decompress \({compression}\)|inflates to)"):
         chunk_records(chunk, limits=ReadLimits(256 << 20), path=Path("x.mcap"), offset=8)
 
@@ -543,9 +573,7 @@ def write_frameless(source: Path, target: Path, *, attachment: bool) -> Path:
         for name, record in records:
             writer.add_metadata(name, record)
         schemas = {s.id: writer.register_schema(s.name, s.encoding, s.data) for s in summary.schemas.values()}
-        channels = {
-            c.id: writer.register_channel(c.topic, c.message_encoding, schemas[c.schema_id]) for c in summary.channels.values()
-        }
+        channels = {c.id: writer.register_channel(c.topic, c.message_encoding, schemas[c.schema_id]) for c in summary.channels.values()}
         for channel, message in kept:
             writer.add_message(channels[channel.id], message.log_time, message.data, message.publish_time)
         if attachment:
@@ -571,4 +599,3 @@ def test_features_on_a_capture_with_no_frames_exits_1_in_one_line(good, tmp_path
     output = tmp_path / "features.npz"
     assert "the capture holds no frames" in features_fails(empty, output, tmp_path, capsys)
     assert not output.exists()
-

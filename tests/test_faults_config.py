@@ -85,8 +85,7 @@ def test_every_cell_of_the_shipped_sweeps_passes(experiment, compose_config):
 def test_every_rule_names_a_key_that_a_command_has(command_config):
     configs = [command_config(name) for name in COMMANDS] + [command_config("synth", ["dataset=ballet"])]
     configs += [command_config("run", [f"table2_method={method}"]) for method in ("nn", "ple", "gp", "gplvm")]
-    present = {key for key in load_rules() for cfg in configs
-               if OmegaConf.select(cfg, key, default=KeyError) is not KeyError}  # fmt: skip
+    present = {key for key in load_rules() for cfg in configs if OmegaConf.select(cfg, key, default=KeyError) is not KeyError}
     assert set(load_rules()) - present == set()
 
 
@@ -109,21 +108,33 @@ def test_choice_lists_agree_with_the_code():
     from mvvbench.volume import config, histogram, hull, mattes, projection, threshold
 
     expected = {
-        "table2.method": table2.METHODS, "table2.root": table2.ROOTS, "table2.yaw": table2.YAW_MODES,
-        "table2.yaw_reference": table2.YAW_REFERENCES, "train.optimizer": OPTIMIZERS,
-        "train.scheduler": SCHEDULERS, "train.arch": tuple(ARCHS), "train.norm": NORMS,
-        "train.longitude_padding": LONGITUDE_PADDINGS, "model.descriptor_layer": DESCRIPTOR_LAYERS,
-        "tracking.log_models": LOG_MODELS, "size_mismatch": SIZE_MISMATCH_MODES, "size_anchor": SIZE_ANCHORS,
-        "size_pad": PAD_FILLS, "calibration_format": ("auto", *FORMATS), "representation.kind": config.KINDS,
+        "table2.method": table2.METHODS,
+        "table2.root": table2.ROOTS,
+        "table2.yaw": table2.YAW_MODES,
+        "table2.yaw_reference": table2.YAW_REFERENCES,
+        "train.optimizer": OPTIMIZERS,
+        "train.scheduler": SCHEDULERS,
+        "train.arch": tuple(ARCHS),
+        "train.norm": NORMS,
+        "train.longitude_padding": LONGITUDE_PADDINGS,
+        "model.descriptor_layer": DESCRIPTOR_LAYERS,
+        "tracking.log_models": LOG_MODELS,
+        "size_mismatch": SIZE_MISMATCH_MODES,
+        "size_anchor": SIZE_ANCHORS,
+        "size_pad": PAD_FILLS,
+        "calibration_format": ("auto", *FORMATS),
+        "representation.kind": config.KINDS,
         "representation.matte.source": mattes.MATTE_SOURCES,
         "representation.matte.background_model": mattes.BACKGROUND_MODELS,
-        "representation.hull.fusion": hull.FUSIONS, "representation.hull.outside": hull.OUTSIDE_POLICIES,
+        "representation.hull.fusion": hull.FUSIONS,
+        "representation.hull.outside": hull.OUTSIDE_POLICIES,
         "representation.histogram.spacing": histogram.SPACINGS,
         "representation.histogram.sampling": histogram.SAMPLINGS,
         "representation.dynthresh.grid": threshold.GRIDS,
         "representation.decode.reduction": ("auto", *projection.REDUCTIONS),
-        "table1.descriptor": (*table1.DESCRIPTORS, None), "table1.classifier": (*table1.CLASSIFIERS, None),
-    }  # fmt: skip
+        "table1.descriptor": (*table1.DESCRIPTORS, None),
+        "table1.classifier": (*table1.CLASSIFIERS, None),
+    }
     rules = load_rules()
     for key, choices in expected.items():
         assert set(rules[key].choices) == set(choices), key
@@ -137,18 +148,15 @@ def test_choice_lists_agree_with_the_code():
         ("run", "model.fc=abc", "model.fc = abc: must be an integer >= 1"),
         ("run", "train.lr=0", "train.lr = 0: must be a number > 0"),
         ("run", "train.lr=nan", "train.lr = nan: must be a number > 0"),
-        ("run", "table2_method=gplvm embedding.gplvm.learning_rate=-0.1",
-         "embedding.gplvm.learning_rate = -0.1: must be a number > 0"),
+        ("run", "table2_method=gplvm embedding.gplvm.learning_rate=-0.1", "embedding.gplvm.learning_rate = -0.1: must be a number > 0"),
         ("run", "train.dropout=1.5", "train.dropout = 1.5: must be a number in [0, 1]"),
         ("run", "train.fc_widths=[32,0]", "train.fc_widths = [32, 0]: must be a list of 2 items, each an integer >= 1"),
         ("run", "representation.histogram.bins=1", "representation.histogram.bins = 1: must be an integer >= 2"),
         ("run", "main_job.sweep_jobs=0", "main_job.sweep_jobs = 0: must be an integer >= 1"),
-        ("run", "table2_method=nn table2.method=KNN",
-         "table2.method = KNN: must be one of NN, PLE, GP, GPLVM, REG, MEAN, ORACLE"),
+        ("run", "table2_method=nn table2.method=KNN", "table2.method = KNN: must be one of NN, PLE, GP, GPLVM, REG, MEAN, ORACLE"),
         ("run", "representation.dynthresh.enabled=yes", "representation.dynthresh.enabled = yes: must be true or false"),
         ("run", "profile_name=fast", "profile_name = fast: must be one of paper, quick, smoke, study"),
-        ("run", "representation.matte.key.black=1.0",
-         "representation.matte.key.black = 1.0: must be auto, null or a number in [0, 1)"),
+        ("run", "representation.matte.key.black=1.0", "representation.matte.key.black = 1.0: must be auto, null or a number in [0, 1)"),
         ("synth", "studio.workers=-1", "studio.workers = -1: must be auto or an integer >= 0"),
         ("synth", "studio.workers=many", "studio.workers = many: must be auto or an integer >= 0"),
         ("features", "workers=0", "workers = 0: must be auto or an integer >= 1"),
@@ -156,13 +164,22 @@ def test_choice_lists_agree_with_the_code():
         ("report", "report.figures.dpi=0", "report.figures.dpi = 0: must be an integer >= 1"),
         ("estimate", "poll_s=0", "poll_s = 0: must be a number > 0"),
     ],
-)  # fmt: skip
+)
 def test_a_value_out_of_range_is_refused_naming_key_and_range(name, override, message, command_config):
     assert _refusal(command_config(name, override.split())) == message
 
 
-@pytest.mark.parametrize("override", ["studio.workers=auto", "studio.workers=0", "train.cnn2_epochs=null",
-                                      "classifier.gamma=0.5", "experiment.fold=3", "train.deterministic=true"])
+@pytest.mark.parametrize(
+    "override",
+    [
+        "studio.workers=auto",
+        "studio.workers=0",
+        "train.cnn2_epochs=null",
+        "classifier.gamma=0.5",
+        "experiment.fold=3",
+        "train.deterministic=true",
+    ],
+)
 def test_values_in_range_pass(override, command_config):
     check(command_config("run", [override]))
 

@@ -20,8 +20,15 @@ from mvvbench.skeleton.joints import NUM_JOINTS, Skeleton
 from mvvbench.skeleton.motion import MotionClip
 
 NAN, INF = float("nan"), float("inf")
-GOOD = {"name": "cam0", "width": 320, "height": 240, "K": [[500, 0, 160], [0, 500, 120], [0, 0, 1]],
-        "dist": [0.0, 0.0, 0.0, 0.0, 0.0], "R": np.eye(3).tolist(), "t": [0.0, 0.0, 3.0]}  # fmt: skip
+GOOD = {
+    "name": "cam0",
+    "width": 320,
+    "height": 240,
+    "K": [[500, 0, 160], [0, 500, 120], [0, 0, 1]],
+    "dist": [0.0, 0.0, 0.0, 0.0, 0.0],
+    "R": np.eye(3).tolist(),
+    "t": [0.0, 0.0, 3.0],
+}
 
 
 def _json_calibration(tmp_path: Path, **change: object) -> Path:
@@ -53,7 +60,7 @@ def test_a_sound_calibration_imports(tmp_path):
         ({"K": "identity"}, "camera 1: K: could not convert string to float"),
         ({"width": 0}, "camera 1: width = 0 must be a positive whole number of pixels"),
     ],
-)  # fmt: skip
+)
 def test_non_finite_or_degenerate_cameras_are_refused_naming_camera_and_field(tmp_path, change, message):
     path = _json_calibration(tmp_path, **change)
     with pytest.raises(CaptureError) as caught:
@@ -79,7 +86,7 @@ def test_an_opencv_calibration_with_nan_names_the_camera_map(tmp_path):
         ("cameras.json", '{"cameras": [1, 2]}', 'calibration JSON must be {"cameras": [{'),
         ("cameras_text.json", '{"cameras": "cam0"}', 'calibration JSON must be {"cameras": [{'),
     ],
-)  # fmt: skip
+)
 def test_unparsable_calibrations_give_one_error_naming_the_file(tmp_path, name, text, message):
     path = tmp_path / name
     path.write_text(text)
@@ -105,10 +112,22 @@ def test_mvvbench_import_reports_a_bad_calibration_in_one_line(tmp_path):
     path = _json_calibration(tmp_path, K=[[0, 0, 160], [0, 500, 120], [0, 0, 1]])
     (tmp_path / "view").mkdir()
     proc = subprocess.run(
-        [sys.executable, "-m", "mvvbench.cli", "import", f"views=[{tmp_path / 'view'},{tmp_path / 'view'}]",
-         f"calibration={path}", f"output={tmp_path / 'out.mcap'}", "frame_rate=25", "progress=false"],
-        capture_output=True, text=True, cwd=tmp_path, check=False,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "mvvbench.cli",
+            "import",
+            f"views=[{tmp_path / 'view'},{tmp_path / 'view'}]",
+            f"calibration={path}",
+            f"output={tmp_path / 'out.mcap'}",
+            "frame_rate=25",
+            "progress=false",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        check=False,
+    )
     assert proc.returncode != 0
     assert proc.stderr.strip().splitlines() == [f"mvvbench import: {path}: camera 1: K: focal length fx = 0 must be positive"]
 
@@ -148,7 +167,7 @@ def test_a_hierarchy_3000_joints_deep_parses_without_recursion(tmp_path):
 
 
 def test_an_unclosed_hierarchy_names_its_last_line(tmp_path, bvh_lines):
-    cut = bvh_lines[:12] + bvh_lines[bvh_lines.index("MOTION"):]
+    cut = bvh_lines[:12] + bvh_lines[bvh_lines.index("MOTION") :]
     with pytest.raises(BvhError, match=r"crafted\.bvh, line 12: hierarchy ends unexpectedly"):
         parse_bvh(_write(tmp_path, cut))
 

@@ -87,9 +87,11 @@ def _closed_port() -> str:
 def test_a_bad_or_unreachable_tracking_uri_fails_at_once_in_one_line_naming_it(tmp_path, silent_server, kind, command):
     uri = {"garbage": "garbage://x", "refused": _closed_port(), "silent": silent_server}[kind]
     (tmp_path / "capture.mcap").touch()  # estimate checks that its capture exists first
-    args = {"run": ["run", "experiment=table1", "profile=smoke", f"tracking_uri={uri}"], "report": ["report", uri],
-            "estimate": ["estimate", "capture.mcap", "model=models:/mvvbench-table2-NN-fc1024-dyn/1",
-                         f"tracking_uri={uri}"]}[command]  # fmt: skip
+    args = {
+        "run": ["run", "experiment=table1", "profile=smoke", f"tracking_uri={uri}"],
+        "report": ["report", uri],
+        "estimate": ["estimate", "capture.mcap", "model=models:/mvvbench-table2-NN-fc1024-dyn/1", f"tracking_uri={uri}"],
+    }[command]
     started = time.monotonic()
     result = _mvvbench(args, tmp_path, timeout=120)
     elapsed = time.monotonic() - started
@@ -133,10 +135,19 @@ def test_a_sweep_in_a_working_folder_named_with_an_apostrophe_tracks_every_cell(
     folder.mkdir()
     x = np.random.default_rng(0).normal(size=32)
     np.save(folder / "data.npy", np.stack([x, 3.0 * x], axis=1))
-    relative = ["tracking_uri=sqlite:///mlflow.db", "cache_dir=cache", f"experiment.cell_builder={BUILDER}",
-                "profile=smoke", "+tiny.data=data.npy",
-                "+tiny.scale=1.0,2.0", "+tiny.epochs=2", "+tiny.lr=0.6", "+tiny.raise_at_epoch=-1",
-                "+tiny.kill_at_epoch=-1", "+tiny.marker=marker"]  # fmt: skip
+    relative = [
+        "tracking_uri=sqlite:///mlflow.db",
+        "cache_dir=cache",
+        f"experiment.cell_builder={BUILDER}",
+        "profile=smoke",
+        "+tiny.data=data.npy",
+        "+tiny.scale=1.0,2.0",
+        "+tiny.epochs=2",
+        "+tiny.lr=0.6",
+        "+tiny.raise_at_epoch=-1",
+        "+tiny.kill_at_epoch=-1",
+        "+tiny.marker=marker",
+    ]
     result = _mvvbench(["run", "-m", *relative], folder)
     assert result.returncode == 0, result.stderr[-3000:]
     assert "2 cells: 2 computed, 0 reused, 0 failed" in result.stdout
@@ -160,8 +171,7 @@ def test_sweeps_and_runs_started_in_the_same_second_get_folders_of_their_own(com
 
 
 def test_a_sweep_given_the_folder_of_a_running_sweep_is_refused(workspace, compose_config):
-    config = compose_config("run", [*tiny_overrides(workspace), f"hydra.sweep.dir={workspace}/shared"],
-                            return_hydra_config=True)  # fmt: skip
+    config = compose_config("run", [*tiny_overrides(workspace), f"hydra.sweep.dir={workspace}/shared"], return_hydra_config=True)
     running, second = SweepTracking(), SweepTracking()
     sigterm = signal.getsignal(signal.SIGTERM)  # on_multirun_start turns SIGTERM into an exception
     try:
@@ -177,8 +187,7 @@ def test_a_sweep_given_the_folder_of_a_running_sweep_is_refused(workspace, compo
 def test_a_sweep_launched_into_the_folder_of_a_running_sweep_stops_in_one_line_before_any_job(workspace):
     args = ["run", "-m", f"hydra.sweep.dir={workspace}/shared", *_kill_args(workspace)]
     command = [sys.executable, "-m", "mvvbench.cli", *args]
-    running = subprocess.Popen(command, cwd=workspace, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True)  # fmt: skip
+    running = subprocess.Popen(command, cwd=workspace, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         _wait_for_training(running, workspace)
         second = _mvvbench(args, workspace)
@@ -196,8 +205,9 @@ def test_a_sweep_launched_into_the_folder_of_a_running_sweep_stops_in_one_line_b
 def test_two_concurrent_sweeps_keep_their_own_records_and_finish_each_cell_once(workspace):
     args = ["run", "-m", *tiny_overrides(workspace, scale="1.0,2.0", epochs=4, sleep_s=0.2)]
     command = [sys.executable, "-m", "mvvbench.cli", *args]
-    sweeps = [subprocess.Popen(command, cwd=workspace, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True) for _ in range(2)]  # fmt: skip
+    sweeps = [
+        subprocess.Popen(command, cwd=workspace, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)
+    ]
     outputs = [process.communicate(timeout=300) for process in sweeps]
     assert [p.returncode for p in sweeps] == [0, 0], [err[-2000:] for _, err in outputs]
     folders = sorted({record.parent.parent for record in (workspace / "multirun").rglob(OUTCOME_FILE)})
@@ -222,9 +232,13 @@ def test_runs_and_temporary_folders_of_dead_processes_are_cleaned_up_when_a_swee
     dead, alive, elsewhere = _dead_owner(), Owner.current(), Owner("another-host", 1, "1")
     made = {
         name: client.create_run(table1, tags={tracking.TAG_ROLE: role, tracking.TAG_OWNER: str(owner)}).info.run_id
-        for name, role, owner in [("dead cell", "cell", dead), ("dead parent", "sweep", dead),
-                                  ("live cell", "cell", alive), ("remote cell", "cell", elsewhere)]
-    }  # fmt: skip
+        for name, role, owner in [
+            ("dead cell", "cell", dead),
+            ("dead parent", "sweep", dead),
+            ("live cell", "cell", alive),
+            ("remote cell", "cell", elsewhere),
+        ]
+    }
     abandoned, busy = cache.root / "tmp" / "train-abandoned", cache.root / "tmp" / "train-busy"
     for folder, owner in ((abandoned, dead), (busy, alive)):
         folder.mkdir()
@@ -234,8 +248,11 @@ def test_runs_and_temporary_folders_of_dead_processes_are_cleaned_up_when_a_swee
 
     status = {name: client.get_run(run_id) for name, run_id in made.items()}
     assert {name: run.info.status for name, run in status.items()} == {
-        "dead cell": "FAILED", "dead parent": "FAILED", "live cell": "RUNNING", "remote cell": "RUNNING",
-    }  # fmt: skip
+        "dead cell": "FAILED",
+        "dead parent": "FAILED",
+        "live cell": "RUNNING",
+        "remote cell": "RUNNING",
+    }
     assert "worker died" in status["dead cell"].data.tags[tracking.TAG_ERROR]
     assert str(dead) in status["dead parent"].data.tags[tracking.TAG_ERROR]
     assert not abandoned.exists() and busy.is_dir()
@@ -259,8 +276,7 @@ def _kill_args(workspace: Path) -> list[str]:
 def test_sigterm_mid_sweep_ends_its_runs_failed_and_the_resumed_sweep_finishes_each_cell_once(workspace, launcher):
     args = [*_kill_args(workspace), *launcher]
     command = [sys.executable, "-m", "mvvbench.cli", "run", "-m", f"hydra.sweep.dir={workspace}/terminated", *args]
-    process = subprocess.Popen(command, cwd=workspace, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True)  # fmt: skip
+    process = subprocess.Popen(command, cwd=workspace, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         _wait_for_training(process, workspace)
         process.send_signal(signal.SIGTERM)
@@ -282,8 +298,9 @@ def test_sigterm_mid_sweep_ends_its_runs_failed_and_the_resumed_sweep_finishes_e
 def test_sigkill_mid_sweep_leaves_nothing_running_once_the_next_sweep_starts_and_it_finishes_each_cell_once(workspace):
     args = [*_kill_args(workspace), "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]
     command = [sys.executable, "-m", "mvvbench.cli", "run", "-m", f"hydra.sweep.dir={workspace}/killed", *args]
-    process = subprocess.Popen(command, cwd=workspace, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True, start_new_session=True)  # fmt: skip
+    process = subprocess.Popen(
+        command, cwd=workspace, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
     try:
         _wait_for_training(process, workspace)
         os.killpg(process.pid, signal.SIGKILL)  # the launcher and its job processes, all at once

@@ -16,10 +16,9 @@ EDGES = shell_edges(1.0)
 
 def histograms_of(points: np.ndarray) -> torch.Tensor:
     """(B, J, 3) points relative to the centroid -> (B, 5, N, N) spherical histograms, one voxel per point."""
-    return torch.from_numpy(np.stack([
-        spherical_histogram(p, np.ones(len(p)), np.zeros(3), bins=N, edges=EDGES, steepness=20.0, threshold=0.5)
-        for p in points
-    ]))
+    return torch.from_numpy(
+        np.stack([spherical_histogram(p, np.ones(len(p)), np.zeros(3), bins=N, edges=EDGES, steepness=20.0, threshold=0.5) for p in points])
+    )
 
 
 def joint_positions(batch: int, seed: int = 0) -> np.ndarray:
@@ -43,11 +42,11 @@ def test_random_da1_keeps_every_sample_consistent_with_its_rotated_targets():
     augmented, rotated = Augmentation("da1")(histograms, torch.from_numpy(points))
     assert torch.equal(augmented, histograms_of(rotated.numpy()))
     angles = torch.atan2(rotated[:, 0, 1], rotated[:, 0, 0]) - torch.atan2(
-        torch.from_numpy(points[:, 0, 1]), torch.from_numpy(points[:, 0, 0]))
+        torch.from_numpy(points[:, 0, 1]), torch.from_numpy(points[:, 0, 0])
+    )
     steps = torch.round(torch.remainder(angles, 2 * math.pi) / (2 * math.pi / N)) % N
     assert len(torch.unique(steps)) > 4  # the shifts really are random per sample
-    assert torch.allclose(torch.linalg.vector_norm(rotated, dim=-1), torch.linalg.vector_norm(
-        torch.from_numpy(points), dim=-1))
+    assert torch.allclose(torch.linalg.vector_norm(rotated, dim=-1), torch.linalg.vector_norm(torch.from_numpy(points), dim=-1))
 
 
 def test_rotate_about_z_keeps_height_and_turns_x_towards_y():
@@ -90,8 +89,7 @@ def test_blur_is_scipys_truncated_gaussian_filter_per_sample(circular):
     blurred = gaussian_blur(torch.from_numpy(x), torch.from_numpy(sigmas), circular_longitude=circular).numpy()
     for b, sigma in enumerate(sigmas):
         # scipy's radius is int(truncate * sigma + 0.5): the same taps as ours; rows replicate ("nearest")
-        expected = ndimage.gaussian_filter1d(x[b], sigma, axis=-1, mode="wrap" if circular else "nearest",
-                                             truncate=radius / sigma)
+        expected = ndimage.gaussian_filter1d(x[b], sigma, axis=-1, mode="wrap" if circular else "nearest", truncate=radius / sigma)
         expected = ndimage.gaussian_filter1d(expected, sigma, axis=-2, mode="nearest", truncate=radius / sigma)
         np.testing.assert_allclose(blurred[b], expected, atol=1e-5)
 

@@ -20,14 +20,33 @@ from mvvbench.models.train import SUMMARY_FILE, fit_cnn1, fit_cnn2, load_model, 
 
 
 def config(epochs=2, augment="none", seed=0, lr=3e-3, dropout=0.0, **train):
-    return OmegaConf.create({
-        "model": {"arch": "small", "conv_widths": [8, 16, 16, 16, 16], "fc": 64, "dropout": dropout,
-                  "num_classes": 20, "descriptor_layer": "fc2"},
-        "augment": {"name": augment, "noise_std": 0.1, "blur_sigma_min_deg": 0.0, "blur_sigma_max_deg": 10.0},
-        "train": {"seed": seed, "epochs": epochs, "batch_size": 16, "optimizer": "adamw", "lr": lr,
-                  "weight_decay": 0.0, "scheduler": "none", "accelerator": "cpu", "deterministic": True,
-                  "enable_progress_bar": False, "cpu_threads": 1, **train},
-    })
+    return OmegaConf.create(
+        {
+            "model": {
+                "arch": "small",
+                "conv_widths": [8, 16, 16, 16, 16],
+                "fc": 64,
+                "dropout": dropout,
+                "num_classes": 20,
+                "descriptor_layer": "fc2",
+            },
+            "augment": {"name": augment, "noise_std": 0.1, "blur_sigma_min_deg": 0.0, "blur_sigma_max_deg": 10.0},
+            "train": {
+                "seed": seed,
+                "epochs": epochs,
+                "batch_size": 16,
+                "optimizer": "adamw",
+                "lr": lr,
+                "weight_decay": 0.0,
+                "scheduler": "none",
+                "accelerator": "cpu",
+                "deterministic": True,
+                "enable_progress_bar": False,
+                "cpu_threads": 1,
+                **train,
+            },
+        }
+    )
 
 
 def frames(F=32, width=32, seed=0):
@@ -38,9 +57,10 @@ def frames(F=32, width=32, seed=0):
     histograms = 0.2 * rng.random((F, 5, 32, width), dtype=np.float32)
     for i, c in enumerate(classes):
         row, col = 8 * (c % 4), (c * 5) % (width - 5)
-        histograms[i, c % 5, row:row + 6, col:col + 6] += 1.0
-    return HistogramSet(histograms, pose_class=classes, centroids=rng.normal(size=(F, 3)),
-                        joint_positions=rng.normal(scale=0.3, size=(F, 21, 3)))
+        histograms[i, c % 5, row : row + 6, col : col + 6] += 1.0
+    return HistogramSet(
+        histograms, pose_class=classes, centroids=rng.normal(size=(F, 3)), joint_positions=rng.normal(scale=0.3, size=(F, 21, 3))
+    )
 
 
 def logged(logger: CSVLogger) -> list[dict[str, str]]:
@@ -111,8 +131,7 @@ def test_a_checkpoint_dir_of_another_config_is_refused(tmp_path):
 def test_validation_sees_no_augmentation(tmp_path):
     data = frames()
     logger = CSVLogger(tmp_path / "logs")
-    model = fit_cnn1(data, data, config(epochs=1, augment="da2", noise_std=1.0), checkpoint_dir=tmp_path / "c",
-                     logger=logger)
+    model = fit_cnn1(data, data, config(epochs=1, augment="da2", noise_std=1.0), checkpoint_dir=tmp_path / "c", logger=logger)
     val_loss = float(next(row["train/val_loss"] for row in logged(logger) if row["train/val_loss"]))
     with torch.no_grad():
         logits = model(torch.from_numpy(data.histograms))
@@ -162,8 +181,9 @@ def test_saved_model_loads_back_with_its_standardisation(tmp_path):
     model = fit_cnn1(data, None, config(epochs=1), checkpoint_dir=tmp_path / "c")
     loaded = load_model(save_model(model, tmp_path / "model.ckpt"))
     assert isinstance(loaded, CNN1) and torch.equal(loaded.input_mean, model.input_mean)
-    np.testing.assert_array_equal(descriptors.extract(loaded, data.histograms, progress=False),
-                                  descriptors.extract(model, data.histograms, progress=False))
+    np.testing.assert_array_equal(
+        descriptors.extract(loaded, data.histograms, progress=False), descriptors.extract(model, data.histograms, progress=False)
+    )
     assert isinstance(load_model(tmp_path / "c" / "last.ckpt"), CNN1)
 
 
@@ -190,7 +210,7 @@ def rotated_patterns(F=80, seed=0):
     histograms = 0.2 * rng.random((F, 5, 32, 32), dtype=np.float32)
     for i, c in enumerate(classes):
         row, col = 8 * (c // 5), rng.integers(0, 32)
-        histograms[i, c % 5, row:row + 6] += np.roll(np.r_[np.ones(6), np.zeros(26)], col).astype(np.float32)
+        histograms[i, c % 5, row : row + 6] += np.roll(np.r_[np.ones(6), np.zeros(26)], col).astype(np.float32)
     return HistogramSet(histograms, pose_class=classes)
 
 
@@ -220,8 +240,7 @@ def test_cnn2_logs_train_prefixed_mpjpe_for_training_and_validation(tmp_path):
 def test_training_summary_is_written_and_scores_the_unaugmented_training_frames(tmp_path):
     data, val = frames(), frames(F=16, seed=1)
     logger = CSVLogger(tmp_path / "logs")
-    model = fit_cnn1(data, val, config(epochs=2, augment="da2", noise_std=1.0), checkpoint_dir=tmp_path / "c",
-                     logger=logger)
+    model = fit_cnn1(data, val, config(epochs=2, augment="da2", noise_std=1.0), checkpoint_dir=tmp_path / "c", logger=logger)
     summary = json.loads((tmp_path / "c" / SUMMARY_FILE).read_text())
     assert SUMMARY_FILE == "training_summary.json" and summary == model.training_summary
     assert summary["task"] == "classification" and summary["epochs"] == 2
@@ -272,8 +291,7 @@ class LearningRates(Callback):
 
 def test_warmup_ramps_the_learning_rate_linearly_then_cosine_decays_it_towards_zero(tmp_path):
     rates = LearningRates()  # 32 frames in batches of 16: 2 steps per epoch
-    fit_cnn1(frames(), None, config(epochs=4, lr=1e-2, scheduler="cosine", warmup_epochs=1), checkpoint_dir=tmp_path,
-             callbacks=[rates])
+    fit_cnn1(frames(), None, config(epochs=4, lr=1e-2, scheduler="cosine", warmup_epochs=1), checkpoint_dir=tmp_path, callbacks=[rates])
     np.testing.assert_allclose(rates.rates[:2], [5e-3, 1e-2])
     decay = rates.rates[2:]
     assert len(decay) == 6 and all(a > b for a, b in zip(decay, decay[1:])) and decay[-1] < 0.1 * 1e-2
@@ -291,8 +309,9 @@ def test_cnn2_regresses_standardised_targets_and_answers_in_metres(tmp_path):
     with torch.no_grad():
         torch.nn.init.zeros_(cnn2.head.weight)
         torch.nn.init.zeros_(cnn2.head.bias)
-        np.testing.assert_allclose(cnn2(torch.from_numpy(data.histograms)).numpy(), np.broadcast_to(offset, (16, 21, 3)),
-                                   atol=1e-6)  # a zero head answers the offset pose, in metres
+        np.testing.assert_allclose(
+            cnn2(torch.from_numpy(data.histograms)).numpy(), np.broadcast_to(offset, (16, 21, 3)), atol=1e-6
+        )  # a zero head answers the offset pose, in metres
     trained = fit_cnn2(data, None, config(epochs=1), checkpoint_dir=tmp_path)
     np.testing.assert_allclose(trained.target_offset.numpy(), offset, atol=1e-6)
     loaded = load_model(save_model(trained, tmp_path / "model.ckpt"))

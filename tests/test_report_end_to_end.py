@@ -61,23 +61,47 @@ class FixtureStore:
 
     def sweep(self, table: str, start_ms: int, profile: str) -> str:
         run = self.client.create_run(
-            self.experiments[table], start_time=start_ms, run_name=f"{table}-sweep-{start_ms}",
+            self.experiments[table],
+            start_time=start_ms,
+            run_name=f"{table}-sweep-{start_ms}",
             tags={"mvvbench.role": "sweep", "mvvbench.table": table, "mvvbench.profile": profile},
-        )  # fmt: skip
+        )
         return run.info.run_id
 
-    def cell(self, table: str, sweep_id: str, row: str, *, start_ms: int, end_ms: int, params: dict, metrics: dict,
-             artifacts: dict[str, bytes], profile: str = "smoke", status: str = "FINISHED",
-             capture_path: str = "") -> str:  # fmt: skip
+    def cell(
+        self,
+        table: str,
+        sweep_id: str,
+        row: str,
+        *,
+        start_ms: int,
+        end_ms: int,
+        params: dict,
+        metrics: dict,
+        artifacts: dict[str, bytes],
+        profile: str = "smoke",
+        status: str = "FINISHED",
+        capture_path: str = "",
+    ) -> str:
         tags = {
-            "mlflow.parentRunId": sweep_id, "mvvbench.role": "cell", "mvvbench.table": table, "mvvbench.row": row,
-            "mvvbench.cell_digest": f"{table}-{row}-{params}", "mvvbench.profile": profile,
-            "mvvbench.git_commit": "feedbeef" * 5, "mvvbench.capture_path": capture_path,
-        }  # fmt: skip
+            "mlflow.parentRunId": sweep_id,
+            "mvvbench.role": "cell",
+            "mvvbench.table": table,
+            "mvvbench.row": row,
+            "mvvbench.cell_digest": f"{table}-{row}-{params}",
+            "mvvbench.profile": profile,
+            "mvvbench.git_commit": "feedbeef" * 5,
+            "mvvbench.capture_path": capture_path,
+        }
         run = self.client.create_run(self.experiments[table], start_time=start_ms, run_name=f"{row}-{start_ms}")
         run_id = run.info.run_id
-        representation = {"name": "spatial", "kind": "spatial", "voxel_size_m": 0.1, "histogram": {"bins": 16},
-                          "dynthresh": {"enabled": params.get("dynthresh", "false") == "true"}}  # fmt: skip
+        representation = {
+            "name": "spatial",
+            "kind": "spatial",
+            "voxel_size_m": 0.1,
+            "histogram": {"bins": 16},
+            "dynthresh": {"enabled": params.get("dynthresh", "false") == "true"},
+        }
         config = {"representation": representation}
         flat = {**params, "representation.histogram.bins": "16", "representation.voxel_size_m": "0.1"}
         self.client.log_batch(
@@ -105,17 +129,23 @@ def confusion_csv(diagonal: int) -> bytes:
     return ("\n".join(lines) + "\n").encode()
 
 
-def table1_cell(store: FixtureStore, sweep: str, row: str, fc: int, map_pct: float, *, start: int, end: int,
-                status: str = "FINISHED") -> str:  # fmt: skip
+def table1_cell(
+    store: FixtureStore, sweep: str, row: str, fc: int, map_pct: float, *, start: int, end: int, status: str = "FINISHED"
+) -> str:
     descriptor = "DFT" if row == "DFT+SVM" else "CNN1"
     augment = {"DFT+SVM": "none", "CNN1+DA1": "da1"}.get(row, "da2")
     classifier = "SVM" if row.endswith("SVM") else "softmax"
     return store.cell(
-        "table1", sweep, row, start_ms=start, end_ms=end,
+        "table1",
+        sweep,
+        row,
+        start_ms=start,
+        end_ms=end,
         params={"descriptor": descriptor, "augment": augment, "classifier": classifier, "fc": fc},
         metrics={"map_pct": map_pct, "accuracy_pct": map_pct - 1.0},
-        artifacts={"confusion_matrix.csv": confusion_csv(diagonal=int(map_pct) // 10)}, status=status,
-    )  # fmt: skip
+        artifacts={"confusion_matrix.csv": confusion_csv(diagonal=int(map_pct) // 10)},
+        status=status,
+    )
 
 
 def ground_truth_positions() -> np.ndarray:
@@ -141,9 +171,16 @@ def write_test_capture(path: Path, truth: np.ndarray) -> None:
         for i, eye in enumerate([np.array([0.0, -4.0, 1.2]), np.array([4.0, 0.0, 1.2])])
     ]
     metadata = CaptureMetadata(
-        dataset="ballet", generator="tests", generator_version="0", seed=0, volume_min=np.array([-1.5, -1.5, 0.0]),
-        volume_max=np.array([1.5, 1.5, 2.2]), frame_rate=25.0, camera_count=len(cameras), sequence="ballet_5",
-    )  # fmt: skip
+        dataset="ballet",
+        generator="tests",
+        generator_version="0",
+        seed=0,
+        volume_min=np.array([-1.5, -1.5, 0.0]),
+        volume_max=np.array([1.5, 1.5, 2.2]),
+        frame_rate=25.0,
+        camera_count=len(cameras),
+        sequence="ballet_5",
+    )
     with CaptureWriter(path, metadata=metadata, cameras=cameras) as writer:
         for i in range(TEST_FRAMES):
             images = []
@@ -191,9 +228,17 @@ def store(tmp_path_factory) -> FixtureStore:
     table1_cell(store, new1, "CNN1+DA1", 4096, 99.98, start=5_500, end=9_100, status="FAILED")
 
     old2 = store.sweep("table2", 2_000, "paper")
-    store.cell("table2", old2, "NN", start_ms=2_100, end_ms=2_200, profile="paper",
-               params={"method": "NN", "fc": 2048, "dynthresh": "true"},
-               metrics={"angle_error_deg": 1.0, "position_error_mm": 1.0}, artifacts={})  # fmt: skip
+    store.cell(
+        "table2",
+        old2,
+        "NN",
+        start_ms=2_100,
+        end_ms=2_200,
+        profile="paper",
+        params={"method": "NN", "fc": 2048, "dynthresh": "true"},
+        metrics={"angle_error_deg": 1.0, "position_error_mm": 1.0},
+        artifacts={},
+    )
     sweep2 = store.sweep("table2", 8_000, "smoke")
     t = 8_100
     for method in TABLE2_METHODS:
@@ -205,17 +250,24 @@ def store(tmp_path_factory) -> FixtureStore:
                     "position_error_mm": position_error(method, fc, dynthresh),
                     "position_error_cumulative_mm": 21 * position_error(method, fc, dynthresh),
                     "pa_mpjpe_mm": position_error(method, fc, dynthresh) - 20.0,
-                    "pck150_pct": 80.0, "temporal_jitter_mm": 4.0 + TABLE2_METHODS.index(method),
-                }  # fmt: skip
+                    "pck150_pct": 80.0,
+                    "temporal_jitter_mm": 4.0 + TABLE2_METHODS.index(method),
+                }
                 if method != "REG":
                     metrics["angle_error_deg"] = angle_error(method, fc, dynthresh)
                 if method in ("GP", "GPLVM"):
                     metrics["mean_predictive_variance"] = 0.0123
                 store.cell(
-                    "table2", sweep2, method, start_ms=t, end_ms=t + 50, capture_path=str(capture),
-                    params={"method": method, "fc": fc, "dynthresh": str(dynthresh).lower()}, metrics=metrics,
+                    "table2",
+                    sweep2,
+                    method,
+                    start_ms=t,
+                    end_ms=t + 50,
+                    capture_path=str(capture),
+                    params={"method": method, "fc": fc, "dynthresh": str(dynthresh).lower()},
+                    metrics=metrics,
                     artifacts=per_frame_artifacts(method, fc, dynthresh, truth),
-                )  # fmt: skip
+                )
                 t += 100
     return store
 
@@ -307,8 +359,9 @@ def _check_latex(text: str) -> None:
         for line in tabular[1].splitlines():
             if line.endswith(r"\\") and r"\multicolumn" not in line:
                 assert len(re.findall(r"(?<!\\)&", line)) == columns - 1, line
-    assert not re.search(r"(?<!\\)[%_#&](?![^\n]*\\\\)", "".join(l for l in body.splitlines() if "&" not in l
-                                                                    and not l.startswith("\\")))  # fmt: skip
+    assert not re.search(
+        r"(?<!\\)[%_#&](?![^\n]*\\\\)", "".join(row for row in body.splitlines() if "&" not in row and not row.startswith("\\"))
+    )
 
 
 def test_latex_tables_are_balanced_tabulars(report):
@@ -392,8 +445,9 @@ def test_a_profile_without_runs_gives_all_missing_cells_and_says_what_was_not_dr
     for name in ("table1.md", "table2.md"):
         rows = markdown_rows(out_dir / name)
         values = [v for key, cells in rows.items() if key not in ("Row", "Method FC") for v in cells[2:]]
-        assert not [v for v in values if re.fullmatch(r"\d+\.\d+", v) and v not in
-                    {f"{p:.2f}" for p in PAPER_TABLE1_MAP_PCT.values()}], f"{name} holds a value without a run"  # fmt: skip
+        assert not [v for v in values if re.fullmatch(r"\d+\.\d+", v) and v not in {f"{p:.2f}" for p in PAPER_TABLE1_MAP_PCT.values()}], (
+            f"{name} holds a value without a run"
+        )
     assert {p.name for p in written if p.suffix == ".png"} == {"fig4_confusion.png"}
     index = (out_dir / "index.md").read_text()
     assert "- fig6: no FINISHED Table 2 run" in index and "- fig7: no FINISHED Table 2 run" in index

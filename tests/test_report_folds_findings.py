@@ -15,13 +15,29 @@ from mvvbench.report.tables import build_ladder
 FORMATS = {"percent": ".2f", "angle_deg": ".2f", "position_mm": ".1f", "variance": ".3g"}
 
 
-def run(row: str, fold: str, *, table: str = "table1", fc: int | None = 1024, dynthresh: bool | None = None,
-        paper_split: bool = False, **metrics: float) -> CellRun:  # fmt: skip
+def run(
+    row: str,
+    fold: str,
+    *,
+    table: str = "table1",
+    fc: int | None = 1024,
+    dynthresh: bool | None = None,
+    paper_split: bool = False,
+    **metrics: float,
+) -> CellRun:
     return CellRun(
-        run_id=f"{row}-{fc}-{dynthresh}-{fold}", run_name=row, key=CellKey(table, row, fc, dynthresh, fold), sweep=None,
-        start_ms=0, end_ms=1, profile="quick", git_commit="c0ffee", capture_path="",
-        params={"fold": fold, "paper_split": "true" if paper_split else "false"}, metrics=metrics,
-    )  # fmt: skip
+        run_id=f"{row}-{fc}-{dynthresh}-{fold}",
+        run_name=row,
+        key=CellKey(table, row, fc, dynthresh, fold),
+        sweep=None,
+        start_ms=0,
+        end_ms=1,
+        profile="quick",
+        git_commit="c0ffee",
+        capture_path="",
+        params={"fold": fold, "paper_split": "true" if paper_split else "false"},
+        metrics=metrics,
+    )
 
 
 def cells_of(*runs: CellRun) -> dict[CellKey, CellRun]:
@@ -88,8 +104,9 @@ def test_dynamic_thresholding_must_lower_every_error_to_be_reproduced() -> None:
     runs = []
     for f in range(3):
         for d, shift in ((False, 10.0), (True, 0.0)):
-            runs.append(run("NN", str(f), table="table2", dynthresh=d, position_error_mm=100 + shift + f,
-                            angle_error_deg=20 + shift / 10 + f))  # fmt: skip
+            runs.append(
+                run("NN", str(f), table="table2", dynthresh=d, position_error_mm=100 + shift + f, angle_error_deg=20 + shift / 10 + f)
+            )
             runs.append(run("REG", str(f), table="table2", dynthresh=d, position_error_mm=90 + shift + f))
     findings = {f.claim: f for f in table2_findings(fold_cells(cells_of(*runs)))}
     assert findings["Dynamic thresholding lowers every error (Table 2)"].verdict == REPRODUCED

@@ -20,14 +20,31 @@ from mvvbench.report.write import figure_configuration
 FORMATS = {"percent": ".2f", "angle_deg": ".2f", "position_mm": ".1f", "variance": ".3g"}
 
 
-def cell(row: str, *, sweep_start: int, end: int, profile: str = "quick", fc: int | None = 4096,
-         dynthresh: bool | None = None, table: str = "table1", **metrics: float) -> CellRun:  # fmt: skip
+def cell(
+    row: str,
+    *,
+    sweep_start: int,
+    end: int,
+    profile: str = "quick",
+    fc: int | None = 4096,
+    dynthresh: bool | None = None,
+    table: str = "table1",
+    **metrics: float,
+) -> CellRun:
     sweep = SweepRun(f"sweep{sweep_start}", f"{table}-sweep-{sweep_start}", table, sweep_start)
     return CellRun(
-        run_id=f"{row}-{sweep_start}-{end}", run_name=row, key=CellKey(table, row, fc, dynthresh), sweep=sweep,
-        start_ms=sweep_start + 1, end_ms=end, profile=profile, git_commit="c0ffee", capture_path="",
-        params={}, metrics=metrics,
-    )  # fmt: skip
+        run_id=f"{row}-{sweep_start}-{end}",
+        run_name=row,
+        key=CellKey(table, row, fc, dynthresh),
+        sweep=sweep,
+        start_ms=sweep_start + 1,
+        end_ms=end,
+        profile=profile,
+        git_commit="c0ffee",
+        capture_path="",
+        params={},
+        metrics=metrics,
+    )
 
 
 def runs_of(*cells: CellRun) -> TrackedRuns:
@@ -74,8 +91,12 @@ def test_fc_labels():
 
 def test_latex_escapes_specials_and_keeps_column_counts():
     assert latex_escape("a_b & 5% #1") == r"a\_b \& 5\% \#1"
-    table = Table("t_x", "T & x", [Column("a", "A", "A", align="l"), Column("b", "B", "B", ".1f")],
-                  [["x_1", 1.25], ["y", MISSING], ["z", NOT_APPLICABLE]])  # fmt: skip
+    table = Table(
+        "t_x",
+        "T & x",
+        [Column("a", "A", "A", align="l"), Column("b", "B", "B", ".1f")],
+        [["x_1", 1.25], ["y", MISSING], ["z", NOT_APPLICABLE]],
+    )
     tex = to_latex(table, label_lines=["made by me"])
     assert r"x\_1 & 1.2 \\" in tex and r"y & --- \\" in tex and r"z & n/a \\" in tex
     assert tex.startswith("% made by me") and r"\caption{T \& x}" in tex and r"\label{tab:t-x}" in tex
@@ -137,8 +158,7 @@ def test_common_frames_spread_over_the_shared_frames():
 
 
 def test_bones_are_drawn_between_projected_joints():
-    camera = Camera.look_at("cam0", np.array([0.0, -3.0, 1.0]), np.array([0.0, 0.0, 1.0]), focal_px=100.0,
-                            width=101, height=101)  # fmt: skip
+    camera = Camera.look_at("cam0", np.array([0.0, -3.0, 1.0]), np.array([0.0, 0.0, 1.0]), focal_px=100.0, width=101, height=101)
     joints = np.zeros((21, 3)) + [0.0, 0.0, 1.0]
     joints[1] = [0.3, 0.0, 1.0]  # spine's bone to the hips runs to the right of the image centre
     pixels = camera.project(joints)

@@ -62,14 +62,31 @@ def test_ray_synth_writes_the_same_capture_as_one_process(one_process_capture, r
 
 @pytest.mark.slow
 def test_ray_features_equal_one_process_array_for_array(one_process_capture, ray_installed, tmp_path) -> None:
-    alone = FeatureSet.load(extract_features(one_process_capture, REPRESENTATION, cache_dir=tmp_path / "a", workers=1,
-                                             progress=False))  # fmt: skip
-    features = _compose("features", [f"capture={one_process_capture}", f"output={tmp_path / 'ray'}", "profile=smoke",
-                                     f"cache_dir={tmp_path / 'b'}", "workers=2", "chunk_frames=4", "track=false", *RAY])  # fmt: skip
-    distributed = FeatureSet.load(extract_features(
-        one_process_capture, REPRESENTATION, cache_dir=features.cache_dir, workers=features.workers,
-        executor=Executor.from_config(features), chunk_frames=features.chunk_frames, progress=False,
-    ))  # fmt: skip
+    alone = FeatureSet.load(extract_features(one_process_capture, REPRESENTATION, cache_dir=tmp_path / "a", workers=1, progress=False))
+    features = _compose(
+        "features",
+        [
+            f"capture={one_process_capture}",
+            f"output={tmp_path / 'ray'}",
+            "profile=smoke",
+            f"cache_dir={tmp_path / 'b'}",
+            "workers=2",
+            "chunk_frames=4",
+            "track=false",
+            *RAY,
+        ],
+    )
+    distributed = FeatureSet.load(
+        extract_features(
+            one_process_capture,
+            REPRESENTATION,
+            cache_dir=features.cache_dir,
+            workers=features.workers,
+            executor=Executor.from_config(features),
+            chunk_frames=features.chunk_frames,
+            progress=False,
+        )
+    )
     assert (distributed.meta["executor"], distributed.meta["workers"]) == ("ray", 2)
     assert (alone.meta["executor"], alone.meta["workers"]) == ("local", 1)
     for name in (*ARRAYS, "fidelity"):
@@ -83,8 +100,18 @@ def test_ray_features_equal_one_process_array_for_array(one_process_capture, ray
 def test_features_cli_config_reaches_ray(one_process_capture, ray_installed, tmp_path) -> None:
     from mvvbench.volume.cli import run
 
-    cfg = _compose("features", [f"capture={one_process_capture}", f"output={tmp_path / 'out.npz'}", "profile=smoke",
-                                f"cache_dir={tmp_path / 'c'}", "workers=2", "track=false", *RAY])  # fmt: skip
+    cfg = _compose(
+        "features",
+        [
+            f"capture={one_process_capture}",
+            f"output={tmp_path / 'out.npz'}",
+            "profile=smoke",
+            f"cache_dir={tmp_path / 'c'}",
+            "workers=2",
+            "track=false",
+            *RAY,
+        ],
+    )
     written = run(cfg)
     (stored,) = (tmp_path / "c").rglob("meta.json")
     assert written.is_file() and FeatureSet.load(stored.parent).meta["executor"] == "ray"
@@ -107,8 +134,11 @@ def _posed_frames(count: int, seed: int) -> HistogramSet:
 def _smoke_training(**train: object) -> DictConfig:
     """The smoke profile's CNN1 (conf/model/cnn1.yaml on the profile's train section), CPU, 6 epochs."""
     profile = OmegaConf.load(CONF_DIR / "profile" / "smoke.yaml")
-    return OmegaConf.merge({"model": OmegaConf.load(CONF_DIR / "model" / "cnn1.yaml"), "augment": {"name": "none"}},
-                           {"train": profile.train}, {"train": {"accelerator": "cpu", "epochs": 6, "cpu_threads": 1, **train}})  # fmt: skip
+    return OmegaConf.merge(
+        {"model": OmegaConf.load(CONF_DIR / "model" / "cnn1.yaml"), "augment": {"name": "none"}},
+        {"train": profile.train},
+        {"train": {"accelerator": "cpu", "epochs": 6, "cpu_threads": 1, **train}},
+    )
 
 
 def test_executor_and_parallel_training_settings_are_checked(tmp_path) -> None:

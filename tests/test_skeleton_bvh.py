@@ -157,8 +157,6 @@ def test_resampling_keeps_the_ends_and_changes_the_rate():
     np.testing.assert_allclose(out.root_positions[13], [0.52, 0, 1], atol=1e-9)
 
 
-
-
 # --- joint maps: End Sites, candidates and optional joints, on files written here ---------------
 
 BIOVISION = yaml.safe_load((joint_map_dir() / "biovision.yaml").read_text())["joints"]
@@ -171,8 +169,9 @@ def biovision_name(ours: str) -> str:
     return "Chest" if ours == "chest" else entry[0] if isinstance(entry, list) else entry
 
 
-def write_bvh(path: Path, joints: list[tuple[str, str | None, np.ndarray, np.ndarray | None]], angles: dict[str, np.ndarray],
-              root: np.ndarray) -> Path:  # fmt: skip
+def write_bvh(
+    path: Path, joints: list[tuple[str, str | None, np.ndarray, np.ndarray | None]], angles: dict[str, np.ndarray], root: np.ndarray
+) -> Path:
     """A BVH file: ``joints`` (name, parent name or None, offset cm, End Site offset cm or None),
     parents first; ``angles`` (F, 3) ZXY degrees per joint name (zero when absent); ``root`` (F, 3) cm."""
     lines = ["HIERARCHY"]
@@ -217,8 +216,10 @@ def body() -> dict:
 def full_body_joints(body: dict, names: dict[str, str] | None = None) -> list[tuple[str, str | None, np.ndarray, np.ndarray | None]]:
     """Our 21 joints under biovision names (``names`` overrides some), with End Sites on the leaves."""
     name = {n: (names or {}).get(n, biovision_name(n)) for n in JOINT_NAMES}
-    return [(name[n], name[JOINT_NAMES[PARENTS[j]]] if PARENTS[j] >= 0 else None, body["offsets"][j], body["tips"].get(n))
-            for j, n in enumerate(JOINT_NAMES)]  # fmt: skip
+    return [
+        (name[n], name[JOINT_NAMES[PARENTS[j]]] if PARENTS[j] >= 0 else None, body["offsets"][j], body["tips"].get(n))
+        for j, n in enumerate(JOINT_NAMES)
+    ]
 
 
 def renamed_angles(body: dict, names: dict[str, str] | None = None) -> dict[str, np.ndarray]:
@@ -275,8 +276,11 @@ def test_an_optional_toe_with_no_place_in_the_file_extends_the_foot(body, full_p
     path = write_bvh(tmp_path / "no_toes.bvh", joints, angles, np.vstack([body["root"][:1], body["root"]]))
     with pytest.raises(BvhError, match=r"lacks: \['left_toe: LeftToes \| LeftAnkle \(End Site\)'"):
         load_bvh(path, joint_map="biovision")
-    jmap = {"joints": {n: v for n, v in BIOVISION.items() if not n.endswith("_toe")}, "unit": "cm",
-            "optional": ["spine", "left_toe", "right_toe"]}  # fmt: skip
+    jmap = {
+        "joints": {n: v for n, v in BIOVISION.items() if not n.endswith("_toe")},
+        "unit": "cm",
+        "optional": ["spine", "left_toe", "right_toe"],
+    }
     positions = load_bvh(path, joint_map=jmap).positions()
     toes = [JOINT_INDEX["left_toe"], JOINT_INDEX["right_toe"]]
     others = [j for j in range(NUM_JOINTS) if j not in toes]

@@ -5,9 +5,9 @@ import pytest
 
 from mvvbench.capture.camera import Camera
 from mvvbench.skeleton.joints import NUM_JOINTS
+from mvvbench.skeleton.kinematics import mirror_local_rotations
 from mvvbench.studio.backdrop import make_backdrop
 from mvvbench.studio.poses import rom_pose_classes
-from mvvbench.skeleton.kinematics import mirror_local_rotations
 from mvvbench.studio.raycast import Primitives, ViewRays, cast
 from mvvbench.studio.studio import Studio, rng_for
 
@@ -35,8 +35,7 @@ def solids(capsules=(), ellipsoids=()) -> Primitives:
 
 @pytest.fixture(scope="module")
 def front_camera() -> ViewRays:
-    camera = Camera.look_at("front", np.array([0.0, -5.0, 1.0]), np.array([0.0, 0.0, 1.0]), focal_px=200.0,
-                            width=101, height=81)  # fmt: skip
+    camera = Camera.look_at("front", np.array([0.0, -5.0, 1.0]), np.array([0.0, 0.0, 1.0]), focal_px=200.0, width=101, height=81)
     return ViewRays.of(camera)
 
 
@@ -66,8 +65,15 @@ def test_capsule_side_normal_points_away_from_the_axis(front_camera):
 
 
 def test_distorted_camera_rays_still_hit_what_projects_there():
-    camera = Camera.look_at("wide", np.array([0.0, -4.0, 1.0]), np.array([0.0, 0.0, 1.0]), focal_px=80.0, width=120,
-                            height=90, dist=np.array([-0.2, 0.05, 0.0, 0.0, 0.0]))  # fmt: skip
+    camera = Camera.look_at(
+        "wide",
+        np.array([0.0, -4.0, 1.0]),
+        np.array([0.0, 0.0, 1.0]),
+        focal_px=80.0,
+        width=120,
+        height=90,
+        dist=np.array([-0.2, 0.05, 0.0, 0.0, 0.0]),
+    )
     rays = ViewRays.of(camera)
     centre = np.array([1.2, 0.0, 1.6])
     hits = cast(rays, solids(ellipsoids=[(centre, np.array([0.1, 0.1, 0.1]), (1.0, 1.0, 1.0))]))
@@ -78,8 +84,7 @@ def test_distorted_camera_rays_still_hit_what_projects_there():
 def test_empty_studio_is_blue_enough_for_a_chroma_matte(synth_config):
     cfg = synth_config("dataset=rom")
     camera = Camera.look_at("c", np.array([4.0, 0.0, 2.5]), np.array([0.0, 0.0, 1.0]), focal_px=100.0, width=80, height=60)
-    plate = make_backdrop(ViewRays.of(camera), cfg.backdrop, centre=np.zeros(3), wall_radius_m=6.0,
-                          rng=rng_for(0, "lamps")).image  # fmt: skip
+    plate = make_backdrop(ViewRays.of(camera), cfg.backdrop, centre=np.zeros(3), wall_radius_m=6.0, rng=rng_for(0, "lamps")).image
     blue_fraction = plate[..., 0] / np.maximum(plate.sum(-1), 1)
     assert np.median(blue_fraction) > 0.5
 

@@ -64,8 +64,9 @@ def test_ground_truth_joints_project_inside_the_silhouette_in_every_view(rom):
         for i in range(0, capture.frame_count, 7):
             frame = capture.frame(i)
             # the exact silhouettes: re-render the frame from its stored pose
-            rendered, masks = studio.render(performer_index[labels[i].performer], poses.local_rotations[i],
-                                            poses.root_positions[i], rng_for(cfg.seed, "noise", 0, i))  # fmt: skip
+            rendered, masks = studio.render(
+                performer_index[labels[i].performer], poses.local_rotations[i], poses.root_positions[i], rng_for(cfg.seed, "noise", 0, i)
+            )
             for camera, image, ours, mask in zip(capture.cameras, frame.images, rendered, masks, strict=True):
                 assert np.abs(image.astype(int) - ours).mean() < 3, "stored image is the rendered one, JPEG aside"
                 uv = np.round(camera.project(poses.positions[i])).astype(int)
@@ -127,8 +128,9 @@ def test_ballet_turns_rotate_the_dancer(ballet, synth_config):
 
 @pytest.mark.skipif(not CMU.is_file(), reason="Debian package assimp-testmodels is not installed")
 def test_ballet_from_a_bvh_recording(tmp_path, synth_config):
-    cfg = synth_config("dataset=ballet", f"dataset.motion.source=bvh", f"dataset.motion.bvh_files=[{CMU}]",
-                       "studio.ballet.frames_per_sequence=4")  # fmt: skip
+    cfg = synth_config(
+        "dataset=ballet", "dataset.motion.source=bvh", f"dataset.motion.bvh_files=[{CMU}]", "studio.ballet.frames_per_sequence=4"
+    )
     (path,) = synthesise(cfg, tmp_path)
     with open_capture(path) as capture:
         assert path.stem == "01_01" and capture.frame_count == 4

@@ -49,8 +49,11 @@ def test_a_table2_method_composes_its_own_embedding_only(method, compose_config)
 def test_a_table2_method_that_does_not_match_the_composed_embedding_is_refused(compose_config):
     from mvvbench.experiments.table2 import build_cell
 
-    for overrides, wanted in ((["table2.method=GP"], "table2_method=gp"), (["table2_method=reg", "table2.method=NN"], "table2_method=nn"),
-                              (["table2_method=gp", "table2.method=REG"], "table2_method=reg")):  # fmt: skip
+    for overrides, wanted in (
+        (["table2.method=GP"], "table2_method=gp"),
+        (["table2_method=reg", "table2.method=NN"], "table2_method=nn"),
+        (["table2_method=gp", "table2.method=REG"], "table2_method=reg"),
+    ):
         with pytest.raises(ValueError, match=wanted):
             build_cell(compose_config("run", ["experiment=table2", *overrides]), cache=None)
 
@@ -75,8 +78,9 @@ def test_the_pose_root_offset_learns_a_pose_dependent_offset_that_turns_with_the
     turned = test.copy()
     turned[:, 0] = quat.multiply(about_vertical(np.full(50, 0.7)), test[:, 0])
     c, s = np.cos(0.7), np.sin(0.7)
-    np.testing.assert_allclose(model.predict(turned, bones), model.predict(test, bones) @ np.array(
-        [[c, -s, 0], [s, c, 0], [0, 0, 1]]).T, atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(
+        model.predict(turned, bones), model.predict(test, bones) @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T, atol=1e-9
+    )
 
 
 @pytest.fixture(scope="module")
@@ -97,9 +101,17 @@ def test_mean_and_oracle_cells_run_without_cnn1_and_bracket_each_other(smoke_bal
     monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
     monkeypatch.delenv("MLFLOW_RUN_ID", raising=False)
     root = smoke_ballet
-    overrides = ["experiment=table2", "profile=smoke", "representation.voxel_size_m=0.1", "experiment.feature_workers=1",
-                 f"data_dir={root}/data", f"cache_dir={root}/cache", f"tracking_uri=sqlite:///{root}/mlflow.db",
-                 f"++experiment.fold={fold}", "++experiment.ballet_folds=5"]  # fmt: skip
+    overrides = [
+        "experiment=table2",
+        "profile=smoke",
+        "representation.voxel_size_m=0.1",
+        "experiment.feature_workers=1",
+        f"data_dir={root}/data",
+        f"cache_dir={root}/cache",
+        f"tracking_uri=sqlite:///{root}/mlflow.db",
+        f"++experiment.fold={fold}",
+        "++experiment.ballet_folds=5",
+    ]
     assert not (root / "data" / "rom.mcap").exists()
     results = {}
     for method in ("MEAN", "ORACLE"):

@@ -88,15 +88,16 @@ def _performer_histogram(points: np.ndarray, occupancy: np.ndarray, yaw: float) 
     centre = (points * occupancy[:, None]).sum(0) / occupancy.sum()
     c, s = np.cos(yaw), np.sin(yaw)
     turned = (points - centre) @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T + centre
-    return spherical_histogram(turned, occupancy, centre, bins=N, edges=shell_edges(1.0), steepness=20.0,
-                               threshold=0.3)  # fmt: skip
+    return spherical_histogram(turned, occupancy, centre, bins=N, edges=shell_edges(1.0), steepness=20.0, threshold=0.3)
 
 
 def _figure(rng: np.random.Generator, arm: float) -> tuple[np.ndarray, np.ndarray]:
     """A voxel figure with no rotational symmetry: a trunk, an arm at angle ``arm`` and a bent leg."""
-    parts = [rng.normal([0, 0, 1.0], [0.12, 0.08, 0.3], (3000, 3)),
-             np.array([0, 0, 1.3]) + np.outer(rng.uniform(0.1, 0.7, 800), [np.cos(arm), np.sin(arm), 0.2]),
-             np.array([0.1, 0, 0.5]) + np.outer(rng.uniform(0, 0.5, 800), [0.3, -0.6, -0.7])]  # fmt: skip
+    parts = [
+        rng.normal([0, 0, 1.0], [0.12, 0.08, 0.3], (3000, 3)),
+        np.array([0, 0, 1.3]) + np.outer(rng.uniform(0.1, 0.7, 800), [np.cos(arm), np.sin(arm), 0.2]),
+        np.array([0.1, 0, 0.5]) + np.outer(rng.uniform(0, 0.5, 800), [0.3, -0.6, -0.7]),
+    ]
     points = np.concatenate(parts) + rng.normal(0, 0.01, (4600, 3))
     return points, rng.uniform(0.6, 1.0, len(points)).astype(np.float32)
 
@@ -126,8 +127,9 @@ def test_yaw_proposals_come_from_the_candidates_only_and_are_averaged_on_the_cir
     assert abs(elsewhere[0] - expected) > 0.1
     near_pi = np.array([np.pi - 0.05, 0.0, 0.0])
     both = np.stack([reference[0], reference[0], reference[2]])
-    mean = estimate_yaw(longitude_spectra(both[:1]), longitude_spectra(both), np.array([np.pi - 0.05, -np.pi + 0.05, 0]),
-                        columns=N, neighbours=2)  # fmt: skip
+    mean = estimate_yaw(
+        longitude_spectra(both[:1]), longitude_spectra(both), np.array([np.pi - 0.05, -np.pi + 0.05, 0]), columns=N, neighbours=2
+    )
     assert abs(wrap_angle(mean[0] - np.pi)) < 1e-9, "the mean of yaws either side of pi is pi, not 0"
     with pytest.raises(ValueError, match="neighbours"):
         estimate_yaw(*spectra, near_pi, columns=N, neighbours=4)

@@ -66,11 +66,25 @@ def server() -> Iterator[tracking_server.ServerInfo]:
 def _sweep(root: Path, url: str, name: str) -> subprocess.Popen:
     env = {k: v for k, v in os.environ.items() if k not in ("MLFLOW_TRACKING_URI", "MLFLOW_RUN_ID")}
     env["PYTHONPATH"] = str(REPO)
-    command = [sys.executable, "-m", "mvvbench.cli", "run", "-m", "experiment=table1", "profile=smoke",
-               "representation.voxel_size_m=0.1", f"data_dir={root}/data", f"cache_dir={root}/cache",
-               f"tracking_uri={url}", f"hydra.sweep.dir={root}/sweeps/{name}", "hydra/launcher=joblib",
-               "hydra.launcher.n_jobs=2", "experiment.feature_workers=1", "experiment.progress=false",
-               "train.enable_progress_bar=false"]  # fmt: skip
+    command = [
+        sys.executable,
+        "-m",
+        "mvvbench.cli",
+        "run",
+        "-m",
+        "experiment=table1",
+        "profile=smoke",
+        "representation.voxel_size_m=0.1",
+        f"data_dir={root}/data",
+        f"cache_dir={root}/cache",
+        f"tracking_uri={url}",
+        f"hydra.sweep.dir={root}/sweeps/{name}",
+        "hydra/launcher=joblib",
+        "hydra.launcher.n_jobs=2",
+        "experiment.feature_workers=1",
+        "experiment.progress=false",
+        "train.enable_progress_bar=false",
+    ]
     with open(root / f"{name}.log", "w") as log:
         return subprocess.Popen(command, cwd=root, env=env, stdout=log, stderr=subprocess.STDOUT)
 
@@ -120,9 +134,12 @@ def test_cell_artifacts_download_through_the_server_from_its_own_artifact_root(s
 
     for cell in _runs(server.url, "cell"):
         assert cell.info.artifact_uri.startswith("mlflow-artifacts:"), "artifacts go through the server's proxy"
-        path = mlflow.artifacts.download_artifacts(run_id=cell.info.run_id, artifact_path="confusion_matrix.csv",
-                                                   dst_path=str(swept / "downloads" / cell.info.run_id),
-                                                   tracking_uri=server.url)  # fmt: skip
+        path = mlflow.artifacts.download_artifacts(
+            run_id=cell.info.run_id,
+            artifact_path="confusion_matrix.csv",
+            dst_path=str(swept / "downloads" / cell.info.run_id),
+            tracking_uri=server.url,
+        )
         counts = np.array(list(csv.reader(io.StringIO(Path(path).read_text())))[1:], dtype=int)
         assert 100.0 * np.trace(counts) / counts.sum() == pytest.approx(cell.data.metrics["accuracy_pct"])
         assert list(Path(server.artifacts).rglob(f"{cell.info.run_id}/artifacts/confusion_matrix.csv"))
@@ -130,9 +147,15 @@ def test_cell_artifacts_download_through_the_server_from_its_own_artifact_root(s
 
 def test_report_over_http_draws_table1_from_the_servers_runs(server, swept):
     out = swept / "report"
-    result = subprocess.run([sys.executable, "-m", "mvvbench.cli", "report", server.url, f"out_dir={out}", "progress=false"],
-                            check=False, cwd=swept, env={**os.environ, "PYTHONPATH": str(REPO)}, capture_output=True,
-                            text=True, timeout=300)  # fmt: skip
+    result = subprocess.run(
+        [sys.executable, "-m", "mvvbench.cli", "report", server.url, f"out_dir={out}", "progress=false"],
+        check=False,
+        cwd=swept,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stderr[-4000:]
     assert f"Tracking URI: {server.url}" in (out / "table1.md").read_text()
     cells = {c.info.run_id: c for c in _runs(server.url, "cell")}

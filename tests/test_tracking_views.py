@@ -44,8 +44,7 @@ def _evaluate(inputs: StageInputs) -> None:
         raise RuntimeError("injected evaluation failure")
     error = config["error"]
     if config["table"] == "table1":
-        metrics = {"map_pct": error, "accuracy_pct": error, "pair_merged_accuracy_pct": error,
-                   "train_accuracy_pct": 99.0}  # fmt: skip
+        metrics = {"map_pct": error, "accuracy_pct": error, "pair_merged_accuracy_pct": error, "train_accuracy_pct": 99.0}
         if config["svm"]:
             metrics["train_map_pct"] = 98.0
     else:
@@ -68,19 +67,36 @@ def build_view_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     if table == "table1":
         row, descriptor, classifier = str(cfg.table1.row), str(cfg.table1.descriptor), str(cfg.table1.classifier)
         augment = str(cfg.augment.name) if descriptor == "CNN1" else "none"
-        params = {"descriptor": descriptor, "augment": augment, "classifier": classifier, "fc": fc, "fold": fold,
-                  "paper_split": fold == "paper"}  # fmt: skip
+        params = {
+            "descriptor": descriptor,
+            "augment": augment,
+            "classifier": classifier,
+            "fc": fc,
+            "fold": fold,
+            "paper_split": fold == "paper",
+        }
         method = row
     else:
         method = row = str(cfg.table2.method)
-        params = {"method": method, "fc": fc, "dynthresh": bool(cfg.representation.dynthresh.enabled), "fold": fold,
-                  "paper_split": fold == "paper"}  # fmt: skip
+        params = {
+            "method": method,
+            "fc": fc,
+            "dynthresh": bool(cfg.representation.dynthresh.enabled),
+            "fold": fold,
+            "paper_split": fold == "paper",
+        }
     inputs: dict = {"data": dataset}
     if method not in ("MEAN", "ORACLE", "DFT+SVM"):
         inputs["model"] = Stage("view_train", "1", {"method": method, "fc": fc}, {"data": dataset}, _train, trains=True)
-    config = {"table": table, "method": method, "svm": params.get("classifier") == "SVM", "error": float(view.error),
-              "fail": bool(view.fail), "fold": fold,
-              "dynthresh": bool(cfg.representation.dynthresh.enabled)}  # fmt: skip
+    config = {
+        "table": table,
+        "method": method,
+        "svm": params.get("classifier") == "SVM",
+        "error": float(view.error),
+        "fail": bool(view.fail),
+        "fold": fold,
+        "dynthresh": bool(cfg.representation.dynthresh.enabled),
+    }
     evaluate = Stage("view_eval", "1", config, inputs, _evaluate)
     return Cell(table, row, params, evaluate, ((dataset, "train"),), data)
 
@@ -191,8 +207,7 @@ def test_table1_cells_carry_their_rows_options_and_nothing_of_table2(workspace, 
         run_cell(composed(overrides(workspace, "experiment=table1", f"table1_row={row}")))
     by_row = {run.data.params["row"]: run.data.params for run in cell_runs(workspace, "table1")}
     for row, params in by_row.items():
-        assert {"table", "row", "descriptor", "augment", "classifier", "fc", "dynthresh", "profile", "fold",
-                "paper_split"} <= set(params)  # fmt: skip
+        assert {"table", "row", "descriptor", "augment", "classifier", "fc", "dynthresh", "profile", "fold", "paper_split"} <= set(params)
         assert not [k for k in params if k.startswith(("table2.", "embedding.", "regression_model."))], row
         assert "classifier.C" in params and "null" not in params.values()
     assert any(k.startswith("model.") for k in by_row["CNN1+DA2+SVM"]) and "augment.noise_std" in by_row["CNN1+DA2+SVM"]
@@ -209,7 +224,8 @@ def test_cells_of_a_table_share_their_result_metrics_and_keep_the_rest_under_pre
     unprefixed = {method: _unprefixed(run.data.metrics) for method, run in runs.items()}
     assert all(names == set(tracking.RESULT_METRICS["table2"]) for names in unprefixed.values()), unprefixed
     assert "rotations/angle_error_deg" in runs["NN"].data.metrics and not any(
-        name.startswith("rotations/") for name in runs["REG"].data.metrics)  # fmt: skip
+        name.startswith("rotations/") for name in runs["REG"].data.metrics
+    )
     assert "gp/mean_predictive_variance" in runs["GP"].data.metrics
     for table1_row in ("cnn1_da2_svm", "cnn1_da2"):
         run_cell(composed(overrides(workspace, "experiment=table1", f"table1_row={table1_row}")))
@@ -223,7 +239,8 @@ def test_training_curves_go_under_train_and_the_fit_does_not_end_the_cells_run(w
     client = tracking.client_for(store_of(workspace))
     run = client.get_run(result.run_id)
     assert run.info.status == "FINISHED" and "rotations/angle_error_deg" in run.data.metrics, (
-        "the fit's finalize() must not end the run before the evaluation logged")  # fmt: skip
+        "the fit's finalize() must not end the run before the evaluation logged"
+    )
     assert "epoch" not in run.data.metrics and "loss" not in run.data.metrics
     assert [m.value for m in client.get_metric_history(result.run_id, "train/epoch")] == [0.0, 1.0, 2.0]
     assert [m.step for m in client.get_metric_history(result.run_id, "train/loss")] == [0, 1, 2]
@@ -263,15 +280,19 @@ def test_sweep_parent_logs_its_table_and_summary_and_the_sweep_prints_where_it_w
     sweep_dir = workspace / "sweep"
     callback = SweepTracking()
     sigterm = signal.getsignal(signal.SIGTERM)  # on_multirun_start turns SIGTERM into an exception
-    callback.on_multirun_start(composed(overrides(workspace, "experiment=table2", f"hydra.sweep.dir={sweep_dir}"),
-                                        hydra=True))  # fmt: skip
+    callback.on_multirun_start(composed(overrides(workspace, "experiment=table2", f"hydra.sweep.dir={sweep_dir}"), hydra=True))
     earlier = run_cell(composed(overrides(workspace, "experiment=table2", "table2_method=ple", error=70.0)))
     jobs = [  # (method, fold, error): three computed, one reused from the earlier run, one failing
-        ("NN", "0", 80.0), ("NN", "1", 90.0), ("REG", "0", 60.0), ("PLE", "paper", 70.0), ("GP", "0", 0.0),
+        ("NN", "0", 80.0),
+        ("NN", "1", 90.0),
+        ("REG", "0", 60.0),
+        ("PLE", "paper", 70.0),
+        ("GP", "0", 0.0),
     ]
     for number, (method, fold, error) in enumerate(jobs):
-        args = overrides(workspace, "experiment=table2", f"table2_method={method.lower()}", f"experiment.fold={fold}",
-                         error=error, fail=method == "GP")  # fmt: skip
+        args = overrides(
+            workspace, "experiment=table2", f"table2_method={method.lower()}", f"experiment.fold={fold}", error=error, fail=method == "GP"
+        )
         context = SweepContext(str(sweep_dir.resolve()), single=False, job_dir=str(_job(sweep_dir, number)))
         try:
             run_cell(composed(args), sweep=context)

@@ -34,8 +34,17 @@ def capture_path(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("capture") / "studio.mcap"
     cameras, frames = studio_frames(FRAMES)
     skeleton = Skeleton.standard()
-    metadata = fmt.CaptureMetadata(dataset="test", generator="tests", generator_version="1", seed=0, volume_min=VOLUME_MIN,
-                                   volume_max=VOLUME_MAX, frame_rate=25.0, camera_count=len(cameras), sequence="walk")  # fmt: skip
+    metadata = fmt.CaptureMetadata(
+        dataset="test",
+        generator="tests",
+        generator_version="1",
+        seed=0,
+        volume_min=VOLUME_MIN,
+        volume_max=VOLUME_MAX,
+        frame_rate=25.0,
+        camera_count=len(cameras),
+        sequence="walk",
+    )
     rotations = np.tile([1.0, 0.0, 0.0, 0.0], (FRAMES, 21, 1))
     roots = np.stack([[0.1 * i - 0.2, 0.0, 0.95] for i in range(FRAMES)])
     positions, _ = forward_kinematics(skeleton, rotations, roots)

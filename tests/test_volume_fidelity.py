@@ -15,8 +15,7 @@ GRID = VoxelGrid(np.array([-1.0, -1.0, 0.0]), np.array([1.0, 1.0, 2.0]), 0.05)
 
 def capsule(a, b, radius: float) -> Primitives:
     none3, none33 = np.zeros((0, 3)), np.zeros((0, 3, 3))
-    return Primitives(np.array([a], float), np.array([b], float), np.array([radius]), np.zeros((1, 3)),
-                      none3, none33, none3, none3)  # fmt: skip
+    return Primitives(np.array([a], float), np.array([b], float), np.array([radius]), np.zeros((1, 3)), none3, none33, none3, none3)
 
 
 def test_body_voxels_are_the_centres_inside_the_solids() -> None:

@@ -98,12 +98,14 @@ def test_rotating_a_performer_about_the_vertical_axis_shifts_the_histogram_by_as
     The DFT variant is held to the same 1.5 x floor: its change is that resampling noise."""
     root = np.array([0.05, -0.05, 0.1])
     performer = mannequin(tuple(root), heading=0.2)
-    config = RepresentationConfig(voxel_size_m=0.025, bins=N, r_max_m=1.0, decode_reduction=1, dynthresh=False,
-                                  fixed_threshold=0.05, histogram_sampling=sampling)  # fmt: skip
+    config = RepresentationConfig(
+        voxel_size_m=0.025, bins=N, r_max_m=1.0, decode_reduction=1, dynthresh=False, fixed_threshold=0.05, histogram_sampling=sampling
+    )
 
     def frame(solid: Union, *, phase: float = 0.0, offset: np.ndarray = np.zeros(3)) -> np.ndarray:
-        cameras = camera_ring(8, radius=4.0, target=(root[0] + offset[0], root[1] + offset[1], 1.0), focal_px=300.0,
-                              width=240, height=180, phase=phase)  # fmt: skip
+        cameras = camera_ring(
+            8, radius=4.0, target=(root[0] + offset[0], root[1] + offset[1], 1.0), focal_px=300.0, width=240, height=180, phase=phase
+        )
         front = FrontEnd(cameras, np.array([-0.8, -0.8, 0.0]), np.array([0.8, 0.8, 1.9]), config)
         mattes = [0.05 + 0.85 * gaussian_filter(render_silhouette(c, solid).astype(np.float32), 1.0) for c in cameras]
         return front.process_mattes(mattes).histogram
@@ -172,8 +174,16 @@ def test_resampled_histogram_spreads_the_same_voxel_terms_over_every_bin_they_ov
     edges = shell_edges(0.6, shells=5)
     scattered = spherical_histogram(positions, occupancy, centre, bins=32, edges=edges, steepness=20.0, threshold=0.5)
     sampler = SphericalSampler.build(bins=32, edges=edges, voxel_size=voxel, radial_samples=4)
-    resampled = resampled_spherical_histogram(positions, occupancy, centre, volume_min=np.array([-0.6, -0.6, 0.4]),
-                                              voxel_size=voxel, sampler=sampler, steepness=20.0, threshold=0.5)  # fmt: skip
+    resampled = resampled_spherical_histogram(
+        positions,
+        occupancy,
+        centre,
+        volume_min=np.array([-0.6, -0.6, 0.4]),
+        voxel_size=voxel,
+        sampler=sampler,
+        steepness=20.0,
+        threshold=0.5,
+    )
     np.testing.assert_allclose(resampled.sum(axis=(1, 2))[1:4], scattered.sum(axis=(1, 2))[1:4], rtol=0.05)
     assert (resampled[:4] > 0).all()
     assert (scattered[:4] > 0).mean() < 0.5

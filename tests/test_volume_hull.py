@@ -103,15 +103,24 @@ def test_voxels_outside_a_view_are_empty_unless_that_view_is_ignored(grid) -> No
 
 
 def test_projection_map_samples_the_pixel_cv2_projects_to(grid, ring) -> None:
-    camera = Camera.look_at("d", np.array([3.0, 2.0, 1.6]), np.array([0.0, 0.0, 1.0]), focal_px=150.0, width=160, height=120,
-                            dist=np.array([-0.25, 0.08, 0.001, -0.002, 0.0]))  # fmt: skip
+    camera = Camera.look_at(
+        "d",
+        np.array([3.0, 2.0, 1.6]),
+        np.array([0.0, 0.0, 1.0]),
+        focal_px=150.0,
+        width=160,
+        height=120,
+        dist=np.array([-0.25, 0.08, 0.001, -0.002, 0.0]),
+    )
     import cv2
 
     for reduction in (1, 2, 4):
         projection = ProjectionMap.build(grid, [camera], reduction=reduction)
         slots = np.flatnonzero(projection.slot_pixel[0] < projection.slot_pixel.max())[::97]
         w, _ = projection.image_sizes[0]
-        pixels = cv2.projectPoints(grid.slot_centres[slots].astype(np.float64), cv2.Rodrigues(camera.R)[0], camera.t, camera.K, camera.dist)[0]
+        pixels = cv2.projectPoints(
+            grid.slot_centres[slots].astype(np.float64), cv2.Rodrigues(camera.R)[0], camera.t, camera.K, camera.dist
+        )[0]
         expected = np.floor((pixels.reshape(-1, 2) + 0.5) / reduction).astype(int)
         got = projection.slot_pixel[0, slots]
         np.testing.assert_array_equal(np.stack([got % w, got // w], axis=1), expected)

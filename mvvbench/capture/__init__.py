@@ -5,10 +5,18 @@ from __future__ import annotations
 import importlib
 
 _EXPORTS = {
-    "open_capture": "reader", "Capture": "reader", "Frame": "reader", "PoseArrays": "reader",
-    "CaptureWriter": "writer", "CaptureError": "errors", "ValidationReport": "validation",
-    "CaptureMetadata": "format", "FramePose": "format", "FrameLabel": "format", "Camera": "camera",
-}  # fmt: skip
+    "open_capture": "reader",
+    "Capture": "reader",
+    "Frame": "reader",
+    "PoseArrays": "reader",
+    "CaptureWriter": "writer",
+    "CaptureError": "errors",
+    "ValidationReport": "validation",
+    "CaptureMetadata": "format",
+    "FramePose": "format",
+    "FrameLabel": "format",
+    "Camera": "camera",
+}
 __all__ = sorted(_EXPORTS)
 
 

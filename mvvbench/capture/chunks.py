@@ -79,18 +79,14 @@ def configured_limits() -> ReadLimits:
     return _load_limits(conf_dir() / LIMITS_FILE)
 
 
-def read_record(
-    file: BinaryIO, offset: int, *, size: int, limits: ReadLimits, path: Path, opcode: int | None = None
-) -> tuple[int, bytes]:
+def read_record(file: BinaryIO, offset: int, *, size: int, limits: ReadLimits, path: Path, opcode: int | None = None) -> tuple[int, bytes]:
     """(opcode, body) of the record at ``offset``; its length is checked against the file and the limit first."""
     if offset < len(MAGIC) or offset + RECORD_HEADER.size > size:
         raise CaptureError(f"a record header at this offset lies outside the file ({size} bytes)", path=path, offset=offset)
     file.seek(offset)
     found, length = RECORD_HEADER.unpack(file.read(RECORD_HEADER.size))
     if opcode is not None and found != opcode:
-        raise CaptureError(
-            f"expected a {Opcode(opcode).name} record here, found {_opcode_name(found)}", path=path, offset=offset
-        )
+        raise CaptureError(f"expected a {Opcode(opcode).name} record here, found {_opcode_name(found)}", path=path, offset=offset)
     if offset + RECORD_HEADER.size + length > size:
         raise CaptureError(
             f"the {_opcode_name(found)} record here declares {length} bytes but only"
@@ -171,9 +167,13 @@ def chunk_records(chunk: Chunk, *, limits: ReadLimits, path: Path, offset: int |
                 offset=offset,
             )
     plain = Chunk(
-        compression="", data=data, message_start_time=chunk.message_start_time, message_end_time=chunk.message_end_time,
-        uncompressed_crc=0, uncompressed_size=declared,
-    )  # fmt: skip
+        compression="",
+        data=data,
+        message_start_time=chunk.message_start_time,
+        message_end_time=chunk.message_end_time,
+        uncompressed_crc=0,
+        uncompressed_size=declared,
+    )
     try:
         return breakup_chunk(plain)
     except RECORD_ERRORS as error:
@@ -226,7 +226,6 @@ def index_disagreements(index: ChunkIndex, chunk: Chunk, length: int) -> list[st
         "message end time": (index.message_end_time, chunk.message_end_time),
     }
     return [f"{name}: index {a!r}, record {b!r}" for name, (a, b) in pairs.items() if a != b]
-
 
 
 @dataclass

@@ -16,8 +16,8 @@ import numpy as np
 from tqdm import tqdm
 
 from mvvbench.capture.errors import CaptureError
-from mvvbench.capture.importers.calibration import write_json, write_opencv
 from mvvbench.capture.images import read_header
+from mvvbench.capture.importers.calibration import write_json, write_opencv
 from mvvbench.capture.reader import open_capture
 
 _SUFFIX = {"jpeg": ".jpg", "png": ".png"}

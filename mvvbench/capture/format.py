@@ -76,9 +76,17 @@ def camera_index(topic: str) -> int | None:
 
 
 _RESERVED_METADATA_KEYS = (
-    "format_version", "dataset", "generator", "generator_version", "seed", "volume_min", "volume_max",
-    "frame_rate", "camera_count", "sequence",
-)  # fmt: skip
+    "format_version",
+    "dataset",
+    "generator",
+    "generator_version",
+    "seed",
+    "volume_min",
+    "volume_max",
+    "frame_rate",
+    "camera_count",
+    "sequence",
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -211,8 +219,7 @@ class FramePose:
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, FramePose) and all(
-            np.array_equal(getattr(self, k), getattr(other, k))
-            for k in ("local_rotations", "positions", "root_position", "bone_offsets")
+            np.array_equal(getattr(self, k), getattr(other, k)) for k in ("local_rotations", "positions", "root_position", "bone_offsets")
         )
 
 

@@ -116,8 +116,7 @@ def checked_header(
         )
     if expected_size is not None and (header.width, header.height) != tuple(expected_size):
         raise CaptureError(
-            f"image is {header.width}x{header.height} but the camera is calibrated for"
-            f" {expected_size[0]}x{expected_size[1]}",
+            f"image is {header.width}x{header.height} but the camera is calibrated for {expected_size[0]}x{expected_size[1]}",
             path=path,
             topic=topic,
             frame=frame,

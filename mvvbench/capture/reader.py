@@ -253,9 +253,7 @@ class Capture:
             raise CaptureError(f"camera image topics are not numbered 0..C-1: cameras {image_cams}", path=self.path)
         for c in image_cams:
             if c not in calib_cams:
-                raise CaptureError(
-                    f"camera cam{c} has images but no calibration", path=self.path, topic=fmt.calibration_topic(c)
-                )
+                raise CaptureError(f"camera cam{c} has images but no calibration", path=self.path, topic=fmt.calibration_topic(c))
         calibrations: dict[int, object] = {}
         transforms: dict[int, object] = {}
         topics = [fmt.calibration_topic(c) for c in image_cams] + [fmt.TF_TOPIC]
@@ -309,24 +307,24 @@ class Capture:
 
     # ---- reading messages ----------------------------------------------------------------
 
-    def _iter_raw(
-        self, topics: list[str], *, log_time_order: bool, at: int | None = None
-    ) -> Iterator[tuple[Channel, Message]]:
+    def _iter_raw(self, topics: list[str], *, log_time_order: bool, at: int | None = None) -> Iterator[tuple[Channel, Message]]:
         """(channel, message) on ``topics`` (at log time ``at`` only, if given), in log-time order
         or in file order, from the chunks whose index says they may hold them."""
         wanted = {i for i, channel in self.summary.channels.items() if channel.topic in topics}
         candidates = [
-            index for index in self.summary.chunk_indexes
+            index
+            for index in self.summary.chunk_indexes
             if (at is None or index.message_start_time <= at <= index.message_end_time)
             and (not index.message_index_offsets or wanted.intersection(index.message_index_offsets))
-        ]  # fmt: skip
+        ]
 
         def messages_of(index: ChunkIndex) -> list[tuple[Channel, Message]]:
             records = self._chunk_messages(index, topics, at)
             return [
-                (self.summary.channels[r.channel_id], r) for r in records
+                (self.summary.channels[r.channel_id], r)
+                for r in records
                 if isinstance(r, Message) and r.channel_id in wanted and (at is None or r.log_time == at)
-            ]  # fmt: skip
+            ]
 
         if not log_time_order:
             for index in sorted(candidates, key=lambda c: c.chunk_start_offset):
@@ -359,13 +357,9 @@ class Capture:
             else:
                 frame = None
             held_note = f" (the chunk holds {', '.join(sorted(held))})" if len(held) > 1 else ""
-            raise CaptureError(
-                error.message + held_note, path=self.path, topic=named[0], frame=frame, offset=error.offset
-            ) from None
+            raise CaptureError(error.message + held_note, path=self.path, topic=named[0], frame=frame, offset=error.offset) from None
 
-    def _iter_decoded(
-        self, topics: list[str], *, log_time_order: bool, at: int | None = None
-    ) -> Iterator[tuple[str, object, int]]:
+    def _iter_decoded(self, topics: list[str], *, log_time_order: bool, at: int | None = None) -> Iterator[tuple[str, object, int]]:
         """(topic, decoded protobuf message, log_time) for the known topics asked for."""
         for channel, message in self._iter_raw(topics, log_time_order=log_time_order, at=at):
             yield channel.topic, self._decode(channel.topic, message), message.log_time
@@ -501,9 +495,11 @@ class Capture:
         missing = [i for i in range(self.frame_count) if i not in found]
         if missing:
             raise CaptureError(
-                f"{len(missing)} of {self.frame_count} frames have no ground-truth pose", path=self.path,
-                topic=fmt.SKELETON_TOPIC, frame=missing[0],
-            )  # fmt: skip
+                f"{len(missing)} of {self.frame_count} frames have no ground-truth pose",
+                path=self.path,
+                topic=fmt.SKELETON_TOPIC,
+                frame=missing[0],
+            )
         ordered = [found[i] for i in range(self.frame_count)]
         return PoseArrays(
             np.stack([p.local_rotations for p in ordered]),

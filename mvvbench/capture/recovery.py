@@ -78,17 +78,14 @@ def diagnose_missing_summary(file: BinaryIO, path: Path, size: int) -> CaptureEr
             last_data = _opcode_name(opcode)
     if end == size:
         return CaptureError(
-            f"the writer never finished: the file ends cleanly after a {last_data} record, with no summary"
-            " or footer",
+            f"the writer never finished: the file ends cleanly after a {last_data} record, with no summary or footer",
             path=path,
             offset=end,
         )
     file.seek(end)
     head = file.read(_RECORD_HEADER.size)
     if len(head) < _RECORD_HEADER.size:
-        return CaptureError(
-            f"truncated in the {section}: a record header is cut off ({len(head)} of 9 bytes)", path=path, offset=end
-        )
+        return CaptureError(f"truncated in the {section}: a record header is cut off ({len(head)} of 9 bytes)", path=path, offset=end)
     opcode, length = _RECORD_HEADER.unpack(head)
     available = size - end - _RECORD_HEADER.size
     return CaptureError(
@@ -155,10 +152,15 @@ def recover_summary(file: BinaryIO, size: int, *, limits: ReadLimits, path: Path
         elif isinstance(record, Attachment):
             summary.attachment_indexes.append(
                 AttachmentIndex(
-                    offset=offset, length=intact - offset, log_time=record.log_time, create_time=record.create_time,
-                    data_size=len(record.data), name=record.name, media_type=record.media_type,
+                    offset=offset,
+                    length=intact - offset,
+                    log_time=record.log_time,
+                    create_time=record.create_time,
+                    data_size=len(record.data),
+                    name=record.name,
+                    media_type=record.media_type,
                 )
-            )  # fmt: skip
+            )
     summary.statistics = Statistics(
         message_count=sum(counts.values()),
         schema_count=len(summary.schemas),
@@ -178,4 +180,3 @@ def _add_definition(summary: Summary, record: object) -> None:
         summary.schemas[record.id] = record
     elif isinstance(record, Channel):
         summary.channels[record.id] = record
-

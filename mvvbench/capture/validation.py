@@ -144,7 +144,11 @@ def _chunks_of_both_readers(capture: Capture, out: _Collector) -> Iterator[tuple
             else:
                 disagreements = chunks.index_disagreements(index, streamed.chunk, streamed.length)
                 if disagreements:
-                    out.add("index", f"the chunk record disagrees with its chunk index entry ({'; '.join(disagreements)})", offset=streamed.offset)
+                    out.add(
+                        "index",
+                        f"the chunk record disagrees with its chunk index entry ({'; '.join(disagreements)})",
+                        offset=streamed.offset,
+                    )
             if streamed.problem is not None:
                 out.add_error("chunk", streamed.problem)
             elif index is not None or not capture.recovered:
@@ -153,7 +157,9 @@ def _chunks_of_both_readers(capture: Capture, out: _Collector) -> Iterator[tuple
     except CaptureError as error:
         walk_complete = False
         if not capture.recovered:
-            out.problems.append(CaptureError(f"the streaming reader refuses the file: {error.message}", path=capture.path, offset=error.offset))
+            out.problems.append(
+                CaptureError(f"the streaming reader refuses the file: {error.message}", path=capture.path, offset=error.offset)
+            )
     for offset, index in indexed.items():
         if offset in seen:
             continue
@@ -182,9 +188,7 @@ def _volume_centre(capture: Capture) -> np.ndarray:
     return (capture.metadata.volume_min + capture.metadata.volume_max) / 2
 
 
-def _check_image(
-    path: Path, data: bytes, size: tuple[int, int], decode: bool, out: _Collector, *, topic: str, frame: int
-) -> None:
+def _check_image(path: Path, data: bytes, size: tuple[int, int], decode: bool, out: _Collector, *, topic: str, frame: int) -> None:
     try:
         checked_header(data, path=path, topic=topic, frame=frame, expected_size=size)
     except CaptureError as error:

@@ -123,13 +123,9 @@ class CaptureWriter:
             else:
                 image = np.asarray(image)
                 if image.shape[:2] != (camera.height, camera.width):
-                    raise ValueError(
-                        f"{topic}, frame {index}: image is {image.shape}, camera is {camera.width}x{camera.height}"
-                    )
+                    raise ValueError(f"{topic}, frame {index}: image is {image.shape}, camera is {camera.width}x{camera.height}")
                 data = encode_image(image, self.image_format, jpeg_quality=self.jpeg_quality)
-            header = checked_header(
-                data, path=self.path, topic=topic, frame=index, expected_size=(camera.width, camera.height)
-            )
+            header = checked_header(data, path=self.path, topic=topic, frame=index, expected_size=(camera.width, camera.height))
             message = CompressedImage(timestamp=stamp, frame_id=fmt.camera_frame_id(c), data=data, format=header.format)
             self._write(topic, message, timestamp_ns)
         if pose is not None:
@@ -179,9 +175,7 @@ class CaptureWriter:
     def __enter__(self) -> CaptureWriter:
         return self
 
-    def __exit__(
-        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
-    ) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
         if exc_type is None:
             self.close()
         else:

@@ -36,9 +36,7 @@ class PoseEmbedding(Protocol):
 class ProbabilisticPoseEmbedding(PoseEmbedding, Protocol):
     """An embedding that also says how sure it is (the GP variants); tell one by :func:`predicts_std`."""
 
-    def predict(
-        self, descriptors: np.ndarray, *, return_std: bool = False
-    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    def predict(self, descriptors: np.ndarray, *, return_std: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """(M, 21, 4) unit wxyz quaternions; with ``return_std`` also the (M,) predictive standard
         deviation (root of the mean latent variance over the 84 quaternion components)."""
         ...

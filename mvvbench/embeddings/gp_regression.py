@@ -86,8 +86,7 @@ class _SharedOutputGaussianNLL(torch.autograd.Function):
 class SharedKernelGP(torch.nn.Module):
     """GP regression X (N, d) -> Y (N, T) with one RBF kernel and one noise for all T outputs."""
 
-    def __init__(self, X: torch.Tensor, Y: torch.Tensor, *, variant: GPVariant, inducing_points: int,
-                 ard: bool, seed: int) -> None:  # fmt: skip
+    def __init__(self, X: torch.Tensor, Y: torch.Tensor, *, variant: GPVariant, inducing_points: int, ard: bool, seed: int) -> None:
         super().__init__()
         if variant not in ("exact", "sparse"):
             raise ValueError(f"unknown GP variant {variant!r}; expected 'exact' or 'sparse'")
@@ -153,8 +152,7 @@ class SharedKernelGP(torch.nn.Module):
     def fit(self, iterations: int) -> None:
         """Maximise the (bound on the) marginal likelihood with L-BFGS, ``iterations`` at most."""
         optimiser = torch.optim.LBFGS(self.parameters(), lr=1.0, max_iter=iterations, line_search_fn="strong_wolfe")
-        progress = tqdm(total=optimiser.defaults["max_eval"], desc=f"GP ({self.variant}) marginal likelihood",
-                        leave=False, disable=None)  # fmt: skip
+        progress = tqdm(total=optimiser.defaults["max_eval"], desc=f"GP ({self.variant}) marginal likelihood", leave=False, disable=None)
 
         def closure() -> torch.Tensor:
             optimiser.zero_grad()
@@ -247,8 +245,7 @@ class GaussianProcessEmbedding(BaseEstimator):
         if self.hyperparameter_subset is not None and self.hyperparameter_subset < len(X):
             generator = torch.Generator().manual_seed(self.seed)
             subset = torch.randperm(len(X), generator=generator)[: self.hyperparameter_subset].to(self.device_)
-        gp = SharedKernelGP(X[subset], Y[subset], variant=self.variant, inducing_points=self.inducing_points,
-                            ard=self.ard, seed=self.seed)  # fmt: skip
+        gp = SharedKernelGP(X[subset], Y[subset], variant=self.variant, inducing_points=self.inducing_points, ard=self.ard, seed=self.seed)
         gp.fit(self.iterations)
         # Hyperparameters from the subset, posterior over every pair (an O(N^3) factorisation once).
         gp.X, gp.Y = X, Y
@@ -269,9 +266,7 @@ class GaussianProcessEmbedding(BaseEstimator):
             "noise": float(self.gp_.noise.detach()),
         }
 
-    def predict(
-        self, descriptors: np.ndarray, *, return_std: bool = False
-    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    def predict(self, descriptors: np.ndarray, *, return_std: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """(M, 21, 4) unit wxyz posterior-mean poses for ``descriptors`` (M, D).
 
         With ``return_std`` also the (M,) predictive standard deviation of the latent function

@@ -115,9 +115,13 @@ class GPLVMEmbedding(BaseEstimator):
 
     def fit(self, descriptors: np.ndarray, poses: np.ndarray) -> GPLVMEmbedding:
         """Learn latents and decoders from ``descriptors`` (N, D) and ``poses`` (N, 21, 4) unit wxyz."""
-        for name, value in (("latent_dims", self.latent_dims), ("inducing_points", self.inducing_points),
-                            ("iterations", self.iterations), ("batch_size", self.batch_size),
-                            ("inference_batch", self.inference_batch)):  # fmt: skip
+        for name, value in (
+            ("latent_dims", self.latent_dims),
+            ("inducing_points", self.inducing_points),
+            ("iterations", self.iterations),
+            ("batch_size", self.batch_size),
+            ("inference_batch", self.inference_batch),
+        ):
             if value < 1:
                 raise ValueError(f"{name} must be positive, got {value}")
         if self.inference_steps < 0:
@@ -187,9 +191,7 @@ class GPLVMEmbedding(BaseEstimator):
             optimiser.step()
         return latent.detach()
 
-    def predict(
-        self, descriptors: np.ndarray, *, return_std: bool = False
-    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    def predict(self, descriptors: np.ndarray, *, return_std: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """(M, 21, 4) unit wxyz pose-decoder means for ``descriptors`` (M, D).
 
         With ``return_std`` also the (M,) latent predictive standard deviation, quaternion units:
@@ -200,8 +202,7 @@ class GPLVMEmbedding(BaseEstimator):
         c = (self.reducer_.transform(queries) / self.descriptor_scale_).astype(np.float32)
         _, nearest = self.descriptor_index_.query(c, k=1)
         means, variances = [], []
-        for begin in tqdm(range(0, len(c), self.inference_batch), desc="GP-LVM latent inference", leave=False,
-                          disable=None):  # fmt: skip
+        for begin in tqdm(range(0, len(c), self.inference_batch), desc="GP-LVM latent inference", leave=False, disable=None):
             rows = slice(begin, begin + self.inference_batch)
             latent = self._infer_latent(self._tensor(c[rows]), self.latent_means_[nearest[rows, 0]])
             with torch.no_grad():

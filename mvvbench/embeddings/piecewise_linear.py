@@ -60,8 +60,11 @@ class PiecewiseLinearEmbedding(BaseEstimator):
 
     def fit(self, descriptors: np.ndarray, poses: np.ndarray) -> PiecewiseLinearEmbedding:
         """Build the graph over ``descriptors`` (N >= 2, D) float32; ``poses`` (N, 21, 4) unit wxyz."""
-        for name, value in (("neighbours", self.neighbours), ("graph_neighbours", self.graph_neighbours),
-                            ("projection_candidates", self.projection_candidates)):  # fmt: skip
+        for name, value in (
+            ("neighbours", self.neighbours),
+            ("graph_neighbours", self.graph_neighbours),
+            ("projection_candidates", self.projection_candidates),
+        ):
             if value < 1:
                 raise ValueError(f"{name} must be at least 1, got {value}")
         descriptors, poses = check_training_pairs(descriptors, poses)

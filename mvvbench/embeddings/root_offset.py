@@ -52,8 +52,7 @@ class PoseRootOffset(BaseEstimator):
     def __init__(self, *, alpha: float = 0.1) -> None:
         self.alpha = alpha
 
-    def fit(self, rotations: np.ndarray, bone_offsets: np.ndarray, hips: np.ndarray,
-            centroids: np.ndarray) -> PoseRootOffset:  # fmt: skip
+    def fit(self, rotations: np.ndarray, bone_offsets: np.ndarray, hips: np.ndarray, centroids: np.ndarray) -> PoseRootOffset:
         """Fit on training frames: (N, 21, 4) wxyz true rotations, (N, 21, 3) or (21, 3) bone
         offsets, (N, 3) true hips and (N, 3) hull centroids, world metres."""
         from sklearn.linear_model import Ridge

@@ -73,8 +73,9 @@ class SVMClassifier(ClassifierMixin, BaseEstimator):
     def _kernel(self, Z: np.ndarray) -> np.ndarray:
         """(M, N) float64 RBF kernel between standardised (M, D) inputs and the training inputs."""
         train = self.train_standardised_
-        squared = (np.einsum("ij,ij->i", Z, Z)[:, None] + np.einsum("ij,ij->i", train, train)[None, :]
-                   - 2.0 * (Z @ train.T)).astype(np.float64)  # fmt: skip
+        squared = (np.einsum("ij,ij->i", Z, Z)[:, None] + np.einsum("ij,ij->i", train, train)[None, :] - 2.0 * (Z @ train.T)).astype(
+            np.float64
+        )
         return np.exp(-self.gamma_ * np.maximum(squared, 0.0))
 
     def decision_function(self, X: np.ndarray) -> np.ndarray:
@@ -85,8 +86,7 @@ class SVMClassifier(ClassifierMixin, BaseEstimator):
         check_is_fitted(self)
         X = self._features(X)
         if X.shape[1] != self.n_features_in_:
-            raise ValueError(f"X has {X.shape[1]} features, but {type(self).__name__} is expecting "
-                             f"{self.n_features_in_} features as input")
+            raise ValueError(f"X has {X.shape[1]} features, but {type(self).__name__} is expecting {self.n_features_in_} features as input")
         raw = self.svc_.decision_function(self._kernel(self.scaler_.transform(X).astype(np.float32)))
         classes = self.svc_.classes_
         if raw.ndim == 1:  # binary SVC: one signed margin for classes_[1]

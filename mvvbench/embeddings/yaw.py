@@ -69,8 +69,9 @@ def _check_histograms(histograms: np.ndarray, name: str) -> np.ndarray:
     return histograms
 
 
-def longitude_spectra(histograms: np.ndarray, *, frames: np.ndarray | None = None,
-                      latitude_bands: int | None = None, chunk_frames: int = 256) -> np.ndarray:  # fmt: skip
+def longitude_spectra(
+    histograms: np.ndarray, *, frames: np.ndarray | None = None, latitude_bands: int | None = None, chunk_frames: int = 256
+) -> np.ndarray:
     """The DFT along longitude of every latitude row (or band of rows), read in chunks.
 
     Args:
@@ -115,8 +116,7 @@ def _rfft_weights(columns: int) -> np.ndarray:
     return weights
 
 
-def aligned_distances(query: np.ndarray, reference: np.ndarray, *,
-                      columns: int) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def aligned_distances(query: np.ndarray, reference: np.ndarray, *, columns: int) -> tuple[np.ndarray, np.ndarray]:
     """Rotation-aligned distances between two sets of spatial histograms, from their spectra.
 
     For every query and reference frame, the circular shift ``s`` along longitude minimising
@@ -212,8 +212,7 @@ def estimate_yaw(
         candidates = np.asarray(candidates, dtype=np.int64)
         if candidates.ndim != 2 or len(candidates) != len(query):
             raise ValueError(f"expected candidates of shape ({len(query)}, K), got {candidates.shape}")
-        pairs = [aligned_distances(query[i : i + 1], reference[row], columns=columns)
-                 for i, row in enumerate(candidates)]  # fmt: skip
+        pairs = [aligned_distances(query[i : i + 1], reference[row], columns=columns) for i, row in enumerate(candidates)]
         distances = np.concatenate([d for d, _ in pairs])
         shifts = np.concatenate([s for _, s in pairs])
         index = candidates

@@ -103,8 +103,9 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     pace = "as they were written, " if cfg.follow else ""
     _say(f"{result['frames']} frames at {result['frames_per_s']:.1f} frames/s ({pace}ms per frame: {per_frame})")
     if "latency" in result:
-        _say("latency (median / p95 ms): " + ", ".join(f"{s} {v['median_ms']:.1f} / {v['p95_ms']:.1f}"
-                                                     for s, v in result["latency"].items()))  # fmt: skip
+        _say(
+            "latency (median / p95 ms): " + ", ".join(f"{s} {v['median_ms']:.1f} / {v['p95_ms']:.1f}" for s, v in result["latency"].items())
+        )
     for path in result["written"]:
         _say(f"wrote {path}")
     return result
@@ -143,9 +144,14 @@ def _whole(cfg: DictConfig, estimator: Any, capture_path: Path) -> dict[str, Any
             from mvvbench.estimate.writer import write_bvh
 
             written.append(write_bvh(str(cfg.bvh_output), estimates.rotations, estimates.positions, bones[0], capture.metadata.frame_rate))
-    return {"frames": len(frames), "metrics": metrics, "seconds": dict(times.seconds),
-            "frames_per_s": len(frames) / elapsed if elapsed > 0 else float("inf"), "written": written,
-            "estimates": estimates}  # fmt: skip
+    return {
+        "frames": len(frames),
+        "metrics": metrics,
+        "seconds": dict(times.seconds),
+        "frames_per_s": len(frames) / elapsed if elapsed > 0 else float("inf"),
+        "written": written,
+        "estimates": estimates,
+    }
 
 
 def _write_mcap(cfg: DictConfig, capture: Any, estimates: Any, bones: np.ndarray) -> Path:
@@ -161,9 +167,15 @@ def _write_mcap(cfg: DictConfig, capture: Any, estimates: Any, bones: np.ndarray
             if not np.all(np.isfinite(estimates.positions[i])):
                 skipped += 1  # an empty hull: no centroid, no pose to draw
                 continue
-            writer.write(i, int(capture.timestamps_ns[i]), estimates.positions[i], rotations, bones[i],
-                         images=frame.encoded_images if cfg.images else None,
-                         truth=frame.pose if frame is not None and cfg.truth else None)  # fmt: skip
+            writer.write(
+                i,
+                int(capture.timestamps_ns[i]),
+                estimates.positions[i],
+                rotations,
+                bones[i],
+                images=frame.encoded_images if cfg.images else None,
+                truth=frame.pose if frame is not None and cfg.truth else None,
+            )
     if skipped:
         _say(f"{skipped} frames without a volume (empty hull) have no estimate in {cfg.output}")
     return Path(str(cfg.output))
@@ -187,14 +199,26 @@ def _follow(cfg: DictConfig, estimator: Any, capture_path: Path) -> dict[str, An
                 writer = EstimateWriter(str(cfg.output), cameras=reader.cameras, chunk_size=1 << 16)
             frame = result.frame
             rotations = None if result.estimates.rotations is None else result.estimates.rotations[0]
-            writer.write(frame.index, frame.timestamp_ns, result.estimates.positions[0], rotations, result.bone_offsets,
-                         images=frame.encoded_images if cfg.images else None)  # fmt: skip
+            writer.write(
+                frame.index,
+                frame.timestamp_ns,
+                result.estimates.positions[0],
+                rotations,
+                result.bone_offsets,
+                images=frame.encoded_images if cfg.images else None,
+            )
         bar.update(1)
 
     start = time.perf_counter()
     try:
-        reader = follow(capture_path, estimator, on_frame, poll_s=float(cfg.poll_s), idle_timeout_s=float(cfg.idle_timeout_s),
-                        max_frames=None if cfg.max_frames is None else int(cfg.max_frames))  # fmt: skip
+        reader = follow(
+            capture_path,
+            estimator,
+            on_frame,
+            poll_s=float(cfg.poll_s),
+            idle_timeout_s=float(cfg.idle_timeout_s),
+            max_frames=None if cfg.max_frames is None else int(cfg.max_frames),
+        )
         elapsed = time.perf_counter() - start
         truth = [reader.poses.get(r.frame.timestamp_ns) for r in results]
         if writer is not None and cfg.truth:
@@ -214,15 +238,20 @@ def _follow(cfg: DictConfig, estimator: Any, capture_path: Path) -> dict[str, An
             np.concatenate([r.estimates.positions for r in results]),
             None if estimator.method == "REG" else np.concatenate([r.estimates.rotations for r in results]),
             None if results[0].estimates.variance is None else np.concatenate([r.estimates.variance for r in results]),
-        )  # fmt: skip
+        )
         metrics = tracked_metrics(stacked, np.stack([p.positions for p in truth]), np.stack([p.local_rotations for p in truth]))
     if cfg.bvh_output and results:
         from mvvbench.estimate.writer import write_bvh
 
         rotations = None if estimator.method == "REG" else np.concatenate([r.estimates.rotations for r in results])
         positions = np.concatenate([r.estimates.positions for r in results])
-        written.append(write_bvh(str(cfg.bvh_output), rotations, positions, results[0].bone_offsets,
-                                 reader.metadata.frame_rate))  # fmt: skip
+        written.append(write_bvh(str(cfg.bvh_output), rotations, positions, results[0].bone_offsets, reader.metadata.frame_rate))
     seconds = {stage: float(sum(r.stage_s[stage] for r in results)) for stage in results[0].stage_s} if results else {}
-    return {"frames": len(results), "metrics": metrics, "seconds": seconds, "latency": latency_summary(results),
-            "frames_per_s": len(results) / elapsed if elapsed > 0 else float("inf"), "written": written}  # fmt: skip
+    return {
+        "frames": len(results),
+        "metrics": metrics,
+        "seconds": seconds,
+        "latency": latency_summary(results),
+        "frames_per_s": len(results) / elapsed if elapsed > 0 else float("inf"),
+        "written": written,
+    }

@@ -185,8 +185,15 @@ class FrameResult:
     latency_s: float
 
 
-def follow(path: str | Path, estimator: Estimator, on_frame: Callable[[FrameResult, GrowingCapture], None], *,
-           poll_s: float = 0.05, idle_timeout_s: float = 30.0, max_frames: int | None = None) -> GrowingCapture:  # fmt: skip
+def follow(
+    path: str | Path,
+    estimator: Estimator,
+    on_frame: Callable[[FrameResult, GrowingCapture], None],
+    *,
+    poll_s: float = 0.05,
+    idle_timeout_s: float = 30.0,
+    max_frames: int | None = None,
+) -> GrowingCapture:
     """Estimate each frame of the capture at ``path`` as it is written, until the writer finishes
     the file, nothing is appended for ``idle_timeout_s`` seconds, or ``max_frames`` were estimated.
 
@@ -198,8 +205,10 @@ def follow(path: str | Path, estimator: Estimator, on_frame: Callable[[FrameResu
 
     config = representation_config(estimator.representation)
     if config.matte_source != "blue_dominance":
-        raise ValueError(f"--follow needs representation.matte.source blue_dominance (a background matte is fitted"
-                         f" on frames of the whole capture); this model uses {config.matte_source!r}")  # fmt: skip
+        raise ValueError(
+            f"--follow needs representation.matte.source blue_dominance (a background matte is fitted"
+            f" on frames of the whole capture); this model uses {config.matte_source!r}"
+        )
     reader = GrowingCapture(Path(path))
     front = None
     last_growth, last_size = time.monotonic(), 0
@@ -211,8 +220,13 @@ def follow(path: str | Path, estimator: Estimator, on_frame: Callable[[FrameResu
                 last_growth, last_size = time.monotonic(), reader.bytes_read
             for frame in frames:
                 if front is None:
-                    front = FrontEnd(reader.cameras, reader.metadata.volume_min, reader.metadata.volume_max, config,
-                                     threads=thread_count("auto", len(reader.cameras)))
+                    front = FrontEnd(
+                        reader.cameras,
+                        reader.metadata.volume_min,
+                        reader.metadata.volume_max,
+                        config,
+                        threads=thread_count("auto", len(reader.cameras)),
+                    )
                 times = StageTimes()
                 histogram, centroid = estimator.frame_volume(front, frame.encoded_images, times)
                 skeleton = reader.skeleton.offsets if reader.skeleton is not None else estimator.skeleton

@@ -116,8 +116,9 @@ class FacingModel:
 
                 self._index = DescriptorIndex(np.asarray(self.descriptors))
             _, candidates = self._index.query(np.asarray(descriptors), k=self.candidates)
-        return estimate_yaw(query, self.spectra, self.yaw, columns=np.shape(histograms)[-1],
-                            neighbours=self.neighbours, candidates=candidates)  # fmt: skip
+        return estimate_yaw(
+            query, self.spectra, self.yaw, columns=np.shape(histograms)[-1], neighbours=self.neighbours, candidates=candidates
+        )
 
 
 @dataclass
@@ -176,8 +177,12 @@ class Estimator:
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
-        needs = {"network": self.method != "MEAN", "embedding": self.method in EMBEDDINGS,
-                 "mean_pose": self.method == "MEAN", "placement": self.method != "REG"}  # fmt: skip
+        needs = {
+            "network": self.method != "MEAN",
+            "embedding": self.method in EMBEDDINGS,
+            "mean_pose": self.method == "MEAN",
+            "placement": self.method != "REG",
+        }
         missing = [name for name, needed in needs.items() if needed and getattr(self, name) is None]
         if missing:
             raise ValueError(f"a {self.method} estimator needs {missing}")
@@ -207,8 +212,9 @@ class Estimator:
 
     # ---- the back end --------------------------------------------------------------------
 
-    def estimate(self, histograms: np.ndarray, centroids: np.ndarray, bone_offsets: np.ndarray | None = None,
-                 times: StageTimes | None = None) -> Estimates:  # fmt: skip
+    def estimate(
+        self, histograms: np.ndarray, centroids: np.ndarray, bone_offsets: np.ndarray | None = None, times: StageTimes | None = None
+    ) -> Estimates:
         """Estimates of F frames from their front-end output.
 
         Args:
@@ -262,8 +268,9 @@ class Estimator:
             positions = self.placement.positions(rotations, bones, centroids)
         return Estimates(positions, np.asarray(rotations, dtype=np.float64), variance)
 
-    def estimate_capture(self, capture: Any, *, frames: np.ndarray | None = None, times: StageTimes | None = None,
-                         progress: bool = False) -> Estimates:  # fmt: skip
+    def estimate_capture(
+        self, capture: Any, *, frames: np.ndarray | None = None, times: StageTimes | None = None, progress: bool = False
+    ) -> Estimates:
         """Estimates of an open capture's frames (all, or ``frames`` indices), in one batch as Table 2 evaluates them."""
         from tqdm import tqdm
 
@@ -277,7 +284,9 @@ class Estimator:
         views = (capture.encoded_images(int(i)) for i in frames)
         volumes = front.process_frames(views, threads=thread_count("auto", len(frames)))
         with times.timing("volume"):  # frames side by side: decode, key and volume counted together
-            for row, volume in enumerate(tqdm(volumes, total=len(frames), desc="front end", unit="frame", disable=not progress, leave=False)):
+            for row, volume in enumerate(
+                tqdm(volumes, total=len(frames), desc="front end", unit="frame", disable=not progress, leave=False)
+            ):
                 histograms[row], centroids[row] = volume.histogram, volume.centroid
         times.frames += len(frames)
         return self.estimate(histograms, centroids, capture_bone_offsets(capture, frames, self.skeleton), times)
@@ -292,10 +301,13 @@ class Estimator:
         folder.mkdir(parents=True, exist_ok=True)
         arrays: dict[str, np.ndarray] = {"skeleton": self.skeleton}
         settings: dict[str, Any] = {
-            "format": FORMAT_VERSION, "method": self.method, "representation": self.representation,
-            "descriptor_layer": self.descriptor_layer, "info": self.info,
+            "format": FORMAT_VERSION,
+            "method": self.method,
+            "representation": self.representation,
+            "descriptor_layer": self.descriptor_layer,
+            "info": self.info,
             "root": None if self.placement is None else self.placement.root,
-        }  # fmt: skip
+        }
         if self.network is not None:
             save_model(self.network, folder / NETWORK_FILE)
         if self.embedding is not None:
@@ -307,8 +319,11 @@ class Estimator:
         if self.placement is not None and self.placement.pose_offset is not None:
             (folder / ROOT_OFFSET_FILE).write_bytes(pickle.dumps(self.placement.pose_offset))
         if self.facing is not None:
-            settings["facing"] = {"neighbours": self.facing.neighbours, "latitude_bands": self.facing.latitude_bands,
-                                  "candidates": self.facing.candidates}  # fmt: skip
+            settings["facing"] = {
+                "neighbours": self.facing.neighbours,
+                "latitude_bands": self.facing.latitude_bands,
+                "candidates": self.facing.candidates,
+            }
             arrays["facing_spectra"], arrays["facing_yaw"] = self.facing.spectra, self.facing.yaw
             if self.facing.descriptors is not None:
                 arrays["facing_descriptors"] = self.facing.descriptors
@@ -334,14 +349,29 @@ class Estimator:
         facing = None
         if "facing" in settings:
             f = settings["facing"]
-            facing = FacingModel(arrays["facing_spectra"], arrays["facing_yaw"], int(f["neighbours"]), f["latitude_bands"],
-                                 f["candidates"], arrays.get("facing_descriptors"))  # fmt: skip
+            facing = FacingModel(
+                arrays["facing_spectra"],
+                arrays["facing_yaw"],
+                int(f["neighbours"]),
+                f["latitude_bands"],
+                f["candidates"],
+                arrays.get("facing_descriptors"),
+            )
         placement = None
         if settings["root"] is not None:
             placement = Placement(settings["root"], arrays.get("root_mean_offset"), _unpickle(folder / ROOT_OFFSET_FILE))
-        return cls(settings["method"], settings["representation"], arrays["skeleton"], network=network,
-                   descriptor_layer=settings["descriptor_layer"], embedding=embedding, mean_pose=arrays.get("mean_pose"),
-                   facing=facing, placement=placement, info=settings.get("info", {}))  # fmt: skip
+        return cls(
+            settings["method"],
+            settings["representation"],
+            arrays["skeleton"],
+            network=network,
+            descriptor_layer=settings["descriptor_layer"],
+            embedding=embedding,
+            mean_pose=arrays.get("mean_pose"),
+            facing=facing,
+            placement=placement,
+            info=settings.get("info", {}),
+        )
 
 
 @contextmanager
@@ -450,8 +480,14 @@ def estimate_rows(frame_index: np.ndarray, estimates: Estimates) -> list[dict[st
     for k, frame in enumerate(frame_index):
         rotations = None if estimates.rotations is None else estimates.rotations[k].reshape(-1).tolist()
         variance = np.nan if estimates.variance is None else float(estimates.variance[k])
-        rows.append({"frame_index": int(frame), "positions_m": estimates.positions[k].reshape(-1).tolist(),
-                     "rotations_wxyz": rotations, "variance": variance})  # fmt: skip
+        rows.append(
+            {
+                "frame_index": int(frame),
+                "positions_m": estimates.positions[k].reshape(-1).tolist(),
+                "rotations_wxyz": rotations,
+                "variance": variance,
+            }
+        )
     return rows
 
 
@@ -460,17 +496,21 @@ def signature() -> Any:
     from mlflow.models import ModelSignature
     from mlflow.types.schema import Array, ColSpec, DataType, Schema
 
-    inputs = Schema([
-        ColSpec(DataType.string, "capture"),
-        ColSpec(DataType.long, "frame", required=False),
-        ColSpec(Array(DataType.binary), "views", required=False),
-    ])  # fmt: skip
-    outputs = Schema([
-        ColSpec(DataType.long, "frame_index"),
-        ColSpec(Array(DataType.double), "positions_m"),
-        ColSpec(Array(DataType.double), "rotations_wxyz", required=False),
-        ColSpec(DataType.double, "variance", required=False),
-    ])  # fmt: skip
+    inputs = Schema(
+        [
+            ColSpec(DataType.string, "capture"),
+            ColSpec(DataType.long, "frame", required=False),
+            ColSpec(Array(DataType.binary), "views", required=False),
+        ]
+    )
+    outputs = Schema(
+        [
+            ColSpec(DataType.long, "frame_index"),
+            ColSpec(Array(DataType.double), "positions_m"),
+            ColSpec(Array(DataType.double), "rotations_wxyz", required=False),
+            ColSpec(DataType.double, "variance", required=False),
+        ]
+    )
     return ModelSignature(inputs=inputs, outputs=outputs)
 
 
@@ -481,15 +521,13 @@ def load_estimator(uri: str, *, tracking_uri: str | None = None) -> Estimator:
     if local.is_dir() and (local / ESTIMATOR_FILE).is_file():
         return Estimator.load(local)
     if not uri.startswith(("models:/", "runs:/")) and not (local / "MLmodel").is_file():
-        raise FileNotFoundError(f"{uri}: neither models:/NAME/VERSION, runs:/RUN/PATH, an MLflow model folder"
-                                f" nor an estimator folder")  # fmt: skip
+        raise FileNotFoundError(f"{uri}: neither models:/NAME/VERSION, runs:/RUN/PATH, an MLflow model folder nor an estimator folder")
     with mlflow_store(tracking_uri):
         model = mlflow.pyfunc.load_model(str(local) if local.is_dir() else uri)
     wrapped = model.unwrap_python_model()
     if not isinstance(wrapped, EstimatorModel):
         raise ValueError(f"{uri}: an MLflow model, but not an mvvbench estimator ({type(wrapped).__name__})")
     return wrapped.estimator
-
 
 
 @contextmanager

@@ -28,8 +28,19 @@ MODEL_NAME = "estimator"  # the logged model's name inside the run
 REPRODUCTION_FRAMES = 16  # test frames the logged estimator is checked on against the evaluated estimates
 MODEL_CODE = Path(__file__).with_name("pyfunc_model.py")  # logged as code, not as a pickle of the wrapper
 # Runtime requirements written into the MLmodel (explicit: inferring them imports and times the model).
-REQUIREMENTS = ("mvvbench", "torch", "numpy", "scipy", "scikit-learn", "gpytorch", "opencv-python-headless",
-                "mcap", "mcap-protobuf-support", "foxglove-schemas-protobuf", "pandas")  # fmt: skip
+REQUIREMENTS = (
+    "mvvbench",
+    "torch",
+    "numpy",
+    "scipy",
+    "scikit-learn",
+    "gpytorch",
+    "opencv-python-headless",
+    "mcap",
+    "mcap-protobuf-support",
+    "foxglove-schemas-protobuf",
+    "pandas",
+)
 
 
 def registered_name(table: str, method: str, fc: int, dynthresh: bool) -> str:
@@ -44,24 +55,31 @@ def _collect(stage: Stage, found: dict[str, Stage]) -> None:
             _collect(value, found)
 
 
-def with_estimator_logging(evaluate: Stage, *, table: str, row: str, method: str, representation: Mapping[str, Any],
-                           fc: int, dynthresh: bool, tracking_uri: str) -> Stage:  # fmt: skip
+def with_estimator_logging(
+    evaluate: Stage, *, table: str, row: str, method: str, representation: Mapping[str, Any], fc: int, dynthresh: bool, tracking_uri: str
+) -> Stage:
     """The stage that logs the estimator of the cell ending in ``evaluate`` (module docstring)."""
     estimate = evaluate.inputs["estimate"]
     stages: dict[str, Stage] = {"estimate": estimate}
     _collect(estimate, stages)
-    inputs = {"evaluate": evaluate, **{name: stages[name] for name in ("estimate", "descriptors", "cnn1", "cnn2", "facing")
-                                       if name in stages}}  # fmt: skip
+    inputs = {
+        "evaluate": evaluate,
+        **{name: stages[name] for name in ("estimate", "descriptors", "cnn1", "cnn2", "facing") if name in stages},
+    }
     inputs["features"] = evaluate.inputs["features"]
     config = {
-        "table": table, "row": row, "method": method, "representation": dict(representation),
-        "registered_name": registered_name(table, method, fc, dynthresh), "fc": fc, "dynthresh": dynthresh,
+        "table": table,
+        "row": row,
+        "method": method,
+        "representation": dict(representation),
+        "registered_name": registered_name(table, method, fc, dynthresh),
+        "fc": fc,
+        "dynthresh": dynthresh,
         "placement": dict(estimate.config),
         "facing": dict(stages["facing"].config) if "facing" in stages else None,
         "layer": stages["descriptors"].config["layer"] if "descriptors" in stages else None,
-    }  # fmt: skip
-    stage = Stage("estimator_model", "1", config, inputs, _log_cell_estimator, stored=False,
-                  display={"tracking_uri": tracking_uri})  # fmt: skip
+    }
+    stage = Stage("estimator_model", "1", config, inputs, _log_cell_estimator, stored=False, display={"tracking_uri": tracking_uri})
     stage.display = {**stage.display, "cell_digest": _LazyDigest(table, row, stage)}
     return stage
 
@@ -91,8 +109,14 @@ def build_estimator(config: Mapping[str, Any], paths: Mapping[str, Path]) -> tup
     rotations = np.asarray(features.local_rotations, dtype=np.float64)[train]
     bones = np.asarray(features.bone_offsets, dtype=np.float64)[train]
     centroids = np.asarray(features.centroids, dtype=np.float64)[train]
-    info = {"table": config["table"], "row": config["row"], "fc": config["fc"], "dynthresh": config["dynthresh"],
-            "test_sequences": list(placement_config["test_sequences"]), "registered_name": config["registered_name"]}  # fmt: skip
+    info = {
+        "table": config["table"],
+        "row": config["row"],
+        "fc": config["fc"],
+        "dynthresh": config["dynthresh"],
+        "test_sequences": list(placement_config["test_sequences"]),
+        "registered_name": config["registered_name"],
+    }
     common = {"method": method, "representation": config["representation"], "skeleton": bones.mean(axis=0), "info": info}
     if method == "REG":
         return Estimator(**common, network=load_model(paths["cnn2"] / "model.ckpt")), test
@@ -106,9 +130,13 @@ def build_estimator(config: Mapping[str, Any], paths: Mapping[str, Path]) -> tup
             train_descriptors, candidates = np.asarray(descriptors[train]), min(int(candidates), len(train))
         bands = facing_config["latitude_bands"]
         facing = FacingModel(
-            longitude_spectra(features.histograms, frames=train, latitude_bands=bands), yaw_of(rotations[:, 0]),
-            min(int(facing_config["neighbours"]), len(train)), bands, candidates, train_descriptors,
-        )  # fmt: skip
+            longitude_spectra(features.histograms, frames=train, latitude_bands=bands),
+            yaw_of(rotations[:, 0]),
+            min(int(facing_config["neighbours"]), len(train)),
+            bands,
+            candidates,
+            train_descriptors,
+        )
     root = placement_config["root"]
     placement = Placement(root)
     if root == "centroid_plus_train_offset":
@@ -124,13 +152,13 @@ def build_estimator(config: Mapping[str, Any], paths: Mapping[str, Path]) -> tup
     with open(paths["estimate"] / "model.pkl", "rb") as stream:
         embedding = pickle.load(stream)  # the embedding stage's own output
     network = load_model(paths["cnn1"] / "model.ckpt")
-    estimator = Estimator(**common, network=network, descriptor_layer=config["layer"], embedding=embedding,
-                          facing=facing, placement=placement)  # fmt: skip
+    estimator = Estimator(
+        **common, network=network, descriptor_layer=config["layer"], embedding=embedding, facing=facing, placement=placement
+    )
     return estimator, test
 
 
-def reproduction_error_m(estimator: Estimator, paths: Mapping[str, Path], test: np.ndarray, *,
-                         frames: int = REPRODUCTION_FRAMES) -> float:  # fmt: skip
+def reproduction_error_m(estimator: Estimator, paths: Mapping[str, Path], test: np.ndarray, *, frames: int = REPRODUCTION_FRAMES) -> float:
     """Largest joint-position difference (metres) between the estimator on the first ``frames`` test
     frames' stored histograms and the estimates the cell evaluated for them (each frame is
     estimated on its own, so a prefix checks the same computation at a fraction of the cost)."""
@@ -143,13 +171,20 @@ def reproduction_error_m(estimator: Estimator, paths: Mapping[str, Path], test: 
     rows = test[:frames]
     if not len(rows):
         return 0.0
-    ours = estimator.estimate(np.asarray(features.histograms[rows]), np.asarray(features.centroids)[rows],
-                              np.asarray(features.bone_offsets)[rows])  # fmt: skip
+    ours = estimator.estimate(
+        np.asarray(features.histograms[rows]), np.asarray(features.centroids)[rows], np.asarray(features.bone_offsets)[rows]
+    )
     return float(np.nanmax(np.abs(ours.positions - evaluated["positions_est"][: len(rows)])))
 
 
-def log_estimator(estimator: Estimator, *, tracking_uri: str, run_id: str, registered_model_name: str | None = None,
-                  metadata: Mapping[str, Any] | None = None) -> tuple[Any, str | None]:  # fmt: skip
+def log_estimator(
+    estimator: Estimator,
+    *,
+    tracking_uri: str,
+    run_id: str,
+    registered_model_name: str | None = None,
+    metadata: Mapping[str, Any] | None = None,
+) -> tuple[Any, str | None]:
     """Log ``estimator`` as the pyfunc model ``estimator`` of run ``run_id`` and register it under
     ``registered_model_name`` (if given); returns MLflow's ModelInfo and the registered version."""
     import mlflow
@@ -164,10 +199,16 @@ def log_estimator(estimator: Estimator, *, tracking_uri: str, run_id: str, regis
         warnings.filterwarnings("ignore", message=".*input example was not provided", category=UserWarning)
         folder = estimator.save(Path(tmp) / "estimator")
         info = Model.log(
-            artifact_path=None, name=MODEL_NAME, flavor=mlflow.pyfunc, run_id=run_id, python_model=str(MODEL_CODE),
-            artifacts={ARTIFACT_KEY: str(folder)}, signature=signature(), pip_requirements=list(REQUIREMENTS),
+            artifact_path=None,
+            name=MODEL_NAME,
+            flavor=mlflow.pyfunc,
+            run_id=run_id,
+            python_model=str(MODEL_CODE),
+            artifacts={ARTIFACT_KEY: str(folder)},
+            signature=signature(),
+            pip_requirements=list(REQUIREMENTS),
             metadata={"mvvbench_method": estimator.method, **(metadata or {})},
-        )  # fmt: skip
+        )
         if registered_model_name is None:
             return info, None
         # Inside the store's context: the registry resolves the models:/ source through it.
@@ -180,16 +221,20 @@ def register(client: Any, name: str, info: Any, run_id: str, estimator: Estimato
 
     table, row = estimator.info.get("table", "table2"), estimator.info.get("row", estimator.method)
     try:
-        client.create_registered_model(name, description=f"mvvbench {table} {row} estimator (fc {estimator.info.get('fc')},"
-                                       f" dynamic threshold {estimator.info.get('dynthresh')}): `mvvbench estimate"
-                                       f" CAPTURE model=models:/{name}/VERSION output=estimates.mcap`")  # fmt: skip
+        client.create_registered_model(
+            name,
+            description=f"mvvbench {table} {row} estimator (fc {estimator.info.get('fc')},"
+            f" dynamic threshold {estimator.info.get('dynthresh')}): `mvvbench estimate"
+            f" CAPTURE model=models:/{name}/VERSION output=estimates.mcap`",
+        )
     except MlflowException as error:
         # Registered already (by an earlier cell, or by a cell running beside this one).
         if error.error_code not in ("RESOURCE_ALREADY_EXISTS", "ALREADY_EXISTS"):
             raise
     tags = {k: str(v) for k, v in estimator.info.items() if k in ("table", "row", "fc", "dynthresh", "test_sequences")}
-    return client.create_model_version(name, source=f"models:/{info.model_id}", run_id=run_id, tags=tags,
-                                       model_id=info.model_id, await_creation_for=0)  # fmt: skip
+    return client.create_model_version(
+        name, source=f"models:/{info.model_id}", run_id=run_id, tags=tags, model_id=info.model_id, await_creation_for=0
+    )
 
 
 def _running_cell(tracking_uri: str, cell_digest: str) -> str:
@@ -200,8 +245,10 @@ def _running_cell(tracking_uri: str, cell_digest: str) -> str:
     experiments = [e.experiment_id for e in client.search_experiments()]
     runs = tracking.search_runs(client, experiments, tags={tracking.TAG_CELL_DIGEST: cell_digest}, status="RUNNING")
     if len(runs) != 1:
-        raise RuntimeError(f"estimator logging: expected one running cell run of digest {cell_digest[:12]}, found {len(runs)}"
-                           " (set tracking.log_models=none to run the cell without it)")  # fmt: skip
+        raise RuntimeError(
+            f"estimator logging: expected one running cell run of digest {cell_digest[:12]}, found {len(runs)}"
+            " (set tracking.log_models=none to run the cell without it)"
+        )
     return runs[0].info.run_id
 
 
@@ -211,11 +258,17 @@ def _log_cell_estimator(inputs: StageInputs) -> Path:
     estimator, test = build_estimator(config, paths)
     error = reproduction_error_m(estimator, paths, test)
     run_id = _running_cell(str(config["tracking_uri"]), str(config["cell_digest"]))
-    _, version = log_estimator(estimator, tracking_uri=str(config["tracking_uri"]), run_id=run_id,
-                               registered_model_name=config["registered_name"],
-                               metadata={"reproduction_max_error_m": error})  # fmt: skip
-    print(f"[mvvbench] {config['table']} {config['row']}: estimator logged as models:/{config['registered_name']}/{version}"
-          f" ({time.perf_counter() - start:.1f} s; reproduces the evaluated joints to {error:.1e} m)")  # fmt: skip
+    _, version = log_estimator(
+        estimator,
+        tracking_uri=str(config["tracking_uri"]),
+        run_id=run_id,
+        registered_model_name=config["registered_name"],
+        metadata={"reproduction_max_error_m": error},
+    )
+    print(
+        f"[mvvbench] {config['table']} {config['row']}: estimator logged as models:/{config['registered_name']}/{version}"
+        f" ({time.perf_counter() - start:.1f} s; reproduces the evaluated joints to {error:.1e} m)"
+    )
     return paths["evaluate"]
 
 
@@ -237,6 +290,12 @@ def estimator_logging(cfg: Any, evaluate: Stage, method: str, *, paper_split: bo
         return evaluate
     representation = container(cfg.representation)
     return with_estimator_logging(
-        evaluate, table="table2", row=method, method=method, representation=representation, fc=int(cfg.model.fc),
-        dynthresh=bool(representation["dynthresh"]["enabled"]), tracking_uri=str(cfg.tracking_uri),
-    )  # fmt: skip
+        evaluate,
+        table="table2",
+        row=method,
+        method=method,
+        representation=representation,
+        fc=int(cfg.model.fc),
+        dynthresh=bool(representation["dynthresh"]["enabled"]),
+        tracking_uri=str(cfg.tracking_uri),
+    )

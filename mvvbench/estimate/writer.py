@@ -44,8 +44,9 @@ def _frame_pose(positions: np.ndarray, rotations: np.ndarray | None, bone_offset
     return fmt.FramePose(local_rotations=q, positions=positions, root_position=positions[0], bone_offsets=bone_offsets)
 
 
-def estimate_messages(frame_index: int, timestamp_ns: int, positions: np.ndarray, rotations: np.ndarray | None,
-                      bone_offsets: np.ndarray) -> tuple[object, object]:  # fmt: skip
+def estimate_messages(
+    frame_index: int, timestamp_ns: int, positions: np.ndarray, rotations: np.ndarray | None, bone_offsets: np.ndarray
+) -> tuple[object, object]:
     """(SkeletonPose, SceneUpdate) of one frame's estimate: positions (21, 3) world metres, rotations
     (21, 4) wxyz or None, bone offsets (21, 3) metres."""
     pose = _frame_pose(positions, rotations, bone_offsets)
@@ -81,9 +82,17 @@ class EstimateWriter:
         self._calibrated = False
         self.frames = 0
 
-    def write(self, frame_index: int, timestamp_ns: int, positions: np.ndarray, rotations: np.ndarray | None,
-              bone_offsets: np.ndarray, *, images: Sequence[bytes] | None = None,
-              truth: fmt.FramePose | None = None) -> None:  # fmt: skip
+    def write(
+        self,
+        frame_index: int,
+        timestamp_ns: int,
+        positions: np.ndarray,
+        rotations: np.ndarray | None,
+        bone_offsets: np.ndarray,
+        *,
+        images: Sequence[bytes] | None = None,
+        truth: fmt.FramePose | None = None,
+    ) -> None:
         """One frame: its estimate, and optionally its encoded views and ground truth."""
         timestamp_ns = int(timestamp_ns)
         skeleton, scene = estimate_messages(frame_index, timestamp_ns, positions, rotations, bone_offsets)
@@ -110,8 +119,12 @@ class EstimateWriter:
                 self._write(fmt.TF_TOPIC, messages.transform_message(camera, c, timestamp_ns), timestamp_ns)
             self._calibrated = True
         for c, data in enumerate(images):
-            message = CompressedImage(timestamp=messages.timestamp(timestamp_ns), frame_id=fmt.camera_frame_id(c),
-                                      data=bytes(data), format=read_header(data).format)  # fmt: skip
+            message = CompressedImage(
+                timestamp=messages.timestamp(timestamp_ns),
+                frame_id=fmt.camera_frame_id(c),
+                data=bytes(data),
+                format=read_header(data).format,
+            )
             self._write(fmt.image_topic(c), message, timestamp_ns)
 
     def _write(self, topic: str, message: object, timestamp_ns: int) -> None:
@@ -130,8 +143,7 @@ class EstimateWriter:
         self.close()
 
 
-def write_bvh(path: str | Path, rotations: np.ndarray | None, positions: np.ndarray, bone_offsets: np.ndarray,
-              frame_rate: float) -> Path:  # fmt: skip
+def write_bvh(path: str | Path, rotations: np.ndarray | None, positions: np.ndarray, bone_offsets: np.ndarray, frame_rate: float) -> Path:
     """A BVH of the estimates: rotations (F, 21, 4) wxyz, positions (F, 21, 3) world metres (the root
     follows joint 0), bone offsets (21, 3) metres, frame rate in Hz."""
     from mvvbench.skeleton.bvh_writer import save_bvh
@@ -139,10 +151,13 @@ def write_bvh(path: str | Path, rotations: np.ndarray | None, positions: np.ndar
     from mvvbench.skeleton.motion import MotionClip
 
     if rotations is None:
-        raise ValueError(f"{path}: this model (REG) estimates joint positions only and a BVH needs joint rotations;"
-                         " use an NN, PLE, GP, GPLVM or MEAN model, or write the MCAP only")  # fmt: skip
+        raise ValueError(
+            f"{path}: this model (REG) estimates joint positions only and a BVH needs joint rotations;"
+            " use an NN, PLE, GP, GPLVM or MEAN model, or write the MCAP only"
+        )
     rotations = np.asarray(rotations, dtype=np.float64)
     rotations = rotations / np.linalg.norm(rotations, axis=-1, keepdims=True)
-    clip = MotionClip(Skeleton(np.asarray(bone_offsets, dtype=np.float64)), rotations,
-                      np.asarray(positions, dtype=np.float64)[:, 0], float(frame_rate))  # fmt: skip
+    clip = MotionClip(
+        Skeleton(np.asarray(bone_offsets, dtype=np.float64)), rotations, np.asarray(positions, dtype=np.float64)[:, 0], float(frame_rate)
+    )
     return save_bvh(path, clip)

@@ -53,8 +53,10 @@ class SweepTracking(Callback):
         except Timeout:
             # SystemExit, not an Exception: Hydra turns a callback's exception into a warning and
             # would launch the jobs into the running sweep's folder anyway.
-            raise SystemExit(f"mvvbench run: hydra.sweep.dir={sweep_dir} is the folder of a sweep still running; give "
-                             "this sweep another (the default, multirun/DATE/TIME-PID-RANDOM, is unique)") from None  # fmt: skip
+            raise SystemExit(
+                f"mvvbench run: hydra.sweep.dir={sweep_dir} is the folder of a sweep still running; give "
+                "this sweep another (the default, multirun/DATE/TIME-PID-RANDOM, is unique)"
+            ) from None
         os.environ[SWEEP_OWNER_VAR] = str(Owner.current())  # the jobs' parent runs are this process's to end
         self._open = (tracking_uri, experiment_ids, sweep_dir, lock)
         tracking.raise_on_sigterm()
@@ -76,8 +78,7 @@ class SweepTracking(Callback):
             outcomes = sweep_summary.read_outcomes(sweep_dir)
             try:
                 lock_path = str(Path(lock.lock_file).resolve())
-                result = sweep_summary.log_sweep_tables(client, experiment_ids, sweep_dir, lock_path, outcomes,
-                                                        Owner.current())  # fmt: skip
+                result = sweep_summary.log_sweep_tables(client, experiment_ids, sweep_dir, lock_path, outcomes, Owner.current())
             except Exception as failure:  # the table is a view: never leave the parent runs open for it
                 print(f"[mvvbench] the sweep's table was not logged: {tracking.error_text(failure)}", file=sys.stderr)
                 result = sweep_summary.SweepOutcomes(outcomes)

@@ -19,9 +19,17 @@ from omegaconf import DictConfig, OmegaConf
 from mvvbench.experiments.stages import Dataset, Stage, StageInputs
 
 FEATURE_ARRAYS = (
-    "histograms", "centroids", "thresholds", "pose_class", "performer", "sequence", "frame_index",
-    "joint_positions", "local_rotations", "bone_offsets",
-)  # fmt: skip
+    "histograms",
+    "centroids",
+    "thresholds",
+    "pose_class",
+    "performer",
+    "sequence",
+    "frame_index",
+    "joint_positions",
+    "local_rotations",
+    "bone_offsets",
+)
 # Training settings that change how a run looks, not what it computes.
 _PRESENTATION_KEYS = ("enable_progress_bar", "num_workers")
 
@@ -63,15 +71,16 @@ def _extract(inputs: StageInputs) -> Path:
     config = inputs.config
     return Path(
         extract_features(
-            inputs.paths["capture"], config["representation"], cache_dir=Path(config["cache_dir"]),
-            workers=config["workers"], progress=config["progress"],
-        )  # fmt: skip
+            inputs.paths["capture"],
+            config["representation"],
+            cache_dir=Path(config["cache_dir"]),
+            workers=config["workers"],
+            progress=config["progress"],
+        )
     )
 
 
-def features_stage(
-    dataset: Dataset, representation: Mapping[str, Any], cache_dir: Path, *, workers: int | str, progress: bool
-) -> Stage:
+def features_stage(dataset: Dataset, representation: Mapping[str, Any], cache_dir: Path, *, workers: int | str, progress: bool) -> Stage:
     """Histograms of one capture; the volume stage caches them itself (by capture and config)."""
     return Stage(
         "features",
@@ -94,8 +103,9 @@ def _concatenate(inputs: StageInputs) -> dict[str, int]:
         arrays = [np.asarray(getattr(part, name)) for part in parts]
         total = sum(len(a) for a in arrays)
         # The widest dtype of the parts: sequence names are strings of each part's own length.
-        target = np.lib.format.open_memmap(out / f"{name}.npy", mode="w+", dtype=np.result_type(*arrays),
-                                           shape=(total, *arrays[0].shape[1:]))  # fmt: skip
+        target = np.lib.format.open_memmap(
+            out / f"{name}.npy", mode="w+", dtype=np.result_type(*arrays), shape=(total, *arrays[0].shape[1:])
+        )
         start = 0
         for array in arrays:
             target[start : start + len(array)] = array

@@ -32,17 +32,14 @@ def confusion_matrix_png(matrix: np.ndarray, names: Sequence[str], path: Path, *
     axes.set_title(title)
     for (row, column), count in np.ndenumerate(counts):
         if count:
-            axes.text(column, row, str(count), ha="center", va="center", fontsize=6,
-                      color="black" if rates[row, column] > 0.5 else "white")  # fmt: skip
+            axes.text(column, row, str(count), ha="center", va="center", fontsize=6, color="black" if rates[row, column] > 0.5 else "white")
     figure.colorbar(image, ax=axes, shrink=0.7, label="fraction of the true class")
     figure.savefig(path, dpi=110)
     plt.close(figure)
     return path
 
 
-def per_frame_errors_png(
-    frame_index: np.ndarray, position_mm: np.ndarray, angle_deg: np.ndarray | None, path: Path, *, title: str
-) -> Path:
+def per_frame_errors_png(frame_index: np.ndarray, position_mm: np.ndarray, angle_deg: np.ndarray | None, path: Path, *, title: str) -> Path:
     """Per-frame MPJPE (mm) and, where the method has one, mean joint angle error (deg)."""
     plt = _pyplot()
     rows = 1 if angle_deg is None else 2

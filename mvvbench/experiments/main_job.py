@@ -84,8 +84,13 @@ def parallel_overrides(jobs: int) -> list[str]:
         raise ValueError(f"main_job.sweep_jobs must be >= 1, got {jobs}")
     if jobs == 1:
         return []
-    return ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={jobs}", "experiment.feature_workers=1",
-            "experiment.progress=false", "train.enable_progress_bar=false"]
+    return [
+        "hydra/launcher=joblib",
+        f"hydra.launcher.n_jobs={jobs}",
+        "experiment.feature_workers=1",
+        "experiment.progress=false",
+        "train.enable_progress_bar=false",
+    ]
 
 
 def run_sweep(table: str, overrides: Sequence[str]) -> None:

@@ -118,8 +118,10 @@ def clean_up_after_dead_processes(client: Any, experiment_ids: Mapping[str, str]
     failed = tracking.fail_orphaned_runs(client, list(experiment_ids.values()))
     removed = cache.remove_abandoned()
     if failed or removed:
-        print(f"[mvvbench] cleaned up after dead processes: {len(failed)} RUNNING run(s) marked FAILED, "
-              f"{len(removed)} abandoned temporary folder(s) removed")  # fmt: skip
+        print(
+            f"[mvvbench] cleaned up after dead processes: {len(failed)} RUNNING run(s) marked FAILED, "
+            f"{len(removed)} abandoned temporary folder(s) removed"
+        )
 
 
 def current_sweep() -> SweepContext:
@@ -130,8 +132,9 @@ def current_sweep() -> SweepContext:
     if HydraConfig.initialized():
         hydra_cfg = HydraConfig.get()
         if hydra_cfg.mode == RunMode.MULTIRUN:
-            return SweepContext(str(Path(hydra_cfg.sweep.dir).resolve()), single=False,
-                                job_dir=str(Path(hydra_cfg.runtime.output_dir).resolve()))  # fmt: skip
+            return SweepContext(
+                str(Path(hydra_cfg.sweep.dir).resolve()), single=False, job_dir=str(Path(hydra_cfg.runtime.output_dir).resolve())
+            )
         return SweepContext(str(Path(hydra_cfg.runtime.output_dir).resolve()), single=True)
     return SweepContext(f"direct-{uuid.uuid4().hex}", single=True)
 
@@ -178,17 +181,22 @@ def run_cell(cfg: DictConfig, *, sweep: SweepContext | None = None) -> CellResul
                 print(f"[mvvbench] {cell.table} {cell.run_name}: reusing finished run {done.info.run_id}")
                 result = CellResult(done.info.run_id, tracking.evaluation_metrics(done.data.metrics), reused=True)
             else:
-                tracking.fail_orphaned_runs(client, [experiment_id], tags={tracking.TAG_CELL_DIGEST: cell.digest},
-                                            held_lock=cell_lock_path)  # fmt: skip
+                tracking.fail_orphaned_runs(client, [experiment_id], tags={tracking.TAG_CELL_DIGEST: cell.digest}, held_lock=cell_lock_path)
                 with cache.lock(f"sweep-{key}-parent"):
                     parent = tracking.sweep_run(
-                        client, experiment_id, table=cell.table, sweep_dir=sweep.sweep_dir,
-                        lock_path=str(Path(sweep_lock.lock_file).resolve()), profile=profile, owner=sweep.owner,
-                    )  # fmt: skip
+                        client,
+                        experiment_id,
+                        table=cell.table,
+                        sweep_dir=sweep.sweep_dir,
+                        lock_path=str(Path(sweep_lock.lock_file).resolve()),
+                        profile=profile,
+                        owner=sweep.owner,
+                    )
                 result = _tracked(cfg, cell, cache, client, tracking_uri, experiment_id, parent, cell_lock_path)
                 if sweep.single:
-                    _log_single_cell_table(client, experiment_ids, sweep, str(Path(sweep_lock.lock_file).resolve()),
-                                           cell, profile, result.run_id)  # fmt: skip
+                    _log_single_cell_table(
+                        client, experiment_ids, sweep, str(Path(sweep_lock.lock_file).resolve()), cell, profile, result.run_id
+                    )
         _record_outcome(sweep, cell, profile, run_id=result.run_id, status="reused" if result.reused else "computed")
         return result
     except BaseException as raised:
@@ -217,16 +225,22 @@ def _log_single_cell_table(
     try:
         sweep_summary.log_sweep_tables(client, experiment_ids, sweep.sweep_dir, lock_path, (outcome,), sweep.owner)
     except Exception as failure:  # the table is a view of the cell: it never fails the cell
-        print(f"[mvvbench] the cell's table was not logged on its parent run: {tracking.error_text(failure)}",
-              file=sys.stderr)  # fmt: skip
+        print(f"[mvvbench] the cell's table was not logged on its parent run: {tracking.error_text(failure)}", file=sys.stderr)
 
 
 def _record_outcome(sweep: SweepContext, cell: Cell, profile: str, *, run_id: str, status: str, error: str = "") -> None:
     """Leave the job's :data:`OUTCOME_FILE` (multirun jobs only)."""
     if sweep.job_dir is None:
         return
-    record = {"table": cell.table, "row": cell.row, "run_name": cell.run_name, "run_id": run_id, "status": status,
-              "profile": profile, "error": error}  # fmt: skip
+    record = {
+        "table": cell.table,
+        "row": cell.row,
+        "run_name": cell.run_name,
+        "run_id": run_id,
+        "status": status,
+        "profile": profile,
+        "error": error,
+    }
     path = Path(sweep.job_dir) / OUTCOME_FILE
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(record, indent=2))
@@ -251,14 +265,18 @@ def _tracked(
     }
     print(f"[mvvbench] {cell.table} {cell.run_name}: running (cell {cell.digest[:12]})")
     with tracking.cell_run(
-        client, tracking_uri, experiment_id, run_name=cell.run_name, parent_run_id=parent_run_id,
-        tags=tags, lock_path=lock_path,
-    ) as run:  # fmt: skip
+        client,
+        tracking_uri,
+        experiment_id,
+        run_name=cell.run_name,
+        parent_run_id=parent_run_id,
+        tags=tags,
+        lock_path=lock_path,
+    ) as run:
         container = resolved_container(cfg)
         run.log_params(
-            tracking.cell_params(container, table=cell.table, row=cell.row, profile=tags[tracking.TAG_PROFILE],
-                                 params=cell.params)
-        )  # fmt: skip
+            tracking.cell_params(container, table=cell.table, row=cell.row, profile=tags[tracking.TAG_PROFILE], params=cell.params)
+        )
         run.log_text(OmegaConf.to_yaml(OmegaConf.create(container)), "config.yaml")
         for dataset, context in cell.datasets:
             run.log_dataset(name=dataset.name, digest=dataset.digest, source=str(dataset.path), context=context)
@@ -268,9 +286,12 @@ def _tracked(
         run.log_metrics(tracking.tracked_metrics(metrics))
         run.log_metrics(volume_fidelity_metrics(pipeline) | training_metrics(pipeline))
         run.set_tags(
-            {f"mvvbench.stage.{r.stage}": ("computed" if r.computed else "reused") + f":{r.digest[:12]}"
-             for r in pipeline.resolutions if r.stored}
-        )  # fmt: skip
+            {
+                f"mvvbench.stage.{r.stage}": ("computed" if r.computed else "reused") + f":{r.digest[:12]}"
+                for r in pipeline.resolutions
+                if r.stored
+            }
+        )
         artifacts = final / ARTIFACTS_DIR
         for path in sorted(artifacts.iterdir()) if artifacts.is_dir() else []:
             run.log_artifact(path)

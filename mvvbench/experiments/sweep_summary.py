@@ -71,8 +71,9 @@ def read_outcomes(sweep_dir: str | Path) -> tuple[Outcome, ...]:
     for job_dir in sorted(job_dirs):
         record = job_dir / OUTCOME_FILE
         if not record.is_file():
-            outcomes.append(Outcome(str(job_dir), "failed", error="the job left no outcome record (it died or failed "
-                                                                  "before its cell was built)"))  # fmt: skip
+            outcomes.append(
+                Outcome(str(job_dir), "failed", error="the job left no outcome record (it died or failed before its cell was built)")
+            )
             continue
         fields = json.loads(record.read_text())
         outcomes.append(Outcome(str(job_dir), **{k: str(v) for k, v in fields.items() if k in _OUTCOME_FIELDS}))
@@ -181,8 +182,9 @@ def log_sweep_tables(
     for table in sorted({o.table for o in outcomes if o.table}):
         mine = [o for o in outcomes if o.table == table]
         profile = next((o.profile for o in mine if o.profile), "unknown")
-        parent = tracking.sweep_run(client, experiment_ids[table], table=table, sweep_dir=sweep_dir,
-                                    lock_path=lock_path, profile=profile, owner=owner)  # fmt: skip
+        parent = tracking.sweep_run(
+            client, experiment_ids[table], table=table, sweep_dir=sweep_dir, lock_path=lock_path, profile=profile, owner=owner
+        )
         parents[table] = parent
         finished = [client.get_run(o.run_id) for o in mine if o.status != "failed" and o.run_id]
         metrics = {f"sweep/cells_{status}": float(sum(o.status == status for o in mine)) for status in STATUSES}

@@ -143,15 +143,19 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     """The Table 1 cell ``cfg.table1`` (row, descriptor, classifier) selects."""
     row = cfg.table1
     if row.descriptor not in DESCRIPTORS or row.classifier not in CLASSIFIERS:
-        raise ValueError(f"table1: descriptor must be one of {DESCRIPTORS} and classifier one of {CLASSIFIERS}, "
-                         f"got {row.descriptor!r} and {row.classifier!r}")  # fmt: skip
+        raise ValueError(
+            f"table1: descriptor must be one of {DESCRIPTORS} and classifier one of {CLASSIFIERS}, "
+            f"got {row.descriptor!r} and {row.classifier!r}"
+        )
     if row.descriptor != "CNN1" and row.classifier != "SVM":
         raise ValueError(f"table1: {row.descriptor} inputs are classified by the SVM only (classifier=SVM)")
     (rom,) = capture_datasets("rom", Path(cfg.data_dir) / cfg.experiment.rom_capture)
     representation = container(cfg.representation)
     if representation["kind"] != _REPRESENTATION[row.descriptor]:
-        raise ValueError(f"table1 row {row.row}: descriptor {row.descriptor} needs representation kind "
-                         f"{_REPRESENTATION[row.descriptor]}, got {representation['kind']!r}")  # fmt: skip
+        raise ValueError(
+            f"table1 row {row.row}: descriptor {row.descriptor} needs representation kind "
+            f"{_REPRESENTATION[row.descriptor]}, got {representation['kind']!r}"
+        )
     features = dataset_features(cfg, [rom], cache.root)
     fold = str(cfg.experiment.fold)
     held_out = rom_held_out(cfg, rom)
@@ -164,17 +168,23 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     else:
         cnn1 = cnn1_stage(cfg, features, held_out)
         if row.classifier == "softmax":
-            scores = Stage("softmax_scores", "2", split, {"cnn1": cnn1, "features": features}, _softmax_scores,
-                           display=display)  # fmt: skip
+            scores = Stage("softmax_scores", "2", split, {"cnn1": cnn1, "features": features}, _softmax_scores, display=display)
         else:
             descriptors = descriptors_stage(cfg, cnn1, features)
             scores = Stage("svm", "2", svm_config, {"features": features, "descriptors": descriptors}, _svm_scores)
     augment = str(cfg.augment.name) if row.descriptor == "CNN1" else "none"
     fc = int(cfg.model.fc)
     title = f"{row.row} (FC {fc})" if row.descriptor == "CNN1" else row.row
-    evaluate = Stage("table1_evaluate", "2", {"num_classes": split["num_classes"], "title": title},
-                     {"scores": scores, "capture": rom}, _evaluate)  # fmt: skip
+    evaluate = Stage(
+        "table1_evaluate", "2", {"num_classes": split["num_classes"], "title": title}, {"scores": scores, "capture": rom}, _evaluate
+    )
     paper_split = sorted(held_out) == sorted(rom_held_out(cfg, rom, "paper"))
-    params = {"descriptor": row.descriptor, "augment": augment, "classifier": row.classifier, "fc": fc, "fold": fold,
-              "paper_split": paper_split}  # fmt: skip
+    params = {
+        "descriptor": row.descriptor,
+        "augment": augment,
+        "classifier": row.classifier,
+        "fc": fc,
+        "fold": fold,
+        "paper_split": paper_split,
+    }
     return Cell("table1", str(row.row), params, evaluate, ((rom, "train+test, split by performer"),), rom.path)

@@ -88,8 +88,14 @@ def _facing(inputs: StageInputs) -> dict[str, Any]:
         descriptors = np.load(inputs.paths["descriptors"] / "descriptors.npy", mmap_mode="r")
         index = DescriptorIndex(np.asarray(descriptors[train]))
         _, candidates = index.query(np.asarray(descriptors[test]), k=min(config["candidates"], len(train)))
-    yaw = estimate_yaw(query, reference, reference_yaw, columns=histograms.shape[-1],
-                       neighbours=min(config["neighbours"], len(train)), candidates=candidates)  # fmt: skip
+    yaw = estimate_yaw(
+        query,
+        reference,
+        reference_yaw,
+        columns=histograms.shape[-1],
+        neighbours=min(config["neighbours"], len(train)),
+        candidates=candidates,
+    )
     np.savez(inputs.work.out_dir / "yaw.npz", frames=test, yaw=yaw)
     return {"test_frames": len(test)}
 
@@ -102,8 +108,9 @@ def _training_targets(rotations: np.ndarray, yaw: str) -> np.ndarray:
     return facing_free(rotations) if yaw == "histogram_shift" else rotations
 
 
-def _place(inputs: StageInputs, features: Any, train: np.ndarray, test: np.ndarray, q_est: np.ndarray,
-           extra: dict[str, np.ndarray] | None = None) -> None:  # fmt: skip
+def _place(
+    inputs: StageInputs, features: Any, train: np.ndarray, test: np.ndarray, q_est: np.ndarray, extra: dict[str, np.ndarray] | None = None
+) -> None:
     """Give ``q_est`` the estimated facing (if any), place it by FK at the configured root, save it."""
     from mvvbench.embeddings.positions import joint_positions_from_rotations, mean_root_offset
     from mvvbench.embeddings.yaw import with_root_yaw
@@ -188,8 +195,7 @@ def _fit_cnn2(inputs: StageInputs) -> dict[str, Any]:
     features = load_features(inputs.paths["features"])
     train, _ = _split(features, config["test_sequences"], str(inputs.paths["features"]))
     data = HistogramSet.from_features(features, source=str(inputs.paths["features"])).subset(train)
-    fit_cfg = {**config["fit"], "train": {**config["fit"]["train"], "enable_progress_bar": config["progress"],
-                                          "num_workers": 0}}  # fmt: skip
+    fit_cfg = {**config["fit"], "train": {**config["fit"]["train"], "enable_progress_bar": config["progress"], "num_workers": 0}}
     model = fit_cnn2(data, None, fit_cfg, checkpoint_dir=inputs.work.checkpoint_dir, logger=inputs.logger)
     save_model(model, inputs.work.out_dir / "model.ckpt")
     write_training_summary(inputs.work.out_dir, model)
@@ -203,8 +209,9 @@ def _regress(inputs: StageInputs) -> dict[str, Any]:
     features = load_features(inputs.paths["features"])
     _, test = _split(features, inputs.config["test_sequences"], str(inputs.paths["features"]))
     model = load_model(inputs.paths["cnn2"] / "model.ckpt")
-    positions = predict_positions(model, features.histograms[test], centroids=np.asarray(features.centroids)[test],
-                                  progress=inputs.config["progress"])  # fmt: skip
+    positions = predict_positions(
+        model, features.histograms[test], centroids=np.asarray(features.centroids)[test], progress=inputs.config["progress"]
+    )
     np.savez(inputs.work.out_dir / "estimate.npz", frames=test, positions_est=positions.astype(np.float64))
     return {"test_frames": len(test)}
 
@@ -236,8 +243,12 @@ def _evaluate(inputs: StageInputs) -> None:
             angle_text = "" if angle is None else f"{angle[i]:.6f}"
             stream.write(f"{int(frame)},{angle_text},{position[i]:.6f}\n")
     per_frame_errors_png(frame_index, position, angle, artifacts / "per_frame_errors.png", title=inputs.config["title"])
-    np.savez(artifacts / "predictions.npz", frame_index=frame_index.astype(np.int64),
-             positions_est=p_est.astype(np.float64), positions_true=p_true)  # fmt: skip
+    np.savez(
+        artifacts / "predictions.npz",
+        frame_index=frame_index.astype(np.int64),
+        positions_est=p_est.astype(np.float64),
+        positions_true=p_true,
+    )
 
 
 def _held_out_sequences(cfg: DictConfig, names: list[str], fold: str | None = None) -> tuple[str, list[str]]:
@@ -269,8 +280,10 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     composed = cfg.get("embedding")  # conf/embedding/<name>.yaml, which conf/table2_method/<name>.yaml picks
     composed = None if composed is None else composed.get("method")
     if composed != (method.lower() if method in EMBEDDINGS else None):
-        raise ValueError(f"table2.method={method} does not match the composed embedding ({composed}); choose the "
-                         f"method with table2_method={method.lower()}")
+        raise ValueError(
+            f"table2.method={method} does not match the composed embedding ({composed}); choose the "
+            f"method with table2_method={method.lower()}"
+        )
     yaw = str(cfg.table2.get("yaw", "none"))
     if yaw not in YAW_MODES:
         raise ValueError(f"table2.yaw must be one of {YAW_MODES}, got {yaw!r}")
@@ -297,8 +310,7 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     if method == "REG":
         cnn2_config = {**split, "fit": training_config(cfg, "regression_model")}
         cnn2 = Stage("cnn2", "2", cnn2_config, {"features": ballet_features}, _fit_cnn2, trains=True, display=display)
-        estimate = Stage("cnn2_positions", "1", split, {"cnn2": cnn2, "features": ballet_features}, _regress,
-                         display=display)  # fmt: skip
+        estimate = Stage("cnn2_positions", "1", split, {"cnn2": cnn2, "features": ballet_features}, _regress, display=display)
     elif method == "ORACLE":
         estimate = Stage("oracle_pose", "1", {**split, "root": root}, {"features": ballet_features}, _oracle_pose)
     else:
@@ -326,8 +338,7 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
             estimate = Stage("embedding", "2", {**placement, "embedding": embedding}, inputs, _embed)
     dynthresh = bool(representation["dynthresh"]["enabled"])
     title = f"{method}, FC {fc}, dynamic threshold {'on' if dynthresh else 'off'}"
-    evaluate = Stage("table2_evaluate", "1", {"title": title}, {"estimate": estimate, "features": ballet_features},
-                     _evaluate)  # fmt: skip
+    evaluate = Stage("table2_evaluate", "1", {"title": title}, {"estimate": estimate, "features": ballet_features}, _evaluate)
     datasets += [(d, "test" if d.path.stem in test_names else "train") for d in ballet]
     test_capture = next(d.path for d in ballet if d.path.stem == test_names[-1])
     params = {"method": method, "fc": fc, "dynthresh": dynthresh, "fold": fold, "paper_split": paper_split}

@@ -38,8 +38,11 @@ if TYPE_CHECKING:
     from mlflow.entities import Run
 
 EXPERIMENTS: dict[str, str] = {
-    "table1": "mvvbench-table1", "table2": "mvvbench-table2", "ladder": "mvvbench-ladder", "features": "mvvbench-features",
-}  # fmt: skip
+    "table1": "mvvbench-table1",
+    "table2": "mvvbench-table2",
+    "ladder": "mvvbench-ladder",
+    "features": "mvvbench-features",
+}
 TAG_ROLE = "mvvbench.role"
 TAG_TABLE = "mvvbench.table"
 TAG_ROW = "mvvbench.row"
@@ -76,9 +79,15 @@ EXPERIMENT_DESCRIPTIONS: dict[str, str] = {
 # the networks' final figures under <stage>/, the front end's under volume/.
 RESULT_METRICS: dict[str, tuple[str, ...]] = {
     "table1": ("map_pct", "accuracy_pct", "pair_merged_accuracy_pct"),
-    "table2": ("position_error_mm", "position_error_cumulative_mm", "position_error_yaw_aligned_mm", "pa_mpjpe_mm",
-               "pck150_pct", "temporal_jitter_mm"),
-}  # fmt: skip
+    "table2": (
+        "position_error_mm",
+        "position_error_cumulative_mm",
+        "position_error_yaw_aligned_mm",
+        "pa_mpjpe_mm",
+        "pck150_pct",
+        "temporal_jitter_mm",
+    ),
+}
 PREFIXED_METRICS: dict[str, str] = {  # the evaluation's name (metrics.json) -> the tracked name
     "train_map_pct": "train/map_pct",  # Table 1, SVM rows: on the frames the SVM was fitted to
     "train_accuracy_pct": "train/accuracy_pct",  # Table 1: the row's classifier on its training frames
@@ -151,8 +160,9 @@ def search_runs(
     found: list[Run] = []
     token = None
     while max_results is None or len(found) < max_results:
-        page = client.search_runs(experiment_ids, " and ".join(clauses), order_by=order_by,
-                                  max_results=min(page_size, _PAGE_SIZE), page_token=token)  # fmt: skip
+        page = client.search_runs(
+            experiment_ids, " and ".join(clauses), order_by=order_by, max_results=min(page_size, _PAGE_SIZE), page_token=token
+        )
         found.extend(run for run in page if all(run.data.tags.get(k) == v for k, v in compared.items()))
         token = page.token
         if not token:
@@ -203,8 +213,12 @@ def git_commit() -> str:
         sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True, timeout=10).stdout.strip()
         dirty = subprocess.run(
             ["git", "status", "--porcelain", "--untracked-files=no", "--", "mvvbench", "conf"],
-            cwd=root, capture_output=True, text=True, check=True, timeout=10,
-        ).stdout.strip()  # fmt: skip
+            cwd=root,
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return f"{sha}-dirty" if dirty else sha
@@ -365,20 +379,28 @@ def fail_orphaned_runs(
         recorded = run.data.tags
         if TAG_ROLE not in recorded:  # not a run of the studies (e.g. one a user opened by hand)
             continue
-        owned_by_us = held_lock is not None and recorded.get(TAG_LOCK) == held_lock \
-            and recorded.get(TAG_HOST) == socket.gethostname()  # fmt: skip
+        owned_by_us = held_lock is not None and recorded.get(TAG_LOCK) == held_lock and recorded.get(TAG_HOST) == socket.gethostname()
         if owned_by_us or owner_is_gone(recorded):
             owner = recorded.get(TAG_OWNER) or f"lock {recorded.get(TAG_LOCK, '')}"
-            fail_run(client, run.info.run_id, f"worker died before ending this run (its process {owner} is gone; "
-                                              f"found RUNNING by {Owner.current()})")  # fmt: skip
+            fail_run(
+                client,
+                run.info.run_id,
+                f"worker died before ending this run (its process {owner} is gone; found RUNNING by {Owner.current()})",
+            )
             orphaned.append(run.info.run_id)
     return orphaned
 
 
 def find_finished_cell(client: MlflowClient, experiment_id: str, cell_digest: str) -> Run | None:
     """The newest FINISHED cell run with this ``mvvbench.cell_digest``, or None."""
-    runs = search_runs(client, [experiment_id], tags={TAG_CELL_DIGEST: cell_digest, TAG_ROLE: "cell"},
-                       status="FINISHED", order_by=["attributes.start_time DESC"], max_results=1)  # fmt: skip
+    runs = search_runs(
+        client,
+        [experiment_id],
+        tags={TAG_CELL_DIGEST: cell_digest, TAG_ROLE: "cell"},
+        status="FINISHED",
+        order_by=["attributes.start_time DESC"],
+        max_results=1,
+    )
     return runs[0] if runs else None
 
 
@@ -397,8 +419,7 @@ def sweep_run(
     Jobs of one sweep share it; the caller holds a lock so only one job creates it. ``owner``: the
     process that ends it (the sweep's launching process, or the cell's own when run alone).
     """
-    runs = search_runs(client, [experiment_id], tags={TAG_ROLE: "sweep", TAG_SWEEP_DIR: sweep_dir},
-                       status="RUNNING", max_results=1)  # fmt: skip
+    runs = search_runs(client, [experiment_id], tags={TAG_ROLE: "sweep", TAG_SWEEP_DIR: sweep_dir}, status="RUNNING", max_results=1)
     if runs:
         return runs[0].info.run_id
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
@@ -424,8 +445,7 @@ def end_sweep_runs(client: MlflowClient, experiment_ids: list[str], sweep_dir: s
 
     A child still RUNNING whose process is gone (a job the launcher's end killed) is marked FAILED first.
     """
-    for run in search_runs(client, experiment_ids, tags={TAG_ROLE: "sweep", TAG_SWEEP_DIR: sweep_dir},
-                           status="RUNNING"):  # fmt: skip
+    for run in search_runs(client, experiment_ids, tags={TAG_ROLE: "sweep", TAG_SWEEP_DIR: sweep_dir}, status="RUNNING"):
         fail_orphaned_runs(client, [run.info.experiment_id], tags={TAG_PARENT: run.info.run_id})
         children = search_runs(client, [run.info.experiment_id], tags={TAG_PARENT: run.info.run_id})
         failed = [c.data.tags.get(TAG_ROW, c.info.run_id) for c in children if c.info.status != "FINISHED"]

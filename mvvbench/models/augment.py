@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import torch
-import torch.nn.functional as F
 
 AugmentName = Literal["none", "da1", "da2"]
 Representation = Literal["spatial", "dft"]
@@ -151,12 +150,11 @@ class Augmentation:
         if self.name not in ("none", "da1", "da2"):
             raise ValueError(f"unknown augmentation {self.name!r}; expected none, da1 or da2")
         if self.noise_std < 0 or not 0 <= self.blur_sigma_min_deg <= self.blur_sigma_max_deg:
-            raise ValueError(f"bad DA2 parameters: noise_std={self.noise_std}, blur sigma "
-                             f"[{self.blur_sigma_min_deg}, {self.blur_sigma_max_deg}] degrees")
+            raise ValueError(
+                f"bad DA2 parameters: noise_std={self.noise_std}, blur sigma [{self.blur_sigma_min_deg}, {self.blur_sigma_max_deg}] degrees"
+            )
 
-    def __call__(
-        self, histograms: torch.Tensor, positions: torch.Tensor | None = None
-    ) -> tuple[torch.Tensor, torch.Tensor | None]:
+    def __call__(self, histograms: torch.Tensor, positions: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
         """Augment a training batch with the global torch RNG (seeded by the trainer).
 
         Args:
@@ -177,7 +175,8 @@ class Augmentation:
             u = torch.rand(B, device=histograms.device, dtype=histograms.dtype)
             sigmas_deg = self.blur_sigma_min_deg + (self.blur_sigma_max_deg - self.blur_sigma_min_deg) * u
             if self.blur_sigma_max_deg > 0:
-                histograms = gaussian_blur(histograms, sigmas_deg * (H / 180.0), circular_longitude=spatial,
-                                           max_sigma=self.blur_sigma_max_deg * H / 180.0)
+                histograms = gaussian_blur(
+                    histograms, sigmas_deg * (H / 180.0), circular_longitude=spatial, max_sigma=self.blur_sigma_max_deg * H / 180.0
+                )
             histograms = histograms + self.noise_std * torch.randn_like(histograms)
         return histograms, positions

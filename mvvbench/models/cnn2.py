@@ -74,9 +74,12 @@ class CNN2(HistogramNetwork):
 
     def init_from(self, cnn1: CNN1) -> None:
         """Copy CNN1's trunk (conv and FC layers) and its input standardisation; the head stays new."""
+
         def shape(trunk: AlexNetTrunk) -> str:
-            return (f"{trunk.arch}, fc {trunk.fc_width}, widths {list(trunk.spec.conv_widths)}, {trunk.in_channels} "
-                    f"shells, {trunk.norm}, {trunk.longitude_padding} padding")
+            return (
+                f"{trunk.arch}, fc {trunk.fc_width}, widths {list(trunk.spec.conv_widths)}, {trunk.in_channels} "
+                f"shells, {trunk.norm}, {trunk.longitude_padding} padding"
+            )
 
         if shape(self.trunk) != shape(cnn1.trunk):
             raise ValueError(f"cannot initialise CNN2 ({shape(self.trunk)}) from CNN1 ({shape(cnn1.trunk)})")

@@ -46,8 +46,7 @@ class HistogramSet:
         if self.histograms.ndim != 4:
             raise ValueError(f"{self.source}: expected histograms (F, C, H, W), got {self.histograms.shape}")
         F = self.histograms.shape[0]
-        expected = {"pose_class": (F,), "centroids": (F, 3), "joint_positions": (F, 21, 3),
-                    "performer": (F,), "sequence": (F,)}  # fmt: skip
+        expected = {"pose_class": (F,), "centroids": (F, 3), "joint_positions": (F, 21, 3), "performer": (F,), "sequence": (F,)}
         for name, shape in expected.items():
             value = getattr(self, name)
             if value is not None and np.shape(value) != shape:
@@ -60,8 +59,7 @@ class HistogramSet:
     @classmethod
     def from_features(cls, features: Any, source: str | None = None) -> HistogramSet:
         """All frames of a ``FeatureSet`` (or anything with its array attributes)."""
-        arrays = {name: getattr(features, name, None) for name in
-                  ("pose_class", "centroids", "joint_positions", "performer", "sequence")}  # fmt: skip
+        arrays = {name: getattr(features, name, None) for name in ("pose_class", "centroids", "joint_positions", "performer", "sequence")}
         return cls(features.histograms, **arrays, source=source or str(getattr(features, "path", "FeatureSet")))
 
     def __len__(self) -> int:
@@ -104,8 +102,9 @@ class HistogramSet:
         return (joints - centroids[:, None, :]).astype(np.float32)
 
 
-def split_by(data: HistogramSet, field_name: Literal["performer", "sequence"],
-             test: Sequence[str] | int) -> tuple[HistogramSet, HistogramSet]:
+def split_by(
+    data: HistogramSet, field_name: Literal["performer", "sequence"], test: Sequence[str] | int
+) -> tuple[HistogramSet, HistogramSet]:
     """Split frames into (train, test) by performer or by sequence.
 
     Args:
@@ -178,7 +177,7 @@ def shell_statistics(data: HistogramSet, max_frames: int = 2048) -> tuple[np.nda
     total_sq = np.zeros_like(total)
     count = 0
     for start in range(0, len(positions), 256):
-        block = data.read_histograms(positions[start:start + 256]).astype(np.float64)
+        block = data.read_histograms(positions[start : start + 256]).astype(np.float64)
         total += block.sum(axis=(0, 2, 3))
         total_sq += (block**2).sum(axis=(0, 2, 3))
         count += block.shape[0] * block.shape[2] * block.shape[3]
@@ -222,14 +221,18 @@ def _already_batched(batch: tuple[torch.Tensor, torch.Tensor]) -> tuple[torch.Te
     return batch
 
 
-def make_loader(data: HistogramSet, task: Task, *, batch_size: int, shuffle: bool,
-                num_workers: int = 0) -> DataLoader:
+def make_loader(data: HistogramSet, task: Task, *, batch_size: int, shuffle: bool, num_workers: int = 0) -> DataLoader:
     """A loader of (histograms (B, C, H, W) float32, targets) batches; shuffling uses torch's RNG."""
     if batch_size < 1:
         raise ValueError(f"batch_size must be positive, got {batch_size}")
-    return DataLoader(HistogramDataset(data, task), batch_size=batch_size, shuffle=shuffle,
-                      num_workers=num_workers, collate_fn=_already_batched,
-                      persistent_workers=num_workers > 0)
+    return DataLoader(
+        HistogramDataset(data, task),
+        batch_size=batch_size,
+        shuffle=shuffle,
+        num_workers=num_workers,
+        collate_fn=_already_batched,
+        persistent_workers=num_workers > 0,
+    )
 
 
 class HistogramDataModule(L.LightningDataModule):
@@ -243,8 +246,7 @@ class HistogramDataModule(L.LightningDataModule):
             is what the joblib launcher needs.
     """
 
-    def __init__(self, train: HistogramSet, val: HistogramSet | None, *, task: Task,
-                 batch_size: int, num_workers: int = 0) -> None:
+    def __init__(self, train: HistogramSet, val: HistogramSet | None, *, task: Task, batch_size: int, num_workers: int = 0) -> None:
         super().__init__()
         if len(train) == 0:
             raise ValueError(f"{train.source}: the training set is empty")
@@ -252,11 +254,9 @@ class HistogramDataModule(L.LightningDataModule):
         self.batch_size, self.num_workers = batch_size, num_workers
 
     def train_dataloader(self) -> DataLoader:
-        return make_loader(self.train, self.task, batch_size=self.batch_size, shuffle=True,
-                           num_workers=self.num_workers)
+        return make_loader(self.train, self.task, batch_size=self.batch_size, shuffle=True, num_workers=self.num_workers)
 
     def val_dataloader(self) -> DataLoader | list:
         if self.val is None or len(self.val) == 0:
             return []
-        return make_loader(self.val, self.task, batch_size=self.batch_size, shuffle=False,
-                           num_workers=self.num_workers)
+        return make_loader(self.val, self.task, batch_size=self.batch_size, shuffle=False, num_workers=self.num_workers)

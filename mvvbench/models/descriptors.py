@@ -10,8 +10,14 @@ from mvvbench.models.network import HistogramNetwork
 from mvvbench.models.trunk import DESCRIPTOR_LAYERS
 
 
-def extract(model: HistogramNetwork, histograms: np.ndarray | torch.Tensor, layer: str | None = None, *,
-            batch_size: int = 256, progress: bool = True) -> np.ndarray:
+def extract(
+    model: HistogramNetwork,
+    histograms: np.ndarray | torch.Tensor,
+    layer: str | None = None,
+    *,
+    batch_size: int = 256,
+    progress: bool = True,
+) -> np.ndarray:
     """Descriptors of raw histograms, without augmentation or dropout.
 
     Args:
@@ -27,5 +33,11 @@ def extract(model: HistogramNetwork, histograms: np.ndarray | torch.Tensor, laye
     layer = layer or getattr(model, "descriptor_layer", "fc2")
     if layer not in DESCRIPTOR_LAYERS:
         raise ValueError(f"unknown descriptor layer {layer!r}; expected one of {DESCRIPTOR_LAYERS}")
-    return map_batches(model, histograms, lambda x: model.layer_activations(x, layer), batch_size=batch_size,
-                       progress=progress, desc=f"descriptors ({layer})")
+    return map_batches(
+        model,
+        histograms,
+        lambda x: model.layer_activations(x, layer),
+        batch_size=batch_size,
+        progress=progress,
+        desc=f"descriptors ({layer})",
+    )

@@ -39,7 +39,7 @@ def map_batches(
         with torch.inference_mode():
             for start in tqdm(range(0, len(histograms), batch_size), desc=desc, disable=not progress, leave=False):
                 # A copy: memory-mapped features are read-only, and torch wants a writable array.
-                batch = torch.from_numpy(np.array(histograms[start:start + batch_size], dtype=np.float32))
+                batch = torch.from_numpy(np.array(histograms[start : start + batch_size], dtype=np.float32))
                 outputs.append(fn(batch.to(model.device)).float().cpu())
     finally:
         model.train(was_training)
@@ -48,8 +48,9 @@ def map_batches(
     return torch.cat(outputs).numpy()
 
 
-def _output_shape(model: HistogramNetwork, fn: Callable[[torch.Tensor], torch.Tensor],
-                    histograms: np.ndarray | torch.Tensor) -> tuple[int, ...]:
+def _output_shape(
+    model: HistogramNetwork, fn: Callable[[torch.Tensor], torch.Tensor], histograms: np.ndarray | torch.Tensor
+) -> tuple[int, ...]:
     """The per-sample output shape of ``fn``, from one zero histogram (for an empty input)."""
     probe = torch.zeros((1, *histograms.shape[1:]), device=model.device)
     was_training = model.training
@@ -61,15 +62,16 @@ def _output_shape(model: HistogramNetwork, fn: Callable[[torch.Tensor], torch.Te
         model.train(was_training)
 
 
-def predict_class_scores(model: CNN1, histograms: np.ndarray | torch.Tensor, *, batch_size: int = 256,
-                         progress: bool = True) -> np.ndarray:
+def predict_class_scores(model: CNN1, histograms: np.ndarray | torch.Tensor, *, batch_size: int = 256, progress: bool = True) -> np.ndarray:
     """Softmax class probabilities (N, num_classes) float32 of CNN1 for raw histograms (N, C, H, W)."""
-    return map_batches(model, histograms, lambda x: torch.softmax(model(x), dim=1), batch_size=batch_size,
-                       progress=progress, desc="CNN1 scores")
+    return map_batches(
+        model, histograms, lambda x: torch.softmax(model(x), dim=1), batch_size=batch_size, progress=progress, desc="CNN1 scores"
+    )
 
 
-def predict_positions(model: CNN2, histograms: np.ndarray | torch.Tensor, *, centroids: np.ndarray | None = None,
-                      batch_size: int = 256, progress: bool = True) -> np.ndarray:
+def predict_positions(
+    model: CNN2, histograms: np.ndarray | torch.Tensor, *, centroids: np.ndarray | None = None, batch_size: int = 256, progress: bool = True
+) -> np.ndarray:
     """Joint positions (N, 21, 3) float32 in metres from CNN2.
 
     Without ``centroids`` the positions are relative to each frame's centroid (world axes);

@@ -69,8 +69,9 @@ class HistogramNetwork(L.LightningModule):
             raise ValueError(f"unknown scheduler {scheduler!r}; expected one of {SCHEDULERS}")
         if warmup_epochs < 0:
             raise ValueError(f"warmup_epochs must be >= 0, got {warmup_epochs}")
-        self.trunk = AlexNetTrunk(in_channels, arch, fc_width, conv_widths=conv_widths, dropout=dropout, norm=norm,
-                                  longitude_padding=longitude_padding)
+        self.trunk = AlexNetTrunk(
+            in_channels, arch, fc_width, conv_widths=conv_widths, dropout=dropout, norm=norm, longitude_padding=longitude_padding
+        )
         self.head = nn.Linear(fc_width, out_features)
         nn.init.normal_(self.head.weight, std=0.01)  # outputs start near zero: uniform softmax, zero offsets
         nn.init.zeros_(self.head.bias)
@@ -85,8 +86,9 @@ class HistogramNetwork(L.LightningModule):
         """Per-shell mean and std (C,) of the raw training histograms."""
         mean, std = torch.as_tensor(mean, dtype=torch.float32), torch.as_tensor(std, dtype=torch.float32)
         if mean.shape != self.input_mean.shape or std.shape != self.input_std.shape or (std <= 0).any():
-            raise ValueError(f"expected mean and positive std of shape {tuple(self.input_mean.shape)}, "
-                             f"got {tuple(mean.shape)}, {tuple(std.shape)}")
+            raise ValueError(
+                f"expected mean and positive std of shape {tuple(self.input_mean.shape)}, got {tuple(mean.shape)}, {tuple(std.shape)}"
+            )
         self.input_mean.copy_(mean)
         self.input_std.copy_(std)
 

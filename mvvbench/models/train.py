@@ -79,8 +79,7 @@ def _sections(cfg: Mapping[str, Any] | DictConfig) -> dict[str, dict[str, Any]]:
     return {name: OmegaConf.to_container(root[name], resolve=True) for name in ("model", "augment", "train")}  # type: ignore[misc]
 
 
-def network_kwargs(sections: dict[str, dict[str, Any]], in_channels: int,
-                   representation: str = "spatial") -> dict[str, Any]:
+def network_kwargs(sections: dict[str, dict[str, Any]], in_channels: int, representation: str = "spatial") -> dict[str, Any]:
     """The ``HistogramNetwork`` keyword arguments a config describes.
 
     ``representation`` (``spatial`` | ``dft``, see ``augment.representation_of``): DFT histograms
@@ -139,8 +138,10 @@ def _parallelism(train: dict[str, Any]) -> tuple[int, str | Strategy]:
         raise ValueError(f"train.batch_size={train['batch_size']} does not split over train.devices={devices}")
     if multiprocessing.get_start_method(allow_none=True) not in (None, *multiprocessing.get_all_start_methods()):
         # A spawned rank inherits the start method of a parallel launcher's worker (joblib's loky) and cannot start.
-        raise ValueError("train.strategy=ddp cannot spawn its ranks inside a joblib launcher worker; "
-                         "use hydra/launcher=basic or submitit_slurm (docs/scale_out.md)")
+        raise ValueError(
+            "train.strategy=ddp cannot spawn its ranks inside a joblib launcher worker; "
+            "use hydra/launcher=basic or submitit_slurm (docs/scale_out.md)"
+        )
     # This process starts the ranks itself: a scheduler's environment (SLURM) must not assign them.
     return devices, DDPStrategy(start_method="spawn", cluster_environment=LightningEnvironment())
 
@@ -155,24 +156,39 @@ class _TorchThreads(Callback):
         torch.set_num_threads(self.threads)
 
 
-def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: HistogramSet | None,
-         sections: dict[str, dict[str, Any]], checkpoint_dir: Path | str, logger: Logger | None,
-         callbacks: Sequence[Callback], extra_record: dict[str, Any]) -> Network:
+def _fit(
+    model: Network,
+    task: Task,
+    train_data: HistogramSet,
+    val_data: HistogramSet | None,
+    sections: dict[str, dict[str, Any]],
+    checkpoint_dir: Path | str,
+    logger: Logger | None,
+    callbacks: Sequence[Callback],
+    extra_record: dict[str, Any],
+) -> Network:
     train = sections["train"]
     checkpoint_dir = Path(checkpoint_dir)
     checkpoint_dir.mkdir(parents=True, exist_ok=True)
-    _check_or_record_config(checkpoint_dir, {
-        "task": task,
-        "model": sections["model"],
-        "augment": sections["augment"],
-        "train": {k: v for k, v in train.items() if k not in _PRESENTATION_KEYS},
-        "data": {"train_frames": len(train_data), "val_frames": 0 if val_data is None else len(val_data),
-                 "histogram_shape": list(train_data.histogram_shape)},
-        **extra_record,
-    })
+    _check_or_record_config(
+        checkpoint_dir,
+        {
+            "task": task,
+            "model": sections["model"],
+            "augment": sections["augment"],
+            "train": {k: v for k, v in train.items() if k not in _PRESENTATION_KEYS},
+            "data": {
+                "train_frames": len(train_data),
+                "val_frames": 0 if val_data is None else len(val_data),
+                "histogram_shape": list(train_data.histogram_shape),
+            },
+            **extra_record,
+        },
+    )
     devices, strategy = _parallelism(train)
-    datamodule = HistogramDataModule(train_data, val_data, task=task, batch_size=int(train["batch_size"]) // devices,
-                                     num_workers=int(train.get("num_workers", 0)))
+    datamodule = HistogramDataModule(
+        train_data, val_data, task=task, batch_size=int(train["batch_size"]) // devices, num_workers=int(train.get("num_workers", 0))
+    )
     if logger is not None and devices > 1:
         getattr(logger, "experiment", None)  # create the run now: rank 0 and this process then share it
     threads = [_TorchThreads(max(1, int(train["cpu_threads"]) // devices))] if train.get("cpu_threads") else []
@@ -184,8 +200,7 @@ def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: Histogr
         precision=train.get("precision", "32-true"),
         deterministic=train.get("deterministic", "warn"),
         logger=logger if logger is not None else False,
-        callbacks=[*callbacks, *threads,
-                   ModelCheckpoint(dirpath=checkpoint_dir, filename="{epoch:03d}", save_last="link", save_top_k=1)],
+        callbacks=[*callbacks, *threads, ModelCheckpoint(dirpath=checkpoint_dir, filename="{epoch:03d}", save_last="link", save_top_k=1)],
         enable_progress_bar=bool(train.get("enable_progress_bar", True)),
         enable_model_summary=False,
         num_sanity_val_steps=0,
@@ -195,8 +210,7 @@ def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: Histogr
     )
     resume = "last" if (checkpoint_dir / "last.ckpt").exists() else None
     # The trainer switches deterministic algorithms on for the whole process; put it back after.
-    deterministic_before = (torch.are_deterministic_algorithms_enabled(),
-                            torch.is_deterministic_algorithms_warn_only_enabled())
+    deterministic_before = (torch.are_deterministic_algorithms_enabled(), torch.is_deterministic_algorithms_warn_only_enabled())
     threads_before = torch.get_num_threads()
     with warnings.catch_warnings():
         # num_workers=0 is deliberate (see HistogramDataModule); Lightning's hint about it is noise.
@@ -223,9 +237,9 @@ def _fit(model: Network, task: Task, train_data: HistogramSet, val_data: Histogr
     return model
 
 
-def _evaluate(model: HistogramNetwork, task: Task, data: HistogramSet, prefix: str,
-              mean_pose: torch.Tensor | None) -> dict[str, float]:
+def _evaluate(model: HistogramNetwork, task: Task, data: HistogramSet, prefix: str, mean_pose: torch.Tensor | None) -> dict[str, float]:
     """Loss and accuracy (classification) or MPJPE (regression) of ``model`` over ``data``, no augmentation."""
+
     def mpjpe_sum_mm(estimate: torch.Tensor, targets: torch.Tensor) -> float:
         return 1000.0 * torch.linalg.vector_norm(estimate - targets, dim=-1).mean(dim=-1).sum().item()
 
@@ -244,12 +258,12 @@ def _evaluate(model: HistogramNetwork, task: Task, data: HistogramSet, prefix: s
     n = len(data)
     if task == "classification":
         return {f"{prefix}loss": total_loss / n, f"{prefix}accuracy": total_score / n}
-    return {f"{prefix}loss": total_loss / n, f"{prefix}mpjpe_mm": total_score / n,
-            f"{prefix}mean_pose_mpjpe_mm": total_mean_pose / n}
+    return {f"{prefix}loss": total_loss / n, f"{prefix}mpjpe_mm": total_score / n, f"{prefix}mean_pose_mpjpe_mm": total_mean_pose / n}
 
 
-def training_summary(model: HistogramNetwork, task: Task, train_data: HistogramSet, val_data: HistogramSet | None,
-                     *, epochs: int) -> dict[str, Any]:
+def training_summary(
+    model: HistogramNetwork, task: Task, train_data: HistogramSet, val_data: HistogramSet | None, *, epochs: int
+) -> dict[str, Any]:
     """The final figures of a trained network on its un-augmented training (and validation) frames.
 
     Keys: ``task``, ``epochs``, ``train_frames``, and per set (``train_`` and, with a non-empty
@@ -283,18 +297,25 @@ def _weights_digest(module: HistogramNetwork) -> str:
     return digest.hexdigest()
 
 
-def _prepare(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mapping[str, Any] | DictConfig,
-             ) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
+def _prepare(
+    train_data: HistogramSet,
+    val_data: HistogramSet | None,
+    cfg: Mapping[str, Any] | DictConfig,
+) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
     sections = _sections(cfg)
     L.seed_everything(int(sections["train"]["seed"]), workers=True, verbose=False)
-    kwargs = network_kwargs(sections, in_channels=train_data.histogram_shape[0],
-                            representation=representation_of(train_data.histogram_shape))
+    kwargs = network_kwargs(
+        sections, in_channels=train_data.histogram_shape[0], representation=representation_of(train_data.histogram_shape)
+    )
     if val_data is not None and val_data.histogram_shape != train_data.histogram_shape:
-        raise ValueError(f"{val_data.source}: validation histograms {val_data.histogram_shape} differ from "
-                         f"training histograms {train_data.histogram_shape}")
+        raise ValueError(
+            f"{val_data.source}: validation histograms {val_data.histogram_shape} differ from "
+            f"training histograms {train_data.histogram_shape}"
+        )
     if kwargs["augment"] != "none" and representation_of(train_data.histogram_shape) == "dft":
-        warnings.warn("DFT histograms are invariant to longitude rolls: DA1's roll is skipped "
-                      "(DA2's noise and blur still apply)", stacklevel=3)
+        warnings.warn(
+            "DFT histograms are invariant to longitude rolls: DA1's roll is skipped (DA2's noise and blur still apply)", stacklevel=3
+        )
     return sections, kwargs
 
 
@@ -303,8 +324,15 @@ def _standardise_from(model: HistogramNetwork, data: HistogramSet, train: dict[s
     model.set_input_statistics(mean, std)
 
 
-def fit_cnn1(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mapping[str, Any] | DictConfig, *,
-             checkpoint_dir: Path | str, logger: Logger | None = None, callbacks: Sequence[Callback] = ()) -> CNN1:
+def fit_cnn1(
+    train_data: HistogramSet,
+    val_data: HistogramSet | None,
+    cfg: Mapping[str, Any] | DictConfig,
+    *,
+    checkpoint_dir: Path | str,
+    logger: Logger | None = None,
+    callbacks: Sequence[Callback] = (),
+) -> CNN1:
     """Train CNN1 on the labelled frames (``pose_class >= 0``) of ``train_data``.
 
     Args:
@@ -326,9 +354,16 @@ def fit_cnn1(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mappi
     return _fit(cnn1, "classification", train_data, val_data, sections, checkpoint_dir, logger, callbacks, {})
 
 
-def fit_cnn2(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mapping[str, Any] | DictConfig, *,
-             checkpoint_dir: Path | str, logger: Logger | None = None, init_from: CNN1 | None = None,
-             callbacks: Sequence[Callback] = ()) -> CNN2:
+def fit_cnn2(
+    train_data: HistogramSet,
+    val_data: HistogramSet | None,
+    cfg: Mapping[str, Any] | DictConfig,
+    *,
+    checkpoint_dir: Path | str,
+    logger: Logger | None = None,
+    init_from: CNN1 | None = None,
+    callbacks: Sequence[Callback] = (),
+) -> CNN2:
     """Train CNN2 to regress joint positions relative to the centroid.
 
     Args:
@@ -353,8 +388,17 @@ def fit_cnn2(train_data: HistogramSet, val_data: HistogramSet | None, cfg: Mappi
         _standardise_from(cnn2, train_data, sections["train"])
     else:
         cnn2.init_from(init_from)
-    return _fit(cnn2, "regression", train_data, val_data, sections, checkpoint_dir, logger, callbacks,
-                {"init_from_cnn1": None if init_from is None else _weights_digest(init_from)})
+    return _fit(
+        cnn2,
+        "regression",
+        train_data,
+        val_data,
+        sections,
+        checkpoint_dir,
+        logger,
+        callbacks,
+        {"init_from_cnn1": None if init_from is None else _weights_digest(init_from)},
+    )
 
 
 _MODEL_CLASSES: dict[str, type[HistogramNetwork]] = {"CNN1": CNN1, "CNN2": CNN2}
@@ -367,12 +411,15 @@ def save_model(model: CNN1 | CNN2, path: Path | str) -> Path:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    torch.save({
-        "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
-        "hyper_parameters": dict(model.hparams),
-        "mvvbench_model": type(model).__name__,
-        "pytorch-lightning_version": L.__version__,
-    }, path)
+    torch.save(
+        {
+            "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+            "hyper_parameters": dict(model.hparams),
+            "mvvbench_model": type(model).__name__,
+            "pytorch-lightning_version": L.__version__,
+        },
+        path,
+    )
     return path
 
 

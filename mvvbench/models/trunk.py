@@ -76,9 +76,7 @@ def trunk_spec(arch: str, conv_widths: Sequence[int] | None = None) -> TrunkSpec
     if len(widths) != 5 or min(widths) < 1:
         raise ValueError(f"expected 5 positive conv widths, got {list(conv_widths)}")
     if widths[0] % spec.conv2_groups or widths[1] % spec.conv2_groups:
-        raise ValueError(
-            f"conv1 and conv2 widths {widths[:2]} must be divisible by conv2_groups={spec.conv2_groups}"
-        )
+        raise ValueError(f"conv1 and conv2 widths {widths[:2]} must be divisible by conv2_groups={spec.conv2_groups}")
     return replace(spec, conv_widths=widths)
 
 
@@ -96,13 +94,11 @@ class LongitudeCircularConv2d(nn.Conv2d):
         return F.conv2d(x, self.weight, self.bias, self.stride, (pad_rows, 0), self.dilation, self.groups)
 
 
-def _conv_block(norm: str, longitude_padding: str, in_channels: int, out_channels: int, kernel: int,
-                **conv: int) -> list[nn.Module]:
+def _conv_block(norm: str, longitude_padding: str, in_channels: int, out_channels: int, kernel: int, **conv: int) -> list[nn.Module]:
     """conv -> ReLU (``lrn``: the paper's, LRN placed by the caller) or conv -> BatchNorm -> ReLU."""
     conv_class = LongitudeCircularConv2d if longitude_padding == "circular" else nn.Conv2d
     if norm == "batch":
-        return [conv_class(in_channels, out_channels, kernel, bias=False, **conv), nn.BatchNorm2d(out_channels),
-                nn.ReLU(inplace=True)]
+        return [conv_class(in_channels, out_channels, kernel, bias=False, **conv), nn.BatchNorm2d(out_channels), nn.ReLU(inplace=True)]
     return [conv_class(in_channels, out_channels, kernel, **conv), nn.ReLU(inplace=True)]
 
 
@@ -150,8 +146,7 @@ class AlexNetTrunk(nn.Module):
         lrn = [_lrn()] if norm == "lrn" else []
         block = (norm, longitude_padding)
         self.features = nn.Sequential(
-            *_conv_block(*block, in_channels, c1, spec.conv1_kernel, stride=spec.conv1_stride,
-                         padding=spec.conv1_padding),
+            *_conv_block(*block, in_channels, c1, spec.conv1_kernel, stride=spec.conv1_stride, padding=spec.conv1_padding),
             *lrn,
             nn.MaxPool2d(3, stride=2, ceil_mode=True),
             *_conv_block(*block, c1, c2, 5, padding=2, groups=spec.conv2_groups),

@@ -102,7 +102,5 @@ def read_predictions(path: Path) -> Predictions:
         est = np.asarray(data["positions_est"], dtype=np.float64)
         true = np.asarray(data["positions_true"], dtype=np.float64)
     if est.shape != true.shape or est.shape[1:] != (21, 3) or est.shape[0] != frames.shape[0]:
-        raise ReportError(
-            f"{path}: expected positions (T, 21, 3) for T={frames.shape[0]} frames, got {est.shape} and {true.shape}"
-        )
+        raise ReportError(f"{path}: expected positions (T, 21, 3) for T={frames.shape[0]} frames, got {est.shape} and {true.shape}")
     return Predictions(frames, est, true)

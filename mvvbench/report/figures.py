@@ -45,8 +45,7 @@ def constrained(fig, *, bottom: float = 0.025) -> None:
 
 
 def _missing(ax, reason: str) -> None:
-    ax.text(0.5, 0.5, f"missing\n{reason}", ha="center", va="center", wrap=True, fontsize=11, color="0.3",
-            transform=ax.transAxes)  # fmt: skip
+    ax.text(0.5, 0.5, f"missing\n{reason}", ha="center", va="center", wrap=True, fontsize=11, color="0.3", transform=ax.transAxes)
     ax.set_xticks([])
     ax.set_yticks([])
 
@@ -105,11 +104,17 @@ def plot_per_frame_errors(series: list[Panel], path: Path, *, title: str, footer
             continue
         order = np.argsort(errors.frame_index)
         frames = errors.frame_index[order]
-        line = ax_pos.plot(frames, errors.position_error_mm[order], lw=1.2,
-                           label=f"{panel.title} (mean {np.mean(errors.position_error_mm):.1f} mm)")[0]  # fmt: skip
+        line = ax_pos.plot(
+            frames, errors.position_error_mm[order], lw=1.2, label=f"{panel.title} (mean {np.mean(errors.position_error_mm):.1f} mm)"
+        )[0]
         if np.isfinite(errors.angle_error_deg).any():
-            ax_ang.plot(frames, errors.angle_error_deg[order], lw=1.2, color=line.get_color(),
-                        label=f"{panel.title} (mean {np.nanmean(errors.angle_error_deg):.1f}°)")  # fmt: skip
+            ax_ang.plot(
+                frames,
+                errors.angle_error_deg[order],
+                lw=1.2,
+                color=line.get_color(),
+                label=f"{panel.title} (mean {np.nanmean(errors.angle_error_deg):.1f}°)",
+            )
     ax_pos.set_ylabel("position error, MPJPE (mm)")
     ax_ang.set_ylabel("angle error (°)")
     ax_ang.set_xlabel("test frame index")
@@ -120,7 +125,6 @@ def plot_per_frame_errors(series: list[Panel], path: Path, *, title: str, footer
         else:
             ax.text(0.5, 0.5, "no per-frame errors tracked", ha="center", va="center", transform=ax.transAxes)
     if missing:
-        ax_ang.text(0.01, 0.97, "missing: " + "; ".join(missing), transform=ax_ang.transAxes, fontsize=8,
-                    va="top", color="0.3")  # fmt: skip
+        ax_ang.text(0.01, 0.97, "missing: " + "; ".join(missing), transform=ax_ang.transAxes, fontsize=8, va="top", color="0.3")
     fig.suptitle(title, fontsize=13)
     return save(fig, path, footer=footer, dpi=dpi)

@@ -87,11 +87,14 @@ def table1_findings(cells: dict[CellKey, FoldedRun]) -> list[Finding]:
     kw = {"lower_is_better": False}
     return [
         Finding("DA2 beats DA1 (Table 1)", _present(compare(da2, da1, "map_pct", text="CNN1+DA2 - CNN1+DA1, MAP %", **kw))),
-        Finding("An SVM on FC2 beats CNN1's softmax (Table 1)",
-                _present(compare(svm, da2, "map_pct", text="CNN1+DA2+SVM - CNN1+DA2, MAP %", **kw))),
-        Finding("CNN1 beats the DFT baseline (Table 1)",
-                _present(compare(svm, dft, "map_pct", text="CNN1+DA2+SVM - DFT+SVM, MAP %", **kw))),
-    ]  # fmt: skip
+        Finding(
+            "An SVM on FC2 beats CNN1's softmax (Table 1)",
+            _present(compare(svm, da2, "map_pct", text="CNN1+DA2+SVM - CNN1+DA2, MAP %", **kw)),
+        ),
+        Finding(
+            "CNN1 beats the DFT baseline (Table 1)", _present(compare(svm, dft, "map_pct", text="CNN1+DA2+SVM - DFT+SVM, MAP %", **kw))
+        ),
+    ]
 
 
 def _cell(cells: dict[CellKey, FoldedRun], method: str, fc: int, dynthresh: bool) -> FoldedRun | None:
@@ -110,8 +113,7 @@ def table2_findings(cells: dict[CellKey, FoldedRun]) -> list[Finding]:
             for metric, unit in (("position_error_mm", "mm"), ("angle_error_deg", "deg")):
                 if method == "REG" and metric == "angle_error_deg":
                     continue
-                dyn.append(compare(on, off, metric, lower_is_better=True,
-                                   text=f"{method} FC {fc_label(fc)}: off - on, {unit}"))  # fmt: skip
+                dyn.append(compare(on, off, metric, lower_is_better=True, text=f"{method} FC {fc_label(fc)}: off - on, {unit}"))
     accurate, rough, smooth, nle_1k = [], [], [], []
     for fc, d in configs:
         where = f"FC {fc_label(fc)}, DynThrs {'on' if d else 'off'}"
@@ -120,20 +122,31 @@ def table2_findings(cells: dict[CellKey, FoldedRun]) -> list[Finding]:
         for m in others:
             other = _cell(cells, m, fc, d)
             accurate.append(compare(reg, other, "position_error_mm", lower_is_better=True, text=f"{where}: {m} - REG, mm"))
-            rough.append(compare(other, reg, "temporal_jitter_mm", lower_is_better=True,
-                                 text=f"{where}: REG - {m} jitter, mm"))  # fmt: skip
+            rough.append(compare(other, reg, "temporal_jitter_mm", lower_is_better=True, text=f"{where}: REG - {m} jitter, mm"))
         for nle in NLE:
             for m in (m for m in methods if m not in NLE):
-                smooth.append(compare(_cell(cells, nle, fc, d), _cell(cells, m, fc, d), "temporal_jitter_mm",
-                                      lower_is_better=True, text=f"{where}: {m} - {nle} jitter, mm"))  # fmt: skip
+                smooth.append(
+                    compare(
+                        _cell(cells, nle, fc, d),
+                        _cell(cells, m, fc, d),
+                        "temporal_jitter_mm",
+                        lower_is_better=True,
+                        text=f"{where}: {m} - {nle} jitter, mm",
+                    )
+                )
     if len(fcs) >= 2:
         small, large = fcs[0], fcs[-1]
         for nle in NLE:
             for d in (False, True):
-                nle_1k.append(compare(_cell(cells, nle, small, d), _cell(cells, nle, large, d), "position_error_mm",
-                                      lower_is_better=True,
-                                      text=f"{nle}, DynThrs {'on' if d else 'off'}: FC {fc_label(large)} - "
-                                           f"FC {fc_label(small)}, mm"))  # fmt: skip
+                nle_1k.append(
+                    compare(
+                        _cell(cells, nle, small, d),
+                        _cell(cells, nle, large, d),
+                        "position_error_mm",
+                        lower_is_better=True,
+                        text=f"{nle}, DynThrs {'on' if d else 'off'}: FC {fc_label(large)} - FC {fc_label(small)}, mm",
+                    )
+                )
     return [
         Finding("Dynamic thresholding lowers every error (Table 2)", _present(*dyn)),
         Finding("REG is the most accurate method (Table 2, MPJPE)", _present(*accurate)),

@@ -21,9 +21,17 @@ MARKER_NOTES = {
     "predictive variance exists for the GP variants only, training figures for the networks only).",
 }
 _LATEX_SPECIALS = {
-    "\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_",
-    "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}",
-}  # fmt: skip
+    "\\": r"\textbackslash{}",
+    "&": r"\&",
+    "%": r"\%",
+    "$": r"\$",
+    "#": r"\#",
+    "_": r"\_",
+    "{": r"\{",
+    "}": r"\}",
+    "~": r"\textasciitilde{}",
+    "^": r"\textasciicircum{}",
+}
 
 
 def latex_escape(text: str) -> str:
@@ -97,8 +105,10 @@ def to_csv(records: list[dict[str, object]]) -> str:
     writer = csv.DictWriter(buffer, fieldnames=list(records[0]) if records else [], lineterminator="\n")
     writer.writeheader()
     for record in records:
-        writer.writerow({
-            k: ("" if v is MISSING or v is None else "n/a" if v is NOT_APPLICABLE else repr(v) if isinstance(v, float) else v)
-            for k, v in record.items()
-        })  # fmt: skip
+        writer.writerow(
+            {
+                k: ("" if v is MISSING or v is None else "n/a" if v is NOT_APPLICABLE else repr(v) if isinstance(v, float) else v)
+                for k, v in record.items()
+            }
+        )
     return buffer.getvalue()

@@ -11,6 +11,7 @@ from mvvbench.report.label import ReportLabel
 from mvvbench.report.store import TrackedRuns
 from mvvbench.report.tables import Table
 
+
 @dataclass(frozen=True)
 class Omission:
     """A figure not drawn, and why (its inputs are not in the store or on disk)."""
@@ -35,8 +36,9 @@ FIGURES = {
 }
 
 
-def write_index(out_dir: Path, label: ReportLabel, runs: TrackedRuns, tables: list[Table], figures: dict[str, object],
-                omissions: Sequence[Omission]) -> Path:  # fmt: skip
+def write_index(
+    out_dir: Path, label: ReportLabel, runs: TrackedRuns, tables: list[Table], figures: dict[str, object], omissions: Sequence[Omission]
+) -> Path:
     """Write ``out_dir/index.md``: the label, the rule, the tables inline with links to their files,
     the figures drawn, and why any was not drawn."""
     lines = ["# mvvbench report", "", label.markdown(), "", "## How cells are chosen", "", SELECTION_RULE, ""]
@@ -44,8 +46,10 @@ def write_index(out_dir: Path, label: ReportLabel, runs: TrackedRuns, tables: li
     if ignored:
         lines += [f"Cell runs ignored because they did not finish: {ignored}.", ""]
     lines += ["## Tables", ""]
-    for name, title in (("table1", "Table 1: pose classification (MAP, accuracy; the paper's MAP beside ours)"),
-                        ("table2", "Table 2: pose estimation errors, and further metrics")):  # fmt: skip
+    for name, title in (
+        ("table1", "Table 1: pose classification (MAP, accuracy; the paper's MAP beside ours)"),
+        ("table2", "Table 2: pose estimation errors, and further metrics"),
+    ):
         lines.append(f"- {title}: [Markdown]({name}.md), [LaTeX]({name}.tex), [CSV]({name}.csv)")
     lines.append("")
     lines += [to_markdown(table, label="", heading="###") for table in tables]

@@ -52,8 +52,9 @@ def crop_box(pixels: np.ndarray, width: int, height: int, margin: float) -> tupl
     return int(x0), int(y0), int(min(width, max(x1, x0 + 1))), int(min(height, max(y1, y0 + 1)))
 
 
-def overlay_frame(image_bgr: np.ndarray, camera, predictions: list[Predictions | None], frame: int, *,
-                  margin: float, panel_height_px: int, thickness: int) -> list[np.ndarray | None]:  # fmt: skip
+def overlay_frame(
+    image_bgr: np.ndarray, camera, predictions: list[Predictions | None], frame: int, *, margin: float, panel_height_px: int, thickness: int
+) -> list[np.ndarray | None]:
     """Per method: truth and estimate over the camera image, RGB uint8, every method cropped alike.
 
     The crop is resampled to ``panel_height_px`` rows before drawing, so bones stay thin
@@ -69,8 +70,7 @@ def overlay_frame(image_bgr: np.ndarray, camera, predictions: list[Predictions |
     everything = np.concatenate([np.concatenate(pair) for pair in projected if pair is not None])
     x0, y0, x1, y1 = crop_box(everything, image_bgr.shape[1], image_bgr.shape[0], margin)
     scale = panel_height_px / (y1 - y0)
-    crop = cv2.resize(image_bgr[y0:y1, x0:x1], (max(1, round((x1 - x0) * scale)), panel_height_px),
-                      interpolation=cv2.INTER_LINEAR)  # fmt: skip
+    crop = cv2.resize(image_bgr[y0:y1, x0:x1], (max(1, round((x1 - x0) * scale)), panel_height_px), interpolation=cv2.INTER_LINEAR)
     panels = []
     for pair in projected:
         if pair is None:
@@ -102,20 +102,21 @@ def plot_skeleton_grid(
         raise ValueError(f"fig. 7 camera index {camera_index} is outside the capture's {len(capture.cameras)} cameras")
     camera = capture.cameras[camera_index]
     plt = pyplot()
-    fig, axes = plt.subplots(len(frames), len(methods), figsize=(2.6 * len(methods) + 0.4, 3.4 * len(frames) + 0.8),
-                             squeeze=False)  # fmt: skip
+    fig, axes = plt.subplots(len(frames), len(methods), figsize=(2.6 * len(methods) + 0.4, 3.4 * len(frames) + 0.8), squeeze=False)
     constrained(fig)
     for r, frame in enumerate(frames):
         image = capture.frame(frame).images[camera_index]
-        images = overlay_frame(image, camera, [m.data for m in methods], frame, margin=margin,
-                               panel_height_px=panel_height_px, thickness=thickness_px)  # fmt: skip
+        images = overlay_frame(
+            image, camera, [m.data for m in methods], frame, margin=margin, panel_height_px=panel_height_px, thickness=thickness_px
+        )
         for c, (method, rgb) in enumerate(zip(methods, images, strict=True)):
             ax = axes[r, c]
             ax.set_xticks([])
             ax.set_yticks([])
             if rgb is None:
-                ax.text(0.5, 0.5, f"missing\n{method.missing_reason}", ha="center", va="center", fontsize=9,
-                        transform=ax.transAxes, wrap=True)  # fmt: skip
+                ax.text(
+                    0.5, 0.5, f"missing\n{method.missing_reason}", ha="center", va="center", fontsize=9, transform=ax.transAxes, wrap=True
+                )
             else:
                 ax.imshow(rgb)
             if r == 0:

@@ -129,11 +129,13 @@ def load_tracked_runs(tracking_uri: str) -> TrackedRuns:
         return TrackedRuns(tracking_uri, (), Counter(), client)
     sweeps = {
         run.info.run_id: SweepRun(
-            run.info.run_id, run.info.run_name or run.info.run_id, run.data.tags.get("mvvbench.table", ""),
+            run.info.run_id,
+            run.info.run_name or run.info.run_id,
+            run.data.tags.get("mvvbench.table", ""),
             int(run.info.start_time or 0),
         )
         for run in search_runs(client, experiment_ids, tags={TAG_ROLE: "sweep"})
-    }  # fmt: skip
+    }
     cells, ignored = [], Counter()
     for run in search_runs(client, experiment_ids, tags={TAG_ROLE: "cell"}):
         if run.info.status != "FINISHED":

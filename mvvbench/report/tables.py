@@ -57,8 +57,11 @@ TABLE1_ROWS: dict[str, tuple[str, str, str]] = {  # row -> (descriptor, augment,
     "CNN1+DA2+SVM": ("CNN1", "da2", "SVM"),
 }
 PAPER_TABLE1_MAP_PCT: dict[str, float] = {
-    "DFT+SVM": 75.62, "CNN1+DA1": 77.55, "CNN1+DA2": 80.97, "CNN1+DA2+SVM": 87.99,
-}  # fmt: skip
+    "DFT+SVM": 75.62,
+    "CNN1+DA1": 77.55,
+    "CNN1+DA2": 80.97,
+    "CNN1+DA2+SVM": 87.99,
+}
 PAPER_FC = 4096
 # The information ladder (rows of the Table 1 sweep): one fixed SVM on ever less direct inputs.
 LADDER_ROWS: dict[str, str] = {
@@ -154,14 +157,20 @@ def build_table1(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_w
         run = cells.get(key)
         descriptor, augment, classifier = table1_row_axes(key, run)
         described = descriptor if key.fc is None else f"{descriptor} FC {fc_label(key.fc)}, {augment.upper()}"
-        rows.append([
-            table1_row_label(key.row, key.fc), described or key.row, classifier or "",
-            _metric(run, "map_pct"), _metric(run, "accuracy_pct"), _metric(run, "pair_merged_accuracy_pct"),
-            _metric(run, "train_accuracy_pct"), PAPER_TABLE1_MAP_PCT.get(key.row, NOT_APPLICABLE),
-        ])  # fmt: skip
+        rows.append(
+            [
+                table1_row_label(key.row, key.fc),
+                described or key.row,
+                classifier or "",
+                _metric(run, "map_pct"),
+                _metric(run, "accuracy_pct"),
+                _metric(run, "pair_merged_accuracy_pct"),
+                _metric(run, "train_accuracy_pct"),
+                PAPER_TABLE1_MAP_PCT.get(key.row, NOT_APPLICABLE),
+            ]
+        )
     notes = [
-        "The paper's MAP is its published Table 1, measured with FC 4K; rows at another FC width "
-        "are compared with the paper's 4K figure.",
+        "The paper's MAP is its published Table 1, measured with FC 4K; rows at another FC width are compared with the paper's 4K figure.",
         "Training accuracy is the row's classifier on the frames it was fitted to, without augmentation "
         "(CNN1's softmax for CNN1+DA1 and CNN1+DA2, the SVM for the SVM rows).",
         "Pair-merged accuracy counts a frame as right when it is given its class's left/right mirror twin "
@@ -192,8 +201,7 @@ def build_ladder(cells: dict[CellKey, CellRun], formats: dict[str, str]) -> Tabl
         matching = sorted((k for k in cells if k.row == row), key=lambda k: k.fc or 0)
         run = cells[matching[-1]] if matching else None
         label = table1_row_label(row, matching[-1].fc) if matching else row
-        rows.append([label, text, _metric(run, "train_map_pct"), _metric(run, "map_pct"),
-                     _metric(run, "pair_merged_accuracy_pct")])  # fmt: skip
+        rows.append([label, text, _metric(run, "train_map_pct"), _metric(run, "map_pct"), _metric(run, "pair_merged_accuracy_pct")])
     notes = [
         "One fixed classifier (the RBF SVM of conf/classifier/svm.yaml) on ever less direct inputs, so a reader "
         "sees where the pose is lost: hips-relative ground-truth joint positions (the ceiling), the spatial "
@@ -258,9 +266,7 @@ def build_table2(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_w
     return Table("table2", "Table 2: pose estimation on the Ballet test sequence", columns, rows, notes)
 
 
-def build_table2_extras(
-    cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_widths: list[int] | None = None
-) -> Table:
+def build_table2_extras(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_widths: list[int] | None = None) -> Table:
     """The further Table 2 metrics, one row per (method, FC, DynThrs) cell."""
     columns = [
         Column("method", "Method", "Method", align="l"),
@@ -274,8 +280,7 @@ def build_table2_extras(
             for dynthresh in (False, True):
                 run = cells.get(CellKey("table2", method, fc, dynthresh))
                 rows.append(
-                    [method, fc_label(fc), "on" if dynthresh else "off"]
-                    + [table2_value(run, method, m) for m in TABLE2_EXTRA_METRICS]
+                    [method, fc_label(fc), "on" if dynthresh else "off"] + [table2_value(run, method, m) for m in TABLE2_EXTRA_METRICS]
                 )
     notes = [
         "Cumulative is the sum over the 21 joints (the paper's 'total cumulative' error); PCK counts joints "
@@ -293,12 +298,19 @@ def table1_records(cells: dict[CellKey, CellRun], *, fc_widths: list[int] | None
     for key in table1_layout(cells, fc_widths):
         run = cells.get(key)
         descriptor, augment, classifier = table1_row_axes(key, run)
-        records.append({
-            "row": table1_row_label(key.row, key.fc), "descriptor": descriptor, "augment": augment,
-            "classifier": classifier,
-            "fc": key.fc, "map_pct": _metric(run, "map_pct"), "accuracy_pct": _metric(run, "accuracy_pct"),
-            "paper_map_pct": PAPER_TABLE1_MAP_PCT.get(key.row, NOT_APPLICABLE), **_provenance(run),
-        })  # fmt: skip
+        records.append(
+            {
+                "row": table1_row_label(key.row, key.fc),
+                "descriptor": descriptor,
+                "augment": augment,
+                "classifier": classifier,
+                "fc": key.fc,
+                "map_pct": _metric(run, "map_pct"),
+                "accuracy_pct": _metric(run, "accuracy_pct"),
+                "paper_map_pct": PAPER_TABLE1_MAP_PCT.get(key.row, NOT_APPLICABLE),
+                **_provenance(run),
+            }
+        )
     return records
 
 
@@ -320,9 +332,13 @@ def _provenance(run: CellRun | None) -> dict[str, object]:
     if run is None:
         return {"status": "missing", "run_id": "", "run_name": "", "sweep": "", "profile": "", "git_commit": ""}
     return {
-        "status": "finished", "run_id": run.run_id, "run_name": run.run_name,
-        "sweep": run.sweep.run_name if run.sweep else "", "profile": run.profile, "git_commit": run.git_commit,
-    }  # fmt: skip
+        "status": "finished",
+        "run_id": run.run_id,
+        "run_name": run.run_name,
+        "sweep": run.sweep.run_name if run.sweep else "",
+        "profile": run.profile,
+        "git_commit": run.git_commit,
+    }
 
 
 FIDELITY_COLUMNS: dict[str, tuple[str, str]] = {  # metric -> (header, format key)

@@ -36,8 +36,14 @@ class _Steps:
     ``start(name)`` ends the step before and names the next."""
 
     def __init__(self, enabled: bool) -> None:
-        self.bar = tqdm(total=len(STEPS), desc="mvvbench report", unit="step", disable=None if enabled else True,
-                        leave=False, bar_format="{desc} ({n_fmt}/{total_fmt} done, {elapsed})")
+        self.bar = tqdm(
+            total=len(STEPS),
+            desc="mvvbench report",
+            unit="step",
+            disable=None if enabled else True,
+            leave=False,
+            bar_format="{desc} ({n_fmt}/{total_fmt} done, {elapsed})",
+        )
         self.started = False
 
     def start(self, name: str) -> None:
@@ -105,8 +111,9 @@ def write_report(
         steps.close(finished=finished)
 
 
-def _write_report(tracking_uri: str, out_dir: Path, commit: str | None, command: str | None,
-                  settings: DictConfig | None, steps: _Steps) -> list[Path]:
+def _write_report(
+    tracking_uri: str, out_dir: Path, commit: str | None, command: str | None, settings: DictConfig | None, steps: _Steps
+) -> list[Path]:
     from mvvbench.experiments.tracking import git_commit
 
     settings = settings if settings is not None else default_settings()
@@ -173,35 +180,30 @@ def _build_tables(cells: dict[str, dict[CellKey, CellRun]], settings: DictConfig
         "table2": tables.build_table2(cells["table2"], number_formats, fc_widths=fc2),
         "table2_extra": tables.build_table2_extras(cells["table2"], number_formats, fc_widths=fc2),
         "findings_summary": findings.build_findings_summary(findings.all_findings(cells["table1"], cells["table2"])),
-        "fidelity": tables.build_fidelity([c.figure_run for t in ("table1", "table2") for c in cells[t].values()],
-                                          number_formats),
+        "fidelity": tables.build_fidelity([c.figure_run for t in ("table1", "table2") for c in cells[t].values()], number_formats),
     }
 
 
-def _write_tables(built: dict[str, tables.Table], cells: dict[str, dict[CellKey, CellRun]], settings: DictConfig,
-                  label: ReportLabel, out_dir: Path) -> list[Path]:  # fmt: skip
+def _write_tables(
+    built: dict[str, tables.Table], cells: dict[str, dict[CellKey, CellRun]], settings: DictConfig, label: ReportLabel, out_dir: Path
+) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     fc1, fc2 = _fc_widths(settings.table1_fc_widths), _fc_widths(settings.table2_fc_widths)
     table1, table2, table2_extra = built["table1"], built["table2"], built["table2_extra"]
     contents = {
-        "table1.md": formats.to_markdown(table1, label=label.markdown("table1"))
-        + "\n"
-        + formats.to_markdown(built["ladder"], label=""),
+        "table1.md": formats.to_markdown(table1, label=label.markdown("table1")) + "\n" + formats.to_markdown(built["ladder"], label=""),
         "table1.tex": formats.to_latex(table1, label_lines=label.lines("table1"))
         + "\n"
         + formats.to_latex(built["ladder"], label_lines=[]),
         "table1.csv": formats.to_csv(tables.table1_records(cells["table1"], fc_widths=fc1)),
-        "table2.md": formats.to_markdown(table2, label=label.markdown("table2"))
-        + "\n"
-        + formats.to_markdown(table2_extra, label=""),
-        "table2.tex": formats.to_latex(table2, label_lines=label.lines("table2"))
-        + "\n"
-        + formats.to_latex(table2_extra, label_lines=[]),
+        "table2.md": formats.to_markdown(table2, label=label.markdown("table2")) + "\n" + formats.to_markdown(table2_extra, label=""),
+        "table2.tex": formats.to_latex(table2, label_lines=label.lines("table2")) + "\n" + formats.to_latex(table2_extra, label_lines=[]),
         "table2.csv": formats.to_csv(tables.table2_records(cells["table2"], fc_widths=fc2)),
         "findings.md": formats.to_markdown(built["findings_summary"], label=label.markdown("table2"))
         + "\n"
-        + formats.to_markdown(findings.build_findings(findings.all_findings(cells["table1"], cells["table2"]),
-                                                      dict(settings.number_formats)), label=""),
+        + formats.to_markdown(
+            findings.build_findings(findings.all_findings(cells["table1"], cells["table2"]), dict(settings.number_formats)), label=""
+        ),
     }
     paths = []
     for name, text in contents.items():
@@ -271,9 +273,12 @@ def _fig4(context: _Context, cells: dict[CellKey, CellRun]) -> Path:
         map_pct = run.metrics.get("map_pct")
         panels.append(Panel(f"{title}" + (f"  (MAP {map_pct:.2f}%)" if map_pct is not None else ""), matrix))
     return plot_confusion_matrices(
-        panels, context.out_dir / "fig4_confusion.png", columns=context.settings.figures.fig4_columns,
-        footer=context.label.footer(), dpi=context.settings.figures.dpi,
-    )  # fmt: skip
+        panels,
+        context.out_dir / "fig4_confusion.png",
+        columns=context.settings.figures.fig4_columns,
+        footer=context.label.footer(),
+        dpi=context.settings.figures.dpi,
+    )
 
 
 def _fig6(context: _Context, runs: dict[str, CellRun | None], caption: str) -> Path:
@@ -285,10 +290,12 @@ def _fig6(context: _Context, runs: dict[str, CellRun | None], caption: str) -> P
         path = context.artifact(run, "per_frame_errors.csv")
         series.append(Panel(method, read_per_frame_errors(path)) if path else Panel(method, None, "no per_frame_errors.csv"))
     return plot_per_frame_errors(
-        series, context.out_dir / "fig6_per_frame_error.png",
+        series,
+        context.out_dir / "fig6_per_frame_error.png",
         title=f"Fig. 6: per-frame error on the test sequence ({caption})",
-        footer=context.label.footer(), dpi=context.settings.figures.dpi,
-    )  # fmt: skip
+        footer=context.label.footer(),
+        dpi=context.settings.figures.dpi,
+    )
 
 
 def _fig7(context: _Context, runs: dict[str, CellRun | None], caption: str):
@@ -316,11 +323,17 @@ def _fig7(context: _Context, runs: dict[str, CellRun | None], caption: str):
         return None, frames, predictions
     with capture:
         path = plot_skeleton_grid(
-            capture, panels, frames, context.out_dir / "fig7_skeletons.png",
-            camera_index=settings.camera, margin=settings.crop_margin, panel_height_px=settings.panel_height_px,
+            capture,
+            panels,
+            frames,
+            context.out_dir / "fig7_skeletons.png",
+            camera_index=settings.camera,
+            margin=settings.crop_margin,
+            panel_height_px=settings.panel_height_px,
             thickness_px=settings.bone_thickness_px,
-            footer=context.label.footer() + f"  |  {caption}", dpi=context.settings.figures.dpi,
-        )  # fmt: skip
+            footer=context.label.footer() + f"  |  {caption}",
+            dpi=context.settings.figures.dpi,
+        )
     return path, frames, predictions
 
 

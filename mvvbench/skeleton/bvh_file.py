@@ -171,8 +171,11 @@ def _parse_motion(path: Path, joints: list[BvhJoint], lines: list[str], motion_a
     """``(frame_time, motion (F, channels))`` of the MOTION section, which starts at ``lines[motion_at]``:
     ``Frames: N``, ``Frame Time: T`` (seconds, finite, > 0), then one line of finite numbers per frame."""
     rows = [(n + 1, line.split()) for n, line in enumerate(lines) if n > motion_at and line.strip()]
-    if len(rows) < 2 or not lines[rows[0][0] - 1].strip().lower().startswith("frames:") \
-            or not lines[rows[1][0] - 1].strip().lower().startswith("frame time:"):
+    if (
+        len(rows) < 2
+        or not lines[rows[0][0] - 1].strip().lower().startswith("frames:")
+        or not lines[rows[1][0] - 1].strip().lower().startswith("frame time:")
+    ):
         raise BvhError(f"{path}, line {motion_at + 1}: MOTION must start with 'Frames: N' and 'Frame Time: T'")
     (frames_line, _), (time_line, _) = rows[:2]
     try:
@@ -195,14 +198,20 @@ def _parse_motion(path: Path, joints: list[BvhJoint], lines: list[str], motion_a
         data = data[:frames]
     wrong = next(((frame, line, len(row)) for frame, (line, row) in enumerate(data) if len(row) != n_channels), None)
     if wrong and wrong[0] < len(data) - 1:
-        raise BvhError(f"{path}, line {wrong[1]}: frame {wrong[0]} holds {wrong[2]} values; the hierarchy has "
-                       f"{n_channels} channels (one line per frame)")
+        raise BvhError(
+            f"{path}, line {wrong[1]}: frame {wrong[0]} holds {wrong[2]} values; the hierarchy has "
+            f"{n_channels} channels (one line per frame)"
+        )
     got = sum(len(row) for _, row in data)
     if got != frames * n_channels or wrong:
-        where = (f"its last line, {wrong[1]}, holds {wrong[2]} values" if wrong else
-                 f"the data ends at line {data[-1][0] if data else time_line} after {len(data)} of {frames} frames")
-        raise BvhError(f"{path}: expected {frames} frames x {n_channels} channels = {frames * n_channels} values, "
-                       f"got {got} ({where}: truncated file?)")
+        where = (
+            f"its last line, {wrong[1]}, holds {wrong[2]} values"
+            if wrong
+            else f"the data ends at line {data[-1][0] if data else time_line} after {len(data)} of {frames} frames"
+        )
+        raise BvhError(
+            f"{path}: expected {frames} frames x {n_channels} channels = {frames * n_channels} values, got {got} ({where}: truncated file?)"
+        )
     try:
         motion = np.array([row for _, row in data], dtype=np.float64).reshape(frames, n_channels)
     except ValueError:
@@ -212,8 +221,9 @@ def _parse_motion(path: Path, joints: list[BvhJoint], lines: list[str], motion_a
     if bad.size:
         frame, column = bad[0]
         joint, channel = _channel_at(joints, int(column))
-        raise BvhError(f"{path}, line {data[frame][0]}: frame {frame}: {joint} {channel} is {motion[frame, column]}; "
-                       f"motion values must be finite")
+        raise BvhError(
+            f"{path}, line {data[frame][0]}: frame {frame}: {joint} {channel} is {motion[frame, column]}; motion values must be finite"
+        )
     return frame_time, motion
 
 

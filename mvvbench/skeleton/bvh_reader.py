@@ -38,9 +38,7 @@ def _infer_scale(bvh: BvhFile, up: np.ndarray) -> float:
     )
 
 
-def load_bvh(
-    path: str | Path, *, joint_map: str | Path | Mapping | JointMap | None = None, scale: float | None = None
-) -> MotionClip:
+def load_bvh(path: str | Path, *, joint_map: str | Path | Mapping | JointMap | None = None, scale: float | None = None) -> MotionClip:
     """Read a BVH file onto the 21-joint body (the method: the module docstring).
 
     Args:
@@ -79,8 +77,7 @@ def _is_our_hierarchy(bvh: BvhFile, mapped: list[int]) -> bool:
     """True when the file holds exactly our 21 joints with our parents (e.g. written by save_bvh)."""
     if len(bvh.joints) != NUM_JOINTS or len(set(mapped)) != NUM_JOINTS:
         return False
-    return all((bvh.joints[m].parent == -1) if PARENTS[j] < 0 else bvh.joints[m].parent == mapped[PARENTS[j]]
-               for j, m in enumerate(mapped))  # fmt: skip
+    return all((bvh.joints[m].parent == -1) if PARENTS[j] < 0 else bvh.joints[m].parent == mapped[PARENTS[j]] for j, m in enumerate(mapped))
 
 
 def _chains_in_t_pose(bvh: BvhFile, mapped: list[int], C: np.ndarray) -> bool:

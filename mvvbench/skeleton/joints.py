@@ -12,23 +12,52 @@ from dataclasses import dataclass
 import numpy as np
 
 JOINT_NAMES: tuple[str, ...] = (
-    "hips", "spine", "chest", "neck", "head",
-    "left_shoulder", "left_upper_arm", "left_forearm", "left_hand",
-    "right_shoulder", "right_upper_arm", "right_forearm", "right_hand",
-    "left_upper_leg", "left_leg", "left_foot", "left_toe",
-    "right_upper_leg", "right_leg", "right_foot", "right_toe",
-)  # fmt: skip
+    "hips",
+    "spine",
+    "chest",
+    "neck",
+    "head",
+    "left_shoulder",
+    "left_upper_arm",
+    "left_forearm",
+    "left_hand",
+    "right_shoulder",
+    "right_upper_arm",
+    "right_forearm",
+    "right_hand",
+    "left_upper_leg",
+    "left_leg",
+    "left_foot",
+    "left_toe",
+    "right_upper_leg",
+    "right_leg",
+    "right_foot",
+    "right_toe",
+)
 JOINT_INDEX: dict[str, int] = {name: i for i, name in enumerate(JOINT_NAMES)}
 _PARENT_NAMES: dict[str, str | None] = {
-    "hips": None, "spine": "hips", "chest": "spine", "neck": "chest", "head": "neck",
-    "left_shoulder": "chest", "left_upper_arm": "left_shoulder", "left_forearm": "left_upper_arm",
+    "hips": None,
+    "spine": "hips",
+    "chest": "spine",
+    "neck": "chest",
+    "head": "neck",
+    "left_shoulder": "chest",
+    "left_upper_arm": "left_shoulder",
+    "left_forearm": "left_upper_arm",
     "left_hand": "left_forearm",
-    "right_shoulder": "chest", "right_upper_arm": "right_shoulder", "right_forearm": "right_upper_arm",
+    "right_shoulder": "chest",
+    "right_upper_arm": "right_shoulder",
+    "right_forearm": "right_upper_arm",
     "right_hand": "right_forearm",
-    "left_upper_leg": "hips", "left_leg": "left_upper_leg", "left_foot": "left_leg", "left_toe": "left_foot",
-    "right_upper_leg": "hips", "right_leg": "right_upper_leg", "right_foot": "right_leg",
+    "left_upper_leg": "hips",
+    "left_leg": "left_upper_leg",
+    "left_foot": "left_leg",
+    "left_toe": "left_foot",
+    "right_upper_leg": "hips",
+    "right_leg": "right_upper_leg",
+    "right_foot": "right_leg",
     "right_toe": "right_foot",
-}  # fmt: skip
+}
 PARENTS: tuple[int, ...] = tuple(-1 if p is None else JOINT_INDEX[p] for p in map(_PARENT_NAMES.get, JOINT_NAMES))
 NUM_JOINTS = len(JOINT_NAMES)
 # Each joint's children, in joint order (the hips and the chest branch; leaves have none).
@@ -40,17 +69,27 @@ MIRROR_INDEX: tuple[int, ...] = tuple(
 
 # Rest-pose proportions as fractions of standing height (from adult anthropometry tables).
 _REST_DIRECTIONS_AND_FRACTIONS: dict[str, tuple[tuple[float, float, float], float]] = {
-    "spine": ((0, 0, 1), 0.060), "chest": ((0, 0, 1), 0.110), "neck": ((0, 0, 1), 0.120),
+    "spine": ((0, 0, 1), 0.060),
+    "chest": ((0, 0, 1), 0.110),
+    "neck": ((0, 0, 1), 0.120),
     "head": ((0, 0, 1), 0.060),
-    "left_shoulder": ((-1, 0, 0), 0.025), "left_upper_arm": ((-1, 0, 0), 0.105),
-    "left_forearm": ((-1, 0, 0), 0.186), "left_hand": ((-1, 0, 0), 0.146),
-    "right_shoulder": ((1, 0, 0), 0.025), "right_upper_arm": ((1, 0, 0), 0.105),
-    "right_forearm": ((1, 0, 0), 0.186), "right_hand": ((1, 0, 0), 0.146),
-    "left_upper_leg": ((-1, 0, 0), 0.055), "left_leg": ((0, 0, -1), 0.245),
-    "left_foot": ((0, 0, -1), 0.246), "left_toe": ((0, 1, 0), 0.090),
-    "right_upper_leg": ((1, 0, 0), 0.055), "right_leg": ((0, 0, -1), 0.245),
-    "right_foot": ((0, 0, -1), 0.246), "right_toe": ((0, 1, 0), 0.090),
-}  # fmt: skip
+    "left_shoulder": ((-1, 0, 0), 0.025),
+    "left_upper_arm": ((-1, 0, 0), 0.105),
+    "left_forearm": ((-1, 0, 0), 0.186),
+    "left_hand": ((-1, 0, 0), 0.146),
+    "right_shoulder": ((1, 0, 0), 0.025),
+    "right_upper_arm": ((1, 0, 0), 0.105),
+    "right_forearm": ((1, 0, 0), 0.186),
+    "right_hand": ((1, 0, 0), 0.146),
+    "left_upper_leg": ((-1, 0, 0), 0.055),
+    "left_leg": ((0, 0, -1), 0.245),
+    "left_foot": ((0, 0, -1), 0.246),
+    "left_toe": ((0, 1, 0), 0.090),
+    "right_upper_leg": ((1, 0, 0), 0.055),
+    "right_leg": ((0, 0, -1), 0.245),
+    "right_foot": ((0, 0, -1), 0.246),
+    "right_toe": ((0, 1, 0), 0.090),
+}
 HIPS_HEIGHT_FRACTION = 0.530
 
 

@@ -10,9 +10,7 @@ from scipy.spatial.transform import Rotation
 from mvvbench.skeleton.joints import MIRROR_INDEX, PARENTS, Skeleton
 
 
-def forward_kinematics(
-    skeleton: Skeleton, local_rotations: np.ndarray, root_positions: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+def forward_kinematics(skeleton: Skeleton, local_rotations: np.ndarray, root_positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Global joint positions and rotations of one skeleton over F frames.
 
     Args:

@@ -35,8 +35,7 @@ class Backdrop:
     noise_bank: np.ndarray
 
 
-def make_backdrop(rays: ViewRays, cfg: DictConfig, *, centre: np.ndarray, wall_radius_m: float,
-                  rng: np.random.Generator) -> Backdrop:  # fmt: skip
+def make_backdrop(rays: ViewRays, cfg: DictConfig, *, centre: np.ndarray, wall_radius_m: float, rng: np.random.Generator) -> Backdrop:
     """The clean plate for one camera; ``rng`` places the lamps (seed it the same for every camera)."""
     d = rays.directions
     o = rays.origin
@@ -73,8 +72,9 @@ def make_backdrop(rays: ViewRays, cfg: DictConfig, *, centre: np.ndarray, wall_r
     return Backdrop(np.clip(image, 0, 255).astype(np.float32), floor_xy, screen, bank)
 
 
-def composite(backdrop: Backdrop, rays: ViewRays, hits: Hits, shadow_points: np.ndarray, cfg: DictConfig,
-              rng: np.random.Generator) -> np.ndarray:  # fmt: skip
+def composite(
+    backdrop: Backdrop, rays: ViewRays, hits: Hits, shadow_points: np.ndarray, cfg: DictConfig, rng: np.random.Generator
+) -> np.ndarray:
     """One view's final BGR uint8 image: backdrop with floor shadow, the shaded performer, noise.
 
     ``shadow_points``: (K, 3) world points (joints) whose soft shadows fall straight down.

@@ -46,10 +46,18 @@ def recorded_performers(metadata_extra: dict[str, str]) -> dict[str, Performer] 
     for entry in json.loads(text):
         skeleton = Skeleton.standard(float(entry["height_m"]), limb_scale=float(entry["limb_scale"]))
         performers[entry["name"]] = Performer(
-            name=entry["name"], height_m=float(entry["height_m"]), limb_scale=float(entry["limb_scale"]),
-            girth=float(entry["girth"]), skeleton=skeleton, bottom=entry["bottom"], sleeves=entry["sleeves"],
-            skin=_NO_COLOUR, top_colour=_NO_COLOUR, bottom_colour=_NO_COLOUR, shoe_colour=_NO_COLOUR,
-        )  # fmt: skip
+            name=entry["name"],
+            height_m=float(entry["height_m"]),
+            limb_scale=float(entry["limb_scale"]),
+            girth=float(entry["girth"]),
+            skeleton=skeleton,
+            bottom=entry["bottom"],
+            sleeves=entry["sleeves"],
+            skin=_NO_COLOUR,
+            top_colour=_NO_COLOUR,
+            bottom_colour=_NO_COLOUR,
+            shoe_colour=_NO_COLOUR,
+        )
     return performers
 
 

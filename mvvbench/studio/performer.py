@@ -148,7 +148,9 @@ def body_primitives(performer: Performer, positions: np.ndarray, rotations: np.n
 
     girth_radii = np.array([g, g, 1.0])
     pelvis_colour = bottom
-    ells.append((P["hips"] + R["hips"] @ np.array([0, 0, 0.03 * s]), R["hips"], np.array([0.165, 0.11, 0.12]) * s * girth_radii, pelvis_colour))
+    ells.append(
+        (P["hips"] + R["hips"] @ np.array([0, 0, 0.03 * s]), R["hips"], np.array([0.165, 0.11, 0.12]) * s * girth_radii, pelvis_colour)
+    )
     ells.append(((P["spine"] + P["chest"]) / 2, R["spine"], np.array([0.145, 0.1, 0.13]) * s * girth_radii, top))
     ells.append((P["chest"] + R["chest"] @ np.array([0, 0, 0.1 * s]), R["chest"], np.array([0.17, 0.11, 0.15]) * s * girth_radii, top))
     if performer.bottom == "dress":

@@ -145,8 +145,9 @@ def keyframe_cycle(sequence: DictConfig, base: Mapping, phase: np.ndarray) -> np
     return quat.slerp(poses[segment], poses[segment + 1], t)
 
 
-def ballet_motion(sequence: DictConfig, base: Mapping, skeleton: Skeleton, frames: int, frame_rate: float,
-                  centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def ballet_motion(
+    sequence: DictConfig, base: Mapping, skeleton: Skeleton, frames: int, frame_rate: float, centre: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Procedural dance: (F, 21, 4) wxyz local rotations and (F, 3) root positions, metres."""
     time = np.arange(frames) / frame_rate
     cycle = time / float(sequence.cycle_s)

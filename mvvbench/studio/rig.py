@@ -25,16 +25,18 @@ def auto_focal_px(eye: np.ndarray, target: np.ndarray, corners: np.ndarray, widt
     return float(min(half_w / np.max(np.abs(cam[:, 0] / cam[:, 2])), half_h / np.max(np.abs(cam[:, 1] / cam[:, 2]))))
 
 
-def ring_rig(rig: DictConfig, *, width: int, height: int, volume_min: np.ndarray, volume_max: np.ndarray,
-             rng: np.random.Generator) -> list[Camera]:  # fmt: skip
+def ring_rig(
+    rig: DictConfig, *, width: int, height: int, volume_min: np.ndarray, volume_max: np.ndarray, rng: np.random.Generator
+) -> list[Camera]:
     """C cameras on a ring (see the module docstring); ``rig`` is a dataset's ``rig`` config."""
     count = int(rig.cameras)
     if count < 1:
         raise ValueError(f"rig.cameras must be at least 1, got {count}")
     radii = np.broadcast_to(np.asarray(rig.ring_radius_m, dtype=np.float64), (2,))
     target = np.asarray(rig.target, dtype=np.float64)
-    corners = np.array([[x, y, z] for x in (volume_min[0], volume_max[0]) for y in (volume_min[1], volume_max[1])
-                        for z in (volume_min[2], volume_max[2])])  # fmt: skip
+    corners = np.array(
+        [[x, y, z] for x in (volume_min[0], volume_max[0]) for y in (volume_min[1], volume_max[1]) for z in (volume_min[2], volume_max[2])]
+    )
     dist = np.asarray(rig.distortion, dtype=np.float64)
     cameras = []
     for i in range(count):

@@ -46,15 +46,15 @@ class Studio:
         vmin = np.asarray(dataset.volume_min, dtype=np.float64)
         vmax = np.asarray(dataset.volume_max, dtype=np.float64)
         width, height = image_size(cfg)
-        cameras = ring_rig(dataset.rig, width=width, height=height, volume_min=vmin, volume_max=vmax,
-                           rng=rng_for(cfg.seed, f"{dataset.name}/rig"))  # fmt: skip
+        cameras = ring_rig(
+            dataset.rig, width=width, height=height, volume_min=vmin, volume_max=vmax, rng=rng_for(cfg.seed, f"{dataset.name}/rig")
+        )
         rays = [ViewRays.of(c) for c in cameras]
         centre = (vmin + vmax) / 2
         ring = float(np.max(np.asarray(dataset.rig.ring_radius_m, dtype=np.float64)))
         wall = ring + float(cfg.backdrop.wall_margin_m)
         backdrops = [
-            make_backdrop(r, cfg.backdrop, centre=centre, wall_radius_m=wall, rng=rng_for(cfg.seed, f"{dataset.name}/lamps"))
-            for r in rays
+            make_backdrop(r, cfg.backdrop, centre=centre, wall_radius_m=wall, rng=rng_for(cfg.seed, f"{dataset.name}/lamps")) for r in rays
         ]
         performer_cfg = cfg.performers if dataset.get("performers") is None else _merged(cfg.performers, dataset.performers)
         count = performer_count(cfg)
@@ -62,8 +62,9 @@ class Studio:
         performers = [sample_performer(rng, performer_cfg, f"p{i:02d}") for i in range(count)]
         return cls(cfg, cameras, rays, backdrops, performers, vmin, vmax)
 
-    def render(self, performer: int, local_rotations: np.ndarray, root_position: np.ndarray,
-               rng: np.random.Generator) -> tuple[list[np.ndarray], list[np.ndarray]]:  # fmt: skip
+    def render(
+        self, performer: int, local_rotations: np.ndarray, root_position: np.ndarray, rng: np.random.Generator
+    ) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """All views of one pose: BGR uint8 (H, W, 3) images and boolean (H, W) silhouettes."""
         who = self.performers[performer]
         positions, rotations = forward_kinematics(who.skeleton, local_rotations[None], root_position[None])

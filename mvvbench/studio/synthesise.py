@@ -113,8 +113,7 @@ def _ballet_plan(name: str, output: Path, q: np.ndarray, roots: np.ndarray, perf
     return SequencePlan(name, output / f"{name}.mcap", np.zeros(len(q), dtype=int), q, roots, labels)
 
 
-def _bvh_motion(path: Path, motion: DictConfig, skeleton, frames: int, rate: float,
-                centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def _bvh_motion(path: Path, motion: DictConfig, skeleton, frames: int, rate: float, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """A recording's rotations on our dancer; its root path scaled to her and centred in the volume."""
     clip = load_bvh(path, joint_map=motion.joint_map).resampled(rate)
     start = int(round(float(motion.start_s) * rate))
@@ -141,8 +140,9 @@ def _init_worker(cfg_container: dict) -> None:
     _WORKER_STUDIO = Studio.from_config(OmegaConf.create(cfg_container))
 
 
-def render_encoded(studio: Studio, seed: int, sequence_index: int, frame_index: int, performer: int,
-                   rotations: np.ndarray, root: np.ndarray) -> list[bytes]:  # fmt: skip
+def render_encoded(
+    studio: Studio, seed: int, sequence_index: int, frame_index: int, performer: int, rotations: np.ndarray, root: np.ndarray
+) -> list[bytes]:
     """JPEG bytes of every view of one frame; its noise is seeded by (seed, sequence, frame)."""
     rng = rng_for(seed, "noise", sequence_index, frame_index)
     images, _ = studio.render(performer, rotations, root, rng)
@@ -152,8 +152,10 @@ def render_encoded(studio: Studio, seed: int, sequence_index: int, frame_index: 
 def _render_task(task: tuple) -> list[list[bytes]]:
     seed, sequence_index, first, performers, rotations, roots = task
     assert _WORKER_STUDIO is not None
-    return [render_encoded(_WORKER_STUDIO, seed, sequence_index, first + k, int(performers[k]), rotations[k], roots[k])
-            for k in range(len(performers))]  # fmt: skip
+    return [
+        render_encoded(_WORKER_STUDIO, seed, sequence_index, first + k, int(performers[k]), rotations[k], roots[k])
+        for k in range(len(performers))
+    ]
 
 
 def _tasks(seed: int, index: int, sequence: SequencePlan) -> Iterator[tuple]:
@@ -213,10 +215,16 @@ def synthesise(cfg: DictConfig, output: Path) -> list[Path]:
 def capture_metadata(cfg: DictConfig, studio: Studio, sequence: SequencePlan) -> CaptureMetadata:
     """The metadata record of one synthetic file (volume bounds for the voxel grid included)."""
     performers = [
-        {"name": p.name, "height_m": round(p.height_m, 4), "limb_scale": round(p.limb_scale, 4), "girth": round(p.girth, 4),
-         "bottom": p.bottom, "sleeves": p.sleeves}
+        {
+            "name": p.name,
+            "height_m": round(p.height_m, 4),
+            "limb_scale": round(p.limb_scale, 4),
+            "girth": round(p.girth, 4),
+            "bottom": p.bottom,
+            "sleeves": p.sleeves,
+        }
         for p in studio.performers
-    ]  # fmt: skip
+    ]
     extra = {"profile": str(cfg.get("profile_name", "")), "performers": json.dumps(performers)}
     if cfg.dataset.name == "rom":
         extra["pose_classes"] = json.dumps([c.name for c in rom_pose_classes(cfg.dataset)])
@@ -243,9 +251,14 @@ def _write_sequence(cfg: DictConfig, studio: Studio, seq: SequencePlan, frames: 
     rate = float(cfg.dataset.frame_rate)
     offsets = np.stack([skeletons[p].offsets for p in seq.performer])
     all_positions = forward_kinematics_per_frame(offsets, seq.local_rotations, seq.root_positions)[0]
-    with CaptureWriter(seq.path, metadata=capture_metadata(cfg, studio, seq), cameras=studio.cameras,
-                       skeleton=single, image_format="jpeg",
-                       jpeg_quality=int(cfg.studio.jpeg_quality)) as writer:  # fmt: skip
+    with CaptureWriter(
+        seq.path,
+        metadata=capture_metadata(cfg, studio, seq),
+        cameras=studio.cameras,
+        skeleton=single,
+        image_format="jpeg",
+        jpeg_quality=int(cfg.studio.jpeg_quality),
+    ) as writer:
         for i, images in enumerate(frames):
             q, root = seq.local_rotations[i], seq.root_positions[i]
             pose = FramePose(local_rotations=q, positions=all_positions[i], root_position=root, bone_offsets=offsets[i])

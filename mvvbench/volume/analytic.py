@@ -131,7 +131,9 @@ def camera_ring(
     return cameras
 
 
-def render_silhouette(camera: Camera, solid: Sphere | UprightCylinder | Capsule | Union, *, far: float = 30.0, iterations: int = 128) -> np.ndarray:
+def render_silhouette(
+    camera: Camera, solid: Sphere | UprightCylinder | Capsule | Union, *, far: float = 30.0, iterations: int = 128
+) -> np.ndarray:
     """(H, W) bool: True where the pixel's ray (through the pixel centre) hits ``solid``."""
     cols, rows = np.meshgrid(np.arange(camera.width), np.arange(camera.height))
     pixels = np.stack([cols.ravel(), rows.ravel()], axis=1).astype(np.float64)

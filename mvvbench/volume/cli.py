@@ -52,9 +52,15 @@ def _track(cfg: DictConfig, features: FeatureSet) -> None:
     capture = Path(meta["capture_path"])
     run = client.create_run(experiment_id, run_name=capture.stem, tags={tracking.TAG_CAPTURE: str(capture)})
     representation = meta["representation"]
-    params = {"capture": str(capture), "capture_digest": meta["capture_digest"], "kind": representation["kind"],
-              "dynthresh": str(representation["dynthresh"]).lower(), "bins": representation["bins"],
-              "decode_reduction": meta["decode_reduction"], "profile": str(cfg.get("profile_name", ""))}  # fmt: skip
+    params = {
+        "capture": str(capture),
+        "capture_digest": meta["capture_digest"],
+        "kind": representation["kind"],
+        "dynthresh": str(representation["dynthresh"]).lower(),
+        "bins": representation["bins"],
+        "decode_reduction": meta["decode_reduction"],
+        "profile": str(cfg.get("profile_name", "")),
+    }
     try:
         for key, value in params.items():
             client.log_param(run.info.run_id, key, value)

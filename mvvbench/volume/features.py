@@ -39,15 +39,23 @@ from tqdm import tqdm
 from mvvbench.executors import LOCAL, Executor, worker_pool
 from mvvbench.volume import fidelity
 from mvvbench.volume.config import RepresentationConfig
-from mvvbench.volume.mattes import decode_image, fit_background
+from mvvbench.volume.mattes import fit_background
 from mvvbench.volume.pipeline import FrontEnd
 
 STAGE = "volume_features"
 VERSION = "2"  # bump when the arrays this module writes change meaning
 ARRAYS = (
-    "histograms", "centroids", "thresholds", "pose_class", "performer", "sequence", "frame_index",
-    "joint_positions", "local_rotations", "bone_offsets",
-)  # fmt: skip
+    "histograms",
+    "centroids",
+    "thresholds",
+    "pose_class",
+    "performer",
+    "sequence",
+    "frame_index",
+    "joint_positions",
+    "local_rotations",
+    "bone_offsets",
+)
 # A worker process pays for itself only over this many frames (start-up and projection map).
 MIN_FRAMES_PER_WORKER = 100
 
@@ -204,8 +212,9 @@ def _worker_count(workers: int | str, frames: int, executor: Executor = LOCAL) -
     return int(workers)
 
 
-def _write_features(capture: Any, front: FrontEnd, out: Path, *, workers: int, executor: Executor, chunk_frames: int,
-                    progress: bool) -> dict[str, Any]:  # fmt: skip
+def _write_features(
+    capture: Any, front: FrontEnd, out: Path, *, workers: int, executor: Executor, chunk_frames: int, progress: bool
+) -> dict[str, Any]:
     frames = capture.frame_count
     histograms = np.lib.format.open_memmap(out / "histograms.npy", mode="w+", dtype=np.float32, shape=(frames, *front.histogram_shape()))
     centroids = np.lib.format.open_memmap(out / "centroids.npy", mode="w+", dtype=np.float64, shape=(frames, 3))
@@ -239,8 +248,13 @@ def _write_features(capture: Any, front: FrontEnd, out: Path, *, workers: int, e
     empty = int(np.isnan(centroids[:, 0]).sum())
     del histograms, centroids, thresholds
     np.save(out / "fidelity.npy", fidelities)
-    return {"frames": frames, "empty_frames": empty, "workers": workers, "executor": executor.kind,
-            "fidelity": fidelity.summarise(fidelities)}
+    return {
+        "frames": frames,
+        "empty_frames": empty,
+        "workers": workers,
+        "executor": executor.kind,
+        "fidelity": fidelity.summarise(fidelities),
+    }
 
 
 def _write_ground_truth(capture: Any, out: Path) -> bool:
@@ -298,8 +312,9 @@ def extract_features(
         def compute(work: Any) -> dict[str, Any]:
             front = capture_front_end(capture, config)
             count = _worker_count(workers, capture.frame_count, executor)
-            summary = _write_features(capture, front, work.out_dir, workers=count, executor=executor, chunk_frames=chunk_frames,
-                                      progress=progress)  # fmt: skip
+            summary = _write_features(
+                capture, front, work.out_dir, workers=count, executor=executor, chunk_frames=chunk_frames, progress=progress
+            )
             has_poses = _write_ground_truth(capture, work.out_dir)
             meta = {
                 "capture_digest": capture.digest,
@@ -321,5 +336,10 @@ def extract_features(
 def _versions() -> dict[str, str]:
     import mvvbench
 
-    return {"mvvbench": mvvbench.__version__, "feature_format": VERSION, "numpy": np.__version__,
-            "opencv": cv2.__version__, "python": platform.python_version()}  # fmt: skip
+    return {
+        "mvvbench": mvvbench.__version__,
+        "feature_format": VERSION,
+        "numpy": np.__version__,
+        "opencv": cv2.__version__,
+        "python": platform.python_version(),
+    }

@@ -58,9 +58,7 @@ def body_voxels(grid: VoxelGrid, inside: Callable[[np.ndarray], np.ndarray], box
     return np.sort(np.ravel_multi_index(tuple(ijk.T), grid.shape)).astype(np.int64)
 
 
-def frame_fidelity(
-    grid: VoxelGrid, kept: np.ndarray, body: np.ndarray, joints: np.ndarray, pvh_centroid: np.ndarray
-) -> Fidelity:
+def frame_fidelity(grid: VoxelGrid, kept: np.ndarray, body: np.ndarray, joints: np.ndarray, pvh_centroid: np.ndarray) -> Fidelity:
     """Fidelity of one frame.
 
     Args:

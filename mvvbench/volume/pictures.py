@@ -69,8 +69,17 @@ def _pvh_picture(plt, hull, threshold: float, centroid: np.ndarray, path: Path, 
     points, occupancy = hull.positions[keep], hull.occupancy[keep]
     figure = plt.figure(figsize=(6, 7))
     axes = figure.add_subplot(projection="3d")
-    scatter = axes.scatter(points[:, 0], points[:, 1], points[:, 2], c=occupancy, cmap="viridis", s=6, marker="s",
-                           vmin=threshold, vmax=max(float(occupancy.max(initial=threshold)), threshold + 1e-6))  # fmt: skip
+    scatter = axes.scatter(
+        points[:, 0],
+        points[:, 1],
+        points[:, 2],
+        c=occupancy,
+        cmap="viridis",
+        s=6,
+        marker="s",
+        vmin=threshold,
+        vmax=max(float(occupancy.max(initial=threshold)), threshold + 1e-6),
+    )
     if np.all(np.isfinite(centroid)):
         axes.scatter(*centroid, color="red", s=40, label="centroid")
         axes.legend(loc="upper left")

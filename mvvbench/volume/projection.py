@@ -126,9 +126,11 @@ class ProjectionMap:
             pixels = camera.project(centres)
             inside_full = (
                 np.isfinite(pixels).all(axis=1)
-                & (pixels[:, 0] >= -0.5) & (pixels[:, 0] < camera.width - 0.5)
-                & (pixels[:, 1] >= -0.5) & (pixels[:, 1] < camera.height - 0.5)
-            )  # fmt: skip
+                & (pixels[:, 0] >= -0.5)
+                & (pixels[:, 0] < camera.width - 0.5)
+                & (pixels[:, 1] >= -0.5)
+                & (pixels[:, 1] < camera.height - 0.5)
+            )
             col = np.zeros(n_slots, dtype=np.int64)
             row = np.zeros(n_slots, dtype=np.int64)
             in_view = np.zeros(n_slots, dtype=bool)
@@ -218,7 +220,7 @@ def _levels(width: int, height: int) -> list[tuple[int, int]]:
 
 
 # uint8 level value -> its matte upper bound in [0, 1].
-_LEVEL_VALUE = (np.arange(256, dtype=np.float32) / np.float32(255.0))
+_LEVEL_VALUE = np.arange(256, dtype=np.float32) / np.float32(255.0)
 
 
 @dataclass

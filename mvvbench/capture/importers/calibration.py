@@ -61,8 +61,10 @@ def detect_format(path: Path) -> str:
         except (OSError, ValueError) as error:
             raise CaptureError(f"calibration is not readable JSON: {error}", path=path) from None
         if not isinstance(data, dict):
-            raise CaptureError(f"calibration JSON must be an object ({{\"cameras\": [...]}} or OpenCV's "
-                               f"cam0, cam1, ... maps), not a {type(data).__name__}", path=path)
+            raise CaptureError(
+                f'calibration JSON must be an object ({{"cameras": [...]}} or OpenCV\'s cam0, cam1, ... maps), not a {type(data).__name__}',
+                path=path,
+            )
         return "json" if "cameras" in data else "opencv"
     raise CaptureError("cannot tell the calibration format from the name; set calibration_format", path=path)
 
@@ -103,14 +105,14 @@ def _camera(path: Path, index: int, *, label: str | None = None, **fields: objec
     if problem:
         raise CaptureError(f"{label}: {problem}", path=path)
     try:
-        return Camera(camera_frame_id(index), values["K"], values["dist"], values["R"], values["t"],
-                      int(values["width"]), int(values["height"]))
+        return Camera(
+            camera_frame_id(index), values["K"], values["dist"], values["R"], values["t"], int(values["width"]), int(values["height"])
+        )
     except ValueError as error:
         raise CaptureError(f"{label}: {error}", path=path) from None
 
 
-def _check_fields(*, K: np.ndarray, dist: np.ndarray, R: np.ndarray, t: np.ndarray, width: np.ndarray,
-                  height: np.ndarray) -> str | None:
+def _check_fields(*, K: np.ndarray, dist: np.ndarray, R: np.ndarray, t: np.ndarray, width: np.ndarray, height: np.ndarray) -> str | None:
     """What is wrong with one camera's values, or None: every number finite; ``K`` (3, 3) pixels with
     ``fx, fy > 0`` and last row ``[0, 0, 1]``; ``R`` (3, 3) a rotation; width and height positive integers."""
     for name, values in (("K", K), ("dist", dist), ("R", R), ("t", t)):
@@ -139,8 +141,10 @@ def _read_json(path: Path) -> list[Camera]:
         raise CaptureError(f"calibration is not valid JSON: {error}", path=path) from None
     entries = data.get("cameras") if isinstance(data, dict) else None
     if not isinstance(entries, list) or not all(isinstance(entry, dict) for entry in entries):
-        raise CaptureError('calibration JSON must be {"cameras": [{"K": ..., "dist": ..., "R": ..., "t": ..., '
-                           '"width": ..., "height": ...}, ...]}', path=path)
+        raise CaptureError(
+            'calibration JSON must be {"cameras": [{"K": ..., "dist": ..., "R": ..., "t": ..., "width": ..., "height": ...}, ...]}',
+            path=path,
+        )
     cameras = []
     for index, entry in enumerate(entries):
         missing = [k for k in ("K", "dist", "R", "t", "width", "height") if k not in entry]
@@ -155,11 +159,16 @@ def write_json(path: str | Path, cameras: list[Camera]) -> Path:
     path = Path(path)
     entries = [
         {
-            "name": camera.name, "width": camera.width, "height": camera.height, "K": camera.K.tolist(),
-            "dist": camera.dist.tolist(), "R": camera.R.tolist(), "t": camera.t.tolist(),
+            "name": camera.name,
+            "width": camera.width,
+            "height": camera.height,
+            "K": camera.K.tolist(),
+            "dist": camera.dist.tolist(),
+            "R": camera.R.tolist(),
+            "t": camera.t.tolist(),
         }
         for camera in cameras
-    ]  # fmt: skip
+    ]
     path.write_text(json.dumps({"cameras": entries}, indent=1))
     return path
 
@@ -198,8 +207,9 @@ def _read_opencv(path: Path) -> list[Camera]:
         if R is None and (rvec.mat() is None or rvec.mat().size != 3):
             raise CaptureError(f"{name}: rvec must be a matrix of 3 numbers (Rodrigues)", path=path)
         rotation = R.mat() if R is not None else cv2.Rodrigues(rvec.mat().reshape(3, 1))[0]
-        cameras.append(_camera(path, index, label=name, K=K.mat(), dist=dist.mat(), R=rotation, t=t.mat(),
-                               width=width.real(), height=height.real()))
+        cameras.append(
+            _camera(path, index, label=name, K=K.mat(), dist=dist.mat(), R=rotation, t=t.mat(), width=width.real(), height=height.real())
+        )
     storage.release()
     return cameras
 
@@ -268,17 +278,24 @@ def _read_qualisys(path: Path, subpixels: float) -> list[Camera]:
                 left = top = 0.0
                 width = (_attribute(intrinsic, "sensorMaxU") - _attribute(intrinsic, "sensorMinU") + 1) / subpixels
                 height = (_attribute(intrinsic, "sensorMaxV") - _attribute(intrinsic, "sensorMinV") + 1) / subpixels
-            K = np.array([
-                [_attribute(intrinsic, "focalLengthU") / subpixels, float(intrinsic.get("skew", 0)) / subpixels,
-                 _attribute(intrinsic, "centerPointU") / subpixels - left],
-                [0.0, _attribute(intrinsic, "focalLengthV") / subpixels, _attribute(intrinsic, "centerPointV") / subpixels - top],
-                [0.0, 0.0, 1.0],
-            ])  # fmt: skip
+            K = np.array(
+                [
+                    [
+                        _attribute(intrinsic, "focalLengthU") / subpixels,
+                        float(intrinsic.get("skew", 0)) / subpixels,
+                        _attribute(intrinsic, "centerPointU") / subpixels - left,
+                    ],
+                    [0.0, _attribute(intrinsic, "focalLengthV") / subpixels, _attribute(intrinsic, "centerPointV") / subpixels - top],
+                    [0.0, 0.0, 1.0],
+                ]
+            )
             dist = [
-                _attribute(intrinsic, "radialDistortion1"), _attribute(intrinsic, "radialDistortion2"),
-                _attribute(intrinsic, "tangentalDistortion1"), _attribute(intrinsic, "tangentalDistortion2"),
+                _attribute(intrinsic, "radialDistortion1"),
+                _attribute(intrinsic, "radialDistortion2"),
+                _attribute(intrinsic, "tangentalDistortion1"),
+                _attribute(intrinsic, "tangentalDistortion2"),
                 float(intrinsic.get("radialDistortion3", 0)),
-            ]  # fmt: skip
+            ]
             rows = np.array([[_attribute(transform, f"r{i}{j}") for j in (1, 2, 3)] for i in (1, 2, 3)])
             centre_m = np.array([_attribute(transform, axis) for axis in "xyz"]) / 1000.0
         except KeyError as error:
@@ -287,8 +304,7 @@ def _read_qualisys(path: Path, subpixels: float) -> list[Camera]:
             raise CaptureError(f"Qualisys camera {serial}: {error}", path=path) from None
         label = f"Qualisys camera {serial}"
         if not np.isfinite(rows).all() or np.abs(rows @ rows.T - np.eye(3)).max() > _QUALISYS_ROUNDING:
-            raise CaptureError(f"{label}: transform r11..r33 is not a rotation (finite, orthonormal rows), got {rows.tolist()}",
-                               path=path)
+            raise CaptureError(f"{label}: transform r11..r33 is not a rotation (finite, orthonormal rows), got {rows.tolist()}", path=path)
         R = _QUALISYS_TO_OPENCV_AXES @ nearest_rotation(rows)
         cameras.append(_camera(path, index, label=label, K=K, dist=dist, R=R, t=-R @ centre_m, width=width, height=height))
     return cameras

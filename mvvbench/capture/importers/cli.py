@@ -21,15 +21,26 @@ def spec_from_config(cfg: DictConfig) -> ImportSpec:
         )
     meta = cfg.metadata
     return ImportSpec(
-        output=Path(cfg.output), views=[Path(v) for v in views], calibration=Path(cfg.calibration),
-        calibration_format=cfg.calibration_format, qualisys_subpixels=float(cfg.qualisys_subpixels),
-        frame_rate=cfg.frame_rate, start_frame=int(cfg.start_frame), max_frames=cfg.max_frames,
-        image_format=cfg.image_format, jpeg_quality=int(cfg.jpeg_quality), ground_truth=ground_truth,
-        dataset=meta.dataset, sequence=meta.sequence, performer=meta.performer,
-        volume_min=tuple(meta.volume_min), volume_max=tuple(meta.volume_max),
-        extra={str(k): str(v) for k, v in meta.extra.items()}, progress=bool(cfg.progress),
+        output=Path(cfg.output),
+        views=[Path(v) for v in views],
+        calibration=Path(cfg.calibration),
+        calibration_format=cfg.calibration_format,
+        qualisys_subpixels=float(cfg.qualisys_subpixels),
+        frame_rate=cfg.frame_rate,
+        start_frame=int(cfg.start_frame),
+        max_frames=cfg.max_frames,
+        image_format=cfg.image_format,
+        jpeg_quality=int(cfg.jpeg_quality),
+        ground_truth=ground_truth,
+        dataset=meta.dataset,
+        sequence=meta.sequence,
+        performer=meta.performer,
+        volume_min=tuple(meta.volume_min),
+        volume_max=tuple(meta.volume_max),
+        extra={str(k): str(v) for k, v in meta.extra.items()},
+        progress=bool(cfg.progress),
         size_fit=SizeFit(str(cfg.size_mismatch), anchor=str(cfg.size_anchor), pad=str(cfg.size_pad)),
-    )  # fmt: skip
+    )
 
 
 def run(cfg: DictConfig) -> Path:

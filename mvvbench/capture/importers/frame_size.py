@@ -44,8 +44,11 @@ class SizeFit:
     pad: str = "replicate"
 
     def __post_init__(self) -> None:
-        for value, allowed, key in ((self.mode, SIZE_MISMATCH_MODES, "size_mismatch"), (self.anchor, SIZE_ANCHORS, "size_anchor"),
-                                    (self.pad, PAD_FILLS, "size_pad")):  # fmt: skip
+        for value, allowed, key in (
+            (self.mode, SIZE_MISMATCH_MODES, "size_mismatch"),
+            (self.anchor, SIZE_ANCHORS, "size_anchor"),
+            (self.pad, PAD_FILLS, "size_pad"),
+        ):
             if value not in allowed:
                 raise ValueError(f"{key} must be one of {'|'.join(allowed)}, got {value!r}")
 

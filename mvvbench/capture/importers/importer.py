@@ -94,18 +94,28 @@ def import_capture(spec: ImportSpec) -> Path:
         poses, keep = _ground_truth(spec.ground_truth, times_s)
     sequence = spec.sequence or Path(spec.output).stem
     metadata = CaptureMetadata(
-        dataset=spec.dataset, generator="mvvbench.import", generator_version=mvvbench.__version__, seed=None,
-        volume_min=spec.volume_min, volume_max=spec.volume_max, frame_rate=frame_rate, camera_count=len(cameras),
+        dataset=spec.dataset,
+        generator="mvvbench.import",
+        generator_version=mvvbench.__version__,
+        seed=None,
+        volume_min=spec.volume_min,
+        volume_max=spec.volume_max,
+        frame_rate=frame_rate,
+        camera_count=len(cameras),
         sequence=sequence,
         extra={**spec.extra, "source_views": ";".join(map(str, spec.views)), "source_calibration": str(spec.calibration)},
-    )  # fmt: skip
+    )
     skeleton = _single_skeleton(poses) if poses is not None else None
     label = FrameLabel(pose_class=-1, pose_name="", performer=spec.performer, sequence=sequence)
     streams = [s.frames(spec.start_frame, count, c, spec.size_fit) for s, c in zip(sources, cameras, strict=True)]
     with CaptureWriter(
-        spec.output, metadata=metadata, cameras=cameras, skeleton=skeleton, image_format=spec.image_format,
+        spec.output,
+        metadata=metadata,
+        cameras=cameras,
+        skeleton=skeleton,
+        image_format=spec.image_format,
         jpeg_quality=spec.jpeg_quality,
-    ) as writer:  # fmt: skip
+    ) as writer:
         for k in tqdm(range(count), desc=f"import {sequence}", unit="frame", disable=not spec.progress):
             images = [next(stream) for stream in streams]
             if keep[k]:

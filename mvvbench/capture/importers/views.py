@@ -98,9 +98,7 @@ class ViewSource:
             raise CaptureError("OpenCV cannot read this image", path=file, frame=k)
         return self._checked(image, k, size, fit, name, where=file)
 
-    def _checked(
-        self, image: np.ndarray, k: int, size: tuple[int, int], fit: SizeFit, name: str, where: Path | None = None
-    ) -> np.ndarray:
+    def _checked(self, image: np.ndarray, k: int, size: tuple[int, int], fit: SizeFit, name: str, where: Path | None = None) -> np.ndarray:
         width, height = size
         frame_size = (image.shape[1], image.shape[0])
         if frame_size == (width, height):
