@@ -9,12 +9,10 @@ voxel; Ballet at 640 x 480). At 1/4 (320 x 180, about a pixel per far voxel) it 
 
 1. PVH + histogram from decoded mattes: the dense baseline (every voxel projected into every
    camera per frame with NumPy, every voxel fused, eq. 7 over every voxel within R_max) versus
-   ``FrontEnd.process_mattes`` (static projection, coarse-to-fine carving), one frame after
-   another and two frames side by side on threads (``FrontEnd.process_frames``). Target >= 20x
-   and >= 250 frames/s in one process.
+   ``FrontEnd.process_mattes`` (static projection, coarse-to-fine carving). Target >= 20x and
+   >= 250 frames/s in one process.
 2. The whole front end from MCAP bytes (read, JPEG decode at 1/2, matte, PVH, histogram), one
-   process (one thread, then two frames side by side), and ``extract_features`` with 2 worker
-   processes. Target >= 50 frames/s.
+   process, and ``extract_features`` with 2 workers. Target >= 50 frames/s.
 3. Memory: tracemalloc peak of the per-frame loop over 200 vs 2000 frames, and the process RSS.
 
 The machine is shared, so every figure is the median of repeats and the baseline runs in the
@@ -49,7 +47,6 @@ from mvvbench.volume.features import extract_features  # noqa: E402
 VOLUME_MIN, VOLUME_MAX = np.array([-4.0, -2.0, 0.0]), np.array([4.0, 2.0, 2.0])
 REDUCTION = 2
 CONFIG = RepresentationConfig(bins=64, decode_reduction=REDUCTION)
-THREADS = 2  # frames side by side in one process (FrontEnd.process_frames): the machine's 2 cores
 
 
 def reduced_camera(camera: Camera, reduction: int) -> Camera:
@@ -162,9 +159,6 @@ def main() -> None:
     dense_rate = median_rate(lambda: [baseline.process(s.views) for s in stacks[:dense_frames]], dense_frames, 3)
     fast_frames = 200 if args.quick else 400
     fast_rate = median_rate(lambda: [front.process_mattes(stacks[i % 8]) for i in range(fast_frames)], fast_frames, repeats)
-    threaded_rate = median_rate(
-        lambda: list(front.process_frames((stacks[i % 8] for i in range(fast_frames)), threads=THREADS)), fast_frames, repeats
-    )
     resampled = front.config
     front.config = replace(resampled, histogram_sampling="scatter")  # the baseline's histogram
     scatter_rate = median_rate(lambda: [front.process_mattes(stacks[i % 8]) for i in range(fast_frames)], fast_frames, repeats)
@@ -174,9 +168,8 @@ def main() -> None:
     print(
         f"[1] PVH + histogram from mattes: dense NumPy baseline {dense_rate:.2f} frames/s; ours {fast_rate:.0f} frames/s "
         f"(histogram sampling: {resampled.histogram_sampling}) -> {fast_rate / dense_rate:.0f}x, {scatter_rate:.0f} frames/s "
-        f"(scatter, the baseline's histogram) -> {scatter_rate / dense_rate:.0f}x; {THREADS} frames side by side in this "
-        f"process: {threaded_rate:.0f} frames/s -> {threaded_rate / dense_rate:.0f}x ({threaded_rate / fast_rate:.2f}x one thread); "
-        f"targets >= 20x and >= 250 frames/s. Scatter histograms agree with the baseline to {agreement:.1e} relative L1"
+        f"(scatter, the baseline's histogram) -> {scatter_rate / dense_rate:.0f}x; targets >= 20x and >= 250 frames/s. "
+        f"Scatter histograms agree with the baseline to {agreement:.1e} relative L1"
     )
 
     # 2. The whole front end from MCAP bytes.
@@ -205,9 +198,6 @@ def main() -> None:
                     front.process_encoded(capture.encoded_images(i))
 
             stream_rate = median_rate(stream, count, repeats)
-            threaded_stream_rate = median_rate(
-                lambda: list(front.process_frames((capture.encoded_images(i) for i in range(count)), threads=THREADS)), count, repeats
-            )
         rates = []
         for r in range(3):
             start = time.perf_counter()
@@ -220,8 +210,7 @@ def main() -> None:
             )
             rates.append(count / (time.perf_counter() - start))
         print(
-            f"[2] front end from MCAP bytes (read, decode 1/{REDUCTION}, matte, PVH, histogram): one process {stream_rate:.0f} frames/s, "
-            f"{threaded_stream_rate:.0f} frames/s with {THREADS} frames side by side ({threaded_stream_rate / stream_rate:.2f}x); "
+            f"[2] front end from MCAP bytes (read, decode 1/{REDUCTION}, matte, PVH, histogram): one process {stream_rate:.0f} frames/s; "
             f"extract_features over {count} frames, 2 workers, incl. the projection map, "
             f"worker start and writing: {statistics.median(rates):.0f} frames/s "
             f"(target >= 50 frames/s; {len(encoded[0][0]) // 1024} KiB per 1280x720 JPEG)"

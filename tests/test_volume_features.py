@@ -198,20 +198,14 @@ def test_auto_workers_use_the_cores_for_long_captures_and_one_process_inside_a_j
     assert Parallel(n_jobs=2)(delayed(_auto_worker_count)(10**6) for _ in range(2)) == [1, 1]
 
 
-def test_threads_change_nothing_but_speed() -> None:
-    """Views keyed on threads, and frames processed side by side, give the volumes of one frame
-    after another, bit for bit and in frame order (the threads only overlap the work)."""
-    cameras, frames = studio_frames(7)
-    encoded = [[cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for image in f] for f in frames]
-    config = RepresentationConfig(bins=16)
-    alone = FrontEnd(cameras, VOLUME_MIN, VOLUME_MAX, config)
-    expected = [alone.process_encoded(views) for views in encoded]
-    threaded_views = FrontEnd(cameras, VOLUME_MIN, VOLUME_MAX, config, threads=3)
-    side_by_side = list(alone.process_frames(iter(encoded), threads=2))
-    for i, want in enumerate(expected):
-        for got in (threaded_views.process_encoded(encoded[i]), side_by_side[i]):
-            assert np.array_equal(got.histogram, want.histogram) and np.array_equal(got.centroid, want.centroid)
-            assert np.array_equal(got.hull.slots, want.hull.slots) and got.threshold.value == want.threshold.value
+def test_decoding_and_keying_each_view_in_turn_gives_the_mattes_of_decoded_images() -> None:
+    """mattes_from_encoded (decode and key one view at a time) equals decode, then mattes_from_images, bit for bit."""
+    cameras, frames = studio_frames(1)
+    encoded = [cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for image in frames[0]]
+    front = FrontEnd(cameras, VOLUME_MIN, VOLUME_MAX, RepresentationConfig(bins=16))
+    expected = [view.copy() for view in front.mattes_from_images(front.decode(encoded)).views]
+    got = front.mattes_from_encoded(encoded).views
+    assert all(np.array_equal(g, e) for g, e in zip(got, expected))
 
 
 def test_the_keyed_matte_is_eq1_gated_and_clipped() -> None:

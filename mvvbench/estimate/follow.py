@@ -201,7 +201,7 @@ def follow(
     metadata, cameras and the ground truth it saw).
     """
     from mvvbench.volume.features import representation_config
-    from mvvbench.volume.pipeline import FrontEnd, thread_count
+    from mvvbench.volume.pipeline import FrontEnd
 
     config = representation_config(estimator.representation)
     if config.matte_source != "blue_dominance":
@@ -220,13 +220,7 @@ def follow(
                 last_growth, last_size = time.monotonic(), reader.bytes_read
             for frame in frames:
                 if front is None:
-                    front = FrontEnd(
-                        reader.cameras,
-                        reader.metadata.volume_min,
-                        reader.metadata.volume_max,
-                        config,
-                        threads=thread_count("auto", len(reader.cameras)),
-                    )
+                    front = FrontEnd(reader.cameras, reader.metadata.volume_min, reader.metadata.volume_max, config)
                 times = StageTimes()
                 histogram, centroid = estimator.frame_volume(front, frame.encoded_images, times)
                 skeleton = reader.skeleton.offsets if reader.skeleton is not None else estimator.skeleton

@@ -50,8 +50,7 @@ _THREADPOOLS: list[Any] = []  # one threadpoolctl controller, made on first use 
 
 
 class StageTimes:
-    """Seconds spent per stage (``STAGES``), summed over calls; ``frames`` counts front-end frames.
-    A capture's batch runs its frames side by side: its decode, key and volume all count as ``volume``."""
+    """Seconds spent per stage (``STAGES``), summed over calls; ``frames`` counts front-end frames."""
 
     def __init__(self) -> None:
         self.seconds: dict[str, float] = {name: 0.0 for name in STAGES}
@@ -192,13 +191,11 @@ class Estimator:
 
     # ---- the front end -------------------------------------------------------------------
 
-    def front_end(self, capture: Any, *, threads: int | str = "auto") -> Any:
-        """The :class:`~mvvbench.volume.pipeline.FrontEnd` of an open capture, as the features stage
-        builds it, keying its views on ``threads`` threads (``auto``: one per core)."""
+    def front_end(self, capture: Any) -> Any:
+        """The :class:`~mvvbench.volume.pipeline.FrontEnd` of an open capture, as the features stage builds it."""
         from mvvbench.volume.features import capture_front_end, representation_config
-        from mvvbench.volume.pipeline import thread_count
 
-        return capture_front_end(capture, representation_config(self.representation), threads=thread_count(threads, len(capture.cameras)))
+        return capture_front_end(capture, representation_config(self.representation))
 
     def frame_volume(self, front: Any, encoded: list[bytes], times: StageTimes | None = None) -> tuple[np.ndarray, np.ndarray]:
         """One frame's encoded views -> ((K, N, N) float32 histogram, (3,) float64 centroid, world metres)."""
@@ -276,19 +273,11 @@ class Estimator:
 
         times = times or StageTimes()
         frames = np.arange(capture.frame_count) if frames is None else np.asarray(frames, dtype=np.int64)
-        from mvvbench.volume.pipeline import thread_count
-
-        front = self.front_end(capture, threads=1)
+        front = self.front_end(capture)
         histograms = np.empty((len(frames), *front.histogram_shape()), np.float32)
         centroids = np.empty((len(frames), 3))
-        views = (capture.encoded_images(int(i)) for i in frames)
-        volumes = front.process_frames(views, threads=thread_count("auto", len(frames)))
-        with times.timing("volume"):  # frames side by side: decode, key and volume counted together
-            for row, volume in enumerate(
-                tqdm(volumes, total=len(frames), desc="front end", unit="frame", disable=not progress, leave=False)
-            ):
-                histograms[row], centroids[row] = volume.histogram, volume.centroid
-        times.frames += len(frames)
+        for row, i in enumerate(tqdm(frames, desc="front end", unit="frame", disable=not progress, leave=False)):
+            histograms[row], centroids[row] = self.frame_volume(front, capture.encoded_images(int(i)), times)
         return self.estimate(histograms, centroids, capture_bone_offsets(capture, frames, self.skeleton), times)
 
     # ---- on disk -------------------------------------------------------------------------

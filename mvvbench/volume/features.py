@@ -129,11 +129,10 @@ def feature_key(capture_digest: str, config: RepresentationConfig) -> str:
     return stage_digest(STAGE, VERSION, config.as_dict(), {"capture": capture_digest})
 
 
-def capture_front_end(capture: Any, config: RepresentationConfig, *, threads: int = 1) -> FrontEnd:
-    """The :class:`FrontEnd` of an open capture (keying its views on ``threads`` threads), with
-    background models fitted when the matte needs them."""
+def capture_front_end(capture: Any, config: RepresentationConfig) -> FrontEnd:
+    """The :class:`FrontEnd` of an open capture, with background models fitted when the matte needs them."""
     meta = capture.metadata
-    front = FrontEnd(capture.cameras, meta.volume_min, meta.volume_max, config, threads=threads)
+    front = FrontEnd(capture.cameras, meta.volume_min, meta.volume_max, config)
     if config.matte_source == "background":
         frames = np.unique(np.linspace(0, capture.frame_count - 1, min(config.background_frames, capture.frame_count)).astype(int))
         per_camera: list[list[np.ndarray]] = [[] for _ in capture.cameras]

@@ -7,13 +7,8 @@ or :meth:`FrontEnd.process_mattes` per frame.
 
 from __future__ import annotations
 
-import copy
-import queue
-from collections import deque
-from collections.abc import Callable, Iterable, Iterator, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -31,22 +26,6 @@ from mvvbench.volume.hull import Hull, probabilistic_visual_hull, weighted_centr
 from mvvbench.volume.mattes import blue_dominance, decode_image, difference_matte, keyed_blue_dominance
 from mvvbench.volume.projection import BoundPyramid, MatteStack, ProjectionMap, choose_reduction
 from mvvbench.volume.threshold import ThresholdResult, dynamic_threshold
-
-
-def thread_count(setting: int | str, jobs: int) -> int:
-    """Threads for ``jobs`` pieces of front-end work (a frame's views, or a capture's frames):
-    ``auto`` is the cores this process may run on (at most ``jobs``), and 1 inside a worker
-    process of a pool, whose siblings hold the other cores."""
-    if setting == "auto":
-        import multiprocessing
-        import os
-
-        if multiprocessing.parent_process() is not None:
-            return 1
-        return max(1, min(len(os.sched_getaffinity(0)), jobs))
-    if isinstance(setting, bool) or not isinstance(setting, int) or setting < 1:
-        raise ValueError(f"threads must be 'auto' or an integer >= 1, got {setting!r}")
-    return setting
 
 
 @dataclass(frozen=True)
@@ -75,8 +54,6 @@ class FrontEnd:
         config: the representation.
         backgrounds: per camera a (H, W, 3) uint8 background image, full or reduced size
             (``matte.source: background`` needs them, here or through :meth:`set_backgrounds`).
-        threads: threads that decode and key a frame's views side by side (1: in the caller's
-            thread). A run-time choice: the output does not depend on it.
     """
 
     def __init__(
@@ -87,13 +64,8 @@ class FrontEnd:
         config: RepresentationConfig,
         *,
         backgrounds: Sequence[np.ndarray] | None = None,
-        threads: int = 1,
     ) -> None:
-        if threads < 1:
-            raise ValueError(f"threads must be >= 1, got {threads}")
         self.cameras = list(cameras)
-        self.threads = threads
-        self._pool: ThreadPoolExecutor | None = None
         self.config = config
         self.grid = VoxelGrid(volume_min, volume_max, config.voxel_size_m, cell=config.cell)
         reduction = config.decode_reduction
@@ -118,12 +90,10 @@ class FrontEnd:
 
     def __getstate__(self) -> dict:
         # The matte stack's views alias its buffer, which pickling would break: rebuild them.
-        # A thread pool does not pickle: the copy starts its own when it needs one.
-        return {k: v for k, v in self.__dict__.items() if k not in ("_stack", "_pyramid", "_pool")}
+        return {k: v for k, v in self.__dict__.items() if k not in ("_stack", "_pyramid")}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self._pool = None
         self._stack = self.projection.new_matte_stack()
         self._pyramid = BoundPyramid.empty(self.projection)
 
@@ -144,32 +114,22 @@ class FrontEnd:
         if len(images) != len(self.cameras):
             raise ValueError(f"expected {len(self.cameras)} images (one per camera), got {len(images)}")
         self._check_backgrounds()
-        self._each_camera(lambda c: self._matte(c, images[c]))
+        for c, image in enumerate(images):
+            self._matte(c, image)
         return self._stack
 
     def mattes_from_encoded(self, encoded: Sequence[bytes]) -> MatteStack:
-        """Encoded images, one per camera -> this frame's mattes (each view decoded and keyed in turn,
-        on :attr:`threads` threads)."""
+        """Encoded images, one per camera -> this frame's mattes (each view decoded and keyed in turn)."""
         if len(encoded) != len(self.cameras):
             raise ValueError(f"expected {len(self.cameras)} images (one per camera), got {len(encoded)}")
         self._check_backgrounds()
-        self._each_camera(lambda c: self._matte(c, self._decode_one(c, encoded[c])))
+        for c, data in enumerate(encoded):
+            self._matte(c, self._decode_one(c, data))
         return self._stack
 
     def _check_backgrounds(self) -> None:
         if self.config.matte_source == "background" and self.backgrounds is None:
             raise ValueError("matte.source 'background' needs background images: call set_backgrounds first")
-
-    def _each_camera(self, job: Callable[[int], Any]) -> None:
-        """``job(c)`` for every camera index, on :attr:`threads` threads (OpenCV and NumPy release the GIL)."""
-        if self.threads <= 1:
-            for c in range(len(self.cameras)):
-                job(c)
-            return
-        if self._pool is None:
-            self._pool = ThreadPoolExecutor(max_workers=self.threads, thread_name_prefix="mvvbench-matte")
-        for future in [self._pool.submit(job, c) for c in range(len(self.cameras))]:
-            future.result()
 
     def _matte(self, camera_index: int, image: np.ndarray) -> None:
         """One view's matte, written into the stack."""
@@ -252,49 +212,6 @@ class FrontEnd:
         if self.config.kind == "dft":
             histogram = dft_histogram(histogram)
         return FrameVolume(hull, centroid, threshold, histogram)
-
-    def process_frames(self, frames: Iterable[Sequence[bytes] | MatteStack], *, threads: int = 1) -> Iterator[FrameVolume]:
-        """Frames in order (each its encoded views, one per camera, or a :class:`MatteStack`) ->
-        their :class:`FrameVolume` in the same order, ``threads`` frames side by side.
-
-        Each thread works on a replica of this front end (its own matte stack and pyramid, the
-        projection map shared), and OpenCV and most of NumPy's loops release the GIL, so the
-        frames overlap on the cores. At most ``2 * threads`` frames are in flight.
-        """
-        if threads < 1:
-            raise ValueError(f"threads must be >= 1, got {threads}")
-        if threads == 1:
-            for frame in frames:
-                yield self.process_mattes(frame) if isinstance(frame, MatteStack) else self.process_encoded(frame)
-            return
-        replicas: queue.SimpleQueue[FrontEnd] = queue.SimpleQueue()
-        for _ in range(threads):
-            replicas.put(self._replica())
-
-        def work(frame: Sequence[bytes] | MatteStack) -> FrameVolume:
-            front = replicas.get()
-            try:
-                return front.process_mattes(frame) if isinstance(frame, MatteStack) else front.process_encoded(frame)
-            finally:
-                replicas.put(front)
-
-        with ThreadPoolExecutor(max_workers=threads, thread_name_prefix="mvvbench-frame") as pool:
-            pending: deque = deque()
-            for frame in frames:
-                pending.append(pool.submit(work, frame))
-                if len(pending) >= 2 * threads:
-                    yield pending.popleft().result()
-            while pending:
-                yield pending.popleft().result()
-
-    def _replica(self) -> FrontEnd:
-        """A front end sharing this one's cameras, projection map and sampler, with buffers of its own,
-        keying its views in its caller's thread."""
-        replica = copy.copy(self)
-        replica.threads, replica._pool = 1, None
-        replica._stack = self.projection.new_matte_stack()
-        replica._pyramid = BoundPyramid.empty(self.projection)
-        return replica
 
     def histogram_shape(self) -> tuple[int, int, int]:
         n = self.config.bins
