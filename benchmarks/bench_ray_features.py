@@ -8,6 +8,12 @@ actors on a local 2-CPU cluster started before the clock (its start is printed a
 start, the projection map's trip through the object store and the writing are timed). The two
 feature sets are checked to be bitwise equal. Target: >= 1.6x.
 
+One process already runs OpenCV's per-view work on every core, while each worker (Ray's, or
+the local pool's) keeps OpenCV to one thread, its share of the cores. So the ratio against one
+process is what a 2-core machine gains from Ray, and the ratio against one process on one core
+(``cv2.setNumThreads(1)``, timed too) is how the workers scale: a cluster's nodes each add a
+worker's share.
+
 The machine is shared: each figure is the median of repeats, and the load average is printed
 before and after. Run: ``.venv/bin/python benchmarks/bench_ray_features.py [--quick]``.
 """
@@ -102,6 +108,14 @@ def main() -> None:
         alone_s, alone = timed(
             lambda r: extract_features(capture, REPRESENTATION, cache_dir=tmp / f"one{r}", workers=1, progress=False), repeats
         )
+        opencv_threads = cv2.getNumThreads()
+        cv2.setNumThreads(1)
+        try:
+            one_core_s, _ = timed(
+                lambda r: extract_features(capture, REPRESENTATION, cache_dir=tmp / f"core{r}", workers=1, progress=False), repeats
+            )
+        finally:
+            cv2.setNumThreads(opencv_threads)
         start = time.perf_counter()
         ray.init(address="local", num_cpus=WORKERS, _node_ip_address="127.0.0.1", include_dashboard=False, log_to_driver=False)
         cluster_s = time.perf_counter() - start
@@ -118,9 +132,10 @@ def main() -> None:
         equal = all((alone / f"{n}.npy").read_bytes() == (distributed / f"{n}.npy").read_bytes() for n in (*ARRAYS, "fidelity"))
     print(
         f"extract_features over {frames} frames (9 x 1280x720 JPEG, decode 1/2, N = 64), median of {repeats}: "
-        f"one process {alone_s:.1f} s ({frames / alone_s:.0f} frames/s); {WORKERS} Ray workers {ray_s:.1f} s "
-        f"({frames / ray_s:.0f} frames/s, actor start and writing included; cluster start {cluster_s:.1f} s apart) "
-        f"-> {alone_s / ray_s:.2f}x (target >= 1.6x); feature sets bitwise equal: {equal}"
+        f"one process {alone_s:.1f} s ({frames / alone_s:.0f} frames/s, OpenCV on {opencv_threads} threads); one process on one "
+        f"core {one_core_s:.1f} s; {WORKERS} Ray workers {ray_s:.1f} s ({frames / ray_s:.0f} frames/s, actor start and writing "
+        f"included; cluster start {cluster_s:.1f} s apart) -> {alone_s / ray_s:.2f}x one process, {one_core_s / ray_s:.2f}x one "
+        f"core (target >= 1.6x); feature sets bitwise equal: {equal}"
     )
     print(f"load average (1/5/15 min) after: {load()} on {os.cpu_count()} cores")
 
