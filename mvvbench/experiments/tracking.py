@@ -102,11 +102,6 @@ _MAX_ERROR_CHARS = 5000
 _PAGE_SIZE = 1000
 
 
-def default_tracking_uri() -> str:
-    """``MLFLOW_TRACKING_URI`` if set, else ``sqlite:///mlflow.db`` (in the working directory)."""
-    return os.environ.get("MLFLOW_TRACKING_URI") or "sqlite:///mlflow.db"
-
-
 def _sqlite_path(tracking_uri: str) -> Path | None:
     prefix = "sqlite:///"
     return Path(tracking_uri[len(prefix) :]).resolve() if tracking_uri.startswith(prefix) else None
