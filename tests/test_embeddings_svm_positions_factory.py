@@ -83,12 +83,11 @@ def test_every_embedding_config_builds_its_embedding():
     assert isinstance(svm, SVMClassifier) and svm.num_classes == 20
 
 
-def test_profiles_resize_only_options_the_embeddings_take():
-    for profile in ("smoke", "quick", "paper"):
-        sizes = OmegaConf.load(CONF / "profile" / f"{profile}.yaml").embedding
-        for method, options in sizes.items():
-            cfg = OmegaConf.merge(OmegaConf.load(CONF / "embedding" / f"{method}.yaml"), {method: options})
-            make_embedding(cfg)  # an unknown option would raise TypeError
+def test_profiles_resize_only_options_the_embeddings_take(compose_config):
+    for profile in ("smoke", "quick", "study", "paper"):
+        for method in ("nn", "ple", "gp", "gplvm"):
+            embedding = compose_config("run", [f"profile={profile}", f"table2_method={method}"]).embedding
+            make_embedding({"method": method, method: OmegaConf.to_container(embedding[method])})  # an unknown option raises TypeError
 
 
 def test_unknown_embedding_method_is_named():
