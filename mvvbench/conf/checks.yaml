@@ -195,7 +195,7 @@ metadata.volume_min: {type: number, each: true, length: 3}
 metadata.volume_max: {type: number, each: true, length: 3}
 
 # --- mvvbench report (conf/report.yaml) ---
-report.runs_profile: {group: profile, or: [null]}
+# report.runs_profile has no rule: it names the profile the stored runs carry, which may be a lab's own.
 report.strict: {type: bool}
 report.table1_fc_widths: {type: int, min: 1, each: true, or: [null]}
 report.table2_fc_widths: {type: int, min: 1, each: true, or: [null]}
