@@ -17,19 +17,8 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from mvvbench.experiments.stages import Dataset, Stage, StageInputs
+from mvvbench.volume.features import ARRAYS as FEATURE_ARRAYS
 
-FEATURE_ARRAYS = (
-    "histograms",
-    "centroids",
-    "thresholds",
-    "pose_class",
-    "performer",
-    "sequence",
-    "frame_index",
-    "joint_positions",
-    "local_rotations",
-    "bone_offsets",
-)
 # Training settings that change how a run looks, not what it computes.
 _PRESENTATION_KEYS = ("enable_progress_bar", "num_workers")
 
