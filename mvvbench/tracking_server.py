@@ -299,8 +299,9 @@ def start(
     return info
 
 
-def stop(directory: str | os.PathLike[str]) -> None:
-    """Stop the MLflow server (its whole process group) and PostgreSQL under ``directory``."""
+def stop(directory: str | os.PathLike[str]) -> bool:
+    """Stop the MLflow server (its whole process group) and PostgreSQL under ``directory``;
+    False when neither was running there."""
     directory = Path(directory).resolve()
     paths = _paths(directory)
     info = _read_state(directory)
@@ -308,8 +309,17 @@ def stop(directory: str | os.PathLike[str]) -> None:
         _stop_process_group(info.pid)
         paths["state"].unlink()
     bin_dir = postgres_bin_dir()
-    if bin_dir is not None and (paths["data"] / "postmaster.pid").is_file():
+    database = bin_dir is not None and (paths["data"] / "postmaster.pid").is_file()
+    if database:
         _pg_ctl(bin_dir, paths, "-m", "fast", "stop")
+    return info is not None or database
+
+
+def _port(text: str) -> int:
+    """A TCP port from the command line, 1-65535."""
+    if not text.isdigit() or not 1 <= int(text) <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a TCP port (1-65535)")
+    return int(text)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -318,7 +328,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("action", choices=("start", "stop"))
     parser.add_argument("--dir", required=True, type=Path, help="the server's folder: PostgreSQL cluster, artifacts, logs")
     parser.add_argument("--host", default="127.0.0.1", help="interface mlflow server binds (default loopback)")
-    parser.add_argument("--port", type=int, default=5000, help="mlflow server's port (default 5000)")
+    parser.add_argument("--port", type=_port, default=5000, help="mlflow server's port, 1-65535 (default 5000)")
     parser.add_argument("--workers", type=int, default=4, help="mlflow server's worker processes (default 4)")
     parser.add_argument("--allowed-hosts", help="Host headers accepted besides localhost and private IPs, e.g. mlflow.lab.org:5000")
     parser.add_argument("--auth", action="store_true", help="MLflow's basic-auth app (needs MLFLOW_AUTH_ADMIN_PASSWORD)")
@@ -343,9 +353,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"mlflow server at {info.url} (pid {info.pid}); backend {info.backend_store_uri}; artifacts {info.artifacts}")
             print(f"use it: mvvbench run ... tracking_uri={info.url}  (or export MLFLOW_TRACKING_URI={info.url})")
         else:
-            stop(args.dir)
+            if not stop(args.dir):
+                raise TrackingServerError(f"no server runs in {args.dir} (no mlflow server state, no PostgreSQL pid file)")
             print(f"stopped the server in {args.dir}")
-    except TrackingServerError as error:
+    except (TrackingServerError, OSError) as error:  # OSError: a folder it cannot create or write
         print(f"tracking_server {args.action}: {error}", file=sys.stderr)
         return 1
     return 0
