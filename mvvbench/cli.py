@@ -17,7 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from mvvbench.paths import CONF_DIR
+from mvvbench.base.paths import CONF_DIR
 
 
 @dataclass(frozen=True)
@@ -246,7 +246,7 @@ def _checked(function: Callable[[Any], Any]) -> Callable[[Any], Any]:
 
     @functools.wraps(function)  # Hydra unwraps it to name the job after the command's module
     def checked(cfg: Any) -> Any:
-        from mvvbench.config_checks import check
+        from mvvbench.base.config_checks import check
 
         check(cfg)
         return function(cfg)
@@ -259,7 +259,7 @@ def _run_hydra(name: str, sub: Subcommand, rest: list[str]) -> None:
 
     Hydra's own error printer (a banner and a trimmed traceback) is switched off with its
     documented ``HYDRA_FULL_ERROR``, so that errors reach :func:`main`, for this call only. The
-    config's values are checked first (:mod:`mvvbench.config_checks`: the command line's, every
+    config's values are checked first (:mod:`mvvbench.base.config_checks`: the command line's, every
     swept value included, then each job's own). A single run's error is held and raised after
     Hydra returns (Hydra would first print "Error executing job with overrides ..."); a sweep's
     jobs fail as Hydra records them, cell by cell.
@@ -267,7 +267,7 @@ def _run_hydra(name: str, sub: Subcommand, rest: list[str]) -> None:
     function = _checked(_load(sub.target))
     import hydra
 
-    from mvvbench.config_checks import check_overrides
+    from mvvbench.base.config_checks import check_overrides
 
     overrides = _as_overrides(sub, rest)
     multirun = any(arg in ("-m", "--multirun") for arg in rest)
@@ -331,7 +331,7 @@ def main(argv: list[str] | None = None) -> None:
     if sub is not None and any(flag in rest for flag in _HELP_FLAGS):
         print(command_help(name))
         return
-    from mvvbench import console
+    from mvvbench.base import console
 
     console.configure(debug=debug)
     try:

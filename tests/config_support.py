@@ -1,6 +1,6 @@
 """The packaged Hydra configs composed as the commands compose them, for the tests.
 
-Every composition goes through ``mvvbench.paths.CONF_DIR`` (the package's own config folder, or
+Every composition goes through ``mvvbench.base.paths.CONF_DIR`` (the package's own config folder, or
 ``$MVVBENCH_CONF`` when it was set at import), never through a path rebuilt from the checkout.
 ``tests/conftest.py`` hands :func:`compose_config` to tests as the ``compose_config`` fixture;
 module-level helpers that other test modules import call it directly.
@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 from omegaconf import DictConfig
 
-from mvvbench.paths import CONF_DIR
+from mvvbench.base.paths import CONF_DIR
 
 
 def compose_config(config_name: str = "run", overrides: Sequence[str] = (), *, return_hydra_config: bool = False) -> DictConfig:

@@ -13,7 +13,7 @@ from omegaconf import DictConfig
 def compose_config() -> Callable[..., DictConfig]:
     """``compose_config(config_name="run", overrides=[...], return_hydra_config=False) -> DictConfig``.
 
-    The packaged Hydra config (``mvvbench.paths.CONF_DIR``) composed as the command of that name
+    The packaged Hydra config (``mvvbench.base.paths.CONF_DIR``) composed as the command of that name
     composes it; session-scoped, so module-scoped fixtures can use it too.
     """
     return _compose_config

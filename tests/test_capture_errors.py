@@ -12,6 +12,7 @@ from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 
 from mvvbench.capture import CaptureError, open_capture
+from mvvbench.capture.validation import validate_capture
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +59,7 @@ def test_truncated_capture_recovers_its_intact_frames_with_a_warning(source, tmp
         np.testing.assert_array_equal(last.images[2], source.images[last.index][2])
         assert [f.index for f in capture] == list(range(capture.frame_count))
         assert capture.metadata.sequence == "seq0"
-        report = capture.validate()
+        report = validate_capture(capture)
     assert not report.ok and "damaged" in report.problems[0].message
 
 
@@ -103,7 +104,7 @@ def test_frame_missing_a_view_names_topic_and_frame(source, tmp_path):
         assert caught.value.topic == "/cam2/image" and caught.value.frame == 2
         assert f"{target}: topic /cam2/image, frame 2: no image from camera cam2" in str(caught.value)
         assert "missing a view" in str(caught.value)
-        report = capture.validate()
+        report = validate_capture(capture)
     assert not report.ok
     assert [(p.topic, p.frame) for p in report.problems] == [("/cam2/image", 2)]
 
@@ -125,7 +126,7 @@ def test_bytes_that_are_not_an_image(source, tmp_path):
         frame = capture.frame(1)
         with pytest.raises(CaptureError) as caught:
             frame.images
-        report = capture.validate()
+        report = validate_capture(capture)
     assert str(caught.value).startswith(f"{target}: topic /cam1/image, frame 1: image bytes are not an image")
     assert "b'hello, w'" in str(caught.value)
     assert [(p.topic, p.frame) for p in report.problems] == [("/cam1/image", 1)]
@@ -140,7 +141,7 @@ def test_image_header_with_absurd_dimensions_is_refused_before_decoding(source, 
     with open_capture(target) as capture:
         with pytest.raises(CaptureError) as caught:
             capture.frame(4).decode_images(reduction=2)
-        report = capture.validate(decode_images=True)
+        report = validate_capture(capture, decode_images=True)
     assert caught.value.topic == "/cam0/image" and caught.value.frame == 4
     assert "png header declares an absurd size 200000x150000" in str(caught.value)
     assert "absurd size" in report.problems[0].message

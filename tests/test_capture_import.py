@@ -15,6 +15,7 @@ from mvvbench.capture.importers import cli
 from mvvbench.capture.importers.calibration import load_calibration, write_json
 from mvvbench.capture.importers.frame_size import SizeFit, scaled_camera
 from mvvbench.capture.importers.importer import GroundTruthSource, ImportSpec, import_capture
+from mvvbench.capture.validation import validate_capture
 from mvvbench.skeleton.bvh_writer import save_bvh
 from mvvbench.skeleton.joints import Skeleton
 from mvvbench.skeleton.motion import MotionClip
@@ -60,7 +61,7 @@ def test_image_folders_and_json_calibration_round_trip_exactly(source, tmp_path)
             np.testing.assert_allclose(ours, theirs, atol=1e-6)  # BVH stores 6 decimals (cm, degrees)
         assert {label.performer for label in back.labels()} == {"p0"}
         assert back.metadata.generator == "mvvbench.import" and back.metadata.seed is None
-        assert back.validate().ok
+        assert validate_capture(back).ok
 
 
 def test_videos_and_opencv_calibration_round_trip_within_compression(source, tmp_path):

@@ -10,6 +10,7 @@ from capture_support import FRAME_PERIOD_NS, metadata, rectangle_image, ring_cam
 
 from mvvbench.capture import CaptureError, CaptureWriter, open_capture
 from mvvbench.capture import format as fmt
+from mvvbench.capture.validation import validate_capture
 
 
 @pytest.fixture(scope="module")
@@ -115,7 +116,7 @@ def test_capture_without_ground_truth_has_no_poses(tmp_path):
         assert capture.frame(0).pose is None
         with pytest.raises(CaptureError, match="2 of 2 frames have no ground-truth pose"):
             capture.poses()
-        assert capture.validate().ok
+        assert validate_capture(capture).ok
 
 
 def test_jpeg_capture_images_equal_within_compression(tmp_path):
@@ -128,7 +129,7 @@ def test_jpeg_capture_images_equal_within_compression(tmp_path):
 
 def test_valid_capture_validates(small):
     with open_capture(small.path) as capture:
-        report = capture.validate(decode_images=True)
+        report = validate_capture(capture, decode_images=True)
     assert report.ok, str(report)
     assert report.frames_checked == 5
 

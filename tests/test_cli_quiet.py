@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from capture_support import write_small_capture
 
-from mvvbench import console
+from mvvbench.base import console
+from mvvbench.base.paths import CONF_DIR
 from mvvbench.cli import SUBCOMMANDS, command_help
 from mvvbench.experiments.cli import check_captures
-from mvvbench.paths import CONF_DIR
 
 HEAVY = ("hydra", "omegaconf", "torch", "mlflow", "lightning", "cv2")
 
@@ -237,7 +237,7 @@ FIT = """
 import logging, sys
 import numpy as np
 logging.basicConfig(level=logging.INFO, stream=sys.stderr)  # as Hydra's job logging: a root handler at INFO
-from mvvbench import console
+from mvvbench.base import console
 console.configure()
 from mvvbench.models.data import HistogramSet
 from mvvbench.models.inference import predict_class_scores

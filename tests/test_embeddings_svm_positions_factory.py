@@ -7,6 +7,7 @@ import pytest
 from omegaconf import OmegaConf
 from scipy.spatial.transform import Rotation
 
+from mvvbench.base.paths import CONF_DIR as CONF
 from mvvbench.embeddings import (
     NearestNeighbourEmbedding,
     PiecewiseLinearEmbedding,
@@ -19,7 +20,6 @@ from mvvbench.embeddings import (
 from mvvbench.embeddings.gp_regression import GaussianProcessEmbedding
 from mvvbench.embeddings.gplvm import GPLVMEmbedding
 from mvvbench.evaluation import accuracy, mean_average_precision
-from mvvbench.paths import CONF_DIR as CONF
 from mvvbench.skeleton.joints import Skeleton
 from mvvbench.skeleton.kinematics import forward_kinematics
 

@@ -105,7 +105,7 @@ def test_logged_model_loads_from_models_runs_and_local_uris_and_predicts_the_est
     import mlflow
     import pandas as pd
 
-    from mvvbench.estimate.tracking import log_estimator
+    from mvvbench.experiments.estimator_logging import log_estimator
 
     monkeypatch.chdir(tmp_path)  # the store's default artifact root is ./mlruns
     uri = f"sqlite:///{tmp_path}/mlflow.db"
@@ -224,8 +224,8 @@ def test_estimating_the_test_sequence_gives_the_metrics_table2_tracked(tmp_path,
     """Table 2 cells at the smoke profile, tracked in a sqlite store, log and register their
     estimators; ``mvvbench estimate`` on the test sequence with the registered model prints
     (and returns) the metrics the cell tracked. NN covers CNN1 + embedding + facing; REG CNN2."""
+    from mvvbench.base import tracking_store
     from mvvbench.estimate import cli
-    from mvvbench.experiments import tracking
     from mvvbench.experiments.main_job import synthesise_datasets
     from mvvbench.experiments.runner import SweepContext, run_cell
 
@@ -243,10 +243,10 @@ def test_estimating_the_test_sequence_gives_the_metrics_table2_tracked(tmp_path,
         result = run_cell(
             compose_config("run", [*overrides, f"table2_method={method.lower()}"]), sweep=SweepContext(f"test-{method}", single=True)
         )
-        client = tracking.client_for(f"sqlite:///{tmp_path}/mlflow.db")
+        client = tracking_store.client_for(f"sqlite:///{tmp_path}/mlflow.db")
         (version,) = client.search_model_versions(f"name = 'mvvbench-table2-{method}-fc64-dyn'")
         assert version.run_id == result.run_id
-        capture = client.get_run(result.run_id).data.tags[tracking.TAG_CAPTURE]
+        capture = client.get_run(result.run_id).data.tags[tracking_store.TAG_CAPTURE]
         words = [
             capture,
             f"model=models:/mvvbench-table2-{method}-fc64-dyn/{version.version}",

@@ -21,10 +21,10 @@ import pytest
 from config_support import compose_config
 from omegaconf import DictConfig
 
-from mvvbench.experiments import tracking
-from mvvbench.experiments.cache import StageCache, stage_digest
+from mvvbench.base import tracking_store
+from mvvbench.base.content_store import StageCache, stage_digest
+from mvvbench.base.stages import Dataset, Stage, StageInputs, file_digest
 from mvvbench.experiments.runner import ARTIFACTS_DIR, METRICS_FILE, Cell, run_cell
-from mvvbench.experiments.stages import Dataset, Stage, StageInputs, file_digest
 
 REPO = Path(__file__).resolve().parents[1]
 TESTS = Path(__file__).resolve().parent
@@ -134,7 +134,7 @@ def compose_run(overrides: list[str]) -> DictConfig:
 
 
 def runs(workspace: Path, role: str = "cell") -> list:
-    client = tracking.client_for(f"sqlite:///{workspace}/mlflow.db")
+    client = tracking_store.client_for(f"sqlite:///{workspace}/mlflow.db")
     experiment = client.get_experiment_by_name("mvvbench-table1")
     return client.search_runs([experiment.experiment_id], filter_string=f"tags.`mvvbench.role` = '{role}'")
 
@@ -244,7 +244,7 @@ def test_cell_run_logs_contract_fields_and_rerun_reuses_it(workspace):
     assert tags["mvvbench.capture_path"] == str(workspace / "data.npy")
     assert cell.data.params["scale"] == "1.0" and cell.data.params["row"] == "tiny"
     assert cell.data.metrics["mean_error"] == pytest.approx(first.metrics["mean_error"])
-    client = tracking.client_for(f"sqlite:///{workspace}/mlflow.db")
+    client = tracking_store.client_for(f"sqlite:///{workspace}/mlflow.db")
     history = client.get_metric_history(cell.info.run_id, "train/loss")
     assert [m.step for m in history] == list(range(6)), "per-epoch metrics go through Lightning's logger"
     assert history[-1].value < history[0].value

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mvvbench.experiments import tracking
-from mvvbench.experiments.cache import StageCache
+from mvvbench.base import tracking_store
+from mvvbench.base.content_store import StageCache
 
 pytestmark = pytest.mark.slow
 
@@ -70,7 +70,7 @@ def workspace(tmp_path_factory, compose_config) -> Path:
 
 
 def _client(root: Path):
-    return tracking.client_for(f"sqlite:///{root}/mlflow.db")
+    return tracking_store.client_for(f"sqlite:///{root}/mlflow.db")
 
 
 def _cells(root: Path, table: str) -> list:

@@ -44,6 +44,7 @@ from mvvbench.capture.chunks import (
     chunk_records,
     configured_limits,
 )
+from mvvbench.capture.validation import validate_capture
 
 FRAMES = 8
 BOMB_ZEROS = 1 << 30  # the decompression bomb's message: 1 GiB of zeros
@@ -274,7 +275,7 @@ def test_corrupted_chunk_refuses_its_frame_naming_file_topic_frame_and_offset(co
         assert streamed.value.offset == index.chunk_start_offset and streamed.value.frame is not None
         with pytest.raises(CaptureError):
             capture.encoded_images(frame)
-        report = capture.validate()
+        report = validate_capture(capture)
     assert not report.ok
     assert index.chunk_start_offset in [p.offset for p in report.problems]
 
@@ -369,7 +370,7 @@ def test_an_oversized_chunk_is_refused_before_it_is_inflated(bombs, name, expect
             capture.chunk_records(index)
         assert caught.value.offset == offset
         assert len(capture.frame(0).encoded_images) == 3  # the frame topics are not in that chunk
-        report = capture.validate()
+        report = validate_capture(capture)
     assert not report.ok
     assert [p.offset for p in report.problems] == [offset]
     assert re.search(expected, report.problems[0].message)
@@ -478,7 +479,7 @@ def test_flipped_chunk_length_is_refused_by_both_readers(good, tmp_path, capsys,
             capture.frame(frame)
         assert (caught.value.frame, caught.value.offset) == (frame, index.chunk_start_offset)
         assert caught.value.topic in FRAME_TOPICS
-        report = capture.validate()
+        report = validate_capture(capture)
     streaming = [p for p in report.problems if p.message.startswith("the streaming reader refuses the file")]
     assert len(streaming) == 1 and streaming[0].offset == index.chunk_start_offset
     assert info_fails(bad, capsys).startswith(f"error: invalid capture: {bad}: byte offset {index.chunk_start_offset}: ")
@@ -488,7 +489,7 @@ def test_the_streaming_reader_accepts_a_good_file(good):
     with open_capture(good) as capture:
         streamed = [c.offset for c in capture.stream_chunks()]
         assert streamed == [c.chunk_start_offset for c in chunk_indexes(good)]
-        assert capture.validate().ok
+        assert validate_capture(capture).ok
 
 
 def test_data_section_crc_is_checked_by_the_streaming_walk_as_mcap_computes_it(good, tmp_path):
@@ -500,12 +501,12 @@ def test_data_section_crc_is_checked_by_the_streaming_walk_as_mcap_computes_it(g
     with open(with_crc, "rb") as stream:
         assert sum(1 for _ in StreamReader(stream, validate_crcs=True).records)  # mcap's own convention agrees
     with open_capture(with_crc) as capture:
-        assert capture.validate().ok
+        assert validate_capture(capture).ok
     with open_capture(good) as capture:
         record = capture.summary.metadata_indexes[0]
     bad = flipped(with_crc, tmp_path / "metadata.mcap", record.offset + record.length - 2)  # a metadata value
     with open_capture(bad) as capture:
-        problems = capture.validate().problems
+        problems = validate_capture(capture).problems
     assert [p.message.split(" (")[0] for p in problems] == ["the streaming reader refuses the file: the data section fails its CRC"]
     assert problems[0].offset == end
 

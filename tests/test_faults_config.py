@@ -1,5 +1,5 @@
 """Config values outside their range are refused when the config is composed, before any work,
-in one line naming the key and what it accepts (conf/checks.yaml, mvvbench.config_checks)."""
+in one line naming the key and what it accepts (conf/checks.yaml, mvvbench.base.config_checks)."""
 
 import subprocess
 import sys
@@ -11,14 +11,14 @@ import pytest
 from omegaconf import DictConfig, OmegaConf
 
 from mvvbench import cli
-from mvvbench.config_checks import (
+from mvvbench.base.config_checks import (
     ConfigValueError,
     Rule,
     check,
     check_overrides,
     load_rules,
 )
-from mvvbench.paths import CONF_DIR
+from mvvbench.base.paths import CONF_DIR
 
 PROFILES = sorted(path.stem for path in (CONF_DIR / "profile").glob("*.yaml"))
 # Each command's config with its mandatory values given, as the CLI composes it.
@@ -96,8 +96,8 @@ def test_choice_lists_agree_with_the_code():
         SIZE_ANCHORS,
         SIZE_MISMATCH_MODES,
     )
-    from mvvbench.estimate.tracking import LOG_MODELS
     from mvvbench.experiments import table1, table2
+    from mvvbench.experiments.estimator_logging import LOG_MODELS
     from mvvbench.models.network import OPTIMIZERS, SCHEDULERS
     from mvvbench.models.trunk import (
         ARCHS,

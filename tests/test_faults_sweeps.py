@@ -22,11 +22,12 @@ import numpy as np
 import pytest
 from test_experiments_machinery import BUILDER, _env, compose_run, runs, sweep, tiny_overrides
 
-from mvvbench.experiments import tracking
-from mvvbench.experiments.cache import MANIFEST, StageCache
+from mvvbench.base import tracking_store
+from mvvbench.base.content_store import MANIFEST, StageCache
+from mvvbench.base.owner import OWNER_FILE, Owner
 from mvvbench.experiments.callbacks import SweepTracking
-from mvvbench.experiments.owner import OWNER_FILE, Owner
-from mvvbench.experiments.runner import OUTCOME_FILE, SweepContext, clean_up_after_dead_processes, run_cell
+from mvvbench.experiments.runner import SweepContext, clean_up_after_dead_processes, run_cell
+from mvvbench.experiments.sweep_summary import OUTCOME_FILE
 
 # The issue asks for a failure within 15 s; the bound here is wider for a loaded 2-core machine
 # (the probe itself gives up after console.PROBE_TIMEOUT_S = 5 s; MLflow alone took > 10 min).
@@ -107,15 +108,15 @@ def test_a_bad_or_unreachable_tracking_uri_fails_at_once_in_one_line_naming_it(t
 
 def test_filter_literal_reads_back_either_quote_and_search_matches_any_value_exactly(tmp_path):
     values = ["o'brien", 'say "hi"', "both ' and \"", "both ' and \" too", "back\\slash\\"]
-    client = tracking.client_for(f"sqlite:///{tmp_path}/mlflow.db")
+    client = tracking_store.client_for(f"sqlite:///{tmp_path}/mlflow.db")
     experiment = client.create_experiment("quotes")
     made = {value: client.create_run(experiment, tags={"path": value}).info.run_id for value in values}
     for value in values:
-        (found,) = tracking.search_runs(client, [experiment], tags={"path": value})
+        (found,) = tracking_store.search_runs(client, [experiment], tags={"path": value})
         assert found.info.run_id == made[value]
-    assert tracking.filter_literal("o'brien") == '"o\'brien"'
+    assert tracking_store.filter_literal("o'brien") == '"o\'brien"'
     with pytest.raises(ValueError, match="both kinds of quote"):
-        tracking.filter_literal("both ' and \"")
+        tracking_store.filter_literal("both ' and \"")
 
 
 def test_a_cell_whose_sweep_folder_holds_both_quotes_is_tracked_and_its_parent_ended(workspace):
@@ -124,7 +125,7 @@ def test_a_cell_whose_sweep_folder_holds_both_quotes_is_tracked_and_its_parent_e
     (cell,) = runs(workspace)
     (parent,) = runs(workspace, "sweep")
     assert (cell.info.run_id, cell.info.status, parent.info.status) == (result.run_id, "FINISHED", "FINISHED")
-    assert parent.data.tags[tracking.TAG_SWEEP_DIR] == str(folder)
+    assert parent.data.tags[tracking_store.TAG_SWEEP_DIR] == str(folder)
 
 
 @pytest.mark.slow
@@ -152,11 +153,11 @@ def test_a_sweep_in_a_working_folder_named_with_an_apostrophe_tracks_every_cell(
     assert result.returncode == 0, result.stderr[-3000:]
     assert "2 cells: 2 computed, 0 reused, 0 failed" in result.stdout
     monkeypatch.chdir(folder)
-    client = tracking.client_for("sqlite:///mlflow.db")
+    client = tracking_store.client_for("sqlite:///mlflow.db")
     experiment = client.get_experiment_by_name("mvvbench-table1").experiment_id
-    (parent,) = tracking.search_runs(client, [experiment], tags={tracking.TAG_ROLE: "sweep"})
-    assert parent.info.status == "FINISHED" and "o'brien lab" in parent.data.tags[tracking.TAG_SWEEP_DIR]
-    cells = tracking.search_runs(client, [experiment], tags={tracking.TAG_PARENT: parent.info.run_id})
+    (parent,) = tracking_store.search_runs(client, [experiment], tags={tracking_store.TAG_ROLE: "sweep"})
+    assert parent.info.status == "FINISHED" and "o'brien lab" in parent.data.tags[tracking_store.TAG_SWEEP_DIR]
+    cells = tracking_store.search_runs(client, [experiment], tags={tracking_store.TAG_PARENT: parent.info.run_id})
     assert sorted(c.info.status for c in cells) == ["FINISHED", "FINISHED"]
 
 
@@ -226,12 +227,12 @@ def test_two_concurrent_sweeps_keep_their_own_records_and_finish_each_cell_once(
 def test_runs_and_temporary_folders_of_dead_processes_are_cleaned_up_when_a_sweep_starts(workspace):
     store = f"sqlite:///{workspace}/mlflow.db"
     cache = StageCache(workspace / "cache")
-    experiment_ids = tracking.prepare_store(store, cache.root / "locks")
-    client = tracking.client_for(store)
+    experiment_ids = tracking_store.prepare_store(store, cache.root / "locks")
+    client = tracking_store.client_for(store)
     table1 = experiment_ids["table1"]
     dead, alive, elsewhere = _dead_owner(), Owner.current(), Owner("another-host", 1, "1")
     made = {
-        name: client.create_run(table1, tags={tracking.TAG_ROLE: role, tracking.TAG_OWNER: str(owner)}).info.run_id
+        name: client.create_run(table1, tags={tracking_store.TAG_ROLE: role, tracking_store.TAG_OWNER: str(owner)}).info.run_id
         for name, role, owner in [
             ("dead cell", "cell", dead),
             ("dead parent", "sweep", dead),
@@ -253,8 +254,8 @@ def test_runs_and_temporary_folders_of_dead_processes_are_cleaned_up_when_a_swee
         "live cell": "RUNNING",
         "remote cell": "RUNNING",
     }
-    assert "worker died" in status["dead cell"].data.tags[tracking.TAG_ERROR]
-    assert str(dead) in status["dead parent"].data.tags[tracking.TAG_ERROR]
+    assert "worker died" in status["dead cell"].data.tags[tracking_store.TAG_ERROR]
+    assert str(dead) in status["dead parent"].data.tags[tracking_store.TAG_ERROR]
     assert not abandoned.exists() and busy.is_dir()
 
 
@@ -286,7 +287,7 @@ def test_sigterm_mid_sweep_ends_its_runs_failed_and_the_resumed_sweep_finishes_e
             process.kill()
     assert process.returncode != 0
     assert "RUNNING" not in _statuses(workspace) and _statuses(workspace, "sweep") == ["FAILED"], "none left RUNNING"
-    errors = [r.data.tags[tracking.TAG_ERROR] for r in runs(workspace) if r.info.status == "FAILED"]
+    errors = [r.data.tags[tracking_store.TAG_ERROR] for r in runs(workspace) if r.info.status == "FAILED"]
     assert errors and all("SIGTERM" in e or "worker died" in e for e in errors), errors
 
     resumed = sweep(workspace, args, sweep_dir="resumed")
@@ -317,7 +318,7 @@ def test_sigkill_mid_sweep_leaves_nothing_running_once_the_next_sweep_starts_and
     assert "cleaned up after dead processes" in resumed.stdout
     _finished_once_per_scale(workspace, [1.0, 2.0])
     orphans = [r for r in [*runs(workspace), *runs(workspace, "sweep")] if r.info.status == "FAILED"]
-    assert orphans and all("worker died" in r.data.tags[tracking.TAG_ERROR] for r in orphans)
+    assert orphans and all("worker died" in r.data.tags[tracking_store.TAG_ERROR] for r in orphans)
     assert not any(p.exists() for p in left), "the killed sweep's temporary folders are removed"
 
 

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from mvvbench.paths import CONF_ENV_VAR, conf_dir
+from mvvbench.base.paths import CONF_ENV_VAR, conf_dir
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -82,7 +82,9 @@ def test_wheel_holds_every_config_yaml(installed) -> None:
 def test_installed_package_is_the_wheel_not_the_checkout(installed) -> None:
     target, env = installed.venv, installed.env
     python = str(target / "bin" / "python")
-    found = _run([python, "-c", "import mvvbench, mvvbench.paths as p; print(mvvbench.__file__); print(p.CONF_DIR)"], target, env).split()
+    found = _run(
+        [python, "-c", "import mvvbench, mvvbench.base.paths as p; print(mvvbench.__file__); print(p.CONF_DIR)"], target, env
+    ).split()
     package_file, conf_dir = (Path(line).resolve() for line in found)
     assert package_file.is_relative_to(target.resolve()), package_file
     assert conf_dir.is_relative_to(target.resolve()), conf_dir

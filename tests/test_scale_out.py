@@ -15,11 +15,11 @@ from lightning.pytorch.loggers import MLFlowLogger
 from mlflow.tracking import MlflowClient
 from omegaconf import DictConfig, OmegaConf
 
+from mvvbench.base.executors import Executor
+from mvvbench.base.paths import CONF_DIR
 from mvvbench.capture import open_capture
-from mvvbench.executors import Executor
 from mvvbench.models.data import HistogramSet
 from mvvbench.models.train import fit_cnn1, fit_cnn2
-from mvvbench.paths import CONF_DIR
 from mvvbench.studio import synthesise
 from mvvbench.volume.features import ARRAYS, FeatureSet, extract_features
 

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from mvvbench.capture import open_capture
+from mvvbench.capture.validation import validate_capture
 from mvvbench.skeleton.joints import NUM_JOINTS
 from mvvbench.studio import synthesise
 from mvvbench.studio.studio import Studio, rng_for
@@ -44,7 +45,7 @@ def test_rom_labels_every_frame_with_class_performer_and_sequence(rom):
         names = {lab.pose_name for lab in labels}
         assert {n.replace("left_", "right_") for n in names if n.startswith("left_")} <= names
         assert capture.metadata.camera_count == 8 and capture.skeleton is None
-        assert capture.validate().ok
+        assert validate_capture(capture).ok
 
 
 def test_rom_performers_differ_in_proportions(rom):

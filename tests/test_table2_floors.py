@@ -95,7 +95,7 @@ def smoke_ballet(tmp_path_factory, compose_config) -> Path:
 @pytest.mark.slow
 @pytest.mark.parametrize("fold", ["paper", "0"])
 def test_mean_and_oracle_cells_run_without_cnn1_and_bracket_each_other(smoke_ballet, fold, monkeypatch, compose_config):
-    from mvvbench.experiments import tracking
+    from mvvbench.base import tracking_store
     from mvvbench.experiments.runner import run_cell
 
     monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
@@ -117,7 +117,7 @@ def test_mean_and_oracle_cells_run_without_cnn1_and_bracket_each_other(smoke_bal
     for method in ("MEAN", "ORACLE"):
         cfg = compose_config("run", [*overrides, f"table2_method={method.lower()}"])
         result = run_cell(cfg)
-        run = tracking.client_for(f"sqlite:///{root}/mlflow.db").get_run(result.run_id)
+        run = tracking_store.client_for(f"sqlite:///{root}/mlflow.db").get_run(result.run_id)
         assert run.data.params["fold"] == fold and run.data.params["method"] == method
         tested = "turns" if fold == "paper" else "arabesque"
         assert run.data.tags["mvvbench.capture_path"].endswith(f"{tested}.mcap")

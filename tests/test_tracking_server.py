@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 
 from mvvbench import tracking_server
-from mvvbench.experiments import tracking
+from mvvbench.base import tracking_store
 
 pytestmark = pytest.mark.skipif(
     tracking_server.postgres_bin_dir() is None,
@@ -110,7 +110,7 @@ def swept(server: tracking_server.ServerInfo, tmp_path_factory: pytest.TempPathF
 
 
 def _runs(url: str, role: str) -> list:
-    client = tracking.client_for(url)
+    client = tracking_store.client_for(url)
     experiment = client.get_experiment_by_name("mvvbench-table1")
     return client.search_runs([experiment.experiment_id], filter_string=f"tags.`mvvbench.role` = '{role}'")
 
@@ -190,7 +190,7 @@ def test_basic_auth_refuses_anonymous_requests_and_lets_its_user_log_a_run(auth_
     assert refused.value.code == 401
     monkeypatch.setenv("MLFLOW_TRACKING_USERNAME", ADMIN[0])
     monkeypatch.setenv("MLFLOW_TRACKING_PASSWORD", ADMIN[1])
-    client = tracking.client_for(auth_server.url)
+    client = tracking_store.client_for(auth_server.url)
     experiment_id = client.create_experiment("auth-check")
     run = client.create_run(experiment_id)
     client.log_metric(run.info.run_id, "value", 1.5)

@@ -16,11 +16,13 @@ from pathlib import Path
 import pytest
 from omegaconf import DictConfig, OmegaConf
 
+from mvvbench.base import tracking_store
+from mvvbench.base.content_store import StageCache
+from mvvbench.base.stages import Dataset, Stage, StageInputs, file_digest
 from mvvbench.experiments import tracking
-from mvvbench.experiments.cache import StageCache
 from mvvbench.experiments.callbacks import SweepTracking
-from mvvbench.experiments.runner import ARTIFACTS_DIR, METRICS_FILE, OUTCOME_FILE, Cell, SweepContext, run_cell
-from mvvbench.experiments.stages import Dataset, Stage, StageInputs, file_digest
+from mvvbench.experiments.runner import ARTIFACTS_DIR, METRICS_FILE, Cell, SweepContext, run_cell
+from mvvbench.experiments.sweep_summary import OUTCOME_FILE
 
 BUILDER = "test_tracking_views:build_view_cell"
 METHOD_NODES = {"NN": "embedding.nn", "PLE": "embedding.ple", "GP": "embedding.gp", "GPLVM": "embedding.gplvm"}
@@ -48,7 +50,7 @@ def _evaluate(inputs: StageInputs) -> None:
         if config["svm"]:
             metrics["train_map_pct"] = 98.0
     else:
-        metrics = {name: error for name in tracking.RESULT_METRICS["table2"]}
+        metrics = {name: error for name in tracking_store.RESULT_METRICS["table2"]}
         if config["method"] != "REG":
             metrics |= {"angle_error_deg": error / 10, "angle_error_nonroot_deg": error / 10}
         if config["method"] in ("GP", "GPLVM"):
@@ -105,7 +107,7 @@ def build_view_cell(cfg: DictConfig, cache: StageCache) -> Cell:
 def empty_store(tmp_path_factory) -> Path:
     """A migrated store with the study experiments, made once (a fresh SQLite store takes seconds)."""
     root = tmp_path_factory.mktemp("store")
-    tracking.prepare_store(f"sqlite:///{root}/mlflow.db", root / "locks")
+    tracking_store.prepare_store(f"sqlite:///{root}/mlflow.db", root / "locks")
     return root / "mlflow.db"
 
 
@@ -144,8 +146,8 @@ def composed(compose_config):
 
 
 def cell_runs(workspace: Path, table: str) -> list:
-    client = tracking.client_for(store_of(workspace))
-    experiment = client.get_experiment_by_name(tracking.EXPERIMENTS[table])
+    client = tracking_store.client_for(store_of(workspace))
+    experiment = client.get_experiment_by_name(tracking_store.EXPERIMENTS[table])
     return client.search_runs([experiment.experiment_id], filter_string="tags.`mvvbench.role` = 'cell'")
 
 
@@ -163,10 +165,10 @@ def _flat_options(cfg: DictConfig, node: str) -> dict[str, object]:
 
 def test_every_experiment_opens_on_its_runs_and_carries_a_description(tmp_path):
     uri = f"sqlite:///{tmp_path}/mlflow.db"
-    client = tracking.client_for(uri)
-    client.create_experiment(tracking.EXPERIMENTS["table1"])  # as a store made before the tags has it
-    tracking.prepare_store(uri, tmp_path / "locks")
-    for table, name in tracking.EXPERIMENTS.items():
+    client = tracking_store.client_for(uri)
+    client.create_experiment(tracking_store.EXPERIMENTS["table1"])  # as a store made before the tags has it
+    tracking_store.prepare_store(uri, tmp_path / "locks")
+    for table, name in tracking_store.EXPERIMENTS.items():
         tags = client.get_experiment_by_name(name).tags
         assert tags["mlflow.experimentKind"] == "custom_model_development", name
         assert len(tags["mlflow.note.content"]) > 40 and tags["mlflow.note.content"].startswith("mvvbench"), name
@@ -222,7 +224,7 @@ def test_cells_of_a_table_share_their_result_metrics_and_keep_the_rest_under_pre
         run_cell(composed(overrides(workspace, "experiment=table2", f"table2_method={method.lower()}")))
     runs = {run.data.params["method"]: run for run in cell_runs(workspace, "table2")}
     unprefixed = {method: _unprefixed(run.data.metrics) for method, run in runs.items()}
-    assert all(names == set(tracking.RESULT_METRICS["table2"]) for names in unprefixed.values()), unprefixed
+    assert all(names == set(tracking_store.RESULT_METRICS["table2"]) for names in unprefixed.values()), unprefixed
     assert "rotations/angle_error_deg" in runs["NN"].data.metrics and not any(
         name.startswith("rotations/") for name in runs["REG"].data.metrics
     )
@@ -230,13 +232,13 @@ def test_cells_of_a_table_share_their_result_metrics_and_keep_the_rest_under_pre
     for table1_row in ("cnn1_da2_svm", "cnn1_da2"):
         run_cell(composed(overrides(workspace, "experiment=table1", f"table1_row={table1_row}")))
     table1 = [_unprefixed(run.data.metrics) for run in cell_runs(workspace, "table1")]
-    assert table1 == [set(tracking.RESULT_METRICS["table1"])] * 2
+    assert table1 == [set(tracking_store.RESULT_METRICS["table1"])] * 2
 
 
 def test_training_curves_go_under_train_and_the_fit_does_not_end_the_cells_run(workspace, composed):
     cfg = composed(overrides(workspace, "experiment=table2", "table2_method=gp"))
     result = run_cell(cfg)
-    client = tracking.client_for(store_of(workspace))
+    client = tracking_store.client_for(store_of(workspace))
     run = client.get_run(result.run_id)
     assert run.info.status == "FINISHED" and "rotations/angle_error_deg" in run.data.metrics, (
         "the fit's finalize() must not end the run before the evaluation logged"
@@ -254,10 +256,10 @@ def test_training_curves_go_under_train_and_the_fit_does_not_end_the_cells_run(w
 
 def test_training_logger_names_and_its_run_stays_open(workspace):
     uri = store_of(workspace)
-    ids = tracking.prepare_store(uri, workspace / "locks")
-    client = tracking.client_for(uri)
+    ids = tracking_store.prepare_store(uri, workspace / "locks")
+    client = tracking_store.client_for(uri)
     run_id = client.create_run(ids["table2"]).info.run_id
-    cell = tracking.CellRun(client, uri, tracking.EXPERIMENTS["table2"], run_id)
+    cell = tracking.CellRun(client, uri, tracking_store.EXPERIMENTS["table2"], run_id)
     logger = cell.lightning_logger()
     logger.log_metrics({"epoch": 4, "train_loss": 0.5, "val_loss": 0.7, "train/accuracy": 0.9}, step=4)
     logger.log_hyperparams({"lr": 0.1})
@@ -311,7 +313,7 @@ def test_sweep_parent_logs_its_table_and_summary_and_the_sweep_prints_where_it_w
     assert f"tracking: {store_of(workspace)}" in out and "mvvbench-table2" in out
     assert f"mvvbench report {store_of(workspace)}" in out and "injected evaluation failure" in out
 
-    client = tracking.client_for(store_of(workspace))
+    client = tracking_store.client_for(store_of(workspace))
     experiment = client.get_experiment_by_name("mvvbench-table2")
     (parent,) = client.search_runs(
         [experiment.experiment_id],

@@ -57,7 +57,7 @@ def capture_path(tmp_path_factory) -> Path:
 
 
 def test_extract_features_writes_the_feature_set_and_serves_a_second_call_from_the_cache(capture_path, tmp_path) -> None:
-    from mvvbench.experiments.cache import StageCache
+    from mvvbench.base.content_store import StageCache
 
     stored = extract_features(capture_path, SMALL, cache_dir=tmp_path, progress=False)
     features = FeatureSet.load(stored)
@@ -117,7 +117,7 @@ def test_background_subtraction_matte_separates_a_moving_performer() -> None:
 
 
 def test_failed_extraction_leaves_no_cache_entry(capture_path, tmp_path, monkeypatch) -> None:
-    from mvvbench.experiments.cache import StageCache
+    from mvvbench.base.content_store import StageCache
     from mvvbench.volume import features
 
     def broken(frames: tuple[int, int]):

@@ -38,8 +38,8 @@ from mcap.records import (
 )
 from mcap.stream_reader import breakup_chunk
 
+from mvvbench.base.paths import conf_dir
 from mvvbench.capture.errors import CaptureError
-from mvvbench.paths import conf_dir
 
 MAGIC = b"\x89MCAP0\r\n"
 RECORD_HEADER = struct.Struct("<BQ")  # opcode u8, body length u64
@@ -75,7 +75,7 @@ def _load_limits(path: Path) -> ReadLimits:
 
 
 def configured_limits() -> ReadLimits:
-    """The limits in ``capture.yaml`` of the configuration folder (``mvvbench.paths.conf_dir``)."""
+    """The limits in ``capture.yaml`` of the configuration folder (``mvvbench.base.paths.conf_dir``)."""
     return _load_limits(conf_dir() / LIMITS_FILE)
 
 

@@ -11,6 +11,7 @@ import numpy as np
 
 from mvvbench.capture.errors import CaptureError
 from mvvbench.capture.reader import Capture, open_capture
+from mvvbench.capture.validation import validate_capture
 
 
 def duration_s(capture: Capture) -> float:
@@ -66,7 +67,7 @@ def main(argv: list[str]) -> None:
             print(f"warning: {warning.message}", file=sys.stderr)
         with capture:
             print(describe(capture))
-            report = capture.validate(decode_images=args.decode_images)
+            report = validate_capture(capture, decode_images=args.decode_images)
     except CaptureError as error:
         print(f"error: {error}", file=sys.stderr)
         raise SystemExit(1) from None

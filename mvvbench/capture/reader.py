@@ -521,12 +521,6 @@ class Capture:
                 found[index] = messages.label_from_message(message)
         return [found.get(i, fmt.FrameLabel()) for i in range(self.frame_count)]
 
-    def validate(self, *, decode_images: bool = False):
-        """Check the whole file (see ``mvvbench.capture.validation``); returns a ValidationReport."""
-        from mvvbench.capture.validation import validate_capture
-
-        return validate_capture(self, decode_images=decode_images)
-
     @cached_property
     def digest(self) -> str:
         """Hex SHA-256 of every byte of the file, read in 4 MiB blocks: the key of whatever is

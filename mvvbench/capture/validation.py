@@ -15,7 +15,6 @@ from collections import defaultdict
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
@@ -26,11 +25,9 @@ from mvvbench.capture import chunks, messages
 from mvvbench.capture import format as fmt
 from mvvbench.capture.errors import CaptureError
 from mvvbench.capture.images import checked_header
+from mvvbench.capture.reader import Capture
 from mvvbench.capture.schemas import MESSAGE_CLASSES
 from mvvbench.skeleton.kinematics import forward_kinematics_per_frame
-
-if TYPE_CHECKING:
-    from mvvbench.capture.reader import Capture
 
 FK_TOLERANCE_M = 1e-4
 """Stored joint positions may differ from forward kinematics of the stored rotations by this much."""
@@ -38,7 +35,7 @@ FK_TOLERANCE_M = 1e-4
 
 @dataclass
 class ValidationReport:
-    """The outcome of ``Capture.validate()``: ``ok`` when ``problems`` is empty."""
+    """The outcome of :func:`validate_capture`: ``ok`` when ``problems`` is empty."""
 
     path: Path
     frames_checked: int

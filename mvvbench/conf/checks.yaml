@@ -1,5 +1,5 @@
 # What each config value may be, checked when a command's config is composed, before any work
-# (mvvbench/config_checks.py; docs/configuration.md). One rule per key, by its full dotted path; a
+# (mvvbench/base/config_checks.py; docs/configuration.md). One rule per key, by its full dotted path; a
 # rule applies wherever its key is in a command's config (profiles put train.*, studio.* ... in all).
 #   type: int | number | bool     with min / max (inclusive) and above / below (exclusive)
 #   one_of: [a, b, ...]           the choices (a method, a mode); group: NAME: the options of conf/NAME/
@@ -172,7 +172,7 @@ workers: {type: int, min: 1, or: [auto]}
 chunk_frames: {type: int, min: 1}
 track: {type: bool}
 
-# --- where synth and features run (conf/synth.yaml, conf/features.yaml; mvvbench.executors) ---
+# --- where synth and features run (conf/synth.yaml, conf/features.yaml; mvvbench.base.executors) ---
 executor: {one_of: [local, ray]}
 ray.num_cpus: {type: int, min: 1, or: [null]}
 

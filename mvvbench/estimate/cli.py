@@ -47,7 +47,7 @@ def compose(overrides: list[str]) -> DictConfig:
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
-    from mvvbench.paths import CONF_DIR
+    from mvvbench.base.paths import CONF_DIR
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return hydra_compose("estimate", overrides=overrides)
@@ -67,7 +67,7 @@ def main(args: list[str]) -> None:
     if "--cfg" in flags:
         print(OmegaConf.to_yaml(cfg))
         return
-    from mvvbench.config_checks import check
+    from mvvbench.base.config_checks import check
 
     check(cfg)
     run(cfg)
@@ -87,7 +87,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     if not cfg.follow and not capture_path.is_file():
         raise FileNotFoundError(f"{capture_path}: no such capture (with --follow it may still be about to appear)")
     if str(cfg.model_uri).startswith(("models:/", "runs:/")):  # read from the tracking store: fail at once if it is not there
-        from mvvbench.console import require_reachable
+        from mvvbench.base.console import require_reachable
 
         require_reachable(str(cfg.tracking_uri))
     estimator = load_estimator(str(cfg.model_uri), tracking_uri=str(cfg.tracking_uri))
@@ -114,14 +114,14 @@ def run(cfg: DictConfig) -> dict[str, Any]:
 def tracked_metrics(estimates: Any, positions_true: np.ndarray, rotations_true: np.ndarray | None) -> dict[str, float]:
     """The metrics a Table 2 cell tracks (``mvvbench.evaluation.pose_error_summary`` as the cell's
     evaluation stage computes them, under their tracked names)."""
+    from mvvbench.base import tracking_store
     from mvvbench.evaluation import pose_error_summary
-    from mvvbench.experiments import tracking
 
     q_est = estimates.rotations
     metrics = pose_error_summary(positions_true, estimates.positions, None if q_est is None else rotations_true, q_est)
     if estimates.variance is not None:
         metrics["mean_predictive_variance"] = float(np.mean(estimates.variance))
-    return tracking.tracked_metrics(metrics)
+    return tracking_store.tracked_metrics(metrics)
 
 
 def _whole(cfg: DictConfig, estimator: Any, capture_path: Path) -> dict[str, Any]:

@@ -25,9 +25,10 @@ from filelock import Timeout
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
+from mvvbench.base import tracking_store
+from mvvbench.base.content_store import StageCache
+from mvvbench.base.owner import Owner
 from mvvbench.experiments import sweep_summary, tracking
-from mvvbench.experiments.cache import StageCache
-from mvvbench.experiments.owner import Owner
 from mvvbench.experiments.runner import SWEEP_OWNER_VAR, clean_up_after_dead_processes, sweep_key
 
 
@@ -44,8 +45,8 @@ class SweepTracking(Callback):
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         tracking_uri = str(config.tracking_uri)
         cache = StageCache(config.cache_dir)
-        experiment_ids = tracking.prepare_store(tracking_uri, cache.root / "locks")
-        client = tracking.client_for(tracking_uri)
+        experiment_ids = tracking_store.prepare_store(tracking_uri, cache.root / "locks")
+        client = tracking_store.client_for(tracking_uri)
         sweep_dir = str(Path(config.hydra.sweep.dir).resolve())
         lock = cache.lock(f"sweep-{sweep_key(sweep_dir)}")
         try:
@@ -72,7 +73,7 @@ class SweepTracking(Callback):
             return
         tracking_uri, experiment_ids, sweep_dir, lock = self._open
         self._open = None
-        client = tracking.client_for(tracking_uri)
+        client = tracking_store.client_for(tracking_uri)
         result = None
         try:
             outcomes = sweep_summary.read_outcomes(sweep_dir)

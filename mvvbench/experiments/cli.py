@@ -26,7 +26,7 @@ _CAPTURE_KEYS = frozenset(
 
 def main(cfg: DictConfig) -> dict[str, float]:
     """Run (or reuse) the cell ``cfg`` selects; returns its final metrics."""
-    from mvvbench import console
+    from mvvbench.base import console
 
     console.configure()  # again: a launcher's job process did not run the CLI's start-up
     raise_on_sigterm()
@@ -62,7 +62,7 @@ def check_captures(conf_dir: Path, overrides: Sequence[str], *, multirun: bool) 
     from hydra import compose, initialize_config_dir
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    from mvvbench.console import require_reachable
+    from mvvbench.base.console import require_reachable
     from mvvbench.experiments.common import capture_files
 
     parser = OverridesParser.create()

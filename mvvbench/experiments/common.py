@@ -1,6 +1,6 @@
 """Stages both tables use: captured datasets, spherical-histogram features, CNN1, descriptors.
 
-Every builder returns a :class:`~mvvbench.experiments.stages.Stage` (nothing runs until a
+Every builder returns a :class:`~mvvbench.base.stages.Stage` (nothing runs until a
 pipeline resolves it). Config subsets are plain resolved containers, so a stage's key changes
 exactly when something that changes its output changes (progress bars and loader processes
 are left out of training keys).
@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from mvvbench.experiments.stages import Dataset, Stage, StageInputs
+from mvvbench.base.stages import Dataset, Stage, StageInputs
 from mvvbench.volume.features import ARRAYS as FEATURE_ARRAYS
 
 # Training settings that change how a run looks, not what it computes.

@@ -20,7 +20,8 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from mvvbench.paths import CONF_DIR
+from mvvbench.base.paths import CONF_DIR
+from mvvbench.capture.validation import validate_capture
 
 DATASETS = {"rom": "rom_capture", "ballet": "ballet_captures"}
 TABLES = ("table1", "table2")
@@ -47,7 +48,7 @@ def _valid_existing(output: Path, config_digest: str) -> bool:
     if not stamp.is_file() or json.loads(stamp.read_text()).get("config_digest") != config_digest:
         return False
     try:
-        return all(open_capture(path).validate().ok for path in capture_files(output))
+        return all(validate_capture(open_capture(path)).ok for path in capture_files(output))
     except (CaptureError, FileNotFoundError, OSError):
         return False
 

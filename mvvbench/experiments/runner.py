@@ -28,18 +28,17 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from mvvbench.experiments import tracking
-from mvvbench.experiments.cache import StageCache
-from mvvbench.experiments.owner import Owner
-from mvvbench.experiments.stages import Dataset, Pipeline, Stage, combined_digest
+from mvvbench.base import tracking_store
+from mvvbench.base.content_store import StageCache
+from mvvbench.base.owner import Owner
+from mvvbench.base.stages import Dataset, Pipeline, Stage, combined_digest
+from mvvbench.experiments import sweep_summary, tracking
+from mvvbench.experiments.sweep_summary import OUTCOME_FILE
 
 METRICS_FILE = "metrics.json"
-# A multirun job's record of its cell (table, row, run, computed | reused | failed), read by the
-# sweep's summary (``sweep_summary``); JSON in the job's Hydra output folder.
-OUTCOME_FILE = "mvvbench_cell.json"
 ARTIFACTS_DIR = "artifacts"
 MODEL_FILES = ("model.ckpt", "model.pkl")
-# The sweep's launching process (``mvvbench.experiments.owner``), set by ``callbacks.SweepTracking``
+# The sweep's launching process (``mvvbench.base.owner``), set by ``callbacks.SweepTracking``
 # for the job processes it starts: it owns the sweep's parent run, which a job creates.
 SWEEP_OWNER_VAR = "MVVBENCH_SWEEP_OWNER"
 
@@ -161,10 +160,10 @@ def run_cell(cfg: DictConfig, *, sweep: SweepContext | None = None) -> CellResul
     sweep = sweep or current_sweep()
     cache = StageCache(cfg.cache_dir)
     tracking_uri = str(cfg.tracking_uri)
-    experiment_ids = tracking.prepare_store(tracking_uri, cache.root / "locks")
+    experiment_ids = tracking_store.prepare_store(tracking_uri, cache.root / "locks")
     cell = load_builder(cfg.experiment.cell_builder)(cfg, cache)
     experiment_id = experiment_ids[cell.table]
-    client = tracking.client_for(tracking_uri)
+    client = tracking_store.client_for(tracking_uri)
     profile = str(cfg.get("profile_name", "unknown"))
     key = sweep_key(sweep.sweep_dir)
     sweep_lock = cache.lock(f"sweep-{key}")
@@ -179,9 +178,11 @@ def run_cell(cfg: DictConfig, *, sweep: SweepContext | None = None) -> CellResul
             done = tracking.find_finished_cell(client, experiment_id, cell.digest)
             if done is not None:
                 print(f"[mvvbench] {cell.table} {cell.run_name}: reusing finished run {done.info.run_id}")
-                result = CellResult(done.info.run_id, tracking.evaluation_metrics(done.data.metrics), reused=True)
+                result = CellResult(done.info.run_id, tracking_store.evaluation_metrics(done.data.metrics), reused=True)
             else:
-                tracking.fail_orphaned_runs(client, [experiment_id], tags={tracking.TAG_CELL_DIGEST: cell.digest}, held_lock=cell_lock_path)
+                tracking.fail_orphaned_runs(
+                    client, [experiment_id], tags={tracking_store.TAG_CELL_DIGEST: cell.digest}, held_lock=cell_lock_path
+                )
                 with cache.lock(f"sweep-{key}-parent"):
                     parent = tracking.sweep_run(
                         client,
@@ -219,8 +220,6 @@ def _log_single_cell_table(
     run_id: str,
 ) -> None:
     """A cell run alone has a parent run too: give it the one-cell table, as a sweep's parent has."""
-    from mvvbench.experiments import sweep_summary
-
     outcome = sweep_summary.Outcome(sweep.sweep_dir, "computed", cell.table, cell.row, cell.run_name, run_id, profile)
     try:
         sweep_summary.log_sweep_tables(client, experiment_ids, sweep.sweep_dir, lock_path, (outcome,), sweep.owner)
@@ -257,11 +256,11 @@ def _tracked(
     lock_path: str,
 ) -> CellResult:
     tags = {
-        tracking.TAG_TABLE: cell.table,
-        tracking.TAG_ROW: cell.row,
-        tracking.TAG_CELL_DIGEST: cell.digest,
-        tracking.TAG_PROFILE: str(cfg.get("profile_name", "unknown")),
-        tracking.TAG_CAPTURE: str(Path(cell.capture_path).resolve()),
+        tracking_store.TAG_TABLE: cell.table,
+        tracking_store.TAG_ROW: cell.row,
+        tracking_store.TAG_CELL_DIGEST: cell.digest,
+        tracking_store.TAG_PROFILE: str(cfg.get("profile_name", "unknown")),
+        tracking_store.TAG_CAPTURE: str(Path(cell.capture_path).resolve()),
     }
     print(f"[mvvbench] {cell.table} {cell.run_name}: running (cell {cell.digest[:12]})")
     with tracking.cell_run(
@@ -275,7 +274,7 @@ def _tracked(
     ) as run:
         container = resolved_container(cfg)
         run.log_params(
-            tracking.cell_params(container, table=cell.table, row=cell.row, profile=tags[tracking.TAG_PROFILE], params=cell.params)
+            tracking.cell_params(container, table=cell.table, row=cell.row, profile=tags[tracking_store.TAG_PROFILE], params=cell.params)
         )
         run.log_text(OmegaConf.to_yaml(OmegaConf.create(container)), "config.yaml")
         for dataset, context in cell.datasets:
@@ -283,7 +282,7 @@ def _tracked(
         pipeline = Pipeline(cache, logger=run.lightning_logger)
         final = pipeline.path(cell.final)
         metrics = json.loads((final / METRICS_FILE).read_text())
-        run.log_metrics(tracking.tracked_metrics(metrics))
+        run.log_metrics(tracking_store.tracked_metrics(metrics))
         run.log_metrics(volume_fidelity_metrics(pipeline) | training_metrics(pipeline))
         run.set_tags(
             {

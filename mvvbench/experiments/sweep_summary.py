@@ -1,6 +1,6 @@
 """The end of a sweep: its table on the parent run, and the summary printed to the console.
 
-Each multirun job leaves an outcome record in its folder (``runner.OUTCOME_FILE``): the cell's
+Each multirun job leaves an outcome record in its folder (:data:`OUTCOME_FILE`, written by ``runner``): the cell's
 table and row, its MLflow run, and whether the cell was computed, reused from an earlier run, or
 failed. A job folder without one (the job died, or failed before its cell was built) counts as
 failed. From those records the launching process (``callbacks.SweepTracking``) logs on each
@@ -21,10 +21,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from mvvbench.base import tracking_store
+from mvvbench.base.owner import Owner
 from mvvbench.experiments import tracking
-from mvvbench.experiments.owner import Owner
-from mvvbench.experiments.runner import OUTCOME_FILE
 
+# A multirun job's record of its cell (table, row, run, computed | reused | failed); JSON in the
+# job's Hydra output folder.
+OUTCOME_FILE = "mvvbench_cell.json"
 # The figures a table cell is summarised by on the parent run (the table's headline columns).
 HEADLINE_METRICS: dict[str, tuple[str, ...]] = {
     "table1": ("map_pct",),
@@ -149,7 +152,7 @@ def sweep_table(runs: list[Any], sweep: Any = None) -> tuple[str, str, dict[str,
         label = metric_label(_cell_label(table, key))
         for metric in HEADLINE_METRICS.get(table, ()):
             if metric in cell.metrics:
-                summary[f"{tracking.PREFIXED_METRICS.get(metric, metric)}/{label}"] = float(cell.metrics[metric])
+                summary[f"{tracking_store.PREFIXED_METRICS.get(metric, metric)}/{label}"] = float(cell.metrics[metric])
     return markdown, formats.to_csv(records), columns, summary
 
 
@@ -221,7 +224,7 @@ def summary_lines(result: SweepOutcomes, tracking_uri: str) -> list[str]:
             what = f"{outcome.table} {outcome.run_name}" if outcome.table else outcome.job_dir
             lines.append(f"[mvvbench]   failed: {what}: {outcome.error or 'see the job log'}")
     names = ", ".join(
-        tracking.EXPERIMENTS[t] + (f" (parent run {result.parents[t]})" if t in result.parents else "") for t in result.tables
+        tracking_store.EXPERIMENTS[t] + (f" (parent run {result.parents[t]})" if t in result.parents else "") for t in result.tables
     )
     lines.append(f"[mvvbench] tracking: {tracking_uri}; experiment: {names or 'none'}")
     lines.append(f"[mvvbench] next: mvvbench report {tracking_uri}  (tables and figures under reports/)")

@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 from omegaconf import DictConfig
 
-from mvvbench.experiments.cache import StageCache
+from mvvbench.base.content_store import StageCache
+from mvvbench.base.stages import Stage, StageInputs
 from mvvbench.experiments.common import (
     capture_datasets,
     cnn1_stage,
@@ -32,7 +33,6 @@ from mvvbench.experiments.common import (
 )
 from mvvbench.experiments.figures import confusion_matrix_png
 from mvvbench.experiments.runner import ARTIFACTS_DIR, Cell
-from mvvbench.experiments.stages import Stage, StageInputs
 
 DESCRIPTORS = ("JOINTS", "SPATIAL", "DFT", "CNN1")
 # The representation kind each descriptor is read from (JOINTS: the feature set's ground truth).

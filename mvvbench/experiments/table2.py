@@ -36,7 +36,9 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig
 
-from mvvbench.experiments.cache import StageCache
+from mvvbench.base.content_store import StageCache
+from mvvbench.base.stages import Stage, StageInputs
+from mvvbench.experiments.ballet_split import fitting_rotations, split_frames
 from mvvbench.experiments.common import (
     capture_datasets,
     cnn1_stage,
@@ -51,23 +53,12 @@ from mvvbench.experiments.common import (
 )
 from mvvbench.experiments.figures import per_frame_errors_png
 from mvvbench.experiments.runner import ARTIFACTS_DIR, Cell
-from mvvbench.experiments.stages import Stage, StageInputs
 
 METHODS = ("NN", "PLE", "GP", "GPLVM", "REG", "MEAN", "ORACLE")
 EMBEDDINGS = ("NN", "PLE", "GP", "GPLVM")
 YAW_MODES = ("histogram_shift", "none")
 YAW_REFERENCES = ("histogram", "descriptor")
 ROOTS = ("centroid", "centroid_plus_train_offset", "centroid_plus_pose_offset")
-
-
-def _split(features: Any, test_sequences: list[str], source: str) -> tuple[np.ndarray, np.ndarray]:
-    """(train frames, test frames) by sequence name; test frames in capture order (sequence, frame)."""
-    from mvvbench.models.data import HistogramSet, split_by_sequence
-
-    data = HistogramSet.from_features(features, source=source)
-    train, test = split_by_sequence(data, test_sequences)
-    order = np.lexsort((np.asarray(features.frame_index)[test.frames], np.asarray(features.sequence)[test.frames]))
-    return np.sort(train.frames), test.frames[order]
 
 
 def _facing(inputs: StageInputs) -> dict[str, Any]:
@@ -77,7 +68,7 @@ def _facing(inputs: StageInputs) -> dict[str, Any]:
 
     config = inputs.config
     features = load_features(inputs.paths["features"])
-    train, test = _split(features, config["test_sequences"], str(inputs.paths["features"]))
+    train, test = split_frames(features, config["test_sequences"], str(inputs.paths["features"]))
     histograms = features.histograms
     bands = config["latitude_bands"]
     query = longitude_spectra(histograms, frames=test, latitude_bands=bands)
@@ -98,14 +89,6 @@ def _facing(inputs: StageInputs) -> dict[str, Any]:
     )
     np.savez(inputs.work.out_dir / "yaw.npz", frames=test, yaw=yaw)
     return {"test_frames": len(test)}
-
-
-def _training_targets(rotations: np.ndarray, yaw: str) -> np.ndarray:
-    """Training rotations an estimator is fitted on: with an estimated yaw, the root's yaw is taken out
-    (a rotation-invariant descriptor cannot predict it; the facing stage supplies it)."""
-    from mvvbench.embeddings.yaw import facing_free
-
-    return facing_free(rotations) if yaw == "histogram_shift" else rotations
 
 
 def _place(
@@ -140,9 +123,9 @@ def _place(
 def _embed(inputs: StageInputs) -> dict[str, Any]:
     config = inputs.config
     features = load_features(inputs.paths["features"])
-    train, test = _split(features, config["test_sequences"], str(inputs.paths["features"]))
+    train, test = split_frames(features, config["test_sequences"], str(inputs.paths["features"]))
     descriptors = np.load(inputs.paths["descriptors"] / "descriptors.npy", mmap_mode="r")
-    rotations = _training_targets(np.asarray(features.local_rotations, dtype=np.float64)[train], config["yaw"])
+    rotations = fitting_rotations(np.asarray(features.local_rotations, dtype=np.float64)[train], config["yaw"])
     from mvvbench.embeddings import make_embedding, predicts_std
 
     embedding = make_embedding(config["embedding"]).fit(np.asarray(descriptors[train]), rotations)
@@ -164,8 +147,8 @@ def _mean_pose(inputs: StageInputs) -> dict[str, Any]:
 
     config = inputs.config
     features = load_features(inputs.paths["features"])
-    train, test = _split(features, config["test_sequences"], str(inputs.paths["features"]))
-    pose = mean_pose(_training_targets(np.asarray(features.local_rotations, dtype=np.float64)[train], config["yaw"]))
+    train, test = split_frames(features, config["test_sequences"], str(inputs.paths["features"]))
+    pose = mean_pose(fitting_rotations(np.asarray(features.local_rotations, dtype=np.float64)[train], config["yaw"]))
     _place(inputs, features, train, test, np.repeat(pose[None], len(test), axis=0))
     return {"train_frames": len(train), "test_frames": len(test)}
 
@@ -178,7 +161,7 @@ def _oracle_pose(inputs: StageInputs) -> dict[str, Any]:
 
     config = inputs.config
     features = load_features(inputs.paths["features"])
-    train, test = _split(features, config["test_sequences"], str(inputs.paths["features"]))
+    train, test = split_frames(features, config["test_sequences"], str(inputs.paths["features"]))
     rotations = np.asarray(features.local_rotations, dtype=np.float64)
     truth = facing_free(rotations[test])
     nearest, angle_deg = nearest_pose_indices(truth, facing_free(rotations[train]))
@@ -193,7 +176,7 @@ def _fit_cnn2(inputs: StageInputs) -> dict[str, Any]:
 
     config = inputs.config
     features = load_features(inputs.paths["features"])
-    train, _ = _split(features, config["test_sequences"], str(inputs.paths["features"]))
+    train, _ = split_frames(features, config["test_sequences"], str(inputs.paths["features"]))
     data = HistogramSet.from_features(features, source=str(inputs.paths["features"])).subset(train)
     fit_cfg = {**config["fit"], "train": {**config["fit"]["train"], "enable_progress_bar": config["progress"], "num_workers": 0}}
     model = fit_cnn2(data, None, fit_cfg, checkpoint_dir=inputs.work.checkpoint_dir, logger=inputs.logger)
@@ -207,7 +190,7 @@ def _regress(inputs: StageInputs) -> dict[str, Any]:
     from mvvbench.models.train import load_model
 
     features = load_features(inputs.paths["features"])
-    _, test = _split(features, inputs.config["test_sequences"], str(inputs.paths["features"]))
+    _, test = split_frames(features, inputs.config["test_sequences"], str(inputs.paths["features"]))
     model = load_model(inputs.paths["cnn2"] / "model.ckpt")
     positions = predict_positions(
         model, features.histograms[test], centroids=np.asarray(features.centroids)[test], progress=inputs.config["progress"]
@@ -342,6 +325,6 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     datasets += [(d, "test" if d.path.stem in test_names else "train") for d in ballet]
     test_capture = next(d.path for d in ballet if d.path.stem == test_names[-1])
     params = {"method": method, "fc": fc, "dynthresh": dynthresh, "fold": fold, "paper_split": paper_split}
-    from mvvbench.estimate.tracking import estimator_logging  # tracking.log_models: log + register the estimator
+    from mvvbench.experiments.estimator_logging import estimator_logging  # tracking.log_models: log + register the estimator
 
     return Cell("table2", method, params, estimator_logging(cfg, evaluate, method, paper_split=paper_split), tuple(datasets), test_capture)

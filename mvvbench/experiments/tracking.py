@@ -1,4 +1,4 @@
-"""The MLflow layer: the store, a parent run per sweep, a child run per table cell.
+"""The MLflow writer: a parent run per sweep, a child run per table cell.
 
 What a run logs is the contract in ``docs/tracking.md``; this module is the only writer. Every
 call names the tracking URI explicitly (Lightning's ``MLFlowLogger`` would otherwise fall back to
@@ -9,18 +9,14 @@ cannot end its run: every run records its owning process (tag ``mvvbench.owner``
 start time), and the next sweep to start marks FAILED every RUNNING run whose owner is gone
 (:func:`fail_orphaned_runs`), as does the next worker that takes the cell's lock.
 
-Searches go through :func:`search_runs`: a value is pasted into MLflow's filter string only as a
-literal MLflow reads back unchanged (:func:`filter_literal`); one it cannot hold (a path with
-both kinds of quote) is compared here instead.
+The store's names, client, searches and preparation are ``mvvbench.base.tracking_store``'s.
 """
 
 from __future__ import annotations
 
-import functools
 import os
 import signal
 import socket
-import subprocess
 import time
 import traceback
 from collections.abc import Iterator, Mapping
@@ -31,192 +27,30 @@ from typing import TYPE_CHECKING, Any
 
 from filelock import FileLock, Timeout
 
-from mvvbench.experiments.owner import Owner
+from mvvbench.base.owner import Owner
+from mvvbench.base.tracking_store import (
+    TAG_CELL_DIGEST,
+    TAG_ERROR,
+    TAG_GIT,
+    TAG_HOST,
+    TAG_LOCK,
+    TAG_OWNER,
+    TAG_PARENT,
+    TAG_PROFILE,
+    TAG_ROLE,
+    TAG_ROW,
+    TAG_SWEEP_DIR,
+    TAG_TABLE,
+    git_commit,
+    search_runs,
+)
 
 if TYPE_CHECKING:
     from mlflow import MlflowClient
     from mlflow.entities import Run
 
-EXPERIMENTS: dict[str, str] = {
-    "table1": "mvvbench-table1",
-    "table2": "mvvbench-table2",
-    "ladder": "mvvbench-ladder",
-    "features": "mvvbench-features",
-}
-TAG_ROLE = "mvvbench.role"
-TAG_TABLE = "mvvbench.table"
-TAG_ROW = "mvvbench.row"
-TAG_CELL_DIGEST = "mvvbench.cell_digest"
-TAG_PROFILE = "mvvbench.profile"
-TAG_GIT = "mvvbench.git_commit"
-TAG_CAPTURE = "mvvbench.capture_path"
-TAG_ERROR = "mvvbench.error"
-TAG_SWEEP_DIR = "mvvbench.sweep_dir"
-TAG_LOCK = "mvvbench.lock_path"
-TAG_HOST = "mvvbench.host"
-TAG_OWNER = "mvvbench.owner"  # the process that ends the run: host:pid:start (mvvbench.experiments.owner)
-TAG_PARENT = "mlflow.parentRunId"
-# MLflow 3.x's UI opens an experiment on its runs only for this kind (else on the GenAI trace page);
-# the note is the description the UI shows above the runs.
-TAG_EXPERIMENT_KIND = "mlflow.experimentKind"
-EXPERIMENT_KIND = "custom_model_development"
-TAG_NOTE = "mlflow.note.content"
-EXPERIMENT_DESCRIPTIONS: dict[str, str] = {
-    "table1": "mvvbench Table 1 (Trumble et al., CVMP 2016, sec. 4.2): classification of the 20 ROM pose classes, "
-    "test performers held out. A parent run per sweep holds the table (artifact table1.json, .md, .csv) and its "
-    "summary metrics; a child run per cell (row x FC width x fold) holds the cell's params, metrics and artifacts.",
-    "table2": "mvvbench Table 2 (sec. 4.3): pose estimation on the Ballet test sequence by NN, PLE, GP, GPLVM, REG "
-    "and the MEAN floor / ORACLE ceiling. A parent run per sweep holds the table (table2.json, .md, .csv) and its "
-    "summary metrics; a child run per cell (method x FC width x dynamic threshold x fold).",
-    "ladder": "mvvbench information ladder: a fixed SVM on ground-truth joints, spatial and DFT histograms and CNN1 "
-    "descriptors (its cells run in the Table 1 sweep).",
-    "features": "mvvbench features: one run per `mvvbench features` call, with the PVH's fidelity to the synthetic "
-    "body (metrics volume/*).",
-}
-# The figures every cell of a table logs as they are (its result metrics: a comparison of the
-# table's cells has no empty rows). An evaluation figure only some cells have is logged under the
-# prefix of its family instead (PREFIXED_METRICS); training curves and figures go under train/,
-# the networks' final figures under <stage>/, the front end's under volume/.
-RESULT_METRICS: dict[str, tuple[str, ...]] = {
-    "table1": ("map_pct", "accuracy_pct", "pair_merged_accuracy_pct"),
-    "table2": (
-        "position_error_mm",
-        "position_error_cumulative_mm",
-        "position_error_yaw_aligned_mm",
-        "pa_mpjpe_mm",
-        "pck150_pct",
-        "temporal_jitter_mm",
-    ),
-}
-PREFIXED_METRICS: dict[str, str] = {  # the evaluation's name (metrics.json) -> the tracked name
-    "train_map_pct": "train/map_pct",  # Table 1, SVM rows: on the frames the SVM was fitted to
-    "train_accuracy_pct": "train/accuracy_pct",  # Table 1: the row's classifier on its training frames
-    "angle_error_deg": "rotations/angle_error_deg",  # Table 2: every method but REG (positions only)
-    "angle_error_nonroot_deg": "rotations/angle_error_nonroot_deg",
-    "root_yaw_error_deg": "rotations/root_yaw_error_deg",
-    "mean_predictive_variance": "gp/mean_predictive_variance",  # Table 2: GP and GPLVM
-}
-TRAINING_PREFIX = "train/"
 _MAX_PARAM_CHARS = 6000
 _MAX_ERROR_CHARS = 5000
-_PAGE_SIZE = 1000
-
-
-def _sqlite_path(tracking_uri: str) -> Path | None:
-    prefix = "sqlite:///"
-    return Path(tracking_uri[len(prefix) :]).resolve() if tracking_uri.startswith(prefix) else None
-
-
-def client_for(tracking_uri: str) -> MlflowClient:
-    """An ``MlflowClient`` on ``tracking_uri`` (never the process-wide default)."""
-    from mlflow import MlflowClient
-
-    return MlflowClient(tracking_uri=tracking_uri)
-
-
-def filter_literal(value: str) -> str:
-    """``value`` as a string literal of an MLflow filter, read back exactly as ``value``.
-
-    MLflow strips a literal's quotes without unescaping anything (``''`` stays two quotes), so
-    the literal is quoted with a quote character ``value`` lacks. Raises ``ValueError`` for a
-    value holding both (no literal holds it; :func:`search_runs` then compares it itself).
-    """
-    for quote in ("'", '"'):
-        if quote not in value:
-            return f"{quote}{value}{quote}"
-    raise ValueError(f"no MLflow filter literal holds both kinds of quote: {value!r}")
-
-
-def search_runs(
-    client: MlflowClient,
-    experiment_ids: list[str],
-    *,
-    tags: Mapping[str, str] | None = None,
-    status: str | None = None,
-    order_by: list[str] | None = None,
-    max_results: int | None = None,
-) -> list[Run]:
-    """The active runs of ``experiment_ids`` whose tags equal ``tags`` (and whose status is ``status``).
-
-    Every page is read (``max_results``: at most that many, in ``order_by`` order). A tag value no
-    filter literal holds is compared on the runs MLflow returns, so any value matches exactly.
-    """
-    clauses, compared = [], {}
-    for key, value in (tags or {}).items():
-        if "`" in key:
-            raise ValueError(f"an MLflow tag name in a filter cannot hold a backtick: {key!r}")
-        try:
-            clauses.append(f"tags.`{key}` = {filter_literal(value)}")
-        except ValueError:
-            compared[key] = value
-    if status is not None:
-        clauses.append(f"attributes.status = {filter_literal(status)}")
-    page_size = max_results if max_results is not None and not compared else _PAGE_SIZE
-    found: list[Run] = []
-    token = None
-    while max_results is None or len(found) < max_results:
-        page = client.search_runs(
-            experiment_ids, " and ".join(clauses), order_by=order_by, max_results=min(page_size, _PAGE_SIZE), page_token=token
-        )
-        found.extend(run for run in page if all(run.data.tags.get(k) == v for k, v in compared.items()))
-        token = page.token
-        if not token:
-            break
-    return found if max_results is None else found[:max_results]
-
-
-def prepare_store(tracking_uri: str, lock_dir: str | os.PathLike[str]) -> dict[str, str]:
-    """Create the store (running its migrations) and the study experiments, once.
-
-    Parallel workers creating a new SQLite store at once can fail ("duplicate column"), so this
-    holds a lock (beside the SQLite file, else under ``lock_dir``) and is called by the sweep's
-    launching process before any job starts. Returns ``{table: experiment_id}``.
-    """
-    db = _sqlite_path(tracking_uri)
-    if db is not None:
-        db.parent.mkdir(parents=True, exist_ok=True)
-        lock_path = db.with_name(db.name + ".lock")
-    else:
-        Path(lock_dir).mkdir(parents=True, exist_ok=True)
-        lock_path = Path(lock_dir) / "mlflow-store.lock"
-    with FileLock(str(lock_path)):
-        client = client_for(tracking_uri)
-        ids = {}
-        for table, name in EXPERIMENTS.items():
-            tags = experiment_tags(table)
-            experiment = client.get_experiment_by_name(name)
-            if experiment is None:
-                ids[table] = client.create_experiment(name, tags=tags)
-                continue
-            ids[table] = experiment.experiment_id
-            for key, value in tags.items():  # a store made before the experiments carried them
-                if experiment.tags.get(key) != value:
-                    client.set_experiment_tag(experiment.experiment_id, key, value)
-        return ids
-
-
-def experiment_tags(table: str) -> dict[str, str]:
-    """The tags of a study's experiment: MLflow's kind for classic training runs and the description."""
-    return {TAG_EXPERIMENT_KIND: EXPERIMENT_KIND, TAG_NOTE: EXPERIMENT_DESCRIPTIONS[table]}
-
-
-@functools.lru_cache(maxsize=1)
-def git_commit() -> str:
-    """The package's git commit (``<sha>`` or ``<sha>-dirty``), ``unknown`` outside a checkout."""
-    root = Path(__file__).resolve().parents[2]
-    try:
-        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no", "--", "mvvbench", "conf"],
-            cwd=root,
-            capture_output=True,
-            text=True,
-            check=True,
-            timeout=10,
-        ).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return f"{sha}-dirty" if dirty else sha
 
 
 def _method_option_nodes(table: str, params: Mapping[str, Any]) -> tuple[str, ...]:
@@ -285,26 +119,6 @@ def flatten_values(config: Mapping[str, Any], prefix: str = "") -> dict[str, Any
         else:
             flat[f"{prefix}{key}"] = value
     return flat
-
-
-def tracked_metrics(metrics: Mapping[str, float]) -> dict[str, float]:
-    """An evaluation's figures (``metrics.json`` names) under their tracked names (``PREFIXED_METRICS``)."""
-    return {PREFIXED_METRICS.get(name, name): float(value) for name, value in metrics.items()}
-
-
-def evaluation_metrics(metrics: Mapping[str, float]) -> dict[str, float]:
-    """The inverse of :func:`tracked_metrics`: tracked names back to the evaluation's (a store written
-    before the prefixes reads unchanged)."""
-    names = {tracked: name for name, tracked in PREFIXED_METRICS.items()}
-    return {names.get(name, name): value for name, value in metrics.items()}
-
-
-def training_metric_name(name: str) -> str:
-    """A training curve's tracked name: under ``train/`` (``epoch`` -> ``train/epoch``,
-    ``train_loss`` -> ``train/loss``); a name already there is kept."""
-    if name.startswith(TRAINING_PREFIX):
-        return name
-    return TRAINING_PREFIX + name.removeprefix("train_")
 
 
 def raise_on_sigterm() -> None:

@@ -3,7 +3,7 @@
 Lightning's ``MLFlowLogger`` logs under the names the modules and the trainer use (``epoch``, a
 module's ``train/loss``), logs the module's hyperparameters as params, and on a successful fit
 ends the run FINISHED. A cell's run logs only the params that describe it, keeps training curves
-under ``train/`` (``tracking.training_metric_name``) so its result metrics compare cleanly, and
+under ``train/`` (``tracking_store.training_metric_name``) so its result metrics compare cleanly, and
 ends only when the whole cell has (``tracking.cell_run``): a worker that dies after training but
 before its evaluation must leave the run RUNNING, never FINISHED without results.
 """
@@ -17,7 +17,7 @@ from typing import Any
 from lightning.pytorch.loggers import MLFlowLogger
 from typing_extensions import override
 
-from mvvbench.experiments.tracking import training_metric_name
+from mvvbench.base.tracking_store import training_metric_name
 
 
 class TrainingCurveLogger(MLFlowLogger):

@@ -18,7 +18,7 @@ def _command_line() -> str:
 
 def main(cfg: DictConfig) -> list[Path]:
     """Write the report of ``cfg.tracking_uri`` into ``cfg.out_dir``; print where it is."""
-    from mvvbench.console import require_reachable
+    from mvvbench.base.console import require_reachable
     from mvvbench.report.errors import ReportError
     from mvvbench.report.write import write_report
 

@@ -60,7 +60,7 @@ class _Steps:
 
 def default_settings() -> DictConfig:
     """The ``report`` section of ``conf/report.yaml`` (``MVVBENCH_CONF`` moves ``conf/``)."""
-    from mvvbench.paths import CONF_DIR
+    from mvvbench.base.paths import CONF_DIR
 
     return OmegaConf.load(CONF_DIR / "report.yaml").report
 
@@ -114,7 +114,7 @@ def write_report(
 def _write_report(
     tracking_uri: str, out_dir: Path, commit: str | None, command: str | None, settings: DictConfig | None, steps: _Steps
 ) -> list[Path]:
-    from mvvbench.experiments.tracking import git_commit
+    from mvvbench.base.tracking_store import git_commit
 
     settings = settings if settings is not None else default_settings()
     steps.start(STEPS[0])

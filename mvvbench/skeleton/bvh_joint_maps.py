@@ -26,7 +26,7 @@ from pathlib import Path
 
 import yaml
 
-from mvvbench.paths import CONF_DIR
+from mvvbench.base.paths import CONF_DIR
 from mvvbench.skeleton.bvh_file import UNITS_IN_METRES, BvhError, BvhFile, axis_to_world
 from mvvbench.skeleton.joints import CHILDREN, JOINT_NAMES, NUM_JOINTS, PARENTS
 

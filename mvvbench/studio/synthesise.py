@@ -20,9 +20,9 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 import mvvbench
+from mvvbench.base.executors import Executor, worker_pool
 from mvvbench.capture.format import CaptureMetadata, FrameLabel, FramePose
 from mvvbench.capture.writer import CaptureWriter
-from mvvbench.executors import Executor, worker_pool
 from mvvbench.skeleton.bvh_reader import load_bvh
 from mvvbench.skeleton.kinematics import forward_kinematics_per_frame
 from mvvbench.studio.poses import (

@@ -13,13 +13,13 @@ if TYPE_CHECKING:
 
 def run(cfg: DictConfig) -> Path:
     """Extract (or fetch from ``cache_dir``) the capture's features and write them to ``output``."""
-    from mvvbench.executors import Executor
+    from mvvbench.base.executors import Executor
     from mvvbench.volume.features import FeatureSet, extract_features
 
     if OmegaConf.is_missing(cfg, "capture") or OmegaConf.is_missing(cfg, "output"):
         raise SystemExit("usage: mvvbench features CAPTURE output=PATH [representation=spatial|dft] [key=value ...]")
     if cfg.get("track", False):
-        from mvvbench.console import require_reachable
+        from mvvbench.base.console import require_reachable
 
         require_reachable(str(cfg.tracking_uri))  # before the features, not after them
     stored = extract_features(
@@ -43,14 +43,14 @@ def run(cfg: DictConfig) -> Path:
 
 def _track(cfg: DictConfig, features: FeatureSet) -> None:
     """One run in ``mvvbench-features`` per call: the capture, its representation, the PVH fidelity."""
-    from mvvbench.experiments import tracking
+    from mvvbench.base import tracking_store
 
     uri = str(cfg.tracking_uri)
-    experiment_id = tracking.prepare_store(uri, Path(cfg.cache_dir) / "locks")["features"]
-    client = tracking.client_for(uri)
+    experiment_id = tracking_store.prepare_store(uri, Path(cfg.cache_dir) / "locks")["features"]
+    client = tracking_store.client_for(uri)
     meta = features.meta
     capture = Path(meta["capture_path"])
-    run = client.create_run(experiment_id, run_name=capture.stem, tags={tracking.TAG_CAPTURE: str(capture)})
+    run = client.create_run(experiment_id, run_name=capture.stem, tags={tracking_store.TAG_CAPTURE: str(capture)})
     representation = meta["representation"]
     params = {
         "capture": str(capture),

@@ -14,7 +14,7 @@ A feature set is a directory (docs/architecture.md)::
     meta.json            capture digest and path, the representation config, versions, summary
                          (``fidelity``: the capture's figures, ``fidelity.summarise``)
 
-It lives in the content-addressed store ``cache_dir`` (``mvvbench.experiments.cache``) under a
+It lives in the content-addressed store ``cache_dir`` (``mvvbench.base.content_store``) under a
 key made of the capture's digest and the representation config: a second call with the same
 inputs returns the stored directory, and a failed extraction leaves nothing behind. Frames are
 processed in chunks, in worker processes when the capture is long enough to pay for them,
@@ -36,7 +36,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from mvvbench.executors import LOCAL, Executor, worker_pool
+from mvvbench.base.executors import LOCAL, Executor, worker_pool
 from mvvbench.volume import fidelity
 from mvvbench.volume.config import RepresentationConfig
 from mvvbench.volume.mattes import fit_background
@@ -124,7 +124,7 @@ def representation_config(cfg: RepresentationConfig | Mapping[str, Any]) -> Repr
 
 def feature_key(capture_digest: str, config: RepresentationConfig) -> str:
     """The store key of a capture's features: its digest and the representation config."""
-    from mvvbench.experiments.cache import stage_digest
+    from mvvbench.base.content_store import stage_digest
 
     return stage_digest(STAGE, VERSION, config.as_dict(), {"capture": capture_digest})
 
@@ -293,14 +293,14 @@ def extract_features(
             :class:`RepresentationConfig`.
         cache_dir: root of the content-addressed store.
         workers: processes over frames ('auto': one per core when the capture is long enough).
-        executor: where they run (this machine by default, or a Ray cluster: ``mvvbench.executors``).
+        executor: where they run (this machine by default, or a Ray cluster: ``mvvbench.base.executors``).
         chunk_frames: frames per worker task.
         progress: show a tqdm bar.
     Returns:
         The directory in the store; open it with :meth:`FeatureSet.load`.
     """
+    from mvvbench.base.content_store import StageCache
     from mvvbench.capture.reader import open_capture
-    from mvvbench.experiments.cache import StageCache
 
     config = representation_config(representation_cfg)
     capture_path = Path(capture_path).expanduser().resolve()

@@ -15,7 +15,7 @@ An entry's manifest ``stage.json`` records the SHA-256 of the entry's content (e
 in it, :func:`file_digest`), and an entry is verified against it before it is served: a torn or
 edited entry (or one written before entries recorded their digest) is reported in one warning
 line and recomputed, never used. A temporary directory records the process that fills it
-(:mod:`~mvvbench.experiments.owner`); :meth:`StageCache.remove_abandoned` removes those whose
+(:mod:`~mvvbench.base.owner`); :meth:`StageCache.remove_abandoned` removes those whose
 process is gone (a worker killed outright cannot remove its own).
 
 Every hit and every computation is appended to ``<root>/events.jsonl`` (one JSON object per
@@ -38,7 +38,7 @@ from typing import Any
 
 from filelock import FileLock
 
-from mvvbench.experiments import owner
+from mvvbench.base import owner
 
 MANIFEST = "stage.json"
 

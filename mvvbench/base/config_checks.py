@@ -25,7 +25,7 @@ from typing import Any
 import yaml
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
-from mvvbench.paths import CONF_DIR
+from mvvbench.base.paths import CONF_DIR
 
 RULES_FILE = CONF_DIR / "checks.yaml"
 _ABSENT = object()

@@ -4,7 +4,7 @@ A :class:`Stage` is a named step with a code version, a JSON-able config subset,
 (other stages or :class:`Dataset` files) and a ``compute`` function. Its :attr:`Stage.digest`
 chains its config with its inputs' digests, so a cell's digest (the digest of its last stage) is
 known up front and names the cell in MLflow. :class:`Pipeline` resolves a stage: inputs first,
-then the :class:`~mvvbench.experiments.cache.StageCache` serves or computes it. Stages whose
+then the :class:`~mvvbench.base.content_store.StageCache` serves or computes it. Stages whose
 owner caches its own output (feature extraction caches by capture digest and representation)
 are ``stored=False``: their compute returns the owner's path, recorded but not copied.
 """
@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mvvbench.experiments.cache import StageCache, StageWork, file_digest, stage_digest
+from mvvbench.base.content_store import StageCache, StageWork, file_digest, stage_digest
 
 # file_digest lives with the store (it digests its entries alike); datasets are digested from here.
 __all__ = ["Dataset", "Pipeline", "Resolution", "Stage", "StageInputs", "combined_digest", "file_digest"]

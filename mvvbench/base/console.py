@@ -108,7 +108,7 @@ def _raised_in_mvvbench(tb: TracebackType | None) -> bool:
     frames = traceback.extract_tb(tb)
     if not frames:
         return False
-    here = os.path.dirname(os.path.abspath(__file__))
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the package, above base/
     return os.path.abspath(frames[-1].filename).startswith(here + os.sep)
 
 

@@ -21,12 +21,12 @@ from typing import Any
 
 import numpy as np
 
+from mvvbench.base.stages import Stage, StageInputs, combined_digest
 from mvvbench.estimate.model import Estimator, FacingModel, Placement, mlflow_store
-from mvvbench.experiments.stages import Stage, StageInputs, combined_digest
 
 MODEL_NAME = "estimator"  # the logged model's name inside the run
 REPRODUCTION_FRAMES = 16  # test frames the logged estimator is checked on against the evaluated estimates
-MODEL_CODE = Path(__file__).with_name("pyfunc_model.py")  # logged as code, not as a pickle of the wrapper
+MODEL_CODE = Path(__file__).parents[1] / "estimate" / "pyfunc_model.py"  # logged as code, not as a pickle of the wrapper
 # Runtime requirements written into the MLmodel (explicit: inferring them imports and times the model).
 REQUIREMENTS = (
     "mvvbench",
@@ -99,13 +99,13 @@ def build_estimator(config: Mapping[str, Any], paths: Mapping[str, Path]) -> tup
     from mvvbench.embeddings.floors import mean_pose
     from mvvbench.embeddings.positions import mean_root_offset
     from mvvbench.embeddings.yaw import longitude_spectra, yaw_of
+    from mvvbench.experiments.ballet_split import fitting_rotations, split_frames
     from mvvbench.experiments.common import load_features
-    from mvvbench.experiments.table2 import _split, _training_targets
     from mvvbench.models.train import load_model
 
     method, placement_config = config["method"], config["placement"]
     features = load_features(paths["features"])
-    train, test = _split(features, placement_config["test_sequences"], str(paths["features"]))
+    train, test = split_frames(features, placement_config["test_sequences"], str(paths["features"]))
     rotations = np.asarray(features.local_rotations, dtype=np.float64)[train]
     bones = np.asarray(features.bone_offsets, dtype=np.float64)[train]
     centroids = np.asarray(features.centroids, dtype=np.float64)[train]
@@ -147,7 +147,7 @@ def build_estimator(config: Mapping[str, Any], paths: Mapping[str, Path]) -> tup
         hips = np.asarray(features.joint_positions, dtype=np.float64)[train, 0]
         placement.pose_offset = PoseRootOffset().fit(rotations, bones, hips, centroids)
     if method == "MEAN":
-        pose = mean_pose(_training_targets(rotations, placement_config["yaw"]))
+        pose = mean_pose(fitting_rotations(rotations, placement_config["yaw"]))
         return Estimator(**common, mean_pose=pose, facing=facing, placement=placement), test
     with open(paths["estimate"] / "model.pkl", "rb") as stream:
         embedding = pickle.load(stream)  # the embedding stage's own output
@@ -239,11 +239,11 @@ def register(client: Any, name: str, info: Any, run_id: str, estimator: Estimato
 
 def _running_cell(tracking_uri: str, cell_digest: str) -> str:
     """The run id of the running cell run tagged ``cell_digest`` (the one this process opened)."""
-    from mvvbench.experiments import tracking
+    from mvvbench.base import tracking_store
 
-    client = tracking.client_for(tracking_uri)
+    client = tracking_store.client_for(tracking_uri)
     experiments = [e.experiment_id for e in client.search_experiments()]
-    runs = tracking.search_runs(client, experiments, tags={tracking.TAG_CELL_DIGEST: cell_digest}, status="RUNNING")
+    runs = tracking_store.search_runs(client, experiments, tags={tracking_store.TAG_CELL_DIGEST: cell_digest}, status="RUNNING")
     if len(runs) != 1:
         raise RuntimeError(
             f"estimator logging: expected one running cell run of digest {cell_digest[:12]}, found {len(runs)}"
