@@ -44,7 +44,7 @@ def compose(profile: str):
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
-    from mvvbench.paths import CONF_DIR
+    from mvvbench.base.paths import CONF_DIR
 
     overrides = [f"profile={profile}"] + (["representation.voxel_size_m=0.1"] if profile == "smoke" else [])
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
@@ -56,8 +56,8 @@ def embedding_options(cfg, name: str) -> dict:
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
+    from mvvbench.base.paths import CONF_DIR
     from mvvbench.experiments.common import container
-    from mvvbench.paths import CONF_DIR
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         composed = hydra_compose("run", overrides=[f"profile={cfg.profile_name}", f"table2_method={name}"])

@@ -33,10 +33,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from mvvbench.base.executors import Executor
 from mvvbench.capture import format as fmt
 from mvvbench.capture.camera import Camera
 from mvvbench.capture.writer import CaptureWriter
-from mvvbench.executors import Executor
 from mvvbench.volume.analytic import camera_ring, mannequin, render_silhouette
 from mvvbench.volume.features import ARRAYS, extract_features
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
-from mvvbench.paths import CONF_DIR
+from mvvbench.base.paths import CONF_DIR
 from mvvbench.studio import synthesise
 from mvvbench.studio.studio import Studio
 from mvvbench.studio.synthesise import plan, render_encoded
