@@ -92,7 +92,9 @@ def fit_estimators(cfg, representation: dict, train: dict[str, np.ndarray]) -> d
     from mvvbench.models.train import network_kwargs
 
     sections = {k: container(cfg[k]) for k in ("model", "augment", "train")}
-    cnn1 = CNN1(**network_kwargs(sections, in_channels=5)).eval()
+    cnn1 = CNN1(
+        int(cfg.model.num_classes), descriptor_layer=str(cfg.model.descriptor_layer), **network_kwargs(sections, in_channels=5)
+    ).eval()
     cnn2 = CNN2(**network_kwargs({**sections, "model": container(cfg.regression_model)}, in_channels=5)).eval()
     rotations = train["rotations"]
     skeleton = train["bones"].mean(axis=0)

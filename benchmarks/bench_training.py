@@ -61,7 +61,7 @@ def plain_loop_seconds(data: HistogramSet, cfg, seed: int) -> float:
     """Seconds for epochs 1..E of a hand-written loop equivalent to CNN1.training_step."""
     torch.manual_seed(seed)
     sections = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("model", "augment", "train")}
-    model = CNN1(20, **network_kwargs(sections, in_channels=5))
+    model = CNN1(int(cfg.model.num_classes), descriptor_layer=str(cfg.model.descriptor_layer), **network_kwargs(sections, in_channels=5))
     model.set_input_statistics(*shell_statistics(data))
     device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
     model.to(device).train()

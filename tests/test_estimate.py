@@ -55,7 +55,9 @@ def world(tmp_path_factory, compose_config) -> dict:
     cfg = compose_config("run", [*SMOKE, "table2_method=nn"])
     representation = container(cfg.representation)
     sections = {k: container(cfg[k]) for k in ("model", "augment", "train")}
-    network = CNN1(**network_kwargs(sections, in_channels=5)).eval()
+    network = CNN1(
+        int(cfg.model.num_classes), descriptor_layer=str(cfg.model.descriptor_layer), **network_kwargs(sections, in_channels=5)
+    ).eval()
     probe = Estimator(
         "MEAN", representation, np.zeros((21, 3)), mean_pose=np.tile([1.0, 0, 0, 0], (21, 1)), placement=Placement("centroid")
     )

@@ -39,7 +39,9 @@ def test_random_da1_keeps_every_sample_consistent_with_its_rotated_targets():
     torch.manual_seed(0)
     points = joint_positions(32, seed=1)
     histograms = histograms_of(points)
-    augmented, rotated = Augmentation("da1")(histograms, torch.from_numpy(points))
+    augmented, rotated = Augmentation("da1", noise_std=0.0, blur_sigma_min_deg=0.0, blur_sigma_max_deg=0.0)(
+        histograms, torch.from_numpy(points)
+    )
     assert torch.equal(augmented, histograms_of(rotated.numpy()))
     angles = torch.atan2(rotated[:, 0, 1], rotated[:, 0, 0]) - torch.atan2(
         torch.from_numpy(points[:, 0, 1]), torch.from_numpy(points[:, 0, 0])
@@ -59,16 +61,16 @@ def test_da1_is_the_identity_on_dft_histograms_and_da2_still_perturbs_them():
     torch.manual_seed(0)
     dft = torch.rand(8, 5, N, N // 2 + 1)
     targets = torch.randn(8, 21, 3)
-    same, same_targets = Augmentation("da1")(dft, targets)
+    same, same_targets = Augmentation("da1", noise_std=0.0, blur_sigma_min_deg=0.0, blur_sigma_max_deg=0.0)(dft, targets)
     assert torch.equal(same, dft) and torch.equal(same_targets, targets)
-    noisy, kept_targets = Augmentation("da2")(dft, targets)
+    noisy, kept_targets = Augmentation("da2", noise_std=0.1, blur_sigma_min_deg=0.0, blur_sigma_max_deg=5.0)(dft, targets)
     assert not torch.allclose(noisy, dft, atol=1e-3)
     assert torch.equal(kept_targets, targets)
 
 
 def test_none_leaves_the_batch_untouched():
     x, y = torch.rand(2, 5, N, N), torch.rand(2, 21, 3)
-    assert Augmentation("none")(x, y) == (x, y)
+    assert Augmentation("none", noise_std=0.0, blur_sigma_min_deg=0.0, blur_sigma_max_deg=0.0)(x, y) == (x, y)
 
 
 def test_blur_wraps_around_longitude_and_keeps_the_mass():
@@ -105,6 +107,6 @@ def test_da2_blur_scale_is_drawn_per_sample():
 
 def test_bad_augmentation_settings_are_refused():
     with pytest.raises(ValueError, match="unknown augmentation 'da3'"):
-        Augmentation("da3")  # type: ignore[arg-type]
+        Augmentation("da3", noise_std=0.0, blur_sigma_min_deg=0.0, blur_sigma_max_deg=0.0)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="bad DA2 parameters"):
-        Augmentation("da2", blur_sigma_min_deg=3.0, blur_sigma_max_deg=1.0)
+        Augmentation("da2", noise_std=0.1, blur_sigma_min_deg=3.0, blur_sigma_max_deg=1.0)

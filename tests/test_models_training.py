@@ -11,15 +11,20 @@ from lightning.pytorch.callbacks import Callback
 from lightning.pytorch.loggers import CSVLogger
 from omegaconf import OmegaConf
 
+from mvvbench.base.paths import CONF_DIR
 from mvvbench.models import descriptors
 from mvvbench.models.cnn1 import CNN1
 from mvvbench.models.cnn2 import CNN2
 from mvvbench.models.data import HistogramSet
 from mvvbench.models.inference import predict_class_scores, predict_positions
-from mvvbench.models.train import SUMMARY_FILE, fit_cnn1, fit_cnn2, load_model, save_model
+from mvvbench.models.train import SUMMARY_FILE, fit_cnn1, fit_cnn2, load_model, network_kwargs, save_model
+
+TRAIN_DEFAULTS = OmegaConf.load(CONF_DIR / "train" / "default.yaml")  # the one home of the training settings
 
 
 def config(epochs=2, augment="none", seed=0, lr=3e-3, dropout=0.0, **train):
+    """A small network's sections: the packaged training settings with test sizes and overrides."""
+    sizes = {"arch": "small", "conv_widths": [8, 16, 16, 16, 16], "fc_widths": [32, 64], "epochs": epochs, "cnn2_epochs": None}
     return OmegaConf.create(
         {
             "model": {
@@ -27,26 +32,36 @@ def config(epochs=2, augment="none", seed=0, lr=3e-3, dropout=0.0, **train):
                 "conv_widths": [8, 16, 16, 16, 16],
                 "fc": 64,
                 "dropout": dropout,
+                "norm": "lrn",
+                "longitude_padding": "zeros",
                 "num_classes": 20,
                 "descriptor_layer": "fc2",
             },
             "augment": {"name": augment, "noise_std": 0.1, "blur_sigma_min_deg": 0.0, "blur_sigma_max_deg": 10.0},
-            "train": {
-                "seed": seed,
-                "epochs": epochs,
-                "batch_size": 16,
-                "optimizer": "adamw",
-                "lr": lr,
-                "weight_decay": 0.0,
-                "scheduler": "none",
-                "accelerator": "cpu",
-                "deterministic": True,
-                "enable_progress_bar": False,
-                "cpu_threads": 1,
-                **train,
-            },
+            "train": OmegaConf.merge(
+                TRAIN_DEFAULTS,
+                sizes,
+                {
+                    "seed": seed,
+                    "batch_size": 16,
+                    "lr": lr,
+                    "weight_decay": 0.0,
+                    "scheduler": "none",
+                    "accelerator": "cpu",
+                    "deterministic": True,
+                    "enable_progress_bar": False,
+                    "cpu_threads": 1,
+                    **train,
+                },
+            ),
         }
     )
+
+
+def untrained_cnn2(fc_width: int = 64) -> CNN2:
+    """An untrained CNN2 of :func:`config`'s shape at ``fc_width``."""
+    sections = {name: OmegaConf.to_container(node, resolve=True) for name, node in config().items()}
+    return CNN2(**{**network_kwargs(sections, in_channels=5), "fc_width": fc_width})
 
 
 def frames(F=32, width=32, seed=0):
@@ -158,13 +173,13 @@ def test_descriptor_layer_choice_and_batching(tmp_path):
 def test_cnn2_starts_from_cnn1s_trunk_and_refuses_another_shape(tmp_path):
     data = frames()
     cnn1 = fit_cnn1(data, None, config(epochs=1), checkpoint_dir=tmp_path / "cnn1")
-    cnn2 = CNN2(arch="small", fc_width=64, conv_widths=[8, 16, 16, 16, 16])
+    cnn2 = untrained_cnn2()
     cnn2.init_from(cnn1)
     for a, b in zip(cnn1.trunk.state_dict().values(), cnn2.trunk.state_dict().values()):
         assert torch.equal(a, b)
     assert torch.equal(cnn2.input_std, cnn1.input_std) and cnn2.head.out_features == 63
     with pytest.raises(ValueError, match="cannot initialise CNN2"):
-        CNN2(arch="small", fc_width=32, conv_widths=[8, 16, 16, 16, 16]).init_from(cnn1)
+        untrained_cnn2(fc_width=32).init_from(cnn1)
     trained = fit_cnn2(data, None, config(epochs=1), checkpoint_dir=tmp_path / "cnn2", init_from=cnn1)
     assert isinstance(trained, CNN2)
 
@@ -191,13 +206,12 @@ def test_saved_model_loads_back_with_its_standardisation(tmp_path):
 @pytest.mark.parametrize("model_key", ["model", "regression_model"])  # CNN1, and CNN2 as the REG cells take it
 def test_profile_and_group_configs_compose_into_a_network(profile, model_key, compose_config):
     from mvvbench.experiments.common import training_config
-    from mvvbench.models.train import network_kwargs
 
     cfg = compose_config("run", ["augment=da2", f"profile={profile}"])
     kwargs = network_kwargs(training_config(cfg, model_key), in_channels=5)
     assert kwargs["fc_width"] == cfg.train.fc_widths[1]
     assert kwargs["arch"] == ("paper" if profile == "paper" else "small")
-    net = (CNN1 if model_key == "model" else CNN2)(**kwargs)
+    net = CNN1(20, descriptor_layer="fc2", **kwargs) if model_key == "model" else CNN2(**kwargs)
     assert net.trunk.spec.nominal_input in (64, 227)
 
 
@@ -300,7 +314,7 @@ def test_warmup_ramps_the_learning_rate_linearly_then_cosine_decays_it_towards_z
 def test_cnn2_regresses_standardised_targets_and_answers_in_metres(tmp_path):
     data = frames(F=16)
     relative = data.joint_positions - data.centroids[:, None]
-    cnn2 = CNN2(arch="small", fc_width=64, conv_widths=[8, 16, 16, 16, 16])
+    cnn2 = untrained_cnn2()
     cnn2.set_target_statistics(relative)
     offset = cnn2.target_offset.numpy()
     np.testing.assert_allclose(offset[:, :2], 0.0)  # DA1's turns about +Z leave no mean x, y
@@ -319,7 +333,7 @@ def test_cnn2_regresses_standardised_targets_and_answers_in_metres(tmp_path):
 
 
 def test_a_cnn2_saved_before_target_standardisation_loads_as_raw_metres(tmp_path):
-    path = save_model(CNN2(arch="small", fc_width=64, conv_widths=[8, 16, 16, 16, 16]), tmp_path / "model.ckpt")
+    path = save_model(untrained_cnn2(), tmp_path / "model.ckpt")
     saved = torch.load(path, weights_only=True)
     del saved["state_dict"]["target_offset"], saved["state_dict"]["target_scale"]
     torch.save(saved, path)
@@ -328,11 +342,10 @@ def test_a_cnn2_saved_before_target_standardisation_loads_as_raw_metres(tmp_path
 
 
 def test_paper_profile_keeps_the_papers_network_and_training(compose_config):
-    from mvvbench.models.train import network_kwargs
 
     cfg = compose_config("run", ["model=cnn1", "augment=da2", "profile=paper"])
     sections = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("model", "augment", "train")}
-    net = CNN1(**network_kwargs(sections, in_channels=5))
+    net = CNN1(20, descriptor_layer="fc2", **network_kwargs(sections, in_channels=5))
     assert sum(isinstance(m, torch.nn.LocalResponseNorm) for m in net.trunk.features) == 2
     assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in net.trunk.modules())
     assert net.trunk.longitude_padding == "zeros" and net.trunk.fc1[0].p == net.trunk.fc2[0].p == 0.5

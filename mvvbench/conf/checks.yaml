@@ -8,7 +8,7 @@
 # A refused value stops the command with one line: `mvvbench run: train.epochs = -1: must be an integer >= 1`.
 # Not a Hydra config: nothing composes it.
 
-# --- CNN1 / CNN2 training (conf/profile/*.yaml train:, conf/model/) ---
+# --- CNN1 / CNN2 training (conf/train/, sizes in conf/profile/*.yaml; conf/model/) ---
 profile_name: {group: profile}
 train.arch: {one_of: [small, paper]}
 train.conv_widths: {type: int, min: 1, each: true, length: 5, or: [null]}

@@ -1,6 +1,7 @@
 # mvvbench features CAPTURE output=PATH [overrides]: spherical histograms of a whole capture.
 defaults:
   - representation: spatial
+  - train: default     # the profile below sets train sizes (and may pick conf/train/alexnet)
   - profile: quick
   - _self_
 

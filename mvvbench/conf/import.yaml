@@ -2,6 +2,7 @@
 # Real footage into the MCAP capture format (datasets/README.md): one video file or image folder
 # per camera, in the calibration's camera order, plus optional BVH ground truth.
 defaults:
+  - train: default     # the profile below sets train sizes (and may pick conf/train/alexnet)
   - _self_
   - profile: quick
 

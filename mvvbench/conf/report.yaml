@@ -1,5 +1,6 @@
 # `mvvbench report [TRACKING_URI]`: Table 1, Table 2 and the figures, from the tracked MLflow runs alone.
 defaults:
+  - train: default     # the profile below sets train sizes (and may pick conf/train/alexnet)
   - _self_
   - profile: quick
 

@@ -4,6 +4,7 @@ defaults:
   - model: cnn1
   - model@regression_model: cnn2      # REG (Table 2): CNN2 at CNN1's FC width (model.fc)
   - augment: da2
+  - train: default                   # conf/train/: the training settings (the profile sets sizes, may pick a recipe)
   - optional representation: spatial  # the volume stage's group (spatial | dft)
   - embedding: null                   # conf/embedding/: the Table 2 method's options (conf/table2_method/ picks one)
   - classifier: svm                   # Table 1's SVM

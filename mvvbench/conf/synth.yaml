@@ -2,6 +2,7 @@
 # A synthetic multi-view capture of the chosen dataset, written in the MCAP capture format.
 # Sizes (performers, frames, resolution) come from the profile's `studio:` section.
 defaults:
+  - train: default     # the profile below sets train sizes (and may pick conf/train/alexnet)
   - dataset: rom
   - _self_
   - profile: quick

@@ -17,10 +17,8 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from mvvbench.base.stages import Dataset, Stage, StageInputs
+from mvvbench.models.settings import computing_settings, presentation_settings
 from mvvbench.volume.features import ARRAYS as FEATURE_ARRAYS
-
-# Training settings that change how a run looks, not what it computes.
-_PRESENTATION_KEYS = ("enable_progress_bar", "num_workers")
 
 
 def container(node: Any) -> Any:
@@ -137,9 +135,24 @@ class _JoinedFeatures:
 
 
 def training_config(cfg: DictConfig, model_key: str = "model") -> dict[str, Any]:
-    """The ``model``, ``augment`` and ``train`` sections ``fit_cnn1``/``fit_cnn2`` take."""
-    train = {k: v for k, v in container(cfg.train).items() if k not in _PRESENTATION_KEYS}
+    """The ``model``, ``augment`` and ``train`` sections ``fit_cnn1``/``fit_cnn2`` take, less the
+    presentation settings (a training stage's key: :func:`training_display` carries those)."""
+    train = computing_settings(container(cfg.train))
     return {"model": container(cfg[model_key]), "augment": container(cfg.augment), "train": train}
+
+
+def training_display(cfg: DictConfig) -> dict[str, Any]:
+    """What a training stage is given beside its key: progress, and ``train``'s presentation settings
+    (its progress bar only where ``experiment.progress`` allows bars at all)."""
+    progress = bool(cfg.experiment.progress)
+    presentation = presentation_settings(container(cfg.train))
+    presentation["enable_progress_bar"] = progress and bool(presentation["enable_progress_bar"])
+    return {"progress": progress, "train_presentation": presentation}
+
+
+def fit_sections(config: Mapping[str, Any]) -> dict[str, Any]:
+    """A training stage's ``fit`` sections with its presentation settings put back (what ``fit_cnn*`` take)."""
+    return {**config["fit"], "train": {**config["fit"]["train"], **config["train_presentation"]}}
 
 
 def _fit_cnn1(inputs: StageInputs) -> dict[str, Any]:
@@ -150,9 +163,7 @@ def _fit_cnn1(inputs: StageInputs) -> dict[str, Any]:
     features = load_features(inputs.paths["features"])
     data = HistogramSet.from_features(features, source=str(inputs.paths["features"]))
     train, _ = split_by_performer(data, list(config["held_out"]))
-    presentation = {"enable_progress_bar": config["progress"], "num_workers": 0}
-    fit_cfg = {**config["fit"], "train": {**config["fit"]["train"], **presentation}}
-    model = fit_cnn1(train, None, fit_cfg, checkpoint_dir=inputs.work.checkpoint_dir, logger=inputs.logger)
+    model = fit_cnn1(train, None, fit_sections(config), checkpoint_dir=inputs.work.checkpoint_dir, logger=inputs.logger)
     save_model(model, inputs.work.out_dir / "model.ckpt")
     write_training_summary(inputs.work.out_dir, model)
     return {"train_frames": len(train.labelled())}
@@ -186,8 +197,7 @@ def rom_held_out(cfg: DictConfig, rom: Dataset, fold: int | str | None = None) -
 def cnn1_stage(cfg: DictConfig, rom_features: Stage, held_out: list[str]) -> Stage:
     """CNN1 trained on the ROM performers other than ``held_out`` (names)."""
     config = {"fit": training_config(cfg), "held_out": sorted(held_out)}
-    display = {"progress": bool(cfg.experiment.progress)}
-    return Stage("cnn1", "3", config, {"features": rom_features}, _fit_cnn1, trains=True, display=display)
+    return Stage("cnn1", "3", config, {"features": rom_features}, _fit_cnn1, trains=True, display=training_display(cfg))
 
 
 def _descriptors(inputs: StageInputs) -> dict[str, Any]:

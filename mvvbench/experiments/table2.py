@@ -45,9 +45,11 @@ from mvvbench.experiments.common import (
     container,
     dataset_features,
     descriptors_stage,
+    fit_sections,
     load_features,
     rom_held_out,
     training_config,
+    training_display,
     write_metrics,
     write_training_summary,
 )
@@ -178,8 +180,7 @@ def _fit_cnn2(inputs: StageInputs) -> dict[str, Any]:
     features = load_features(inputs.paths["features"])
     train, _ = split_frames(features, config["test_sequences"], str(inputs.paths["features"]))
     data = HistogramSet.from_features(features, source=str(inputs.paths["features"])).subset(train)
-    fit_cfg = {**config["fit"], "train": {**config["fit"]["train"], "enable_progress_bar": config["progress"], "num_workers": 0}}
-    model = fit_cnn2(data, None, fit_cfg, checkpoint_dir=inputs.work.checkpoint_dir, logger=inputs.logger)
+    model = fit_cnn2(data, None, fit_sections(config), checkpoint_dir=inputs.work.checkpoint_dir, logger=inputs.logger)
     save_model(model, inputs.work.out_dir / "model.ckpt")
     write_training_summary(inputs.work.out_dir, model)
     return {"train_frames": len(data)}
@@ -292,7 +293,7 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     placement = {**split, "root": root, "yaw": yaw}
     if method == "REG":
         cnn2_config = {**split, "fit": training_config(cfg, "regression_model")}
-        cnn2 = Stage("cnn2", "2", cnn2_config, {"features": ballet_features}, _fit_cnn2, trains=True, display=display)
+        cnn2 = Stage("cnn2", "2", cnn2_config, {"features": ballet_features}, _fit_cnn2, trains=True, display=training_display(cfg))
         estimate = Stage("cnn2_positions", "1", split, {"cnn2": cnn2, "features": ballet_features}, _regress, display=display)
     elif method == "ORACLE":
         estimate = Stage("oracle_pose", "1", {**split, "root": root}, {"features": ballet_features}, _oracle_pose)

@@ -141,10 +141,10 @@ class Augmentation:
             the histogram's resolution); the blur uses the same number of bins along both axes.
     """
 
-    name: AugmentName = "none"
-    noise_std: float = 0.1
-    blur_sigma_min_deg: float = 0.0
-    blur_sigma_max_deg: float = 5.0
+    name: AugmentName
+    noise_std: float
+    blur_sigma_min_deg: float
+    blur_sigma_max_deg: float
 
     def __post_init__(self) -> None:
         if self.name not in ("none", "da1", "da2"):

@@ -25,7 +25,7 @@ class CNN1(HistogramNetwork):
     validation set ``train/val_loss`` and ``train/val_accuracy`` (no augmentation, eval mode).
     """
 
-    def __init__(self, num_classes: int = 20, *, descriptor_layer: str = "fc2", **network: Any) -> None:
+    def __init__(self, num_classes: int, *, descriptor_layer: str, **network: Any) -> None:
         if descriptor_layer not in DESCRIPTOR_LAYERS:
             raise ValueError(f"unknown descriptor layer {descriptor_layer!r}; expected one of {DESCRIPTOR_LAYERS}")
         super().__init__(num_classes, **network)

@@ -28,6 +28,9 @@ SCHEDULERS = ("none", "cosine")
 class HistogramNetwork(L.LightningModule):
     """``AlexNetTrunk`` followed by a linear head of ``out_features`` outputs.
 
+    Every argument is required: the values are the config's (``conf/train/``, ``conf/model/``,
+    ``conf/augment/``; ``mvvbench.models.train.network_kwargs`` maps them).
+
     Args:
         out_features: head outputs (20 classes for CNN1, 63 coordinates for CNN2).
         in_channels, arch, fc_width, conv_widths, dropout, norm, longitude_padding: the trunk
@@ -44,23 +47,23 @@ class HistogramNetwork(L.LightningModule):
         self,
         out_features: int,
         *,
-        in_channels: int = 5,
-        arch: str = "small",
-        fc_width: int = 1024,
-        conv_widths: Sequence[int] | None = None,
-        dropout: float = 0.5,
-        norm: str = "lrn",
-        longitude_padding: str = "zeros",
-        augment: str = "none",
-        noise_std: float = 0.1,
-        blur_sigma_min_deg: float = 0.0,
-        blur_sigma_max_deg: float = 5.0,
-        optimizer: str = "sgd",
-        lr: float = 0.01,
-        momentum: float = 0.9,
-        weight_decay: float = 5e-4,
-        scheduler: str = "cosine",
-        warmup_epochs: float = 0.0,
+        in_channels: int,
+        arch: str,
+        fc_width: int,
+        conv_widths: Sequence[int] | None,
+        dropout: float,
+        norm: str,
+        longitude_padding: str,
+        augment: str,
+        noise_std: float,
+        blur_sigma_min_deg: float,
+        blur_sigma_max_deg: float,
+        optimizer: str,
+        lr: float,
+        momentum: float,
+        weight_decay: float,
+        scheduler: str,
+        warmup_epochs: float,
     ) -> None:
         super().__init__()
         if optimizer not in OPTIMIZERS:

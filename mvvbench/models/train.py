@@ -62,12 +62,11 @@ from mvvbench.models.data import (
     shell_statistics,
 )
 from mvvbench.models.network import HistogramNetwork
+from mvvbench.models.settings import computing_settings
 
 Network = TypeVar("Network", bound=HistogramNetwork)
 _CONFIG_FILE = "fit_config.json"
 SUMMARY_FILE = "training_summary.json"
-# Settings that change how a run looks, not what it computes.
-_PRESENTATION_KEYS = ("enable_progress_bar", "num_workers", "cpu_threads")
 STRATEGIES = ("auto", "ddp")
 
 
@@ -86,26 +85,26 @@ def network_kwargs(sections: dict[str, dict[str, Any]], in_channels: int, repres
     have no longitude axis to wrap, so they get zero padding whatever ``longitude_padding`` says.
     """
     model, augment, train = sections["model"], sections["augment"], sections["train"]
-    conv_widths = model.get("conv_widths")
-    longitude_padding = str(model.get("longitude_padding", "zeros")) if representation == "spatial" else "zeros"
+    conv_widths = model["conv_widths"]
+    longitude_padding = str(model["longitude_padding"]) if representation == "spatial" else "zeros"
     return dict(
         in_channels=in_channels,
         arch=model["arch"],
         fc_width=int(model["fc"]),
         conv_widths=None if conv_widths is None else [int(w) for w in conv_widths],
-        dropout=float(model.get("dropout", 0.5)),
-        norm=str(model.get("norm", "lrn")),
+        dropout=float(model["dropout"]),
+        norm=str(model["norm"]),
         longitude_padding=longitude_padding,
         augment=augment["name"],
-        noise_std=float(augment.get("noise_std", 0.0)),
-        blur_sigma_min_deg=float(augment.get("blur_sigma_min_deg", 0.0)),
-        blur_sigma_max_deg=float(augment.get("blur_sigma_max_deg", 0.0)),
+        noise_std=float(augment["noise_std"]),
+        blur_sigma_min_deg=float(augment["blur_sigma_min_deg"]),
+        blur_sigma_max_deg=float(augment["blur_sigma_max_deg"]),
         optimizer=train["optimizer"],
         lr=float(train["lr"]),
-        momentum=float(train.get("momentum", 0.9)),
-        weight_decay=float(train.get("weight_decay", 0.0)),
-        scheduler=train.get("scheduler", "none"),
-        warmup_epochs=float(train.get("warmup_epochs", 0.0)),
+        momentum=float(train["momentum"]),
+        weight_decay=float(train["weight_decay"]),
+        scheduler=train["scheduler"],
+        warmup_epochs=float(train["warmup_epochs"]),
     )
 
 
@@ -125,7 +124,7 @@ def _check_or_record_config(checkpoint_dir: Path, record: dict[str, Any]) -> Non
 
 def _parallelism(train: dict[str, Any]) -> tuple[int, str | Strategy]:
     """``train.devices`` (a count) and the Lightning strategy of ``train.strategy`` (module docstring)."""
-    devices, name = train.get("devices", 1), str(train.get("strategy", "auto"))
+    devices, name = train["devices"], str(train["strategy"])
     if not isinstance(devices, int) or devices < 1:
         raise ValueError(f"train.devices must be a count >= 1, got {devices!r}")
     if name not in STRATEGIES:
@@ -176,7 +175,7 @@ def _fit(
             "task": task,
             "model": sections["model"],
             "augment": sections["augment"],
-            "train": {k: v for k, v in train.items() if k not in _PRESENTATION_KEYS},
+            "train": computing_settings(train),
             "data": {
                 "train_frames": len(train_data),
                 "val_frames": 0 if val_data is None else len(val_data),
@@ -187,21 +186,21 @@ def _fit(
     )
     devices, strategy = _parallelism(train)
     datamodule = HistogramDataModule(
-        train_data, val_data, task=task, batch_size=int(train["batch_size"]) // devices, num_workers=int(train.get("num_workers", 0))
+        train_data, val_data, task=task, batch_size=int(train["batch_size"]) // devices, num_workers=int(train["num_workers"])
     )
     if logger is not None and devices > 1:
         getattr(logger, "experiment", None)  # create the run now: rank 0 and this process then share it
-    threads = [_TorchThreads(max(1, int(train["cpu_threads"]) // devices))] if train.get("cpu_threads") else []
+    threads = [_TorchThreads(max(1, int(train["cpu_threads"]) // devices))] if train["cpu_threads"] else []
     trainer = L.Trainer(
         max_epochs=int(train["epochs"]),
-        accelerator=train.get("accelerator", "auto"),
+        accelerator=train["accelerator"],
         devices=devices,
         strategy=strategy,
-        precision=train.get("precision", "32-true"),
-        deterministic=train.get("deterministic", "warn"),
+        precision=train["precision"],
+        deterministic=train["deterministic"],
         logger=logger if logger is not None else False,
         callbacks=[*callbacks, *threads, ModelCheckpoint(dirpath=checkpoint_dir, filename="{epoch:03d}", save_last="link", save_top_k=1)],
-        enable_progress_bar=bool(train.get("enable_progress_bar", True)),
+        enable_progress_bar=bool(train["enable_progress_bar"]),
         enable_model_summary=False,
         num_sanity_val_steps=0,
         limit_val_batches=None if val_data is not None and len(val_data) else 0,
@@ -320,7 +319,7 @@ def _prepare(
 
 
 def _standardise_from(model: HistogramNetwork, data: HistogramSet, train: dict[str, Any]) -> None:
-    mean, std = shell_statistics(data, max_frames=int(train.get("stats_frames", 2048)))
+    mean, std = shell_statistics(data, max_frames=int(train["stats_frames"]))
     model.set_input_statistics(mean, std)
 
 
@@ -349,7 +348,7 @@ def fit_cnn1(
     val_data = None if val_data is None else val_data.labelled()
     sections, kwargs = _prepare(train_data, val_data, cfg)
     model = sections["model"]
-    cnn1 = CNN1(int(model.get("num_classes", 20)), descriptor_layer=model.get("descriptor_layer", "fc2"), **kwargs)
+    cnn1 = CNN1(int(model["num_classes"]), descriptor_layer=str(model["descriptor_layer"]), **kwargs)
     _standardise_from(cnn1, train_data, sections["train"])
     return _fit(cnn1, "classification", train_data, val_data, sections, checkpoint_dir, logger, callbacks, {})
 
@@ -380,7 +379,7 @@ def fit_cnn2(
         The trained CNN2 in eval mode (on the device it trained on).
     """
     sections, kwargs = _prepare(train_data, val_data, cfg)
-    if sections["train"].get("cnn2_epochs") is not None:
+    if sections["train"]["cnn2_epochs"] is not None:  # null: CNN2 trains for train.epochs
         sections["train"]["epochs"] = int(sections["train"]["cnn2_epochs"])
     cnn2 = CNN2(**kwargs)
     cnn2.set_target_statistics(train_data.relative_positions(np.arange(len(train_data))))

@@ -16,33 +16,17 @@
 #         train.devices=2 train.strategy=ddp tracking_uri=http://mlflow-host:5000
 profile_name: paper
 
-# CNN1/CNN2 training (mvvbench.models.train): the paper's sizes (sec. 3.2.1), for a GPU.
+# CNN1/CNN2: the paper's recipe (conf/train/alexnet.yaml) at the paper's sizes (sec. 3.2.1), for a GPU.
+defaults:
+  - override /train: alexnet
+
 train:
   arch: paper
   conv_widths: null
   fc_widths: [1024, 4096]
-  norm: lrn                 # the paper's LRN after conv1 and conv2 (sec. 3.2)
-  longitude_padding: zeros  # AlexNet's zero padding
-  dropout: 0.5              # AlexNet's, before FC1 and FC2
   epochs: 100
   cnn2_epochs: null         # null: CNN2 trains for `epochs` too
   batch_size: 200
-  lr: 3.0e-4
-  warmup_epochs: 0
-  seed: 0
-  optimizer: adamw          # adamw | sgd (momentum)
-  momentum: 0.9             # sgd only
-  weight_decay: 1.0e-4
-  scheduler: cosine         # cosine | none
-  accelerator: auto         # cpu here; cuda on a GPU machine, unchanged code
-  devices: 1               # > 1: data-parallel over that many processes (needs strategy: ddp)
-  strategy: auto            # auto (one process) | ddp (DDP ranks spawned per fit; gloo on CPU, NCCL on GPU)
-  precision: 32-true
-  deterministic: warn       # deterministic algorithms; warn (not fail) for ops CUDA lacks them for
-  num_workers: 0            # loader processes (the joblib launcher has crashed with more)
-  stats_frames: 2048        # frames sampled for the per-shell input standardisation
-  cpu_threads: null         # torch CPU threads while training; null: torch's default
-  enable_progress_bar: true
 
 # Synthetic studio (mvvbench synth): the paper's sizes, full HD. ROM: 25 performers x 20 poses
 # x 50 repetitions = 25,000 frames; Ballet: 9434 frames in 5 sequences (1887 each, ~75 s at 25 fps).

@@ -2,32 +2,14 @@
 # Profile "smoke". Each section belongs to one stage; edit only your own.
 profile_name: smoke
 
-# CNN1/CNN2 training (mvvbench.models.train): seconds on a CPU.
+# CNN1/CNN2 sizes: seconds on a CPU (the rest: conf/train/default.yaml).
 train:
   arch: small
   conv_widths: [8, 16, 16, 16, 16]
   fc_widths: [32, 64]       # the FC widths the studies compare at this profile (paper: 1K, 4K)
-  norm: batch               # as the quick profile
-  longitude_padding: circular
-  dropout: 0.0
   epochs: 2
   cnn2_epochs: null
   batch_size: 32
-  lr: 1.0e-3
-  warmup_epochs: 0
-  seed: 0
-  optimizer: adamw          # adamw | sgd (momentum)
-  momentum: 0.9             # sgd only
-  weight_decay: 1.0e-4
-  scheduler: cosine         # cosine | none
-  accelerator: auto         # cpu here; cuda on a GPU machine, unchanged code
-  devices: 1               # > 1: data-parallel over that many processes (needs strategy: ddp)
-  strategy: auto            # auto (one process) | ddp (DDP ranks spawned per fit; gloo on CPU, NCCL on GPU)
-  precision: 32-true
-  deterministic: warn       # deterministic algorithms; warn (not fail) for ops CUDA lacks them for
-  num_workers: 0            # loader processes (the joblib launcher has crashed with more)
-  stats_frames: 2048        # frames sampled for the per-shell input standardisation
-  cpu_threads: null         # torch CPU threads while training; null: torch's default
   enable_progress_bar: false
 
 # Synthetic studio (mvvbench synth): seconds, for tests.
