@@ -10,7 +10,6 @@ out before Hydra sees the rest) or ``HYDRA_FULL_ERROR=1`` shows the traceback in
 from __future__ import annotations
 
 import functools
-import importlib
 import os
 import sys
 from collections.abc import Callable
@@ -19,16 +18,66 @@ from typing import Any
 
 from mvvbench.base.paths import CONF_DIR
 
+# Each command's entry point, imported only when the command runs (``mvvbench --help`` imports none).
+
+
+def _synth() -> Callable[..., Any]:
+    from mvvbench.studio.cli import main
+
+    return main
+
+
+def _import() -> Callable[..., Any]:
+    from mvvbench.capture.importers.cli import main
+
+    return main
+
+
+def _info() -> Callable[..., Any]:
+    from mvvbench.capture.info import main
+
+    return main
+
+
+def _features() -> Callable[..., Any]:
+    from mvvbench.volume.cli import main
+
+    return main
+
+
+def _run() -> Callable[..., Any]:
+    from mvvbench.experiments.cli import main
+
+    return main
+
+
+def _estimate() -> Callable[..., Any]:
+    from mvvbench.estimate.cli import main
+
+    return main
+
+
+def _report() -> Callable[..., Any]:
+    from mvvbench.report.cli import main
+
+    return main
+
+
+def _main_job() -> Callable[..., Any]:
+    from mvvbench.experiments.main_job import main
+
+    return main
+
 
 @dataclass(frozen=True)
 class Subcommand:
-    """A subcommand: ``target`` is ``module:function``; Hydra-driven ones name their config.
+    """A subcommand: ``entry`` returns its entry point (imported lazily); Hydra-driven ones name their config.
 
     ``usage``, ``description`` and ``options`` (``(option, what it does)`` pairs, the main ones
     only) make its ``--help``; ``summary`` is its line in ``mvvbench --help``.
     """
 
-    target: str
+    entry: Callable[[], Callable[..., Any]]
     summary: str
     config: str | None = None
     positionals: tuple[str, ...] = ()
@@ -40,7 +89,7 @@ class Subcommand:
 
 SUBCOMMANDS: dict[str, Subcommand] = {
     "synth": Subcommand(
-        "mvvbench.studio.cli:main",
+        _synth,
         "synthesise a capture: dataset=rom|ballet profile=smoke|quick|study|paper output=PATH",
         config="synth",
         usage="mvvbench synth dataset=rom|ballet profile=smoke|quick|study|paper output=PATH [key=value ...]",
@@ -55,7 +104,7 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         ),
     ),
     "import": Subcommand(
-        "mvvbench.capture.importers.cli:main",
+        _import,
         "import real footage (videos or image folders + calibration + BVH) into the MCAP format",
         config="import",
         usage="mvvbench import views=[cam0.mp4,...] calibration=PATH output=x.mcap [bvh.path=gt.bvh] [key=value ...]",
@@ -71,14 +120,14 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         ),
     ),
     "info": Subcommand(
-        "mvvbench.capture.info:main",
+        _info,
         "print a capture's summary and validation: info PATH",
         usage="mvvbench info PATH [--recover] [--decode-images]",
         description="Print a capture's summary (cameras, topics, frames, metadata) and validate it;\nexits 1 when the capture is invalid.",
         options=(("--recover", "read what survives of a damaged file"), ("--decode-images", "also decode every image while validating")),
     ),
     "features": Subcommand(
-        "mvvbench.volume.cli:main",
+        _features,
         "spherical histograms of a whole capture: features CAPTURE output=PATH [overrides]",
         config="features",
         positionals=("capture",),
@@ -94,7 +143,7 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         ),
     ),
     "run": Subcommand(
-        "mvvbench.experiments.cli:main",
+        _run,
         "run an experiment: run experiment=table1|table2 [-m for its whole sweep]",
         config="run",
         plain_output=False,
@@ -111,7 +160,7 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         ),
     ),
     "estimate": Subcommand(
-        "mvvbench.estimate.cli:main",
+        _estimate,
         "poses of a capture from a logged Table 2 model: estimate CAPTURE model=URI [output=x.mcap] [bvh=x.bvh] [--follow]",
         usage="mvvbench estimate CAPTURE model=URI [output=x.mcap] [bvh=x.bvh] [images=true] [--follow] [key=value ...]",
         description="Estimate the poses of a capture's frames with a method a Table 2 cell logged to MLflow, write\n"
@@ -127,7 +176,7 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         ),
     ),
     "report": Subcommand(
-        "mvvbench.report.cli:main",
+        _report,
         "write reports/ (tables, figures) from the tracked runs: report [TRACKING_URI]",
         config="report",
         positionals=("tracking_uri",),
@@ -142,7 +191,6 @@ SUBCOMMANDS: dict[str, Subcommand] = {
         ),
     ),
 }
-MAIN_JOB = "mvvbench.experiments.main_job:main"
 DEBUG_FLAG = "--debug"
 _HELP_FLAGS = ("-h", "--help")
 _FULL_ERROR_VAR = "HYDRA_FULL_ERROR"
@@ -183,11 +231,6 @@ def command_help(name: str) -> str:
             f"`mvvbench {name} --cfg job` prints the whole config, --hydra-help Hydra's own flags.",
         ]
     return "\n".join(lines)
-
-
-def _load(target: str) -> Callable[..., Any]:
-    module, _, function = target.partition(":")
-    return getattr(importlib.import_module(module), function)
 
 
 # Hydra's flags that take the next argument as their value.
@@ -264,7 +307,7 @@ def _run_hydra(name: str, sub: Subcommand, rest: list[str]) -> None:
     Hydra returns (Hydra would first print "Error executing job with overrides ..."); a sweep's
     jobs fail as Hydra records them, cell by cell.
     """
-    function = _checked(_load(sub.target))
+    function = _checked(sub.entry())
     import hydra
 
     from mvvbench.base.config_checks import check_overrides
@@ -309,7 +352,7 @@ def _run_main_job() -> None:
     import subprocess
 
     try:
-        _load(MAIN_JOB)()
+        _main_job()()
     except subprocess.CalledProcessError as error:
         command = " ".join(["mvvbench", *map(str, error.cmd[3:])])
         raise SystemExit(f"mvvbench: `{command}` failed (exit status {error.returncode}; its error is above)") from None
@@ -338,7 +381,7 @@ def main(argv: list[str] | None = None) -> None:
         if sub is None:
             _run_main_job()
         elif sub.config is None:
-            _load(sub.target)(rest)
+            sub.entry()(rest)
         else:
             _run_hydra(name, sub, rest)
     except Exception as error:

@@ -245,11 +245,16 @@ from mvvbench.models.train import fit_cnn1
 rng = np.random.default_rng(0)
 data = HistogramSet(rng.random((16, 5, 32, 32), dtype=np.float32), pose_class=np.arange(16) % 4,
                     centroids=rng.normal(size=(16, 3)), joint_positions=rng.normal(size=(16, 21, 3)))
-cfg = {"model": {"arch": "small", "conv_widths": [8, 8, 8, 8, 8], "fc": 16, "dropout": 0.0, "num_classes": 4,
-                 "descriptor_layer": "fc2"},
+from omegaconf import OmegaConf
+from mvvbench.base.paths import CONF_DIR
+train = OmegaConf.merge(OmegaConf.load(CONF_DIR / "train" / "default.yaml"),
+                        {"arch": "small", "conv_widths": [8, 8, 8, 8, 8], "fc_widths": [8, 16], "epochs": 1, "cnn2_epochs": None,
+                         "batch_size": 8, "scheduler": "none", "accelerator": "cpu", "deterministic": True,
+                         "enable_progress_bar": False})
+cfg = {"model": {"arch": "small", "conv_widths": [8, 8, 8, 8, 8], "fc": 16, "dropout": 0.0, "norm": "lrn",
+                 "longitude_padding": "zeros", "num_classes": 4, "descriptor_layer": "fc2"},
        "augment": {"name": "da2", "noise_std": 0.1, "blur_sigma_min_deg": 0.0, "blur_sigma_max_deg": 2.0},
-       "train": {"seed": 0, "epochs": 1, "batch_size": 8, "optimizer": "adamw", "lr": 1e-3, "weight_decay": 0.0,
-                 "scheduler": "none", "accelerator": "cpu", "deterministic": True, "enable_progress_bar": False}}
+       "train": OmegaConf.to_container(train)}
 model = fit_cnn1(data, None, cfg, checkpoint_dir=sys.argv[1])
 np.save(sys.argv[1] + "/h.npy", data.histograms)
 scores = predict_class_scores(model, np.load(sys.argv[1] + "/h.npy", mmap_mode="r"), progress=False)

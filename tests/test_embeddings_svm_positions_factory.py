@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import yaml
 from omegaconf import OmegaConf
 from scipy.spatial.transform import Rotation
 
@@ -93,3 +94,36 @@ def test_profiles_resize_only_options_the_embeddings_take(compose_config):
 def test_unknown_embedding_method_is_named():
     with pytest.raises(ValueError, match="'svr'"):
         make_embedding({"method": "svr"})
+
+
+@pytest.mark.parametrize(
+    ("target", "says"),
+    [
+        (None, "dotted class path"),
+        ("mvvbench.embeddings.nope.Missing", "names nothing importable"),
+        ("os.system", "not a scikit-learn estimator"),
+    ],
+)
+def test_an_embedding_target_must_name_an_estimator_class(target, says):
+    with pytest.raises(ValueError, match=f"embedding.nn: .*{says}"):
+        make_embedding({"method": "nn", "nn": {"_target_": target}} if target else {"method": "nn", "nn": {}})
+
+
+def test_every_target_in_the_packaged_config_resolves():
+    from hydra.utils import get_object
+
+    def targets(node):
+        if isinstance(node, dict):
+            for key, value in node.items():
+                if key == "_target_" and value is not None:  # run.yaml leaves the cell builder to the experiment
+                    yield value
+                else:
+                    yield from targets(value)
+        elif isinstance(node, list):
+            for item in node:
+                yield from targets(item)
+
+    found = [target for path in sorted(CONF.rglob("*.yaml")) for target in targets(yaml.safe_load(path.read_text()))]
+    assert len(found) >= 8
+    for target in found:
+        get_object(target)

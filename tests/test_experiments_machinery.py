@@ -28,7 +28,7 @@ from mvvbench.experiments.runner import ARTIFACTS_DIR, METRICS_FILE, Cell, run_c
 
 REPO = Path(__file__).resolve().parents[1]
 TESTS = Path(__file__).resolve().parent
-BUILDER = "test_experiments_machinery:build_tiny_cell"
+BUILDER = "test_experiments_machinery.build_tiny_cell"
 
 
 # ---- the tiny cell ---------------------------------------------------------------------------
@@ -121,7 +121,7 @@ def tiny_overrides(workspace: Path, store: str = "", **tiny: object) -> list[str
     return [
         f"tracking_uri=sqlite:///{workspace}/{store}mlflow.db",
         f"cache_dir={workspace}/{store}cache",
-        f"experiment.cell_builder={BUILDER}",
+        f"experiment.cell_builder._target_={BUILDER}",
         "profile=smoke",
         f"+tiny.data={workspace}/data.npy",
         *(f"+tiny.{key}={value}" for key, value in values.items()),

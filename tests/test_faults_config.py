@@ -85,6 +85,7 @@ def test_every_cell_of_the_shipped_sweeps_passes(experiment, compose_config):
 def test_every_rule_names_a_key_that_a_command_has(command_config):
     configs = [command_config(name) for name in COMMANDS] + [command_config("synth", ["dataset=ballet"])]
     configs += [command_config("run", [f"table2_method={method}"]) for method in ("nn", "ple", "gp", "gplvm")]
+    configs += [command_config("run", ["table1_row=dft_svm"])]  # the SVM rows compose conf/classifier/svm.yaml
     present = {key for key in load_rules() for cfg in configs if OmegaConf.select(cfg, key, default=KeyError) is not KeyError}
     assert set(load_rules()) - present == set()
 
@@ -175,13 +176,13 @@ def test_a_value_out_of_range_is_refused_naming_key_and_range(name, override, me
         "studio.workers=auto",
         "studio.workers=0",
         "train.cnn2_epochs=null",
-        "classifier.gamma=0.5",
+        "table1_row=dft_svm classifier.gamma=0.5",
         "experiment.fold=3",
         "train.deterministic=true",
     ],
 )
 def test_values_in_range_pass(override, command_config):
-    check(command_config("run", [override]))
+    check(command_config("run", override.split()))
 
 
 def test_a_swept_value_is_refused_before_anything_runs():

@@ -139,7 +139,7 @@ def test_a_sweep_in_a_working_folder_named_with_an_apostrophe_tracks_every_cell(
     relative = [
         "tracking_uri=sqlite:///mlflow.db",
         "cache_dir=cache",
-        f"experiment.cell_builder={BUILDER}",
+        f"experiment.cell_builder._target_={BUILDER}",
         "profile=smoke",
         "+tiny.data=data.npy",
         "+tiny.scale=1.0,2.0",

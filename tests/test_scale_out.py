@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from config_support import compose_config
 from hydra import compose, initialize_config_dir
 from lightning.pytorch.loggers import MLFlowLogger
 from mlflow.tracking import MlflowClient
@@ -132,13 +133,10 @@ def _posed_frames(count: int, seed: int) -> HistogramSet:
 
 
 def _smoke_training(**train: object) -> DictConfig:
-    """The smoke profile's CNN1 (conf/model/cnn1.yaml on the profile's train section), CPU, 6 epochs."""
-    profile = OmegaConf.load(CONF_DIR / "profile" / "smoke.yaml")
-    return OmegaConf.merge(
-        {"model": OmegaConf.load(CONF_DIR / "model" / "cnn1.yaml"), "augment": {"name": "none"}},
-        {"train": profile.train},
-        {"train": {"accelerator": "cpu", "epochs": 6, "cpu_threads": 1, **train}},
-    )
+    """The smoke profile's CNN1 sections as `mvvbench run` composes them, no augmentation, CPU, 6 epochs."""
+    cfg = compose_config("run", ["profile=smoke", "augment=none"])
+    sections = {name: OmegaConf.to_container(cfg[name], resolve=True) for name in ("model", "augment", "train")}
+    return OmegaConf.merge(sections, {"train": {"accelerator": "cpu", "epochs": 6, "cpu_threads": 1, **train}})
 
 
 def test_executor_and_parallel_training_settings_are_checked(tmp_path) -> None:

@@ -24,7 +24,7 @@ from mvvbench.experiments.callbacks import SweepTracking
 from mvvbench.experiments.runner import ARTIFACTS_DIR, METRICS_FILE, Cell, SweepContext, run_cell
 from mvvbench.experiments.sweep_summary import OUTCOME_FILE
 
-BUILDER = "test_tracking_views:build_view_cell"
+BUILDER = "test_tracking_views.build_view_cell"
 METHOD_NODES = {"NN": "embedding.nn", "PLE": "embedding.ple", "GP": "embedding.gp", "GPLVM": "embedding.gplvm"}
 
 
@@ -128,7 +128,7 @@ def overrides(workspace: Path, *extra: str, error: float = 100.0, fail: bool = F
         f"cache_dir={workspace}/cache",
         "profile=smoke",
         *extra,
-        f"experiment.cell_builder={BUILDER}",
+        f"experiment.cell_builder._target_={BUILDER}",
         f"+view.data={workspace}/data.bin",
         f"+view.error={error}",
         f"+view.fail={str(fail).lower()}",
@@ -196,7 +196,9 @@ def test_table2_cells_log_the_params_that_describe_them_and_only_their_own_metho
         others = [k for k in params if k.startswith("embedding.") and (own is None or not k.startswith(own + "."))]
         assert not others, f"{method} carries other methods' options: {others}"
     gp = _flat_options(cfg, "embedding.gp")
-    assert {k for k in by_method["GP"] if k.startswith("embedding.")} == {k for k, v in gp.items() if v is not None}
+    assert {k for k in by_method["GP"] if k.startswith("embedding.")} == {
+        k for k, v in gp.items() if v is not None and not k.endswith("._target_")
+    }
     assert by_method["GP"]["embedding.gp.variant"] == str(gp["embedding.gp.variant"])
     assert set(by_method["NN"]) == identity | {"embedding.nn.algorithm"}
     assert set(by_method["MEAN"]) == identity, "the floor has no options of its own"

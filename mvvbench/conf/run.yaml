@@ -7,7 +7,7 @@ defaults:
   - train: default                   # conf/train/: the training settings (the profile sets sizes, may pick a recipe)
   - optional representation: spatial  # the volume stage's group (spatial | dft)
   - embedding: null                   # conf/embedding/: the Table 2 method's options (conf/table2_method/ picks one)
-  - classifier: svm                   # Table 1's SVM
+  - classifier: null                  # conf/classifier/: Table 1's SVM (the SVM rows of conf/table1_row/ pick it)
   - _self_
   - table1_row: null                  # Table 1 rows (conf/table1_row/); its sweep picks them
   - table2_method: null               # Table 2 methods (conf/table2_method/); its sweep picks them
@@ -30,7 +30,9 @@ data_dir: data
 
 experiment:
   table: null
-  cell_builder: null                # module:function building the cell (the experiment file sets it)
+  cell_builder:                     # the function building the cell: (cfg, cache) -> Cell (the experiment file names it)
+    _target_: null
+    _partial_: true
   rom_capture: rom.mcap             # under data_dir
   ballet_captures: ballet           # under data_dir: one .mcap per sequence
   rom_test_performers: 5            # the paper's ROM split by performer (20 train / 5 test); the profile sizes it

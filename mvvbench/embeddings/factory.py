@@ -1,7 +1,10 @@
 """Build an embedding or the SVM from its Hydra config node (``conf/embedding/*.yaml``, ``conf/classifier/svm.yaml``).
 
-An embedding node names its ``method`` and holds that method's options under a key of the
-same name (``{method: gp, gp: {variant: sparse, ...}}``); profiles resize those options.
+An embedding node names its ``method`` and holds that method's estimator under a key of the same
+name: ``{method: gp, gp: {_target_: mvvbench.embeddings.gp_regression.GaussianProcessEmbedding,
+<its arguments>}}`` (``hydra.utils.instantiate`` builds the inner node alike); profiles resize the
+arguments. The classifier node is ``{_target_: ..., <its arguments>}`` beside its labels. A
+``_target_`` must name a scikit-learn estimator class.
 """
 
 from __future__ import annotations
@@ -9,15 +12,12 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from sklearn.base import BaseEstimator
+
 from mvvbench.embeddings.base import PoseEmbedding
 from mvvbench.embeddings.svm import SVMClassifier
 
-EMBEDDING_METHODS: dict[str, str] = {
-    "nn": "nearest training descriptor (eq. 10)",
-    "ple": "geodesic-weighted K neighbours on a kNN graph (eq. 11)",
-    "gp": "GP regression descriptors -> quaternions (eq. 15), exact or sparse",
-    "gplvm": "Bayesian GP-LVM over the joint space C x Q (eq. 14)",
-}
+_LABELS = ("name", "description")
 
 
 def _plain(node: Any) -> dict[str, Any]:
@@ -34,35 +34,35 @@ def _plain(node: Any) -> dict[str, Any]:
     return dict(node)
 
 
+def _estimator_class(target: Any, where: str) -> type[BaseEstimator]:
+    """The class ``target`` (a dotted path) names; a ``ValueError`` naming ``where`` unless it is an estimator class."""
+    from hydra.utils import get_object
+
+    if not isinstance(target, str) or not target:
+        raise ValueError(f"{where}: _target_ must be a dotted class path, got {target!r}")
+    try:
+        cls = get_object(target)
+    except Exception as error:  # noqa: BLE001 - Hydra wraps import errors in several types
+        raise ValueError(f"{where}: _target_ {target!r} names nothing importable ({error})") from error
+    if not (isinstance(cls, type) and issubclass(cls, BaseEstimator)):
+        raise ValueError(f"{where}: _target_ {target!r} is not a scikit-learn estimator class")
+    return cls
+
+
 def make_embedding(cfg: Any) -> PoseEmbedding:
-    """An unfitted embedding from ``cfg`` = ``{method: <nn|ple|gp|gplvm>, <method>: {options}}``."""
+    """An unfitted embedding from ``cfg`` = ``{method: NAME, NAME: {_target_: CLASS, <arguments>}}``."""
     node = _plain(cfg)
     method = node.get("method")
-    if method not in EMBEDDING_METHODS:
-        raise ValueError(f"unknown embedding method {method!r}; expected one of {sorted(EMBEDDING_METHODS)}")
-    options = dict(node.get(method) or {})
-    if method == "nn":
-        from mvvbench.embeddings.nearest import NearestNeighbourEmbedding
-
-        return NearestNeighbourEmbedding(**options)
-    if method == "ple":
-        from mvvbench.embeddings.piecewise_linear import PiecewiseLinearEmbedding
-
-        return PiecewiseLinearEmbedding(**options)
-    if method == "gp":
-        from mvvbench.embeddings.gp_regression import GaussianProcessEmbedding
-
-        return GaussianProcessEmbedding(**options)
-    from mvvbench.embeddings.gplvm import GPLVMEmbedding
-
-    return GPLVMEmbedding(**options)
+    options = node.get(method) if isinstance(method, str) else None
+    if not isinstance(options, Mapping):
+        raise ValueError(f"embedding method {method!r} has no options node {method!r} in its config")
+    arguments = dict(options)
+    cls = _estimator_class(arguments.pop("_target_", None), f"embedding.{method}")
+    return cls(**arguments)  # type: ignore[return-value]
 
 
 def make_classifier(cfg: Any, *, num_classes: int) -> SVMClassifier:
-    """An unfitted SVM from ``cfg`` = ``{name: svm, C: ..., gamma: ...}``."""
-    node = _plain(cfg)
-    name = node.pop("name", "svm")
-    node.pop("description", None)
-    if name != "svm":
-        raise ValueError(f"make_classifier builds the SVM only, got classifier {name!r}")
-    return SVMClassifier(num_classes=num_classes, **node)
+    """An unfitted classifier from ``cfg`` = ``{name, description, _target_: CLASS, <arguments>}``."""
+    arguments = {key: value for key, value in _plain(cfg).items() if key not in _LABELS}
+    cls = _estimator_class(arguments.pop("_target_", None), "classifier")
+    return cls(num_classes=num_classes, **arguments)  # type: ignore[return-value]

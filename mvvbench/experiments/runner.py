@@ -15,7 +15,6 @@ the sweep callback).
 from __future__ import annotations
 
 import hashlib
-import importlib
 import json
 import os
 import secrets
@@ -138,12 +137,11 @@ def current_sweep() -> SweepContext:
     return SweepContext(f"direct-{uuid.uuid4().hex}", single=True)
 
 
-def load_builder(target: str) -> Callable[[DictConfig, StageCache], Cell]:
-    """``module:function`` -> the table's cell builder."""
-    module, _, name = target.partition(":")
-    if not module or not name:
-        raise ValueError(f"experiment.cell_builder must be 'module:function', got {target!r}")
-    return getattr(importlib.import_module(module), name)
+def load_builder(node: DictConfig) -> Callable[[DictConfig, StageCache], Cell]:
+    """The table's cell builder ``experiment.cell_builder`` names (``_target_``, a partial)."""
+    from hydra.utils import instantiate
+
+    return instantiate(node)
 
 
 def resolved_container(cfg: DictConfig) -> dict[str, Any]:
@@ -155,7 +153,7 @@ def resolved_container(cfg: DictConfig) -> dict[str, Any]:
 
 def run_cell(cfg: DictConfig, *, sweep: SweepContext | None = None) -> CellResult:
     """Run (or reuse) the cell that ``cfg`` selects; see the module docstring."""
-    if cfg.get("experiment") is None or not cfg.experiment.get("cell_builder"):
+    if cfg.get("experiment") is None or not OmegaConf.select(cfg, "experiment.cell_builder._target_"):
         raise ValueError("no experiment selected: run `mvvbench run experiment=table1` (or table2)")
     sweep = sweep or current_sweep()
     cache = StageCache(cfg.cache_dir)

@@ -161,8 +161,13 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     held_out = rom_held_out(cfg, rom)
     split = {"held_out": held_out, "num_classes": int(cfg.model.num_classes)}
     display = {"progress": bool(cfg.experiment.progress)}
-    svm = {k: v for k, v in container(cfg.classifier).items() if k != "description"}
-    svm_config = {**split, "svm": svm}
+    composed = cfg.get("classifier")  # conf/classifier/<name>.yaml, which the row's config picks
+    if (row.classifier == "SVM") != (composed is not None):
+        raise ValueError(
+            f"table1 row {row.row}: classifier {row.classifier} does not match the composed classifier "
+            f"({None if composed is None else composed.name}); choose the row with table1_row=NAME"
+        )
+    svm_config = {**split, "svm": {k: v for k, v in container(composed).items() if k != "description"}} if composed is not None else {}
     if row.descriptor != "CNN1":
         scores = Stage("svm", "2", {**svm_config, "descriptor": row.descriptor}, {"features": features}, _svm_scores)
     else:

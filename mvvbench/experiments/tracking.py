@@ -75,7 +75,7 @@ def _node(config: Mapping[str, Any], dotted: str) -> Mapping[str, Any] | None:
 
 
 # Leaves of an option node that name or describe it rather than set it.
-_LABEL_LEAVES = frozenset({"name", "description", "method"})
+_LABEL_LEAVES = frozenset({"name", "description", "method", "_target_"})
 
 
 def cell_params(config: Mapping[str, Any], *, table: str, row: str, profile: str, params: Mapping[str, Any]) -> dict[str, str]:

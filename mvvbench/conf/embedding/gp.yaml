@@ -2,6 +2,7 @@
 method: gp
 description: GP regression descriptors -> quaternions (eq. 15), exact or sparse
 gp:
+  _target_: mvvbench.embeddings.gp_regression.GaussianProcessEmbedding  # the estimator; the keys below are its arguments
   variant: sparse           # sparse (SGPR, inducing points) | exact (Cholesky, N <= a few thousand)
   pca_dims: 32              # PCA of the descriptors before the GP; null = raw (centred) descriptors
   inducing_points: 256      # sparse only

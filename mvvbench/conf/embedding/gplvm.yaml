@@ -2,6 +2,7 @@
 method: gplvm
 description: Bayesian GP-LVM over the joint space C x Q (eq. 14)
 gplvm:
+  _target_: mvvbench.embeddings.gplvm.GPLVMEmbedding  # the estimator; the keys below are its arguments
   pca_dims: 16              # descriptor components in the joint vector; null = raw descriptors
   latent_dims: 8
   inducing_points: 64

@@ -8,7 +8,8 @@ defaults:
   - override /table1_row: cnn1_da2_svm
 experiment:
   table: table1
-  cell_builder: mvvbench.experiments.table1:build_cell
+  cell_builder:
+    _target_: mvvbench.experiments.table1.build_cell
 hydra:
   sweeper:
     params:

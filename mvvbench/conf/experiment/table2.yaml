@@ -10,7 +10,8 @@ defaults:
   - override /table2_method: nn
 experiment:
   table: table2
-  cell_builder: mvvbench.experiments.table2:build_cell
+  cell_builder:
+    _target_: mvvbench.experiments.table2.build_cell
 hydra:
   sweeper:
     params:

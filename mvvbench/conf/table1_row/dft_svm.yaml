@@ -1,6 +1,7 @@
 # @package _global_
 # Table 1 row DFT+SVM.
 defaults:
+  - override /classifier: svm
   - override /augment: none
   - override /representation: dft
 table1:
