@@ -124,10 +124,21 @@ def screen_level(matte: np.ndarray, *, margin: float, bins: int = 200, smooth_bi
     sample = sample[sample > 0]
     if sample.size == 0:
         return margin
-    counts, edges = np.histogram(sample, bins=bins, range=(0.0, 1.0))
+    counts, edges = _unit_histogram(sample, bins)
     density = gaussian_filter1d(counts.astype(np.float64), smooth_bins, mode="constant")
     peak = int(np.argmax(density))
     return float(0.5 * (edges[peak] + edges[peak + 1])) + margin
+
+
+def _unit_histogram(sample: np.ndarray, bins: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.histogram(sample, bins, range=(0, 1))`` of a float32 sample in [0, 1], bin for bin and
+    edge for edge, without its general-purpose passes (range mask, sorting fallbacks)."""
+    edges = np.linspace(0.0, 1.0, bins + 1, dtype=np.float32)
+    index = (sample * np.float32(bins)).astype(np.intp)
+    index[index == bins] -= 1
+    index[sample < edges[index]] -= 1  # the edges decide, as np.histogram's do
+    index[(sample >= edges[index + 1]) & (index != bins - 1)] += 1
+    return np.bincount(index, minlength=bins), edges
 
 
 def gate_dark(matte: np.ndarray, image: np.ndarray, *, dark: float) -> np.ndarray:
