@@ -5,7 +5,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from mvvbench.skeleton.joints import MIRROR_INDEX, PARENTS, Skeleton
 
@@ -57,16 +56,63 @@ def forward_kinematics_per_frame(
         raise ValueError(f"expected root positions ({F}, 3), got {root_positions.shape}")
     if F == 0:
         return np.zeros((0, J, 3)), np.zeros((0, J, 4))
-    local = [Rotation.from_quat(local_rotations[:, j], scalar_first=True) for j in range(J)]
-    glob: list[Rotation] = [local[0]]
-    positions = np.zeros((F, J, 3))
+    # Plain array arithmetic over the frames (one small product per joint): a live estimate runs
+    # this per frame, where a scipy Rotation per joint cost several times as much.
+    norms = np.linalg.norm(local_rotations, axis=-1, keepdims=True)
+    if np.any(norms == 0):
+        raise ValueError("local rotations hold a zero quaternion")
+    local = local_rotations / norms
+    rotations = np.empty((F, J, 4))
+    rotations[:, 0] = local[:, 0]
+    for j in range(1, J):
+        rotations[:, j] = np.einsum("ijk,fj,fk->fi", _HAMILTON, rotations[:, parents[j]], local[:, j])
+    matrices = _rotation_matrices(rotations)
+    positions = np.empty((F, J, 3))
     positions[:, 0] = root_positions
     for j in range(1, J):
         p = parents[j]
-        positions[:, j] = positions[:, p] + glob[p].apply(offsets[:, j].copy())
-        glob.append(glob[p] * local[j])
-    rotations = np.stack([g.as_quat(scalar_first=True) for g in glob], axis=1)
+        positions[:, j] = positions[:, p] + np.einsum("fab,fb->fa", matrices[:, p], offsets[:, j])
     return positions, rotations
+
+
+def _hamilton_constants() -> np.ndarray:
+    """(4, 4, 4) T with the Hamilton product ``(a * b)_i = T[i, j, k] a_j b_k``, wxyz."""
+    table = np.zeros((4, 4, 4))
+    terms = [
+        (0, 0, 0, 1),
+        (0, 1, 1, -1),
+        (0, 2, 2, -1),
+        (0, 3, 3, -1),
+        (1, 0, 1, 1),
+        (1, 1, 0, 1),
+        (1, 2, 3, 1),
+        (1, 3, 2, -1),
+        (2, 0, 2, 1),
+        (2, 1, 3, -1),
+        (2, 2, 0, 1),
+        (2, 3, 1, 1),
+        (3, 0, 3, 1),
+        (3, 1, 2, 1),
+        (3, 2, 1, -1),
+        (3, 3, 0, 1),
+    ]
+    for i, j, k, sign in terms:
+        table[i, j, k] = sign
+    return table
+
+
+_HAMILTON = _hamilton_constants()
+
+
+def _rotation_matrices(q: np.ndarray) -> np.ndarray:
+    """(..., 4) unit wxyz quaternions -> (..., 3, 3) rotation matrices."""
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    rows = (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
 
 
 def mirror_local_rotations(local_rotations: np.ndarray) -> np.ndarray:

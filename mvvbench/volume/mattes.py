@@ -69,13 +69,22 @@ def blue_dominance(image: np.ndarray, *, out: np.ndarray | None = None) -> np.nd
     return _blue_dominance(image, out)[0]
 
 
-def _blue_dominance(image: np.ndarray, out: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. 1 and the (H, W) float32 ``R + G + B + 1e-6`` it divides by (integer sums are exact in float32)."""
+def _blue_dominance(image: np.ndarray, out: np.ndarray | None, *, dark: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 1 and the (H, W) float32 ``R + G + B + 1e-6`` it divides by (integer sums are exact in float32).
+
+    ``dark`` > 0: pixels whose sum is below it get matte 0 (their divisor is made infinite, and a
+    finite sum over infinity is exactly 0); their returned divisor is infinite too.
+    """
     if image.ndim != 3 or image.shape[2] != 3:
         raise ValueError(f"expected a (H, W, 3) BGR image, got shape {image.shape}")
     bgr = image.astype(np.float32)
     total = cv2.transform(bgr, _SUM_BGR)
     not_blue = cv2.transform(bgr, _SUM_GR)
+    if dark > 0:
+        # threshold keeps src > thresh: the float32 just below dark keeps exactly the sums >= dark.
+        below_dark = float(np.nextafter(np.float32(dark), np.float32(-np.inf)))
+        unlit = cv2.threshold(total, below_dark, np.inf, cv2.THRESH_BINARY_INV)[1]
+        cv2.add(total, unlit, dst=total)
     if out is None:
         return cv2.divide(not_blue, total), total
     cv2.divide(not_blue, total, dst=out)
@@ -100,13 +109,11 @@ def keyed_blue_dominance(
     Returns:
         (H, W) float32 matte in [0, 1] (``out`` when given).
     """
-    matte, total = _blue_dominance(image, out)
-    if dark > 0:
-        if not 0 < dark < 255:
-            raise ValueError(f"key dark level must lie in (0, 255), got {dark}")
-        # R + G + B is an integer, so R + G + B + 1e-6 < dark exactly when R + G + B < dark
-        # (for any dark not within 1e-6 above an integer).
-        matte[total < dark] = 0.0
+    if dark and not 0 < dark < 255:
+        raise ValueError(f"key dark level must lie in (0, 255), got {dark}")
+    # R + G + B is an integer, so R + G + B + 1e-6 < dark exactly when R + G + B < dark
+    # (for any dark not within 1e-6 above an integer).
+    matte, _ = _blue_dominance(image, out, dark=dark)
     level = screen_level(matte, margin=margin) if black == "auto" else float(black)
     return key_levels(matte, black=level, softness=softness)
 
@@ -134,10 +141,16 @@ def _unit_histogram(sample: np.ndarray, bins: int) -> tuple[np.ndarray, np.ndarr
     """``np.histogram(sample, bins, range=(0, 1))`` of a float32 sample in [0, 1], bin for bin and
     edge for edge, without its general-purpose passes (range mask, sorting fallbacks)."""
     edges = np.linspace(0.0, 1.0, bins + 1, dtype=np.float32)
-    index = (sample * np.float32(bins)).astype(np.intp)
-    index[index == bins] -= 1
-    index[sample < edges[index]] -= 1  # the edges decide, as np.histogram's do
-    index[(sample >= edges[index + 1]) & (index != bins - 1)] += 1
+    scaled = sample * np.float32(bins)
+    index = scaled.astype(np.intp)
+    # The edges decide, as np.histogram's do; only a value within rounding of an edge can differ.
+    fraction = scaled - index
+    near = np.flatnonzero((fraction < 1e-3) | (fraction > 1 - 1e-3))
+    if near.size:
+        value, at = sample[near], np.minimum(index[near], bins - 1)
+        at -= value < edges[at]
+        at += (value >= edges[at + 1]) & (at != bins - 1)
+        index[near] = at
     return np.bincount(index, minlength=bins), edges
 
 
