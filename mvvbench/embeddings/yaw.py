@@ -15,6 +15,8 @@ swing about a horizontal axis, ``yaw = 2 atan2(q_z, q_w)``. Left-multiplying by 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from mvvbench.skeleton import quaternion as quat
@@ -116,7 +118,34 @@ def _rfft_weights(columns: int) -> np.ndarray:
     return weights
 
 
-def aligned_distances(query: np.ndarray, reference: np.ndarray, *, columns: int) -> tuple[np.ndarray, np.ndarray]:
+@dataclass(frozen=True)
+class AlignmentReference:
+    """Reference spectra laid out once for :func:`aligned_distances` (a live estimate aligns every
+    frame with the same training frames; laying them out took most of a frame's alignment).
+
+    Attributes:
+        conjugate: (N // 2 + 1, R, T) complex, the conjugated spectra, frequency-major.
+        squared: (T,) float64 squared norms of the reference histograms (Parseval).
+        rows: R, spectra rows (shells x latitude bands).
+    """
+
+    conjugate: np.ndarray
+    squared: np.ndarray
+    rows: int
+
+    @classmethod
+    def of(cls, reference: np.ndarray, *, columns: int) -> AlignmentReference:
+        """From (T > 0, R, N // 2 + 1) complex ``longitude_spectra``."""
+        if reference.ndim != 3 or reference.shape[-1] != columns // 2 + 1 or len(reference) == 0:
+            raise ValueError(f"expected reference spectra (F > 0, R, {columns // 2 + 1}), got {reference.shape}")
+        squared = np.einsum("trf,f->t", np.abs(reference) ** 2, _rfft_weights(columns) / columns)
+        return cls(np.ascontiguousarray(np.transpose(reference.conj(), (2, 1, 0))), squared, reference.shape[1])
+
+    def __len__(self) -> int:
+        return len(self.squared)
+
+
+def aligned_distances(query: np.ndarray, reference: np.ndarray | AlignmentReference, *, columns: int) -> tuple[np.ndarray, np.ndarray]:
     """Rotation-aligned distances between two sets of spatial histograms, from their spectra.
 
     For every query and reference frame, the circular shift ``s`` along longitude minimising
@@ -125,7 +154,8 @@ def aligned_distances(query: np.ndarray, reference: np.ndarray, *, columns: int)
 
     Args:
         query: (M, R, N // 2 + 1) complex, ``longitude_spectra`` of the query histograms.
-        reference: (T, R, N // 2 + 1) complex, those of the reference histograms.
+        reference: (T, R, N // 2 + 1) complex, those of the reference histograms, or the
+            :class:`AlignmentReference` of them.
         columns: N, the longitude columns of the histograms.
 
     Returns:
@@ -134,19 +164,18 @@ def aligned_distances(query: np.ndarray, reference: np.ndarray, *, columns: int)
         i.e. the query is the reference turned by ``shift * 2 pi / N`` radians about +Z.
     """
     frequencies = columns // 2 + 1
-    for name, value in (("query", query), ("reference", reference)):
-        if value.ndim != 3 or value.shape[-1] != frequencies or len(value) == 0:
-            raise ValueError(f"expected {name} spectra (F > 0, R, {frequencies}), got {value.shape}")
-    if query.shape[1] != reference.shape[1]:
-        raise ValueError(f"query spectra {query.shape} and reference {reference.shape} differ in rows")
-    weights = _rfft_weights(columns) / columns
-    query_sq = np.einsum("mrf,f->m", np.abs(query) ** 2, weights)
-    reference_sq = np.einsum("trf,f->t", np.abs(reference) ** 2, weights)
+    if query.ndim != 3 or query.shape[-1] != frequencies or len(query) == 0:
+        raise ValueError(f"expected query spectra (F > 0, R, {frequencies}), got {query.shape}")
+    if not isinstance(reference, AlignmentReference):
+        reference = AlignmentReference.of(reference, columns=columns)
+    if query.shape[1] != reference.rows:
+        raise ValueError(f"query spectra {query.shape} and the reference's {reference.rows} rows differ")
+    query_sq = np.einsum("mrf,f->m", np.abs(query) ** 2, _rfft_weights(columns) / columns)
+    reference_sq, reference_t = reference.squared, reference.conjugate  # (T,), (f, R, T)
     M, T = len(query), len(reference)
     distances = np.empty((M, T))
     shifts = np.empty((M, T))
     rows = max(1, _CORRELATION_CHUNK_ELEMENTS // (T * max(columns, query.shape[1])))
-    reference_t = np.ascontiguousarray(np.transpose(reference.conj(), (2, 1, 0)))  # (f, R, T)
     for start in range(0, M, rows):
         stop = min(M, start + rows)
         chunk = np.ascontiguousarray(np.transpose(query[start:stop], (2, 0, 1)))  # (f, m, R)
@@ -193,7 +222,8 @@ def estimate_yaw(
 
     Args:
         query: (M, R, N // 2 + 1) complex, ``longitude_spectra`` of the frames to estimate.
-        reference: (T, R, N // 2 + 1) complex, ``longitude_spectra`` of the training frames.
+        reference: (T, R, N // 2 + 1) complex, ``longitude_spectra`` of the training frames (or,
+            without ``candidates``, their :class:`AlignmentReference`).
         reference_yaw: (T,) radians, the training frames' root yaw (``yaw_of`` their root rotation).
         columns: N, the histograms' longitude columns.
         neighbours: proposals per query, 1 <= neighbours <= T (or <= the candidates per query).
@@ -203,6 +233,8 @@ def estimate_yaw(
         (M,) radians in [-pi, pi).
     """
     reference_yaw = np.asarray(reference_yaw, dtype=np.float64)
+    if candidates is not None and isinstance(reference, AlignmentReference):
+        raise ValueError("a candidate search aligns with subsets of the reference: pass its spectra, not an AlignmentReference")
     if reference_yaw.shape != (len(reference),):
         raise ValueError(f"expected reference_yaw of shape ({len(reference)},), got {reference_yaw.shape}")
     if candidates is None:

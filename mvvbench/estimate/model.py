@@ -100,6 +100,7 @@ class FacingModel:
     candidates: int | None = None
     descriptors: np.ndarray | None = None
     _index: Any = field(default=None, repr=False)
+    _alignment: Any = field(default=None, repr=False)
 
     def estimate(self, histograms: np.ndarray, descriptors: np.ndarray | None) -> np.ndarray:
         """(F,) radians for (F, K, N, N) histograms (and (F, D) descriptors with ``candidates``)."""
@@ -115,9 +116,19 @@ class FacingModel:
 
                 self._index = DescriptorIndex(np.asarray(self.descriptors))
             _, candidates = self._index.query(np.asarray(descriptors), k=self.candidates)
-        return estimate_yaw(
-            query, self.spectra, self.yaw, columns=np.shape(histograms)[-1], neighbours=self.neighbours, candidates=candidates
-        )
+        columns = np.shape(histograms)[-1]
+        reference = self.spectra
+        if candidates is None:  # every frame aligns with all training frames: lay them out once
+            if getattr(self, "_alignment", None) is None:
+                from mvvbench.embeddings.yaw import AlignmentReference
+
+                self._alignment = AlignmentReference.of(self.spectra, columns=columns)
+            reference = self._alignment
+        return estimate_yaw(query, reference, self.yaw, columns=columns, neighbours=self.neighbours, candidates=candidates)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The alignment layout is rebuilt on first use: it would double the pickle.
+        return {k: v for k, v in self.__dict__.items() if k != "_alignment"}
 
 
 @dataclass
