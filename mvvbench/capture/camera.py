@@ -2,7 +2,8 @@
 
 Extrinsics are world-to-camera, ``x_cam = R @ x_world + t``, metres; camera axes
 are OpenCV's (x right, y down, z forward). Projection agrees with
-``cv2.projectPoints`` for the same ``K`` and distortion coefficients.
+``cv2.projectPoints`` for the same ``K`` and distortion coefficients (its model is written out
+here for up to 12 coefficients; the 14-coefficient tilted model calls OpenCV).
 """
 
 from __future__ import annotations
@@ -101,8 +102,17 @@ class Camera:
         pts = np.asarray(points_world, dtype=np.float64).reshape(-1, 3)
         if len(pts) == 0:
             return np.zeros((0, 2))
-        pixels = cv2.projectPoints(pts, self._rvec, self.t, self.K, self.dist)[0].reshape(-1, 2)
-        pixels[self.to_camera(pts)[:, 2] <= 0] = np.nan
+        cam = self.to_camera(pts)
+        if self.dist.size == 14:  # the tilted-sensor model: OpenCV's own code
+            pixels = cv2.projectPoints(pts, self._rvec, self.t, self.K, self.dist)[0].reshape(-1, 2)
+        else:
+            # OpenCV's model written out: its Python binding also computes a (2N, 15+) Jacobian
+            # nobody asked for, which made a projection map's 4.6M points take 4.5 s.
+            with np.errstate(divide="ignore", invalid="ignore"):
+                x, y = cam[:, 0] / cam[:, 2], cam[:, 1] / cam[:, 2]
+            x, y = _distort(x, y, self.dist)
+            pixels = np.stack([self.K[0, 0] * x + self.K[0, 2], self.K[1, 1] * y + self.K[1, 2]], axis=1)
+        pixels[cam[:, 2] <= 0] = np.nan
         return pixels
 
     def unproject(self, pixels: np.ndarray, depth: np.ndarray) -> np.ndarray:
@@ -122,3 +132,19 @@ class Camera:
         """(N, 2) pixels -> (N, 3) unit ray directions in the world frame."""
         rays = self.normalised_rays(pixels) @ self.R
         return rays / np.linalg.norm(rays, axis=1, keepdims=True)
+
+
+def _distort(x: np.ndarray, y: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Normalised image coordinates through OpenCV's distortion model (4, 5, 8 or 12 coefficients:
+    k1, k2, p1, p2[, k3[, k4, k5, k6[, s1, s2, s3, s4]]]), as ``cv2.projectPoints`` applies it."""
+    k = np.zeros(12)
+    k[: dist.size] = dist
+    k1, k2, p1, p2, k3, k4, k5, k6, s1, s2, s3, s4 = k
+    r2 = x * x + y * y
+    r4 = r2 * r2
+    r6 = r4 * r2
+    radial = (1 + k1 * r2 + k2 * r4 + k3 * r6) / (1 + k4 * r2 + k5 * r4 + k6 * r6)
+    xy = 2 * x * y
+    xd = x * radial + p1 * xy + p2 * (r2 + 2 * x * x) + s1 * r2 + s2 * r4
+    yd = y * radial + p1 * (r2 + 2 * y * y) + p2 * xy + s3 * r2 + s4 * r4
+    return xd, yd
