@@ -9,50 +9,30 @@ from __future__ import annotations
 
 import csv
 import io
-import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from config_support import cli_command, cli_environment, smoke_workspace_overrides
 
 from mvvbench.base import tracking_store
 from mvvbench.base.content_store import StageCache
 
 pytestmark = pytest.mark.slow
 
-REPO = Path(__file__).resolve().parents[1]
 TABLE1_ROWS = {"DFT+SVM", "CNN1+DA1", "CNN1+DA2", "CNN1+DA2+SVM", "JOINTS+SVM", "SPATIAL+SVM"}
 TABLE2_METHODS = {"NN", "PLE", "GP", "GPLVM", "REG", "MEAN", "ORACLE"}
 FOLDS = {"0", "1"}  # the smoke profile's rom_folds and ballet_folds
 
 
 def _overrides(root: Path) -> list[str]:
-    # 10 cm voxels: the smoke captures' 8 x 4 x 2 m Ballet volume at 5 cm costs ~10 s per capture to set up.
-    return [
-        "profile=smoke",
-        "representation.voxel_size_m=0.1",
-        "experiment.feature_workers=1",
-        f"data_dir={root}/data",
-        f"cache_dir={root}/cache",
-        f"tracking_uri=sqlite:///{root}/mlflow.db",
-    ]
+    return smoke_workspace_overrides(root, f"sqlite:///{root}/mlflow.db")
 
 
 def _sweep(root: Path, table: str, name: str) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items() if k not in ("MLFLOW_TRACKING_URI", "MLFLOW_RUN_ID")}
-    env["PYTHONPATH"] = str(REPO)
-    command = [
-        sys.executable,
-        "-m",
-        "mvvbench.cli",
-        "run",
-        "-m",
-        f"experiment={table}",
-        f"hydra.sweep.dir={root}/sweeps/{name}",
-        *_overrides(root),
-    ]
+    env = cli_environment()
+    command = cli_command("run", "-m", f"experiment={table}", f"hydra.sweep.dir={root}/sweeps/{name}", *_overrides(root))
     result = subprocess.run(command, cwd=root, env=env, capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-4000:]
     return result

@@ -11,13 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from config_support import compose_config
-from hydra import compose, initialize_config_dir
 from lightning.pytorch.loggers import MLFlowLogger
 from mlflow.tracking import MlflowClient
 from omegaconf import DictConfig, OmegaConf
 
 from mvvbench.base.executors import Executor
-from mvvbench.base.paths import CONF_DIR
 from mvvbench.capture import open_capture
 from mvvbench.models.data import HistogramSet
 from mvvbench.models.train import fit_cnn1, fit_cnn2
@@ -28,15 +26,10 @@ RAY = ["executor=ray", "ray.num_cpus=2"]
 REPRESENTATION = {"histogram": {"bins": 16}, "decode": {"reduction": 2}}
 
 
-def _compose(name: str, overrides: list[str]) -> DictConfig:
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(name, overrides=overrides)
-
-
 @pytest.fixture(scope="module")
 def one_process_capture(tmp_path_factory) -> Path:
     """The smoke ROM capture (60 frames) rendered in this process."""
-    cfg = _compose("synth", ["dataset=rom", "profile=smoke", "output=unused", "studio.workers=0"])
+    cfg = compose_config("synth", ["dataset=rom", "profile=smoke", "output=unused", "studio.workers=0"])
     (path,) = synthesise(cfg, tmp_path_factory.mktemp("one") / "rom.mcap")
     return path
 
@@ -51,7 +44,7 @@ def ray_installed():
 
 @pytest.mark.slow
 def test_ray_synth_writes_the_same_capture_as_one_process(one_process_capture, ray_installed, tmp_path) -> None:
-    cfg = _compose("synth", ["dataset=rom", "profile=smoke", "output=unused", "studio.workers=2", *RAY])
+    cfg = compose_config("synth", ["dataset=rom", "profile=smoke", "output=unused", "studio.workers=2", *RAY])
     (path,) = synthesise(cfg, tmp_path / "rom.mcap")
     with open_capture(one_process_capture) as alone, open_capture(path) as distributed:
         assert distributed.frame_count == alone.frame_count == 60
@@ -64,7 +57,7 @@ def test_ray_synth_writes_the_same_capture_as_one_process(one_process_capture, r
 @pytest.mark.slow
 def test_ray_features_equal_one_process_array_for_array(one_process_capture, ray_installed, tmp_path) -> None:
     alone = FeatureSet.load(extract_features(one_process_capture, REPRESENTATION, cache_dir=tmp_path / "a", workers=1, progress=False))
-    features = _compose(
+    features = compose_config(
         "features",
         [
             f"capture={one_process_capture}",
@@ -101,7 +94,7 @@ def test_ray_features_equal_one_process_array_for_array(one_process_capture, ray
 def test_features_cli_config_reaches_ray(one_process_capture, ray_installed, tmp_path) -> None:
     from mvvbench.volume.cli import run
 
-    cfg = _compose(
+    cfg = compose_config(
         "features",
         [
             f"capture={one_process_capture}",

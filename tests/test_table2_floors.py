@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from config_support import smoke_workspace_overrides
 from omegaconf import OmegaConf
 
 from mvvbench.embeddings.root_offset import PoseRootOffset
@@ -103,12 +104,7 @@ def test_mean_and_oracle_cells_run_without_cnn1_and_bracket_each_other(smoke_bal
     root = smoke_ballet
     overrides = [
         "experiment=table2",
-        "profile=smoke",
-        "representation.voxel_size_m=0.1",
-        "experiment.feature_workers=1",
-        f"data_dir={root}/data",
-        f"cache_dir={root}/cache",
-        f"tracking_uri=sqlite:///{root}/mlflow.db",
+        *smoke_workspace_overrides(root, f"sqlite:///{root}/mlflow.db"),
         f"++experiment.fold={fold}",
         "++experiment.ballet_folds=5",
     ]

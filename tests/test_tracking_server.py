@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from config_support import REPO, cli_command, cli_environment, compose_config, smoke_workspace_overrides
 
 from mvvbench import tracking_server
 from mvvbench.base import tracking_store
@@ -33,7 +34,6 @@ pytestmark = pytest.mark.skipif(
     reason="PostgreSQL's initdb not found: install Debian's postgresql package (.ci/run does) or set PG_BIN",
 )
 
-REPO = Path(__file__).resolve().parents[1]
 TABLE1_ROWS = {"DFT+SVM", "CNN1+DA1", "CNN1+DA2", "CNN1+DA2+SVM", "JOINTS+SVM", "SPATIAL+SVM"}
 FOLDS = {"0", "1"}  # the smoke profile's rom_folds
 ADMIN = ("admin", "a-test-password-of-this-module")
@@ -64,27 +64,18 @@ def server() -> Iterator[tracking_server.ServerInfo]:
 
 
 def _sweep(root: Path, url: str, name: str) -> subprocess.Popen:
-    env = {k: v for k, v in os.environ.items() if k not in ("MLFLOW_TRACKING_URI", "MLFLOW_RUN_ID")}
-    env["PYTHONPATH"] = str(REPO)
-    command = [
-        sys.executable,
-        "-m",
-        "mvvbench.cli",
+    env = cli_environment()
+    command = cli_command(
         "run",
         "-m",
         "experiment=table1",
-        "profile=smoke",
-        "representation.voxel_size_m=0.1",
-        f"data_dir={root}/data",
-        f"cache_dir={root}/cache",
-        f"tracking_uri={url}",
+        *smoke_workspace_overrides(root, url),
         f"hydra.sweep.dir={root}/sweeps/{name}",
         "hydra/launcher=joblib",
         "hydra.launcher.n_jobs=2",
-        "experiment.feature_workers=1",
         "experiment.progress=false",
         "train.enable_progress_bar=false",
-    ]
+    )
     with open(root / f"{name}.log", "w") as log:
         return subprocess.Popen(command, cwd=root, env=env, stdout=log, stderr=subprocess.STDOUT)
 
@@ -92,11 +83,10 @@ def _sweep(root: Path, url: str, name: str) -> subprocess.Popen:
 @pytest.fixture(scope="module")
 def swept(server: tracking_server.ServerInfo, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Two Table 1 smoke sweeps run at once against the server; returns their workspace."""
-    from mvvbench.experiments.main_job import _compose
     from mvvbench.studio import synthesise
 
     root = tmp_path_factory.mktemp("sweeps")
-    synthesise(_compose("synth", ["dataset=rom", "profile=smoke", f"output={root}/data/rom.mcap"]), root / "data" / "rom.mcap")
+    synthesise(compose_config("synth", ["dataset=rom", "profile=smoke", f"output={root}/data/rom.mcap"]), root / "data" / "rom.mcap")
     sweeps = {name: _sweep(root, server.url, name) for name in ("first", "second")}
     try:
         for process in sweeps.values():
