@@ -203,7 +203,8 @@ def usage() -> str:
         "usage: mvvbench [--debug] [SUBCOMMAND] [ARGS] [key=value ...]",
         "",
         "With no subcommand: the main job (synthesise the quick-profile datasets, run Table 1 and",
-        "Table 2, write reports/, log to sqlite:///mlflow.db).",
+        "Table 2, write reports/, log to sqlite:///mlflow.db); key=value overrides of conf/run.yaml",
+        "select another profile, e.g. `mvvbench profile=study`.",
         "",
         "subcommands:",
     ]
@@ -347,12 +348,13 @@ def _run_hydra(name: str, sub: Subcommand, rest: list[str]) -> None:
         raise raised[0]
 
 
-def _run_main_job() -> None:
-    """The main job; a sweep it runs that fails has already said why (its own one line)."""
+def _run_main_job(overrides: list[str]) -> None:
+    """The main job with Hydra ``overrides`` of ``conf/run.yaml`` (e.g. ``profile=study``); a sweep
+    it runs that fails has already said why (its own one line)."""
     import subprocess
 
     try:
-        _main_job()()
+        _main_job()(overrides)
     except subprocess.CalledProcessError as error:
         command = " ".join(["mvvbench", *map(str, error.cmd[3:])])
         raise SystemExit(f"mvvbench: `{command}` failed (exit status {error.returncode}; its error is above)") from None
@@ -366,7 +368,8 @@ def main(argv: list[str] | None = None) -> None:
     if args and args[0] in (*_HELP_FLAGS, "help"):
         print(usage())
         return
-    name, rest = (args[0], args[1:]) if args else ("", [])
+    main_job_overrides = bool(args) and "=" in args[0]  # `mvvbench profile=study`: the main job
+    name, rest = (args[0], args[1:]) if args and not main_job_overrides else ("", args)
     sub = SUBCOMMANDS.get(name)
     if name and sub is None:
         print(f"mvvbench: unknown subcommand {name!r}\n\n{usage()}", file=sys.stderr)
@@ -379,7 +382,7 @@ def main(argv: list[str] | None = None) -> None:
     console.configure(debug=debug)
     try:
         if sub is None:
-            _run_main_job()
+            _run_main_job(rest)
         elif sub.config is None:
             sub.entry()(rest)
         else:

@@ -24,6 +24,21 @@ def test_unknown_subcommand_exits_with_usage():
     assert "unknown subcommand 'frobnicate'" in proc.stderr
 
 
+def test_key_value_arguments_without_a_subcommand_configure_the_main_job(monkeypatch):
+    """`mvvbench profile=study` runs the main job at that profile; a profile that does not exist
+    is one line naming it and the ones that do, before anything is synthesised."""
+    import mvvbench.cli as cli
+
+    received = []
+    monkeypatch.setattr(cli, "_main_job", lambda: received.append)
+    main(["profile=study", "main_job.sweep_jobs=1"])
+    assert received == [["profile=study", "main_job.sweep_jobs=1"]]
+    proc = subprocess.run([sys.executable, "-m", "mvvbench.cli", "profile=nope"], capture_output=True, text=True)
+    assert proc.returncode == 1
+    assert proc.stderr.strip().splitlines() == [proc.stderr.strip()]
+    assert "profile/nope" in proc.stderr and "study" in proc.stderr
+
+
 def test_positional_arguments_become_named_overrides():
     assert _as_overrides(SUBCOMMANDS["features"], ["rom.mcap", "output=f.npz"]) == ["capture=rom.mcap", "output=f.npz"]
     assert _as_overrides(SUBCOMMANDS["report"], ["sqlite:///m.db"]) == ["tracking_uri=sqlite:///m.db"]

@@ -187,3 +187,40 @@ def test_resampled_histogram_spreads_the_same_voxel_terms_over_every_bin_they_ov
     np.testing.assert_allclose(resampled.sum(axis=(1, 2))[1:4], scattered.sum(axis=(1, 2))[1:4], rtol=0.05)
     assert (resampled[:4] > 0).all()
     assert (scattered[:4] > 0).mean() < 0.5
+
+
+def test_each_resampled_bin_is_its_bin_volume_times_the_mean_term_at_its_sample_points() -> None:
+    """The resample histogram, bin by bin against a direct reading of sec. 3.1.1: a bin's
+    samples lie at its centre direction and at radii splitting its shell into equal volumes;
+    each takes the eq. 7 term (baseline subtracted) of the voxel it falls in."""
+    from mvvbench.volume.histogram import SphericalSampler, resampled_spherical_histogram, shell_edges
+
+    rng = np.random.default_rng(5)
+    voxel, bins, samples, steepness, threshold = 0.05, 6, 3, 20.0, 0.3
+    volume_min = np.array([-1.0, -1.0, 0.0])
+    index = np.unique(rng.integers(0, 40, size=(4000, 3)), axis=0)
+    positions = volume_min + (index + 0.5) * voxel
+    occupancy = rng.random(len(index)).astype(np.float32)
+    edges = shell_edges(0.8, shells=3)
+    sampler = SphericalSampler.build(bins=bins, edges=edges, voxel_size=voxel, radial_samples=samples)
+    term = {
+        tuple(i): 1 / (1 + np.exp(-steepness * (p - threshold))) - 1 / (1 + np.exp(steepness * threshold)) for i, p in zip(index, occupancy)
+    }
+    for centre in (np.array([0.013, -0.021, 1.0]), np.array([-0.37, 0.52, 0.61])):
+        ours = resampled_spherical_histogram(
+            positions, occupancy, centre, volume_min=volume_min, voxel_size=voxel, sampler=sampler, steepness=steepness, threshold=threshold
+        )
+        expected = np.zeros((3, bins, bins))
+        for k in range(3):
+            cubes = edges[k] ** 3 + (np.arange(samples) + 0.5) / samples * (edges[k + 1] ** 3 - edges[k] ** 3)
+            for row in range(bins):
+                latitude = -np.pi / 2 + (row + 0.5) * np.pi / bins
+                band = np.sin(latitude + np.pi / 2 / bins) - np.sin(latitude - np.pi / 2 / bins)
+                volume = (edges[k + 1] ** 3 - edges[k] ** 3) / 3 * band * 2 * np.pi / bins / voxel**3
+                for col in range(bins):
+                    longitude = (col + 0.5) * 2 * np.pi / bins
+                    direction = np.array([np.cos(latitude) * np.cos(longitude), np.cos(latitude) * np.sin(longitude), np.sin(latitude)])
+                    points = centre + np.cbrt(cubes)[:, None] * direction
+                    cells = np.floor((points - volume_min) / voxel).astype(int)
+                    expected[k, row, col] = volume * np.mean([term.get(tuple(c), 0.0) for c in cells])
+        np.testing.assert_allclose(ours, expected, rtol=1e-4, atol=1e-6)

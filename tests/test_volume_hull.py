@@ -74,6 +74,32 @@ def test_coarse_to_fine_handles_padded_cells_and_ignored_views() -> None:
         assert np.abs(carved.dense() - dense.dense()).max() < 1e-4
 
 
+def test_coarse_to_fine_equals_dense_on_cameras_of_odd_and_mixed_image_sizes(grid) -> None:
+    """Views of different widths and odd heights share one pyramid canvas (each camera's block
+    padded to even rows): every cell bound still bounds the matte, so carving keeps the dense hull."""
+    from mvvbench.volume import BoundPyramid
+
+    cameras = camera_ring(3, radius=4.0, target=(0.0, 0.0, 1.0), focal_px=120.0, width=161, height=121) + camera_ring(
+        3, radius=3.5, target=(0.0, 0.0, 1.0), heights=(1.4,), focal_px=90.0, width=100, height=75
+    )
+    mattes = soft_mattes(cameras, mannequin((0.05, 0.1, 0.05), heading=-0.4), np.random.default_rng(2))
+    projection = ProjectionMap.build(grid, cameras)
+    assert projection.canvas_shape[0] % 2 == 0 and projection.canvas_shape[1] % 2 == 0
+    assert all(row % 2 == 0 for row in projection.canvas_rows)
+    dense = probabilistic_visual_hull(mattes, projection, coarse_to_fine=False)
+    carved = probabilistic_visual_hull(mattes, projection, coarse_to_fine=True, min_occupancy=1e-4)
+    assert carved.slots.size < dense.slots.size
+    assert np.abs(carved.dense() - dense.dense()).max() < 1e-4
+    # Each cell's bound per camera is at least the matte at every pixel its voxels sample.
+    stack = projection.pack(mattes)
+    stack.buffer[-1] = 0.0
+    pyramid = BoundPyramid.empty(projection)
+    pyramid.fill(projection, stack, 0.0)
+    bounds = pyramid.levels[projection.bound_index(0.0)].astype(np.float32) / 255  # (C, cells)
+    samples = stack.buffer[projection.slot_pixel].reshape(len(cameras), grid.cell_count, -1).max(axis=2)
+    assert (bounds >= samples).all()
+
+
 def test_product_fusion_grows_with_evidence_and_paper_eq5_shrinks() -> None:
     evidence = np.linspace(0.0, 1.0, 11, dtype=np.float32)
     samples = np.tile(evidence, (9, 1))  # 9 views that agree, for 11 levels of evidence

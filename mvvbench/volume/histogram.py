@@ -113,8 +113,10 @@ class SphericalSampler:
     """Sample points of the ``resample`` histogram (module docstring), built once per config.
 
     Attributes:
-        offsets_in_voxels: (K * N * N * M, 3) float32 sample points relative to the centre, in
-            voxel edges, bin-major (shell, latitude row, longitude column, radial sample).
+        offsets_in_voxels: (3, M, K * N * N) float32 sample points relative to the centre, in
+            voxel edges: axis (x, y, z), radial sample, then bin (shell, latitude row, longitude
+            column). Each axis and radial sample is one contiguous run, so a frame's sampling is
+            a few whole-array operations.
         bin_voxels: (K * N * N,) float32 each bin's volume in voxels, divided by M.
         shape: (K, N, N).
         radius: outer radius R_max, metres.
@@ -151,7 +153,7 @@ class SphericalSampler:
         volume = (cube_hi - cube_lo)[:, None] / 3 * band[None, :] * (2 * np.pi / bins)  # (K, N)
         bin_voxels = np.broadcast_to((volume / voxel_size**3 / m)[:, :, None], (shells, bins, bins))
         return cls(
-            (offsets.reshape(-1, 3) / voxel_size).astype(np.float32),
+            np.ascontiguousarray((offsets / voxel_size).astype(np.float32).transpose(4, 3, 0, 1, 2).reshape(3, m, -1)),
             np.ascontiguousarray(bin_voxels, dtype=np.float32).reshape(-1),
             (shells, bins, bins),
             float(edges[-1]),
@@ -196,13 +198,23 @@ def resampled_spherical_histogram(
     cube[(index[:, 0] * side + index[:, 1]) * side + index[:, 2]] = _sigmoid(steepness * (p - np.float32(threshold))) - _sigmoid(
         np.float32(-steepness * threshold)
     )
-    # Sample coordinates relative to the cube's corner are positive, so truncation is floor.
+    # The centre lies in [R + 1, R + 2) voxels from the cube's corner on each axis, and a sample
+    # at most R from it, so every sample falls inside the cube (no clipping) at a positive
+    # coordinate, where truncation is floor.
     shift = ((centre - origin) / voxel_size - lo).astype(np.float32)
-    cells = sampler.offsets_in_voxels + shift
-    cells = cells.astype(np.int32)
-    np.clip(cells, 0, side - 1, out=cells)
-    flat = (cells[:, 0] * side + cells[:, 1]) * side + cells[:, 2]
-    sums = cube[flat].reshape(sampler.bin_voxels.size, -1).sum(axis=1, dtype=np.float64)
+    flat = np.empty(sampler.offsets_in_voxels.shape[1:], np.int32)
+    axis_cell = np.empty_like(flat)
+    for axis, offsets in enumerate(sampler.offsets_in_voxels):
+        np.copyto(axis_cell, offsets + shift[axis], casting="unsafe")  # float32 -> int32 truncates
+        if axis:
+            np.multiply(flat, np.int32(side), out=flat)
+            np.add(flat, axis_cell, out=flat)
+        else:
+            flat[...] = axis_cell
+    terms = cube.take(flat).astype(np.float64)  # (M, K * N * N)
+    sums = terms[0].copy()
+    for radial_sample in terms[1:]:  # summed in sample order
+        sums += radial_sample
     return (sums * sampler.bin_voxels).reshape(sampler.shape).astype(np.float32)
 
 

@@ -7,10 +7,8 @@ or :meth:`FrontEnd.process_mattes` per frame.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -28,6 +26,7 @@ from mvvbench.volume.hull import Hull, probabilistic_visual_hull, weighted_centr
 from mvvbench.volume.mattes import blue_dominance, decode_image, difference_matte, keyed_blue_dominance
 from mvvbench.volume.projection import BoundPyramid, MatteStack, ProjectionMap, choose_reduction
 from mvvbench.volume.threshold import ThresholdResult, dynamic_threshold
+from mvvbench.volume.view_threads import ViewThreads
 
 
 @dataclass(frozen=True)
@@ -79,8 +78,8 @@ class FrontEnd:
             bins=config.bins, edges=self.edges, voxel_size=config.voxel_size_m, radial_samples=config.histogram_radial_samples
         )
         self._stack = self.projection.new_matte_stack()
+        self._threads = ViewThreads()
         self._pyramid = BoundPyramid.empty(self.projection)
-        self._view_threads: tuple[int, ThreadPoolExecutor] | None = None  # (threads, pool), started on first use
         self.backgrounds: list[np.ndarray] | None = None
         if backgrounds is not None:
             self.set_backgrounds(backgrounds)
@@ -93,14 +92,12 @@ class FrontEnd:
 
     def __getstate__(self) -> dict:
         # The matte stack's views alias its buffer, which pickling would break: rebuild them.
-        # A thread pool does not pickle: each copy starts its own on first use.
-        return {k: v for k, v in self.__dict__.items() if k not in ("_stack", "_pyramid", "_view_threads")}
+        return {k: v for k, v in self.__dict__.items() if k not in ("_stack", "_pyramid")}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._stack = self.projection.new_matte_stack()
         self._pyramid = BoundPyramid.empty(self.projection)
-        self._view_threads = None
 
     @property
     def reduction(self) -> int:
@@ -119,7 +116,7 @@ class FrontEnd:
         if len(images) != len(self.cameras):
             raise ValueError(f"expected {len(self.cameras)} images (one per camera), got {len(images)}")
         self._check_backgrounds()
-        self._per_view(self._matte, images)
+        self._threads.map(self._matte, images)
         return self._stack
 
     def mattes_from_encoded(self, encoded: Sequence[bytes]) -> MatteStack:
@@ -127,25 +124,8 @@ class FrontEnd:
         if len(encoded) != len(self.cameras):
             raise ValueError(f"expected {len(self.cameras)} images (one per camera), got {len(encoded)}")
         self._check_backgrounds()
-        self._per_view(lambda c, data: self._matte(c, self._decode_one(c, data)), encoded)
+        self._threads.map(lambda c, data: self._matte(c, self._decode_one(c, data)), encoded)
         return self._stack
-
-    def _per_view(self, work: Callable[[int, Any], Any], inputs: Sequence[Any]) -> list[Any]:
-        """``[work(c, inputs[c]) for every camera c]``, the views side by side.
-
-        Decoding and keying a view run on one core each (OpenCV does not split such small images
-        over its threads), so the views are spread over as many threads as OpenCV may use
-        (``cv2.getNumThreads()``: the cores, or 1 in a feature-extraction worker, whose
-        parallelism is over frames). Each view writes only its own part of the matte stack.
-        """
-        import cv2
-
-        threads = min(cv2.getNumThreads(), len(inputs))
-        if threads <= 1:
-            return [work(c, item) for c, item in enumerate(inputs)]
-        if self._view_threads is None or self._view_threads[0] != threads:
-            self._view_threads = (threads, ThreadPoolExecutor(threads, thread_name_prefix="mvvbench-view"))
-        return list(self._view_threads[1].map(work, range(len(inputs)), inputs))
 
     def _check_backgrounds(self) -> None:
         if self.config.matte_source == "background" and self.backgrounds is None:
@@ -170,7 +150,7 @@ class FrontEnd:
         """Encoded images, one per camera -> BGR uint8 at the projection map's reduced size."""
         if len(encoded) != len(self.cameras):
             raise ValueError(f"expected {len(self.cameras)} images (one per camera), got {len(encoded)}")
-        return self._per_view(self._decode_one, encoded)
+        return self._threads.map(self._decode_one, encoded)
 
     def process_encoded(self, encoded: Sequence[bytes]) -> FrameVolume:
         """Encoded images (one per camera) -> :class:`FrameVolume`."""

@@ -10,12 +10,16 @@ falls in reduced pixel ``floor((x + 0.5) / reduction)``, and a reduced image is
 For coarse-to-fine carving the map also stores, per camera and coarse cell, the pixel bounding
 box of the cell's voxel samples, answered per frame by one lookup in a max pyramid
 (:class:`BoundPyramid`). The pyramid is built on one *canvas*: every camera's matte, quantised
-up to uint8 (``ceil``-like rounding keeps it an upper bound), stacked vertically, so a frame's
-pyramid is one ``cv2.dilate`` per level rather than one per camera and level. A box is read at
-the smallest level ``k`` at which it spans at most 2 x 2 blocks of ``2**k`` canvas pixels, from
+up to uint8 (``ceil``-like rounding keeps it an upper bound), stacked vertically (each camera's
+block an even number of rows, the canvas an even number of columns), so a frame's pyramid is
+one ``cv2.dilate`` per level rather than one per camera and level. A box is read at the
+smallest level ``k >= 1`` at which it spans at most 2 x 2 blocks of ``2**k`` canvas pixels, from
 that level dilated by a 2 x 2 max. Blocks may reach into a neighbouring camera's rows or into
 unused canvas columns; that only loosens the bound, which stays an upper bound of the matte
-over every pixel any voxel of the cell samples.
+over every pixel any voxel of the cell samples. Level 0 (2 x 2 pixels) is not built: it would
+take a full-resolution pass for the few cells that fit it (a cell of 4 voxels spans more pixels
+than that), and level 1 bounds them too, only more loosely. A looser bound keeps more cells to
+carve, never a different hull: the carve keeps exactly the voxels with ``p >= min_occupancy``.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from mvvbench.capture.camera import Camera
 from mvvbench.volume.grid import VoxelGrid
 
 REDUCTIONS = (1, 2, 4, 8)
+FIRST_LEVEL = 1  # the lowest pyramid level built (module docstring)
 _KERNEL_2X2 = np.ones((2, 2), np.uint8)
 
 
@@ -81,9 +86,10 @@ class ProjectionMap:
         cell_box_index: (C, n_cells) int32 index of the cell's bound in ``BoundPyramid.levels``,
             -1 when no voxel of the cell is in view of camera c.
         cell_partly_outside: (C, n_cells) bool, some voxel of the cell is outside camera c's view.
-        canvas_rows: (C,) first canvas row of each camera; canvas_shape: (rows, columns).
-        level_layout: per pyramid level (offset, width, height) in ``BoundPyramid.levels``, up to
-            the highest level any cell reads.
+        canvas_rows: (C,) first canvas row of each camera (even); canvas_shape: (rows, columns),
+            both even.
+        level_layout: per pyramid level from ``FIRST_LEVEL`` (offset, width, height) in
+            ``BoundPyramid.levels``, up to the highest level any cell reads.
     """
 
     grid: VoxelGrid
@@ -110,8 +116,9 @@ class ProjectionMap:
         sentinel = int(offsets[-1])
         if sentinel >= np.iinfo(np.int32).max:
             raise ValueError(f"{sentinel} matte pixels overflow int32 indices; use a larger reduction")
-        canvas_rows = np.concatenate([[0], np.cumsum([h for _, h in sizes])])
-        canvas_shape = (int(canvas_rows[-1]), max(w for w, _ in sizes))
+        canvas_rows = np.concatenate([[0], np.cumsum([h + h % 2 for _, h in sizes])])
+        widest = max(w for w, _ in sizes)
+        canvas_shape = (int(canvas_rows[-1]), widest + widest % 2)
         levels = _levels(*canvas_shape[::-1])
         valid = grid.slot_voxel >= 0
         centres = grid.slot_centres[valid].astype(np.float64)
@@ -150,18 +157,19 @@ class ProjectionMap:
             x1 = np.where(cell_in, col.reshape(n_cells, per), -1).max(axis=1)
             y1 = np.where(cell_in, canvas_row, -1).max(axis=1)
             level[c] = len(levels) - 1
-            for k in range(len(levels) - 1, -1, -1):
+            for k in range(len(levels) - 1, FIRST_LEVEL - 1, -1):
                 fits = has_view[c] & ((x1 >> k) - (x0 >> k) <= 1) & ((y1 >> k) - (y0 >> k) <= 1)
                 level[c, fits] = k
             box_x[c], box_y[c] = np.where(has_view[c], x0, 0), np.where(has_view[c], y0, 0)
         top = int(level[has_view].max(initial=0))
         layout, start = [], 0
-        for lw, lh in levels[: top + 1]:
+        for lw, lh in levels[FIRST_LEVEL : top + 1]:
             layout.append((start, lw, lh))
             start += lw * lh
         level_offset = np.array([o for o, _, _ in layout])
         level_width = np.array([lw for _, lw, _ in layout])
-        index = level_offset[level.clip(max=top)] + (box_y >> level) * level_width[level.clip(max=top)] + (box_x >> level)
+        at = level.clip(FIRST_LEVEL, top) - FIRST_LEVEL  # cells not in view: any level, masked below
+        index = level_offset[at] + (box_y >> level) * level_width[at] + (box_x >> level)
         box_index = np.where(has_view, index, -1).astype(np.int32)
         return cls(grid, sizes, reduction, slot_pixel, valid, box_index, partly_outside, canvas_rows[:-1], canvas_shape, layout)
 
@@ -223,19 +231,27 @@ def _levels(width: int, height: int) -> list[tuple[int, int]]:
 _LEVEL_VALUE = np.arange(256, dtype=np.float32) / np.float32(255.0)
 
 
-@dataclass
 class BoundPyramid:
     """Per-frame max pyramid of the matte canvas (module docstring), uint8.
 
     Attributes:
-        canvas: (rows, columns) uint8, each camera's matte times 255 rounded up.
-        levels: (pyramid_size + 2,) uint8, level k at block (by, bx) holding the max over canvas
-            blocks (by..by+1, bx..bx+1) of 2**k pixels, laid out as ``ProjectionMap.level_layout``;
-            then two sentinels, the outside value and 255 (a bound of 1).
+        canvas: (rows, columns) uint8, each camera's matte times 255 rounded up (unused rows
+            and columns 0).
+        pooled: (rows / 2, columns / 2) uint8, the max over each 2 x 2 block of the canvas.
+        levels: (pyramid_size + 2,) uint8, level k >= ``FIRST_LEVEL`` at block (by, bx) holding
+            the max over canvas blocks (by..by+1, bx..bx+1) of 2**k pixels, laid out as
+            ``ProjectionMap.level_layout``; then two sentinels, the outside value and 255 (a
+            bound of 1).
+
+    Quantising and pooling read every matte pixel once and are bound by memory bandwidth, so
+    they run on one thread (two threads measured no faster on 2 cores).
     """
 
-    canvas: np.ndarray
-    levels: np.ndarray
+    def __init__(self, canvas: np.ndarray, levels: np.ndarray) -> None:
+        self.canvas = canvas
+        self.pooled = np.zeros((canvas.shape[0] // 2, canvas.shape[1] // 2), np.uint8)
+        self._row_pairs = np.zeros((canvas.shape[0] // 2, canvas.shape[1]), np.uint8)
+        self.levels = levels
 
     @classmethod
     def empty(cls, projection: ProjectionMap) -> BoundPyramid:
@@ -243,15 +259,19 @@ class BoundPyramid:
 
     def fill(self, projection: ProjectionMap, stack: MatteStack, outside_value: float) -> None:
         """Recompute the levels from ``stack``'s mattes."""
-        rows, columns = self.canvas.shape
-        # |255 m + 0.5| rounded to the nearest integer is >= 255 m: the quantised value bounds m.
-        if all(w == columns for w, _ in projection.image_sizes):  # the packed mattes are the canvas
-            cv2.convertScaleAbs(stack.buffer[:-1].reshape(rows, columns), dst=self.canvas, alpha=255.0, beta=0.5)
-        else:
-            for view, row in zip(stack.views, projection.canvas_rows):
-                h, w = view.shape
+        columns = self.canvas.shape[1]
+        for view, row in zip(stack.views, projection.canvas_rows):
+            h, w = view.shape
+            # |255 m + 0.5| rounded to the nearest integer is >= 255 m: the quantised value bounds m.
+            if w == columns:  # the camera's canvas rows are contiguous: write them in place
+                cv2.convertScaleAbs(view, dst=self.canvas[row : row + h], alpha=255.0, beta=0.5)
+            else:
                 self.canvas[row : row + h, :w] = cv2.convertScaleAbs(view, alpha=255.0, beta=0.5)
-        pooled = self.canvas
+        # Level 0's blocks: the max over each 2 x 2 block, row pairs first (every camera's
+        # block has an even number of rows, so no pair straddles two cameras).
+        cv2.max(self.canvas[0::2], self.canvas[1::2], dst=self._row_pairs)
+        np.maximum(self._row_pairs[:, 0::2], self._row_pairs[:, 1::2], out=self.pooled)
+        pooled = self.pooled
         for offset, w, h in projection.level_layout:
             level = self.levels[offset : offset + w * h].reshape(h, w)
             cv2.dilate(pooled, _KERNEL_2X2, dst=level, anchor=(0, 0), borderType=cv2.BORDER_REPLICATE)
