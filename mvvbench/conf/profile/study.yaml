@@ -1,6 +1,7 @@
 # @package _global_
 # Profile "study": the quick profile's methods on data closer to the paper's sizes (paper: 25
-# ROM performers, ~25k ROM frames, 9435 Ballet frames), sized for a 2-core CPU (the issue's budget: two hours).
+# ROM performers, ~25k ROM frames, 9435 Ballet frames), sized for a 2-core CPU within two hours
+# (`mvvbench profile=study` measured about 46 minutes of computing there; reports/study/).
 # Everything not named here is the quick profile's.
 defaults:
   - quick
