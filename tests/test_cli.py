@@ -3,6 +3,8 @@
 import subprocess
 import sys
 
+from config_support import cli_command, cli_environment
+
 from mvvbench.cli import SUBCOMMANDS, _as_overrides, _key_values, main
 
 
@@ -37,6 +39,13 @@ def test_key_value_arguments_without_a_subcommand_configure_the_main_job(monkeyp
     assert proc.returncode == 1
     assert proc.stderr.strip().splitlines() == [proc.stderr.strip()]
     assert "profile/nope" in proc.stderr and "study" in proc.stderr
+
+
+def test_a_main_job_value_out_of_range_is_refused_before_anything_is_synthesised(tmp_path):
+    proc = subprocess.run(cli_command("main_job.sweep_jobs=abc"), capture_output=True, text=True, cwd=tmp_path, env=cli_environment())
+    assert proc.returncode == 1
+    assert proc.stderr.strip() == "mvvbench: main_job.sweep_jobs = abc: must be an integer >= 1"
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_positional_arguments_become_named_overrides():

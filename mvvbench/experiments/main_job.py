@@ -20,6 +20,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from mvvbench.base import config_checks
 from mvvbench.base.paths import CONF_DIR
 from mvvbench.capture.validation import validate_capture
 
@@ -109,6 +110,7 @@ def main(overrides: Sequence[str] | None = None) -> Path:
     """The main job; ``overrides`` are Hydra overrides of ``conf/run.yaml`` (default profile quick)."""
     overrides = list(overrides or [])
     run_cfg = _compose("run", overrides)
+    config_checks.check(run_cfg)  # before anything is synthesised
     profile = str(run_cfg.profile_name)
     started = time.time()
     synthesise_datasets(run_cfg, profile)
