@@ -202,15 +202,14 @@ def resampled_spherical_histogram(
     # at most R from it, so every sample falls inside the cube (no clipping) at a positive
     # coordinate, where truncation is floor.
     shift = ((centre - origin) / voxel_size - lo).astype(np.float32)
-    flat = np.empty(sampler.offsets_in_voxels.shape[1:], np.int32)
+    x, y, z = sampler.offsets_in_voxels
+    flat = np.empty(x.shape, np.int32)  # float32 -> int32 copies truncate
+    np.copyto(flat, x + shift[0], casting="unsafe")
     axis_cell = np.empty_like(flat)
-    for axis, offsets in enumerate(sampler.offsets_in_voxels):
-        np.copyto(axis_cell, offsets + shift[axis], casting="unsafe")  # float32 -> int32 truncates
-        if axis:
-            np.multiply(flat, np.int32(side), out=flat)
-            np.add(flat, axis_cell, out=flat)
-        else:
-            flat[...] = axis_cell
+    for offsets, axis_shift in ((y, shift[1]), (z, shift[2])):
+        np.copyto(axis_cell, offsets + axis_shift, casting="unsafe")
+        flat *= np.int32(side)
+        flat += axis_cell
     terms = cube.take(flat).astype(np.float64)  # (M, K * N * N)
     sums = terms[0].copy()
     for radial_sample in terms[1:]:  # summed in sample order
