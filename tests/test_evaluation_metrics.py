@@ -20,8 +20,7 @@ from mvvbench.evaluation import (
     per_frame_angle_error_deg,
     pose_error_summary,
     root_yaw_error_deg,
-    temporal_consistency,
-    temporal_jitter_mm,
+    temporal_errors_mm,
     yaw_aligned,
     yaw_aligned_mpjpe_mm,
 )
@@ -108,17 +107,41 @@ def test_pck_counts_joints_strictly_inside_the_threshold():
     assert pck(p, est, threshold_mm=150.0) == pytest.approx(21 / 42)
 
 
-def test_temporal_jitter_is_zero_for_the_truth_and_positive_for_a_noisy_estimate():
+def _moving_truth(frames: int = 40) -> np.ndarray:
+    """(T, 21, 3) metres: every joint on its own circle-ish path, the root included."""
+    t = np.linspace(0, 1, frames)[:, None, None]
+    return np.sin(2 * np.pi * t + np.arange(21)[None, :, None] * np.ones(3)) * 0.3
+
+
+def test_temporal_errors_are_zero_for_the_truth_and_for_a_constant_offset_or_facing():
+    truth = _moving_truth()
+    assert temporal_errors_mm(truth, truth) == pytest.approx({"velocity_error_mm": 0.0, "acceleration_error_mm": 0.0}, abs=1e-9)
+    # Root-relative: a constant translation moves nothing.
+    assert temporal_errors_mm(truth, truth + 0.1)["velocity_error_mm"] == pytest.approx(0.0, abs=1e-9)
+    # Yaw-aligned: the whole body turned about the vertical through its root keeps its motion.
+    turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    root = truth[:, :1]
+    turned = root + (truth - root) @ turn.T
+    assert temporal_errors_mm(truth, turned)["velocity_error_mm"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_temporal_errors_grow_with_noise_and_a_still_estimate_is_not_rewarded():
     rng = np.random.default_rng(7)
-    t = np.linspace(0, 1, 40)[:, None, None]
-    truth = np.sin(2 * np.pi * t + np.arange(21)[None, :, None] * np.ones(3)) * 0.3
-    assert temporal_jitter_mm(truth, truth) == pytest.approx(0.0)
+    truth = _moving_truth()
     noisy = truth + rng.normal(scale=0.02, size=truth.shape)
-    figures = temporal_consistency(truth, noisy)
-    assert figures["jitter_mm"] == pytest.approx(figures["estimate_motion_mm"] - figures["truth_motion_mm"])
-    assert figures["jitter_mm"] > 10.0
-    # An estimate lagging by a constant offset moves like the truth: no extra jitter.
-    assert temporal_jitter_mm(truth, truth + 0.1) == pytest.approx(0.0, abs=1e-9)
+    assert temporal_errors_mm(truth, noisy)["velocity_error_mm"] > 10.0
+    assert temporal_errors_mm(truth, noisy)["acceleration_error_mm"] > temporal_errors_mm(truth, noisy)["velocity_error_mm"]
+    # A mean-speed difference would score a still pose as perfectly smooth (negative jitter); the
+    # velocity error scores it at least on the order of the truth's own root-relative motion.
+    still = np.repeat(truth[:1], len(truth), axis=0)
+    relative = truth - truth[:, :1]
+    truth_speed_mm = float(np.linalg.norm(np.diff(relative, axis=0), axis=-1).mean() * 1000.0)
+    assert temporal_errors_mm(truth, still)["velocity_error_mm"] > 0.5 * truth_speed_mm
+
+
+def test_temporal_errors_need_three_frames():
+    with pytest.raises(ValueError, match="T >= 3"):
+        temporal_errors_mm(np.zeros((2, 21, 3)), np.zeros((2, 21, 3)))
 
 
 def test_pose_error_summary_has_the_tracking_contract_keys():
@@ -132,7 +155,8 @@ def test_pose_error_summary_has_the_tracking_contract_keys():
         "position_error_yaw_aligned_mm",
         "pa_mpjpe_mm",
         "pck150_pct",
-        "temporal_jitter_mm",
+        "velocity_error_mm",
+        "acceleration_error_mm",
         "angle_error_deg",
         "angle_error_nonroot_deg",
         "root_yaw_error_deg",

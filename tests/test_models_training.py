@@ -50,7 +50,7 @@ def config(epochs=2, augment="none", seed=0, lr=3e-3, dropout=0.0, **train):
                     "accelerator": "cpu",
                     "deterministic": True,
                     "enable_progress_bar": False,
-                    "cpu_threads": 1,
+                    "threads": 1,
                     **train,
                 },
             ),
@@ -355,3 +355,29 @@ def test_paper_profile_keeps_the_papers_network_and_training(compose_config):
 def test_cnn2_trains_for_cnn2_epochs_where_a_profile_sets_them(tmp_path):
     model = fit_cnn2(frames(), None, config(epochs=3, cnn2_epochs=1), checkpoint_dir=tmp_path)
     assert model.training_summary["epochs"] == 1
+
+
+def _weights(model: torch.nn.Module) -> dict[str, np.ndarray]:
+    return {name: tensor.detach().cpu().numpy().copy() for name, tensor in model.state_dict().items()}
+
+
+@pytest.mark.parametrize("process_threads", [1, 2])
+def test_cnn1_fits_the_same_weights_whatever_threads_the_process_has(tmp_path, process_threads):
+    """The fit computes on train.threads threads, not on what the machine or the launcher left set
+    (on this network one fit at train.threads=2 ends up to 7e-7 away from one at 1: the count matters)."""
+    data = frames(F=48)
+    reference = _weights(fit_cnn1(data, None, config(epochs=2, augment="da2", threads=1), checkpoint_dir=tmp_path / "reference"))
+    before = torch.get_num_threads()
+    torch.set_num_threads(process_threads)
+    try:
+        model = fit_cnn1(data, None, config(epochs=2, augment="da2", threads=1), checkpoint_dir=tmp_path / "fit")
+        assert torch.get_num_threads() == process_threads  # the fit gives the process its count back
+    finally:
+        torch.set_num_threads(before)
+    weights = _weights(model)
+    assert all(np.array_equal(weights[name], reference[name]) for name in reference)
+
+
+def test_training_threads_are_a_count():
+    with pytest.raises(ValueError, match="train.threads"):
+        fit_cnn1(frames(F=8), None, config(threads=0), checkpoint_dir="unused")

@@ -129,7 +129,7 @@ def _smoke_training(**train: object) -> DictConfig:
     """The smoke profile's CNN1 sections as `mvvbench run` composes them, no augmentation, CPU, 6 epochs."""
     cfg = compose_config("run", ["profile=smoke", "augment=none"])
     sections = {name: OmegaConf.to_container(cfg[name], resolve=True) for name in ("model", "augment", "train")}
-    return OmegaConf.merge(sections, {"train": {"accelerator": "cpu", "epochs": 6, "cpu_threads": 1, **train}})
+    return OmegaConf.merge(sections, {"train": {"accelerator": "cpu", "epochs": 6, "threads": 1, **train}})
 
 
 def test_executor_and_parallel_training_settings_are_checked(tmp_path) -> None:

@@ -18,7 +18,7 @@ from mvvbench.models.settings import PRESENTATION_KEYS
 from mvvbench.models.train import network_kwargs
 
 SIZE_KEYS = {"arch", "conv_widths", "fc_widths", "epochs", "cnn2_epochs", "batch_size"}
-OTHER_VALUE = {"enable_progress_bar": False, "num_workers": 3, "cpu_threads": 1}
+OTHER_VALUE = {"enable_progress_bar": False, "num_workers": 3}
 ROM_FEATURES = Stage("features", "1", {"capture": "rom"}, {}, lambda inputs: {})
 
 
@@ -40,13 +40,14 @@ def test_changing_a_presentation_setting_keeps_the_training_stage_digest(key, co
 def test_changing_a_computing_setting_changes_the_training_stage_digest(compose_config):
     assert _cnn1_digest(compose_config, "train.lr=0.5") != _cnn1_digest(compose_config)
     assert _cnn1_digest(compose_config, "train.epochs=3") != _cnn1_digest(compose_config)
+    assert _cnn1_digest(compose_config, "train.threads=2") != _cnn1_digest(compose_config)
 
 
 def test_training_stages_still_get_the_presentation_settings(compose_config):
-    cfg = compose_config("run", ["profile=smoke", "train.cpu_threads=1", "train.num_workers=2"])
+    cfg = compose_config("run", ["profile=smoke", "train.enable_progress_bar=false", "train.num_workers=2"])
     stage = cnn1_stage(cfg, ROM_FEATURES, ["p01"])
     assert not set(PRESENTATION_KEYS) & set(stage.config["fit"]["train"])
-    assert stage.display["train_presentation"]["cpu_threads"] == 1
+    assert stage.display["train_presentation"]["enable_progress_bar"] is False
     assert stage.display["train_presentation"]["num_workers"] == 2
 
 

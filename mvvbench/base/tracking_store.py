@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import os
+import platform
 import subprocess
 from collections.abc import Mapping
 from pathlib import Path
@@ -33,6 +34,7 @@ TAG_ROW = "mvvbench.row"
 TAG_CELL_DIGEST = "mvvbench.cell_digest"
 TAG_PROFILE = "mvvbench.profile"
 TAG_GIT = "mvvbench.git_commit"
+TAG_VERSIONS = "mvvbench.versions"  # the numerical libraries' versions a cell computed with (library_versions)
 TAG_CAPTURE = "mvvbench.capture_path"
 TAG_ERROR = "mvvbench.error"
 TAG_SWEEP_DIR = "mvvbench.sweep_dir"
@@ -69,7 +71,8 @@ RESULT_METRICS: dict[str, tuple[str, ...]] = {
         "position_error_yaw_aligned_mm",
         "pa_mpjpe_mm",
         "pck150_pct",
-        "temporal_jitter_mm",
+        "velocity_error_mm",
+        "acceleration_error_mm",
     ),
 }
 PREFIXED_METRICS: dict[str, str] = {  # the evaluation's name (metrics.json) -> the tracked name
@@ -199,6 +202,24 @@ def git_commit() -> str:
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return f"{sha}-dirty" if dirty else sha
+
+
+NUMERICAL_LIBRARIES = ("numpy", "scipy", "torch", "scikit-learn", "gpytorch", "lightning", "opencv-python-headless", "mlflow")
+
+
+@functools.lru_cache(maxsize=1)
+def library_versions() -> str:
+    """``python 3.11.7, numpy 2.4.6, ...``: Python's and the numerical libraries' versions (``requirements.lock``
+    pins them; a result depends on them as on the code, the config and the data seed)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    def installed(name: str) -> str:
+        try:
+            return version(name)
+        except PackageNotFoundError:
+            return "absent"
+
+    return ", ".join([f"python {platform.python_version()}", *(f"{name} {installed(name)}" for name in NUMERICAL_LIBRARIES)])
 
 
 def tracked_metrics(metrics: Mapping[str, float]) -> dict[str, float]:

@@ -4,6 +4,7 @@ Every metric takes ``(truth, estimate)``. Inputs follow docs/conventions.md: qua
 (..., 21, 4), joint positions in metres (..., 21, 3); position errors are reported in millimetres.
 """
 
+from mvvbench.evaluation.alignment import yaw_aligned
 from mvvbench.evaluation.classification import accuracy, confusion_matrix, mean_average_precision
 from mvvbench.evaluation.pose_errors import (
     cumulative_position_error_mm,
@@ -16,10 +17,9 @@ from mvvbench.evaluation.pose_errors import (
     per_frame_position_error_mm,
     pose_error_summary,
     root_yaw_error_deg,
-    yaw_aligned,
     yaw_aligned_mpjpe_mm,
 )
-from mvvbench.evaluation.temporal import temporal_consistency, temporal_jitter_mm
+from mvvbench.evaluation.temporal import temporal_errors_mm
 
 __all__ = [
     "accuracy",
@@ -35,8 +35,7 @@ __all__ = [
     "per_frame_position_error_mm",
     "pose_error_summary",
     "root_yaw_error_deg",
-    "temporal_consistency",
-    "temporal_jitter_mm",
+    "temporal_errors_mm",
     "yaw_aligned",
     "yaw_aligned_mpjpe_mm",
 ]

@@ -18,7 +18,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from mvvbench.evaluation._checks import MM_PER_M, joint_arrays
-from mvvbench.evaluation.temporal import temporal_jitter_mm
+from mvvbench.evaluation.alignment import yaw_aligned
+from mvvbench.evaluation.temporal import temporal_errors_mm
 
 
 def joint_angle_error_deg(truth_wxyz: np.ndarray, estimate_wxyz: np.ndarray) -> np.ndarray:
@@ -93,33 +94,6 @@ def _procrustes_aligned(p_true: np.ndarray, p_est: np.ndarray) -> np.ndarray:
     return scale[:, None, None] * np.einsum("fji,fik->fjk", x, rotation) + mu_true
 
 
-def yaw_aligned(truth_m: np.ndarray, estimate_m: np.ndarray) -> np.ndarray:
-    """``estimate_m`` turned per frame about the vertical axis through its root (joint 0) to best match ``truth_m``.
-
-    The angle minimising the squared joint distances has a closed form: with ``a`` the
-    estimate's and ``b`` the truth's horizontal joint offsets from the estimate's root,
-    ``theta = atan2(sum a x b, sum a . b)``; heights and the root stay where they are.
-
-    Args:
-        truth_m, estimate_m: (..., J, 3) positions, metres, +Z up.
-
-    Returns:
-        (..., J, 3) float64 aligned estimate, metres.
-    """
-    p_true, p_est = joint_arrays(truth_m, estimate_m, 3, "joint positions")
-    root = p_est[..., :1, :2]
-    a = p_est[..., :2] - root
-    b = p_true[..., :2] - root
-    cross = (a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]).sum(axis=-1)
-    dot = (a * b).sum(axis=(-1, -2))
-    theta = np.arctan2(cross, dot)[..., None]
-    cos, sin = np.cos(theta), np.sin(theta)
-    aligned = p_est.copy()
-    aligned[..., 0] = root[..., 0] + cos * a[..., 0] - sin * a[..., 1]
-    aligned[..., 1] = root[..., 1] + sin * a[..., 0] + cos * a[..., 1]
-    return aligned
-
-
 def yaw_aligned_mpjpe_mm(truth_m: np.ndarray, estimate_m: np.ndarray) -> float:
     """MPJPE after ``yaw_aligned``: the position error left once the estimate faces the truth's way, mm.
 
@@ -180,8 +154,8 @@ def pose_error_summary(
 
     Returns:
         ``position_error_mm``, ``position_error_cumulative_mm``, ``position_error_yaw_aligned_mm``
-        (``yaw_aligned_mpjpe_mm``), ``pa_mpjpe_mm``, ``pck150_pct`` (0-100), ``temporal_jitter_mm``
-        and, with quaternions, ``angle_error_deg`` (all 21 joints), ``angle_error_nonroot_deg``
+        (``yaw_aligned_mpjpe_mm``), ``pa_mpjpe_mm``, ``pck150_pct`` (0-100), ``velocity_error_mm`` and
+        ``acceleration_error_mm`` (``temporal_errors_mm``) and, with quaternions, ``angle_error_deg`` (all 21 joints), ``angle_error_nonroot_deg``
         (joints 1..20: the root's rotation, facing included, left out) and ``root_yaw_error_deg``.
     """
     summary = {
@@ -190,7 +164,7 @@ def pose_error_summary(
         "position_error_cumulative_mm": cumulative_position_error_mm(truth_m, estimate_m),
         "pa_mpjpe_mm": pa_mpjpe_mm(truth_m, estimate_m),
         "pck150_pct": 100.0 * pck(truth_m, estimate_m, threshold_mm=150.0),
-        "temporal_jitter_mm": temporal_jitter_mm(truth_m, estimate_m),
+        **temporal_errors_mm(truth_m, estimate_m),
     }
     if (truth_wxyz is None) != (estimate_wxyz is None):
         raise ValueError("pass both truth_wxyz and estimate_wxyz, or neither")

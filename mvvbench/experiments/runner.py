@@ -31,6 +31,7 @@ from mvvbench.base import tracking_store
 from mvvbench.base.content_store import StageCache
 from mvvbench.base.owner import Owner
 from mvvbench.base.stages import Dataset, Pipeline, Stage, combined_digest
+from mvvbench.base.threads import fixed_threads
 from mvvbench.experiments import sweep_summary, tracking
 from mvvbench.experiments.sweep_summary import OUTCOME_FILE
 
@@ -278,7 +279,8 @@ def _tracked(
         for dataset, context in cell.datasets:
             run.log_dataset(name=dataset.name, digest=dataset.digest, source=str(dataset.path), context=context)
         pipeline = Pipeline(cache, logger=run.lightning_logger)
-        final = pipeline.path(cell.final)
+        with fixed_threads(int(cfg.train.threads)):
+            final = pipeline.path(cell.final)
         metrics = json.loads((final / METRICS_FILE).read_text())
         run.log_metrics(tracking_store.tracked_metrics(metrics))
         run.log_metrics(volume_fidelity_metrics(pipeline) | training_metrics(pipeline))

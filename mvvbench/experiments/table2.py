@@ -7,7 +7,7 @@ by forward kinematics over the performer's bone offsets, rooted at the volume ce
 hips offset (``table2.root``; by default regressed on the estimated pose, in the performer's
 facing frame, from the training frames: mvvbench.embeddings.root_offset). REG is
 CNN2 trained on the Ballet training sequences to regress positions directly. Errors on the
-test sequence: angle (deg; not REG), position (mm), per-frame curves and temporal jitter.
+test sequence: angle (deg; not REG), position (mm), per-frame curves, velocity and acceleration errors.
 
 Two reference rows need no CNN1: MEAN, the mean training pose (a floor: what learning
 nothing from the descriptor gives), and ORACLE, the training pose nearest to the truth (a
@@ -174,13 +174,14 @@ def _oracle_pose(inputs: StageInputs) -> dict[str, Any]:
 
 def _fit_cnn2(inputs: StageInputs) -> dict[str, Any]:
     from mvvbench.models.data import HistogramSet
-    from mvvbench.models.train import fit_cnn2, save_model
+    from mvvbench.models.train import fit_cnn2, load_model, save_model
 
     config = inputs.config
     features = load_features(inputs.paths["features"])
     train, _ = split_frames(features, config["test_sequences"], str(inputs.paths["features"]))
     data = HistogramSet.from_features(features, source=str(inputs.paths["features"])).subset(train)
-    model = fit_cnn2(data, None, fit_sections(config), checkpoint_dir=inputs.work.checkpoint_dir, logger=inputs.logger)
+    init_from = load_model(inputs.paths["cnn1"] / "model.ckpt") if "cnn1" in inputs.paths else None
+    model = fit_cnn2(data, None, fit_sections(config), checkpoint_dir=inputs.work.checkpoint_dir, logger=inputs.logger, init_from=init_from)
     save_model(model, inputs.work.out_dir / "model.ckpt")
     write_training_summary(inputs.work.out_dir, model)
     return {"train_frames": len(data)}
@@ -293,7 +294,12 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     placement = {**split, "root": root, "yaw": yaw}
     if method == "REG":
         cnn2_config = {**split, "fit": training_config(cfg, "regression_model")}
-        cnn2 = Stage("cnn2", "2", cnn2_config, {"features": ballet_features}, _fit_cnn2, trains=True, display=training_display(cfg))
+        cnn2_inputs: dict[str, Any] = {"features": ballet_features}
+        if cfg.regression_model.init_from_cnn1:  # the paper's fine-tuning: CNN2's trunk starts from ROM's CNN1
+            (rom,) = capture_datasets("rom", data_dir / cfg.experiment.rom_capture)
+            datasets.append((rom, "train (CNN1)"))
+            cnn2_inputs["cnn1"] = cnn1_stage(cfg, dataset_features(cfg, [rom], cache.root), rom_held_out(cfg, rom, "paper"))
+        cnn2 = Stage("cnn2", "2", cnn2_config, cnn2_inputs, _fit_cnn2, trains=True, display=training_display(cfg))
         estimate = Stage("cnn2_positions", "1", split, {"cnn2": cnn2, "features": ballet_features}, _regress, display=display)
     elif method == "ORACLE":
         estimate = Stage("oracle_pose", "1", {**split, "root": root}, {"features": ballet_features}, _oracle_pose)

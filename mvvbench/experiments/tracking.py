@@ -41,7 +41,9 @@ from mvvbench.base.tracking_store import (
     TAG_ROW,
     TAG_SWEEP_DIR,
     TAG_TABLE,
+    TAG_VERSIONS,
     git_commit,
+    library_versions,
     search_runs,
 )
 
@@ -348,6 +350,7 @@ def cell_run(
             TAG_ROLE: "cell",
             TAG_PARENT: parent_run_id,
             TAG_GIT: git_commit(),
+            TAG_VERSIONS: library_versions(),
             TAG_LOCK: lock_path,
             TAG_HOST: socket.gethostname(),
             TAG_OWNER: str(Owner.current()),

@@ -11,8 +11,8 @@
 - ``train``: ``seed``, ``epochs``, ``cnn2_epochs`` (optional: CNN2's epochs when they differ
   from CNN1's), ``batch_size``, ``optimizer``, ``lr``, ``momentum``, ``weight_decay``,
   ``scheduler``, ``warmup_epochs`` (default 0), ``accelerator``, ``devices``, ``strategy``,
-  ``precision``, ``deterministic``, ``num_workers``, ``stats_frames``, ``cpu_threads`` (null:
-  torch's default; under DDP shared out among the ranks), ``enable_progress_bar``.
+  ``precision``, ``deterministic``, ``threads`` (torch and BLAS threads of the whole fit, and of
+  each DDP rank: ``mvvbench.base.threads``), ``num_workers``, ``stats_frames``, ``enable_progress_bar``.
 
 ``devices: N`` with ``strategy: ddp`` trains data-parallel (DDP) in N processes spawned from this
 one (gloo on CPUs, NCCL on GPUs), each on ``batch_size / N`` frames a step, so the optimisation
@@ -51,6 +51,7 @@ from lightning.pytorch.plugins.environments import LightningEnvironment
 from lightning.pytorch.strategies import DDPStrategy, Strategy
 from omegaconf import DictConfig, OmegaConf
 
+from mvvbench.base.threads import fixed_threads
 from mvvbench.models.augment import representation_of
 from mvvbench.models.cnn1 import CNN1
 from mvvbench.models.cnn2 import CNN2
@@ -146,7 +147,7 @@ def _parallelism(train: dict[str, Any]) -> tuple[int, str | Strategy]:
 
 
 class _TorchThreads(Callback):
-    """``torch.set_num_threads`` in each training process: this one, or every spawned rank."""
+    """``torch.set_num_threads`` in every spawned DDP rank (this process fixes its own: ``fixed_threads``)."""
 
     def __init__(self, threads: int) -> None:
         self.threads = threads
@@ -190,7 +191,7 @@ def _fit(
     )
     if logger is not None and devices > 1:
         getattr(logger, "experiment", None)  # create the run now: rank 0 and this process then share it
-    threads = [_TorchThreads(max(1, int(train["cpu_threads"]) // devices))] if train["cpu_threads"] else []
+    threads = [_TorchThreads(int(train["threads"]))] if devices > 1 else []
     trainer = L.Trainer(
         max_epochs=int(train["epochs"]),
         accelerator=train["accelerator"],
@@ -210,7 +211,6 @@ def _fit(
     resume = "last" if (checkpoint_dir / "last.ckpt").exists() else None
     # The trainer switches deterministic algorithms on for the whole process; put it back after.
     deterministic_before = (torch.are_deterministic_algorithms_enabled(), torch.is_deterministic_algorithms_warn_only_enabled())
-    threads_before = torch.get_num_threads()
     with warnings.catch_warnings():
         # num_workers=0 is deliberate (see HistogramDataModule); Lightning's hint about it is noise.
         warnings.filterwarnings("ignore", message=r".*does not have many workers.*")
@@ -220,7 +220,6 @@ def _fit(
             trainer.fit(model, datamodule=datamodule, ckpt_path=resume)
         finally:
             torch.use_deterministic_algorithms(deterministic_before[0], warn_only=deterministic_before[1])
-            torch.set_num_threads(threads_before)
     model.eval()
     epochs, step = trainer.current_epoch, trainer.global_step
     if devices > 1:  # the ranks' loop progress stays with them; their last checkpoint has it
@@ -349,8 +348,9 @@ def fit_cnn1(
     sections, kwargs = _prepare(train_data, val_data, cfg)
     model = sections["model"]
     cnn1 = CNN1(int(model["num_classes"]), descriptor_layer=str(model["descriptor_layer"]), **kwargs)
-    _standardise_from(cnn1, train_data, sections["train"])
-    return _fit(cnn1, "classification", train_data, val_data, sections, checkpoint_dir, logger, callbacks, {})
+    with fixed_threads(int(sections["train"]["threads"])):
+        _standardise_from(cnn1, train_data, sections["train"])
+        return _fit(cnn1, "classification", train_data, val_data, sections, checkpoint_dir, logger, callbacks, {})
 
 
 def fit_cnn2(
@@ -383,21 +383,22 @@ def fit_cnn2(
         sections["train"]["epochs"] = int(sections["train"]["cnn2_epochs"])
     cnn2 = CNN2(**kwargs)
     cnn2.set_target_statistics(train_data.relative_positions(np.arange(len(train_data))))
-    if init_from is None:
-        _standardise_from(cnn2, train_data, sections["train"])
-    else:
-        cnn2.init_from(init_from)
-    return _fit(
-        cnn2,
-        "regression",
-        train_data,
-        val_data,
-        sections,
-        checkpoint_dir,
-        logger,
-        callbacks,
-        {"init_from_cnn1": None if init_from is None else _weights_digest(init_from)},
-    )
+    with fixed_threads(int(sections["train"]["threads"])):
+        if init_from is None:
+            _standardise_from(cnn2, train_data, sections["train"])
+        else:
+            cnn2.init_from(init_from)
+        return _fit(
+            cnn2,
+            "regression",
+            train_data,
+            val_data,
+            sections,
+            checkpoint_dir,
+            logger,
+            callbacks,
+            {"init_from_cnn1": None if init_from is None else _weights_digest(init_from)},
+        )
 
 
 _MODEL_CLASSES: dict[str, type[HistogramNetwork]] = {"CNN1": CNN1, "CNN2": CNN2}

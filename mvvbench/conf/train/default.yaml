@@ -26,7 +26,10 @@ devices: 1                # > 1: data-parallel over that many processes (needs s
 strategy: auto            # auto (one process) | ddp (DDP ranks spawned per fit; gloo on CPU, NCCL on GPU)
 precision: 32-true
 deterministic: warn       # deterministic algorithms; warn (not fail) for ops CUDA lacks them for
+threads: 1                # torch + BLAS threads of a cell's numerical work (each DDP rank's too). CPU kernels split
+                          # their sums by thread, so the count changes the figures (3.3 MAP points on one CNN1 cell
+                          # at 389a5b5): fixed, and in every training stage's key. The main job runs cells side by side
+                          # (main_job.sweep_jobs) rather than threads within one.
 # Presentation only (mvvbench.models.settings.PRESENTATION_KEYS): no stage key holds them.
 num_workers: 0            # loader processes (the joblib launcher has crashed with more)
-cpu_threads: null         # torch CPU threads while training; null: torch's default
 enable_progress_bar: true
