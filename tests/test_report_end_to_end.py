@@ -3,8 +3,9 @@
 The store: Table 1 in two sweeps (the older holds DFT+SVM, which the newer lacks; the newer
 holds two FINISHED runs of 4K CNN1+DA2, and a FAILED run of 4K CNN1+DA2+SVM with an absurd MAP
 that must be ignored; 4K CNN1+DA1 only FAILED, so missing). Table 2 at profile ``smoke`` with
-FC {1K, 4K} x DynThrs {off, on} x five methods, GPLVM 4K on missing, and one older run at
-profile ``paper`` (FC 2K) that a smoke table must not mix in. A tiny capture is the test sequence.
+FC {1K, 4K} x DynThrs {off, on} x five methods x three folds (fold 2 the paper's split), GPLVM
+4K on missing, and one older run at profile ``paper`` (FC 2K) that a smoke table must not mix
+in. A tiny capture is the test sequence of every fold.
 """
 
 from __future__ import annotations
@@ -34,15 +35,37 @@ COMMAND = "mvvbench report sqlite:///fixture.db"
 CLASS_NAMES = ["t_pose", "arms_up", "squat", "lunge", "kick"]
 TEST_FRAMES = 12
 MISSING_TABLE2 = ("GPLVM", 4096, True)
+FOLDS = ("0", "1", "2")
+PAPER_FOLD = "2"
 
 
-def position_error(method: str, fc: int, dynthresh: bool) -> float:
-    """The fixture's MPJPE of a Table 2 cell (mm): distinct per cell, lower with DynThrs on."""
-    return 100.0 + 10.0 * TABLE2_METHODS.index(method) + (5.0 if fc == 4096 else 0.0) - (3.0 if dynthresh else 0.0) + 0.04
+def fold_offset(method: str, fold: str) -> float:
+    """A fold's departure from the cell's mean, in units of the metric's spread: sums to 0 over FOLDS."""
+    return (int(fold) - 1) * (1.0 + 0.1 * TABLE2_METHODS.index(method))
 
 
-def angle_error(method: str, fc: int, dynthresh: bool) -> float:
-    return 10.0 + TABLE2_METHODS.index(method) + (0.5 if fc == 4096 else 0.0) - (0.25 if dynthresh else 0.0) + 0.004
+def position_error(method: str, fc: int, dynthresh: bool, fold: str | None = None) -> float:
+    """The fixture's MPJPE of a Table 2 cell (mm; its mean over folds without ``fold``): distinct per
+    cell, lower with DynThrs on, 2 mm per unit of fold offset."""
+    mean = 100.0 + 10.0 * TABLE2_METHODS.index(method) + (5.0 if fc == 4096 else 0.0) - (3.0 if dynthresh else 0.0) + 0.04
+    return mean + (2.0 * fold_offset(method, fold) if fold is not None else 0.0)
+
+
+def angle_error(method: str, fc: int, dynthresh: bool, fold: str | None = None) -> float:
+    mean = 10.0 + TABLE2_METHODS.index(method) + (0.5 if fc == 4096 else 0.0) - (0.25 if dynthresh else 0.0) + 0.004
+    return mean + (0.1 * fold_offset(method, fold) if fold is not None else 0.0)
+
+
+def velocity_error(method: str, fold: str | None = None) -> float:
+    """mm per frame: REG the roughest, the NLE methods the smoothest."""
+    mean = {"NN": 6.0, "PLE": 5.5, "GP": 4.0, "GPLVM": 4.2, "REG": 9.0}[method]
+    return mean + (0.2 * fold_offset(method, fold) if fold is not None else 0.0)
+
+
+def half_width(values: list[float]) -> float:
+    from scipy import stats
+
+    return float(stats.t.ppf(0.975, len(values) - 1) * np.std(values, ddof=1) / np.sqrt(len(values)))
 
 
 class FixtureStore:
@@ -246,29 +269,34 @@ def store(tmp_path_factory) -> FixtureStore:
             for dynthresh in (False, True):
                 if (method, fc, dynthresh) == MISSING_TABLE2:
                     continue
-                metrics = {
-                    "position_error_mm": position_error(method, fc, dynthresh),
-                    "position_error_cumulative_mm": 21 * position_error(method, fc, dynthresh),
-                    "pa_mpjpe_mm": position_error(method, fc, dynthresh) - 20.0,
-                    "pck150_pct": 80.0,
-                    "temporal_jitter_mm": 4.0 + TABLE2_METHODS.index(method),
-                }
-                if method != "REG":
-                    metrics["angle_error_deg"] = angle_error(method, fc, dynthresh)
-                if method in ("GP", "GPLVM"):
-                    metrics["mean_predictive_variance"] = 0.0123
-                store.cell(
-                    "table2",
-                    sweep2,
-                    method,
-                    start_ms=t,
-                    end_ms=t + 50,
-                    capture_path=str(capture),
-                    params={"method": method, "fc": fc, "dynthresh": str(dynthresh).lower()},
-                    metrics=metrics,
-                    artifacts=per_frame_artifacts(method, fc, dynthresh, truth),
-                )
-                t += 100
+                for fold in FOLDS:
+                    mpjpe = position_error(method, fc, dynthresh, fold)
+                    metrics = {
+                        "position_error_mm": mpjpe,
+                        "position_error_cumulative_mm": 21 * mpjpe,
+                        "pa_mpjpe_mm": mpjpe - 20.0,
+                        "pck150_pct": 80.0,
+                        "velocity_error_mm": velocity_error(method, fold),
+                        "acceleration_error_mm": velocity_error(method, fold) / 2,
+                    }
+                    if method != "REG":
+                        metrics["angle_error_deg"] = angle_error(method, fc, dynthresh, fold)
+                        metrics["root_yaw_error_deg"] = 3.0 + int(fold)
+                    if method in ("GP", "GPLVM"):
+                        metrics["mean_predictive_variance"] = 0.0123
+                    params = {"method": method, "fc": fc, "dynthresh": str(dynthresh).lower()}
+                    store.cell(
+                        "table2",
+                        sweep2,
+                        method,
+                        start_ms=t,
+                        end_ms=t + 50,
+                        capture_path=str(capture),
+                        params=params | {"fold": fold, "paper_split": str(fold == PAPER_FOLD).lower()},
+                        metrics=metrics,
+                        artifacts=per_frame_artifacts(method, fc, dynthresh, truth),
+                    )
+                    t += 100
     return store
 
 
@@ -315,14 +343,26 @@ def test_missing_cell_is_marked_with_a_footnote_never_filled(report):
     assert "99.9" not in text and "99.9" not in (report[0] / "table1.csv").read_text()
 
 
+def shown(values: list[float], number: str) -> str:
+    """How a cell over folds renders: the mean ± the half-width of its 95% interval."""
+    return f"{np.mean(values):{number}} ± {half_width(values):{number}}"
+
+
 def test_table2_cells_and_markers(report):
     rows = markdown_rows(report[0] / "table2.md")
-    nn_1k = rows["NN 1K"]
-    assert nn_1k[2:] == ["10.00", "9.75", "100.0", "97.0"]
+    angles = {d: [angle_error("NN", 1024, d, f) for f in FOLDS] for d in (False, True)}
+    positions = {d: [position_error("NN", 1024, d, f) for f in FOLDS] for d in (False, True)}
+    assert rows["NN 1K"][2:] == [
+        shown(angles[False], ".2f"),
+        shown(angles[True], ".2f"),
+        shown(positions[False], ".1f"),
+        shown(positions[True], ".1f"),
+    ]
+    assert rows["NN 1K"][2].startswith("10.00 ± ") and rows["NN 1K"][5].startswith("97.0 ± ")
     assert rows["REG 4K"][2:4] == ["n/a", "n/a"], "REG regresses positions only"
-    assert rows["REG 4K"][4:] == [f"{position_error('REG', 4096, False):.1f}", f"{position_error('REG', 4096, True):.1f}"]
+    assert rows["REG 4K"][4:] == [shown([position_error("REG", 4096, d, f) for f in FOLDS], ".1f") for d in (False, True)]
     assert rows["GPLVM 4K"][3] == "—" and rows["GPLVM 4K"][5] == "—"
-    assert rows["GPLVM 4K"][2] == f"{angle_error('GPLVM', 4096, False):.2f}"
+    assert rows["GPLVM 4K"][2] == shown([angle_error("GPLVM", 4096, False, f) for f in FOLDS], ".2f")
     text = (report[0] / "table2.md").read_text()
     assert "Table 2 numbers are not in the text we have" in text
 
@@ -338,11 +378,77 @@ def test_table2_extra_metrics_and_csv(report):
         records = list(csv.DictReader(f))
     assert len(records) == len(TABLE2_METHODS) * 2 * 2
     reg = next(r for r in records if (r["method"], r["fc"], r["dynthresh"]) == ("REG", "1024", "True"))
-    assert reg["angle_error_deg"] == "n/a" and reg["mean_predictive_variance"] == "n/a"
+    assert reg["angle_error_deg"] == "n/a" and reg["mean_predictive_variance"] == "n/a" and reg["root_yaw_error_deg"] == "n/a"
     assert float(reg["position_error_mm"]) == pytest.approx(position_error("REG", 1024, True))
     gp = next(r for r in records if (r["method"], r["fc"], r["dynthresh"]) == ("GP", "4096", "False"))
     assert float(gp["mean_predictive_variance"]) == pytest.approx(0.0123)
-    assert "| NN | 1K | off | 100.0 | — | — | 2100.8 | 80.0 | 80.00 | 4.0 | n/a | n/a | n/a |" in (report[0] / "table2.md").read_text()
+    assert "temporal_jitter_mm" not in records[0]
+    text = (report[0] / "table2.md").read_text()
+    assert "| vel. err. (mm) | accel. err. (mm) |" in text and "jitter" not in text
+    velocity = [velocity_error("NN", f) for f in FOLDS]
+    position = [position_error("NN", 1024, False, f) for f in FOLDS]
+    root_yaw = [3.0 + int(f) for f in FOLDS]
+    expected = (
+        f"| NN | 1K | off | {shown(position, '.1f')} | — | — | {shown(root_yaw, '.2f')} | {shown([21 * p for p in position], '.1f')} | "
+        f"{shown([p - 20 for p in position], '.1f')} | 80.00 ± 0.00 | {shown(velocity, '.1f')} | {shown([v / 2 for v in velocity], '.1f')} | n/a | n/a | n/a |"
+    )
+    assert expected in text
+
+
+def test_csv_table_carries_interval_n_and_fold_values(report):
+    with open(report[0] / "table2.csv") as f:
+        records = {(r["method"], r["fc"], r["dynthresh"]): r for r in csv.DictReader(f)}
+    nn = records[("NN", "1024", "False")]
+    values = [position_error("NN", 1024, False, f) for f in FOLDS]
+    assert nn["folds"] == ";".join(FOLDS)
+    assert [float(v) for v in nn["position_error_mm_folds"].split(";")] == pytest.approx(values)
+    assert float(nn["position_error_mm"]) == pytest.approx(np.mean(values))
+    assert float(nn["position_error_mm_ci95"]) == pytest.approx(half_width(values))
+    assert nn["position_error_mm_n"] == str(len(FOLDS))
+    missing = records[("GPLVM", "4096", "True")]
+    assert [missing[f"position_error_mm{s}"] for s in ("", "_ci95", "_n", "_folds")] == ["", "", "", ""]
+    reg = records[("REG", "4096", "True")]
+    assert [reg[f"angle_error_deg{s}"] for s in ("", "_ci95", "_n", "_folds")] == ["n/a"] * 4
+    with open(report[0] / "table1.csv") as f:
+        svm = {r["row"]: r for r in csv.DictReader(f)}["4K CNN1+DA2+SVM"]
+    assert (svm["map_pct"], svm["map_pct_ci95"], svm["map_pct_n"], svm["map_pct_folds"], svm["folds"]) == ("88.5", "", "1", "88.5", "paper")
+
+
+def test_table2_lists_mpjpe_and_root_yaw_per_fold_at_the_papers_configuration(report):
+    text = (report[0] / "table2.md").read_text()
+    for title in ("MPJPE (mm), FC 4K, DynThrs on", "root yaw error (°), FC 4K, DynThrs on"):
+        assert f"## Table 2 per fold: {title}" in text
+    mpjpe = text.split("## Table 2 per fold: MPJPE")[1].split("\n\n## ")[0]
+    header = "| Method | " + " | ".join(f"fold {f} (ballet_5)" for f in FOLDS) + " | mean ± 95% |"
+    assert header in mpjpe
+    nn = [position_error("NN", 4096, True, f) for f in FOLDS]
+    assert "| NN | " + " | ".join(f"{v:.1f}" for v in nn) + f" | {shown(nn, '.1f')} |" in mpjpe
+    assert "| GPLVM | — | — | — | — |" in mpjpe, "GPLVM 4K on has no run"
+    yaw = text.split("## Table 2 per fold: root yaw")[1].split("\n\n## ")[0]
+    assert "| REG | n/a | n/a | n/a | n/a |" in yaw
+    assert "| GP | 3.00 | 4.00 | 5.00 | " in yaw
+
+
+def test_findings_are_decided_by_their_primary_comparisons_with_holm(report):
+    text = (report[0] / "findings.md").read_text()
+    summary = {
+        row[0]: row for row in (line.strip("|").split(" | ") for line in text.split("\n\n## ")[0].splitlines() if line.startswith("| "))
+    }
+    summary = {k.strip(): [c.strip() for c in v] for k, v in summary.items()}
+    reg = summary["REG is the most accurate method (Table 2, MPJPE)"]
+    gp = [position_error("GP", 4096, True, f) - position_error("REG", 4096, True, f) for f in FOLDS]
+    assert reg[1] == "FC 4K, DynThrs on: GP - REG, MPJPE mm" and reg[2] == f"{np.mean(gp):+.1f} ± {half_width(gp):.1f}"
+    assert reg[3] == "3" and reg[6] == "contradicted", "the fixture's REG is the worst method at every fold"
+    assert summary["NLE (GP, GP-LVM) is the smoothest (Table 2, velocity error)"][6] == "reproduced"
+    assert summary["REG is the least temporally consistent (Table 2, velocity error)"][6] == "reproduced"
+    da = summary["DA2 beats DA1 (Table 1)"]
+    assert da[2].startswith("not compared") and da[6] == "undecided" and da[8] == "+3.42 pp", "4K CNN1+DA1 only FAILED"
+    assert summary["CNN1 beats the DFT baseline (Table 1)"][3:5] == ["1", "n < 2"], "one fold is not a test"
+    assert "## Secondary comparisons (shown, not counted)" in text and "## Primary comparisons, fold by fold" in text
+    with open(report[0] / "findings.csv") as f:
+        records = list(csv.DictReader(f))
+    assert sum(r["role"] == "primary" for r in records) == 8
+    assert {r["verdict"] for r in records if r["role"] == "secondary"} == {""}, "secondary comparisons decide nothing"
 
 
 def _check_latex(text: str) -> None:
@@ -377,7 +483,7 @@ def png_size(path: Path) -> tuple[int, int]:
     return struct.unpack(">II", data[16:24])
 
 
-@pytest.mark.parametrize("name", ["fig4_confusion.png", "fig6_per_frame_error.png"])
+@pytest.mark.parametrize("name", ["fig4_confusion.png", *(f"fig6_per_frame_error_fold_{f}.png" for f in FOLDS)])
 def test_figures_are_sensible_pngs(report, name):
     path = report[0] / name
     assert path in report[1]
@@ -388,9 +494,21 @@ def test_figures_are_sensible_pngs(report, name):
 
 def test_skeleton_figure_is_drawn_over_the_capture(report):
     pytest.importorskip("mvvbench.capture.reader", reason="fig. 7 reads the capture through the capture reader")
-    path = report[0] / "fig7_skeletons.png"
-    width, height = png_size(path)
-    assert 600 <= width <= 4000 and 400 <= height <= 4000
+    for fold in FOLDS:
+        path = report[0] / f"fig7_skeletons_fold_{fold}.png"
+        width, height = png_size(path)
+        assert 600 <= width <= 4000 and 400 <= height <= 4000
+
+
+def test_per_frame_and_skeleton_figures_are_drawn_for_every_fold_and_listed_in_the_index(report):
+    text = (report[0] / "index.md").read_text()
+    drawn = {p.name for p in report[1] if p.suffix == ".png" and p.parent == report[0]}
+    for fold in FOLDS:
+        assert f"fig6_per_frame_error_fold_{fold}.png" in drawn
+        assert f"(fig6_per_frame_error_fold_{fold}.png)" in text
+        caption = f"fold {fold} (ballet_5" + ("; the paper's split)" if fold == PAPER_FOLD else ")")
+        assert f"#### Fig. 6, {caption}" in text
+    assert "fig6_per_frame_error.png" not in drawn, "no figure of one fold alone stands for the others"
 
 
 def test_label_names_command_commit_store_and_profile(report, store):
@@ -403,7 +521,7 @@ def test_label_names_command_commit_store_and_profile(report, store):
 
 def test_index_links_every_table_and_figure(report):
     text = (report[0] / "index.md").read_text()
-    for name in ("table1.md", "table1.tex", "table1.csv", "table2.md", "table2.tex", "table2.csv"):
+    for name in ("table1.md", "table1.tex", "table1.csv", "table2.md", "table2.tex", "table2.csv", "findings.md", "findings.csv"):
         assert f"({name})" in text
     for path in report[1]:
         if path.suffix == ".png":

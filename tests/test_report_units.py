@@ -134,13 +134,14 @@ def test_per_frame_errors_read_an_empty_angle_as_nan(tmp_path):
     assert np.isnan(errors.angle_error_deg).all() and errors.position_error_mm.tolist() == [12.5, 13.0]
 
 
-def test_figure_configuration_prefers_most_methods_then_lowest_error():
+def test_figure_configuration_is_the_papers_whatever_the_reported_errors_say():
     cells = {}
-    for method, fc, dyn, err in [("NN", 1024, False, 50.0), ("NN", 4096, True, 90.0), ("PLE", 4096, True, 95.0)]:
+    for method, fc, dyn, err in [("NN", 1024, False, 50.0), ("NN", 4096, True, 90.0), ("NN", 4096, False, 20.0), ("PLE", 1024, True, 9.0)]:
         run = cell(method, sweep_start=1, end=2, table="table2", fc=fc, dynthresh=dyn, position_error_mm=err)
         cells[run.key] = run
     assert figure_configuration(cells, fc=None, dynthresh=None) == (4096, True)
-    assert figure_configuration(cells, fc=1024, dynthresh=None) == (1024, False)
+    assert figure_configuration(cells, fc=1024, dynthresh=None) == (1024, True)
+    assert figure_configuration(cells, fc=1024, dynthresh=False) == (1024, False)
     assert figure_configuration(cells, fc=2048, dynthresh=None) is None
 
 

@@ -26,8 +26,8 @@ report:
   figures:
     dpi: 120
     fig4_columns: 2        # confusion matrices per row of fig. 4 (4: all four side by side in one row)
-    # The Table 2 configuration of figs. 6 and 7 and the volume pictures; null = the best one
-    # (most methods tracked, then the lowest mean position error over them).
+    # The Table 2 configuration of figs. 6 and 7 and the volume pictures; null = the paper's (the
+    # widest FC tracked, DynThrs on), fixed in advance rather than picked by its reported errors.
     fc: null
     dynthresh: null
     fig7:

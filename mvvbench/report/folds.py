@@ -2,8 +2,9 @@
 
 A sweep runs each cell once per fold (param ``fold``: ``paper`` or ``0 .. k-1``). The tables show
 the mean over folds with a two-sided 95% Student-t interval of that mean (n - 1 degrees of
-freedom; no interval from one fold). Figures need one run: the run of the paper's own split
-(param ``paper_split`` true, or ``fold=paper``), else the highest fold.
+freedom; no interval from one fold). Figs. 6 and 7 are drawn once per fold; what needs one run
+(the provenance columns, the figure configuration, the volume pictures) takes the run of the
+paper's own split (param ``paper_split`` true, or ``fold=paper``), else the highest fold.
 """
 
 from __future__ import annotations
@@ -24,16 +25,24 @@ class Estimate(float):
     Attributes:
         half_width: half the 95% interval's width (NaN with fewer than 2 folds).
         n: how many folds it averages.
+        fold_values: (n,) the value of each fold, in fold order.
+        folds: (n,) the folds' names in the same order (empty when not given).
     """
 
     half_width: float
     n: int
+    fold_values: tuple[float, ...]
+    folds: tuple[str, ...]
 
-    def __new__(cls, values: np.ndarray) -> Estimate:
+    def __new__(cls, values: np.ndarray, folds: tuple[str, ...] = ()) -> Estimate:
         values = np.asarray(values, dtype=np.float64)
+        if folds and len(folds) != values.size:
+            raise ValueError(f"{len(folds)} fold names for {values.size} values")
         estimate = super().__new__(cls, float(values.mean()))
         estimate.n = int(values.size)
         estimate.half_width = interval_half_width(values)
+        estimate.fold_values = tuple(float(v) for v in values)
+        estimate.folds = tuple(folds)
         return estimate
 
     @property
@@ -63,43 +72,67 @@ def is_paper_split(run: CellRun) -> bool:
 class FoldedRun:
     """One cell's runs over its folds; reads like a :class:`CellRun` whose metrics are fold means.
 
+    A fold's figure is the mean over its training seeds (Table 1's networks train with several:
+    the seeds' spread is noise within a fold, not more folds, so the interval keeps n = folds).
+
     Attributes:
-        key: the cell's key with ``fold="all"``.
-        by_fold: fold -> its run (one per fold; the paper split listed under its own fold).
+        key: the cell's key with ``fold="all"`` and ``seed="all"``.
+        by_seed: fold -> seed -> its run (the paper split listed under its own fold).
     """
 
     key: CellKey
-    by_fold: dict[str, CellRun] = field(repr=False)
+    by_seed: dict[str, dict[str, CellRun]] = field(repr=False)
+
+    @property
+    def by_fold(self) -> dict[str, CellRun]:
+        """fold -> its representative run (the lowest seed's): figures and provenance read it."""
+        return {fold: runs[min(runs, key=fold_order)] for fold, runs in self.by_seed.items()}
+
+    @property
+    def seeds(self) -> list[str]:
+        """The training seeds every fold has, in order."""
+        common = set.intersection(*(set(runs) for runs in self.by_seed.values())) if self.by_seed else set()
+        return sorted(common, key=fold_order)
 
     @property
     def folds(self) -> list[str]:
-        return sorted(self.by_fold, key=_fold_order)
+        return sorted(self.by_fold, key=fold_order)
+
+    @property
+    def cv_folds(self) -> list[str]:
+        """The folds that form the cross-validation, in order: the numbered folds, else the paper split alone."""
+        numbered = [f for f in self.folds if f != "paper"]
+        return numbered or self.folds
 
     @property
     def cv_runs(self) -> list[CellRun]:
-        """The runs that form the cross-validation: the numbered folds, else the paper split alone."""
-        numbered = [self.by_fold[f] for f in self.folds if f != "paper"]
-        return numbered or [self.by_fold[f] for f in self.folds]
+        return [self.by_fold[f] for f in self.cv_folds]
 
     @property
     def figure_run(self) -> CellRun:
-        """The run figures show: the paper's split, else the highest fold."""
+        """The cell's one representative run: the paper's split, else the highest fold."""
         paper = [self.by_fold[f] for f in self.folds if is_paper_split(self.by_fold[f])]
         return paper[0] if paper else self.by_fold[self.folds[-1]]
 
     def values(self, metric: str) -> dict[str, float]:
-        """fold -> the metric of that cross-validation run (runs lacking it left out)."""
-        runs = {f: r for f, r in self.by_fold.items() if r in self.cv_runs}
-        return {f: float(r.metrics[metric]) for f, r in runs.items() if metric in r.metrics}
+        """fold -> the metric's mean over that cross-validation fold's seeds, in fold order (folds
+        where a seed lacks it left out)."""
+        out = {}
+        for fold in self.cv_folds:
+            runs = [self.by_seed[fold][seed] for seed in self.seeds]
+            if runs and all(metric in run.metrics for run in runs):
+                out[fold] = float(np.mean([run.metrics[metric] for run in runs]))
+        return out
 
     @property
     def metrics(self) -> dict[str, Estimate]:
-        names = {m for run in self.cv_runs for m in run.metrics}
+        """metric -> its :class:`Estimate` over the cross-validation folds (only metrics every fold logged)."""
+        names = {m for fold in self.cv_folds for run in self.by_seed[fold].values() for m in run.metrics}
         out = {}
         for name in sorted(names):
-            values = [float(r.metrics[name]) for r in self.cv_runs if name in r.metrics]
-            if len(values) == len(self.cv_runs):
-                out[name] = Estimate(np.array(values))
+            values = self.values(name)
+            if len(values) == len(self.cv_folds):
+                out[name] = Estimate(np.array(list(values.values())), tuple(values))
         return out
 
     # What the tables' provenance columns read, as for one run.
@@ -109,7 +142,7 @@ class FoldedRun:
 
     @property
     def run_id(self) -> str:
-        return " ".join(r.run_id for r in self.cv_runs)
+        return " ".join(self.by_seed[f][seed].run_id for f in self.cv_folds for seed in sorted(self.by_seed[f], key=fold_order))
 
     @property
     def run_name(self) -> str:
@@ -132,16 +165,17 @@ class FoldedRun:
         return self.figure_run.capture_path
 
 
-def _fold_order(fold: str) -> tuple[int, int]:
+def fold_order(fold: str) -> tuple[int, int]:
+    """Sort key of fold names: the numbered folds in order, then ``paper``, then any other."""
     return (1, 0) if fold == "paper" else (0, int(fold)) if fold.isdigit() else (2, 0)
 
 
 def fold_cells(cells: dict[CellKey, CellRun]) -> dict[CellKey, FoldedRun]:
-    """Group the selected runs of one table by cell, across folds (keys get ``fold="all"``)."""
-    grouped: dict[CellKey, dict[str, CellRun]] = {}
+    """Group the selected runs of one table by cell, across folds and seeds (keys get ``fold="all"``, ``seed="all"``)."""
+    grouped: dict[CellKey, dict[str, dict[str, CellRun]]] = {}
     for key, run in cells.items():
-        grouped.setdefault(replace(key, fold="all"), {})[key.fold] = run
-    return {key: FoldedRun(key, by_fold) for key, by_fold in grouped.items()}
+        grouped.setdefault(replace(key, fold="all", seed="all"), {}).setdefault(key.fold, {})[key.seed] = run
+    return {key: FoldedRun(key, by_seed) for key, by_seed in grouped.items()}
 
 
 def figure_cells(folded: dict[CellKey, FoldedRun]) -> dict[CellKey, CellRun]:

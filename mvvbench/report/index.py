@@ -13,6 +13,15 @@ from mvvbench.report.tables import Table
 
 
 @dataclass(frozen=True)
+class FoldFigure:
+    """A figure drawn for one fold: the fold, its caption (``fold 0 (ballet_1)``), its file or None when not drawn."""
+
+    fold: str
+    caption: str
+    path: Path | None
+
+
+@dataclass(frozen=True)
 class Omission:
     """A figure not drawn, and why (its inputs are not in the store or on disk)."""
 
@@ -27,12 +36,13 @@ SELECTION_RULE = (
     "from the run that ended last. FAILED, RUNNING and KILLED runs never count. A table reports one "
     "profile: that of its newest sweep unless `report.runs_profile` names one. A cell with no such run "
     "shows as missing (—); nothing is filled in. A table cell is the mean of its folds' runs with a 95% "
-    "Student-t interval; the figures show the run of the paper's own split (the last fold)."
+    "Student-t interval. Figs. 6 and 7 are drawn for every fold; fig. 4 and the volume pictures show the run of the "
+    "paper's own split (else the last fold)."
 )
-FIGURES = {
-    "fig4": ("fig4_confusion.png", "Fig. 4: confusion matrices of the four Table 1 descriptors (rows normalised)"),
-    "fig6": ("fig6_per_frame_error.png", "Fig. 6: per-frame position and angle error of each Table 2 method"),
-    "fig7": ("fig7_skeletons.png", "Fig. 7: estimated skeletons (red) against ground truth (green) over a camera image"),
+FIGURES = {  # key -> title; fig. 4 is one file, figs. 6 and 7 one per fold
+    "fig4": "Fig. 4: confusion matrices of the four Table 1 descriptors (rows normalised)",
+    "fig6": "Fig. 6: per-frame position and angle error of each Table 2 method",
+    "fig7": "Fig. 7: estimated skeletons (red) against ground truth (green) over a camera image",
 }
 
 
@@ -51,14 +61,28 @@ def write_index(
         ("table2", "Table 2: pose estimation errors, and further metrics"),
     ):
         lines.append(f"- {title}: [Markdown]({name}.md), [LaTeX]({name}.tex), [CSV]({name}.csv)")
+    lines.append(
+        "- The paper's findings (primary comparisons, Holm verdicts, secondary comparisons): [Markdown](findings.md), [CSV](findings.csv)"
+    )
     lines.append("")
     lines += [to_markdown(table, label="", heading="###") for table in tables]
     lines += ["## Figures", ""]
     if "config" in figures:
         lines += [f"Figs. 6 and 7 and the volume pictures show the Table 2 configuration {figures['config']}.", ""]
-    for key, (filename, title) in FIGURES.items():
-        if isinstance(figures.get(key), Path):
-            lines += [f"### {title}", "", f"![{title}]({filename})", ""]
+    for key, title in FIGURES.items():
+        drawn = figures.get(key)
+        if isinstance(drawn, Path):
+            lines += [f"### {title}", "", f"![{title}]({drawn.relative_to(out_dir).as_posix()})", ""]
+        elif isinstance(drawn, list) and any(f.path is not None for f in drawn):
+            lines += [f"### {title}", "", "One figure per fold: " + ", ".join(f.caption for f in drawn if f.path is not None) + ".", ""]
+            for f in drawn:
+                if f.path is not None:
+                    lines += [
+                        f"#### {title.split(':')[0]}, {f.caption}",
+                        "",
+                        f"![{title}, {f.caption}]({f.path.relative_to(out_dir).as_posix()})",
+                        "",
+                    ]
     volume = figures.get("volume") or []
     if volume:
         lines += ["### Volume: PVH and spherical histograms of one test frame", ""]

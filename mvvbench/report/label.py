@@ -26,6 +26,8 @@ class ReportLabel:
         tracking_uri: the store read (password redacted).
         profiles: table -> profile of the runs it reports (None: no runs).
         run_commits: table -> sorted distinct ``mvvbench.git_commit`` of its cells.
+        run_versions: table -> sorted distinct ``mvvbench.versions`` of its cells (the numerical
+            libraries they computed with; ``requirements.lock`` pins them).
         sweeps: table -> sorted names of the sweeps its cells come from.
         date_utc: when the report was made, ISO 8601, seconds.
     """
@@ -35,6 +37,7 @@ class ReportLabel:
     tracking_uri: str
     profiles: dict[str, str | None]
     run_commits: dict[str, list[str]]
+    run_versions: dict[str, list[str]]
     sweeps: dict[str, list[str]]
     date_utc: str
 
@@ -56,6 +59,8 @@ class ReportLabel:
             commits = ", ".join(self.run_commits.get(name, [])) or "none"
             sweeps = ", ".join(self.sweeps.get(name, [])) or "none"
             lines.append(f"{name}: profile {profile}; runs' commit {commits}; sweeps {sweeps}")
+            versions = " | ".join(self.run_versions.get(name, [])) or "not recorded"
+            lines.append(f"{name}: runs' libraries {versions}")
         return lines
 
     def markdown(self, table: str | None = None) -> str:

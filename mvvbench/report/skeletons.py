@@ -96,8 +96,10 @@ def plot_skeleton_grid(
     thickness_px: int,
     footer: str,
     dpi: int,
+    subtitle: str = "",
 ) -> Path:
-    """Fig. 7: a grid of frames (rows) x methods (columns); green truth, red estimate, camera ``camera_index``."""
+    """Fig. 7: a grid of frames (rows) x methods (columns); green truth, red estimate, camera ``camera_index``;
+    ``subtitle`` follows the title (the configuration and fold shown)."""
     if not 0 <= camera_index < len(capture.cameras):
         raise ValueError(f"fig. 7 camera index {camera_index} is outside the capture's {len(capture.cameras)} cameras")
     camera = capture.cameras[camera_index]
@@ -128,5 +130,5 @@ def plot_skeleton_grid(
         plt.Line2D([], [], color=np.array(ESTIMATE_BGR[::-1]) / 255, lw=3, label="estimate"),
     ]
     fig.legend(handles=handles, loc="outside upper right", fontsize=10, ncol=2)
-    fig.suptitle(f"Fig. 7: estimated skeletons over camera {camera.name}", fontsize=13)
+    fig.suptitle(f"Fig. 7: estimated skeletons over camera {camera.name}" + (f" ({subtitle})" if subtitle else ""), fontsize=13)
     return save(fig, path, footer=footer, dpi=dpi)

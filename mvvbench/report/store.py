@@ -26,13 +26,16 @@ from mvvbench.report.errors import ReportError
 @dataclass(frozen=True, order=True)
 class CellKey:
     """Where a run lands in a table; ``fc`` in units, ``dynthresh`` None where not an axis,
-    ``fold`` the cross-validation fold (``paper``, ``0`` ... ; ``all`` once folds are grouped)."""
+    ``fold`` the cross-validation fold (``paper``, ``0`` ... ; ``all`` once folds are grouped),
+    ``seed`` the training seed of a cell that trains a network (``0`` for the others; ``all``
+    once seeds are grouped)."""
 
     table: str
     row: str
     fc: int | None
     dynthresh: bool | None
     fold: str = "all"
+    seed: str = "all"
 
 
 @dataclass(frozen=True)
@@ -60,6 +63,7 @@ class CellRun:
     capture_path: str
     params: dict[str, str] = field(repr=False)
     metrics: dict[str, float] = field(repr=False)
+    versions: str = ""  # tag mvvbench.versions; absent from runs logged before it
 
     @property
     def sweep_start_ms(self) -> int:
@@ -107,14 +111,15 @@ def _param(params: dict[str, str], name: str, run_id: str) -> str:
 def cell_key(table: str, row: str, params: dict[str, str], run_id: str) -> CellKey:
     """The key of a cell run from its tags and params (docs/tracking.md)."""
     fold = str(params.get("fold", "paper"))
+    seed = str(params.get("seed", "0"))
     if table == "table1":
         descriptor = _param(params, "descriptor", run_id)
         fc = int(_param(params, "fc", run_id)) if descriptor.upper() == "CNN1" else None
-        return CellKey(table, row, fc, None, fold)
+        return CellKey(table, row, fc, None, fold, seed)
     if table == "table2":
         fc = int(_param(params, "fc", run_id))
         dynthresh = parse_bool(_param(params, "dynthresh", run_id), run_id=run_id, name="dynthresh")
-        return CellKey(table, row, fc, dynthresh, fold)
+        return CellKey(table, row, fc, dynthresh, fold, seed)
     raise ReportError(f"run {run_id}: tag mvvbench.table={table!r} is neither table1 nor table2")
 
 
@@ -164,6 +169,7 @@ def cell_run(run: Any, sweeps: dict[str, SweepRun]) -> CellRun:
         end_ms=int(run.info.end_time or run.info.start_time or 0),
         profile=tags.get("mvvbench.profile", ""),
         git_commit=tags.get("mvvbench.git_commit", ""),
+        versions=tags.get("mvvbench.versions", ""),
         capture_path=tags.get("mvvbench.capture_path", ""),
         params=dict(run.data.params),
         metrics=evaluation_metrics(dict(run.data.metrics)),

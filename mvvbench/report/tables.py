@@ -10,7 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from pathlib import Path
 
+from mvvbench.report.folds import fold_order
 from mvvbench.report.store import CellKey, CellRun
 
 
@@ -79,10 +81,12 @@ TABLE2_EXTRA_METRICS: dict[str, tuple[str, str, str]] = {
     "position_error_mm": ("MPJPE (mm)", "MPJPE (mm)", "position_mm"),
     "position_error_yaw_aligned_mm": ("yaw-aligned MPJPE (mm)", "yaw-al. MPJPE (mm)", "position_mm"),
     "angle_error_nonroot_deg": ("non-root angle (°)", r"non-root ($^\circ$)", "angle_deg"),
+    "root_yaw_error_deg": ("root yaw (°)", r"root yaw ($^\circ$)", "angle_deg"),
     "position_error_cumulative_mm": ("cumulative (mm)", "cumul. (mm)", "position_mm"),
     "pa_mpjpe_mm": ("PA-MPJPE (mm)", "PA-MPJPE (mm)", "position_mm"),
     "pck150_pct": ("PCK@150mm (%)", r"PCK@150\,mm (\%)", "percent"),
-    "temporal_jitter_mm": ("jitter (mm)", "jitter (mm)", "position_mm"),
+    "velocity_error_mm": ("vel. err. (mm)", "vel. err. (mm)", "position_mm"),
+    "acceleration_error_mm": ("accel. err. (mm)", "accel. err. (mm)", "position_mm"),
     "mean_predictive_variance": ("GP variance", "GP var.", "variance"),
     "cnn2/final_train_mpjpe_mm": ("REG training MPJPE (mm)", "REG train MPJPE (mm)", "position_mm"),
     "cnn2/final_train_mean_pose_mpjpe_mm": ("mean pose, training (mm)", "mean pose train (mm)", "position_mm"),
@@ -176,13 +180,26 @@ def build_table1(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_w
         "Pair-merged accuracy counts a frame as right when it is given its class's left/right mirror twin "
         "(16 of the 20 ROM classes have one; the DFT magnitude cannot tell a pose from its mirror image).",
         FOLD_NOTE,
+        TABLE1_FOLD_NOTE,
     ]
     return Table("table1", "Table 1: pose classification on ROM (test performers held out)", columns, rows, notes)
 
 
 FOLD_NOTE = (
     "Each value is the mean over the cross-validation folds (performers for Table 1, sequences for Table 2) "
-    "± the half-width of its two-sided 95% Student-t interval; without ± it comes from one fold."
+    "± the half-width of its two-sided 95% Student-t interval; without ± it comes from one fold. The CSV "
+    "carries each value's mean, half-width (`_ci95`), number of folds (`_n`) and per-fold values (`_folds`, "
+    "`;`-separated in the order of the `folds` column)."
+)
+TABLE1_FOLD_NOTE = (
+    "Table 1's folds hold out distinct groups of performers (the performers, sorted, cut into contiguous groups: "
+    "each is tested in exactly one fold, and CNN1 and the SVM are trained anew without them), so the interval is "
+    "over held-out performers, the unit that varies in the world, not over frames; it does not cover repeated "
+    "seeds within a fold."
+)
+TABLE2_FOLD_NOTE = (
+    "Table 2's folds hold out one Ballet sequence each (leave one sequence out); CNN1 is the one trained on the "
+    "paper's ROM split in every fold, so the interval is over held-out sequences, not over CNN1's training."
 )
 
 
@@ -223,8 +240,11 @@ def table2_methods(cells: dict[CellKey, CellRun]) -> list[str]:
     return list(TABLE2_METHODS) + sorted({k.row for k in cells} - set(TABLE2_METHODS))
 
 
+ROTATION_METRICS = frozenset({"angle_error_deg", "angle_error_nonroot_deg", "root_yaw_error_deg"})
+
+
 def _applicable(method: str, metric: str) -> bool:
-    if metric in ("angle_error_deg", "angle_error_nonroot_deg"):
+    if metric in ROTATION_METRICS:
         return method not in POSITION_ONLY_METHODS
     if metric == "mean_predictive_variance":
         return method in GP_METHODS
@@ -262,6 +282,7 @@ def build_table2(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_w
         "MEAN (the mean training pose) is the floor and ORACLE (the training frame nearest in true joint "
         "rotations) the ceiling of what the training sequences allow; both are evaluated like the methods.",
         FOLD_NOTE,
+        TABLE2_FOLD_NOTE,
     ]
     return Table("table2", "Table 2: pose estimation on the Ballet test sequence", columns, rows, notes)
 
@@ -284,16 +305,84 @@ def build_table2_extras(cells: dict[CellKey, CellRun], formats: dict[str, str], 
                 )
     notes = [
         "Cumulative is the sum over the 21 joints (the paper's 'total cumulative' error); PCK counts joints "
-        "within 150 mm; jitter is the mean absolute frame-to-frame change of the estimate minus that of "
-        "the ground truth; GP variance is the mean predictive variance of the GP variants; REG's training "
+        "within 150 mm; root yaw is the error of the estimated facing (the root's rotation about the vertical); "
+        "velocity error is the mean over frames and joints of the distance between the estimate's and the truth's "
+        "frame-to-frame displacement, on root-relative, yaw-aligned positions (mm per frame; lower is smoother "
+        "against the truth), acceleration error the same on second differences; GP variance is the mean predictive variance of the GP variants; REG's training "
         "MPJPE is CNN2 on its own un-augmented training frames, beside the MPJPE of always answering their "
         "mean pose (a network that collapses to the mean scores about that).",
+        FOLD_NOTE,
     ]
     return Table("table2_extra", "Table 2 (continued): further pose metrics", columns, rows, notes)
 
 
+PER_FOLD_METRICS: dict[str, tuple[str, str]] = {  # metric -> (what it is, format key)
+    "position_error_mm": ("MPJPE (mm)", "position_mm"),
+    "root_yaw_error_deg": ("root yaw error (°)", "angle_deg"),
+}
+
+
+def paper_configuration(cells: dict[CellKey, CellRun], fc_widths: list[int] | None) -> tuple[int, bool]:
+    """The Table 2 configuration of the paper's findings: the widest FC width shown, DynThrs on."""
+    return table2_fc_widths(cells, fc_widths)[-1], True
+
+
+def fold_caption(fold: str, runs: list[CellRun], *, paper_split: bool = False) -> str:
+    """``fold 2 (ballet_5; the paper's split)``: the fold, the test capture its runs name (tag
+    ``mvvbench.capture_path``) and whether it is the paper's split."""
+    about = sorted({Path(r.capture_path).stem for r in runs if r.capture_path})
+    about = [", ".join(about)] if about else []
+    about += ["the paper's split"] if paper_split else []
+    return f"fold {fold}" + (f" ({'; '.join(about)})" if about else "")
+
+
+def build_table2_folds(cells: dict[CellKey, CellRun], formats: dict[str, str], metric: str, *, fc_widths: list[int] | None = None) -> Table:
+    """One Table 2 metric per method and fold, at the paper's configuration (widest FC, DynThrs on)."""
+    if metric not in PER_FOLD_METRICS:
+        raise ValueError(f"no per-fold table for {metric!r}; expected one of {sorted(PER_FOLD_METRICS)}")
+    what, format_key = PER_FOLD_METRICS[metric]
+    fc, dynthresh = paper_configuration(cells, fc_widths)
+    methods = table2_methods(cells)
+    chosen = {m: cells.get(CellKey("table2", m, fc, dynthresh)) for m in methods}
+    folds = sorted({f for run in chosen.values() if run is not None for f in _folds_of(run)}, key=fold_order)
+    fold_runs = {f: [_fold_run(run, f) for run in chosen.values() if run is not None] for f in folds}
+    number = formats[format_key]
+    columns = [Column("method", "Method", "Method", align="l")]
+    columns += [Column(f"fold/{f}", fold_caption(f, [r for r in fold_runs[f] if r is not None]), f"fold {f}", number) for f in folds]
+    columns.append(Column("mean", "mean ± 95%", r"mean $\pm$ 95\%", number))
+    rows = []
+    for method, run in chosen.items():
+        row: list[Value] = [method]
+        for f in folds:
+            one = _fold_run(run, f) if run is not None else None
+            row.append(table2_value(one, method, metric))
+        rows.append(row + [table2_value(run, method, metric)])
+    notes = [
+        f"{what[0].upper()}{what[1:]} of each method on each fold at FC {fc_label(fc)}, DynThrs {'on' if dynthresh else 'off'} (the "
+        "configuration the findings are decided at); each column is one held-out sequence, named after its test capture.",
+        "A fold whose test sequence the training sequences do not cover (extrapolation) stands out as a column of "
+        "high errors for every method; the mean and interval include it.",
+    ]
+    if metric == "root_yaw_error_deg":
+        notes.append(
+            "Root yaw error is the error of the estimated facing (the root's rotation about the vertical axis), which "
+            "MPJPE compounds into every joint and yaw-aligned MPJPE removes; REG regresses positions, so it has none."
+        )
+    title = f"Table 2 per fold: {what}, FC {fc_label(fc)}, DynThrs {'on' if dynthresh else 'off'}"
+    return Table(f"table2_folds_{metric}", title, columns, rows, notes)
+
+
+def _fold_run(run: CellRun, fold: str) -> CellRun | None:
+    """The run of ``fold`` of a cell (a ``folds.FoldedRun``), or the single run when it is that fold."""
+    by_fold = getattr(run, "by_fold", None)
+    if by_fold is not None:
+        return by_fold.get(fold)
+    return run if run.key.fold == fold else None
+
+
 def table1_records(cells: dict[CellKey, CellRun], *, fc_widths: list[int] | None = None) -> list[dict[str, object]]:
-    """Table 1 as flat records for CSV, full precision, with the run each value came from."""
+    """Table 1 as flat records for CSV, full precision, each value with its interval, n and per-fold
+    values (:func:`with_interval`), and the runs it came from."""
     records = []
     for key in table1_layout(cells, fc_widths):
         run = cells.get(key)
@@ -305,8 +394,8 @@ def table1_records(cells: dict[CellKey, CellRun], *, fc_widths: list[int] | None
                 "augment": augment,
                 "classifier": classifier,
                 "fc": key.fc,
-                "map_pct": _metric(run, "map_pct"),
-                "accuracy_pct": _metric(run, "accuracy_pct"),
+                **with_interval("map_pct", _metric(run, "map_pct")),
+                **with_interval("accuracy_pct", _metric(run, "accuracy_pct")),
                 "paper_map_pct": PAPER_TABLE1_MAP_PCT.get(key.row, NOT_APPLICABLE),
                 **_provenance(run),
             }
@@ -315,7 +404,8 @@ def table1_records(cells: dict[CellKey, CellRun], *, fc_widths: list[int] | None
 
 
 def table2_records(cells: dict[CellKey, CellRun], *, fc_widths: list[int] | None = None) -> list[dict[str, object]]:
-    """Table 2 as flat records for CSV (one per method, FC and DynThrs), full precision."""
+    """Table 2 as flat records for CSV (one per method, FC and DynThrs), full precision, each value
+    with its interval, n and per-fold values (:func:`with_interval`)."""
     metrics = ["angle_error_deg", *TABLE2_EXTRA_METRICS]
     records = []
     for method in table2_methods(cells):
@@ -323,16 +413,39 @@ def table2_records(cells: dict[CellKey, CellRun], *, fc_widths: list[int] | None
             for dynthresh in (False, True):
                 run = cells.get(CellKey("table2", method, fc, dynthresh))
                 record: dict[str, object] = {"method": method, "fc": fc, "dynthresh": dynthresh}
-                record |= {m: table2_value(run, method, m) for m in metrics}
+                for m in metrics:
+                    record |= with_interval(m, table2_value(run, method, m))
                 records.append(record | _provenance(run))
     return records
 
 
+def with_interval(name: str, value: float | Marker) -> dict[str, object]:
+    """One CSV cell as four columns: ``name`` (the mean over folds), ``name_ci95`` (the half-width of its
+    95% interval; missing with one fold), ``name_n`` (folds) and ``name_folds`` (the per-fold values,
+    ``;``-separated in fold order). A marker fills all four."""
+    if isinstance(value, Marker):
+        return {name: value, f"{name}_ci95": value, f"{name}_n": value, f"{name}_folds": value}
+    per_fold = getattr(value, "fold_values", (float(value),))
+    half_width = float(getattr(value, "half_width", float("nan")))
+    return {
+        name: float(value),
+        f"{name}_ci95": half_width if half_width == half_width else MISSING,
+        f"{name}_n": len(per_fold),
+        f"{name}_folds": ";".join(repr(v) for v in per_fold),
+    }
+
+
+def _folds_of(run: CellRun) -> list[str]:
+    """The cross-validation folds of a cell (a ``folds.FoldedRun``), or the one fold of a single run."""
+    return list(getattr(run, "cv_folds", [run.key.fold]))
+
+
 def _provenance(run: CellRun | None) -> dict[str, object]:
     if run is None:
-        return {"status": "missing", "run_id": "", "run_name": "", "sweep": "", "profile": "", "git_commit": ""}
+        return {"status": "missing", "folds": "", "run_id": "", "run_name": "", "sweep": "", "profile": "", "git_commit": ""}
     return {
         "status": "finished",
+        "folds": ";".join(_folds_of(run)),
         "run_id": run.run_id,
         "run_name": run.run_name,
         "sweep": run.sweep.run_name if run.sweep else "",

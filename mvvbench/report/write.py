@@ -11,7 +11,6 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
@@ -19,13 +18,14 @@ from mvvbench.report import findings, formats, tables
 from mvvbench.report.artifacts import read_confusion_matrix, read_per_frame_errors, read_predictions
 from mvvbench.report.errors import ReportError
 from mvvbench.report.figures import Panel, plot_confusion_matrices, plot_per_frame_errors
-from mvvbench.report.folds import figure_cells, fold_cells
-from mvvbench.report.index import Omission, write_index
+from mvvbench.report.folds import FoldedRun, figure_cells, fold_cells, fold_order, is_paper_split
+from mvvbench.report.index import FoldFigure, Omission, write_index
 from mvvbench.report.label import ReportLabel
 from mvvbench.report.store import CellKey, CellRun, TrackedRuns, fetch_artifact, load_tracked_runs, select_cells
 
-TABLE_FILES = ("table1.md", "table1.tex", "table1.csv", "table2.md", "table2.tex", "table2.csv", "findings.md")
-FIGURE_FILES = ("fig4_confusion.png", "fig6_per_frame_error.png", "fig7_skeletons.png")
+TABLE_FILES = ("table1.md", "table1.tex", "table1.csv", "table2.md", "table2.tex", "table2.csv", "findings.md", "findings.csv")
+# Figs. 6 and 7 are drawn once per fold: <stem>_fold_<fold>.png (the stem alone: reports written before).
+FIGURE_FILES = ("fig4_confusion.png", "fig6_per_frame_error*.png", "fig7_skeletons*.png")
 VOLUME_DIR = "volume"
 # What the progress bar names, in order; the volume pictures (a PVH of one test frame) take longest.
 STEPS = ("reading the tracked runs", "tables", "fig. 4", "fig. 6", "fig. 7", "volume pictures", "index.md")
@@ -127,18 +127,21 @@ def _write_report(
         tracking_uri=tracking_uri,
         profiles={t: profile for t, (profile, _) in selected.items()},
         run_commits={t: sorted({c.git_commit for c in chosen.values() if c.git_commit}) for t, chosen in cells.items()},
+        run_versions={t: sorted({c.versions for c in chosen.values() if c.versions}) for t, chosen in cells.items()},
         sweeps={t: sorted({c.sweep.run_name for c in chosen.values() if c.sweep}) for t, chosen in cells.items()},
         date_utc=ReportLabel.now(),
     )
     steps.start(STEPS[1])
     _clear_previous(out_dir)
     folded = {t: fold_cells(chosen) for t, chosen in cells.items()}
-    built = _build_tables(folded, settings)
-    written = _write_tables(built, folded, settings, label, out_dir)
+    decided = findings.all_findings(folded["table1"], folded["table2"])
+    built = _build_tables(folded, decided, settings)
+    written = _write_tables(built, folded, decided, settings, label, out_dir)
     with tempfile.TemporaryDirectory(prefix="mvvbench-report-") as scratch, _without_download_bars():
         context = _Context(runs, settings, label, out_dir, Path(scratch), [], steps)
-        figures = _write_figures(context, {t: figure_cells(f) for t, f in folded.items()})
+        figures = _write_figures(context, folded)
     written += [path for path in figures.values() if isinstance(path, Path)]
+    written += [f.path for key in ("fig6", "fig7") for f in figures.get(key, []) if f.path is not None]
     written += figures.get("volume", [])
     steps.start(STEPS[6])
     written.append(write_index(out_dir, label, runs, list(built.values()), figures, context.omissions))
@@ -162,8 +165,9 @@ def _without_download_bars() -> Iterator[None]:
 
 def _clear_previous(out_dir: Path) -> None:
     """Remove the files a previous report wrote, so none is left that this one did not make."""
-    for name in (*TABLE_FILES, *FIGURE_FILES, "index.md"):
-        (out_dir / name).unlink(missing_ok=True)
+    for pattern in (*TABLE_FILES, *FIGURE_FILES, "index.md"):
+        for path in out_dir.glob(pattern):
+            path.unlink(missing_ok=True)
     shutil.rmtree(out_dir / VOLUME_DIR, ignore_errors=True)
 
 
@@ -171,39 +175,59 @@ def _fc_widths(widths) -> list[int] | None:
     return [int(w) for w in widths] if widths else None
 
 
-def _build_tables(cells: dict[str, dict[CellKey, CellRun]], settings: DictConfig) -> dict[str, tables.Table]:
+def _build_tables(
+    cells: dict[str, dict[CellKey, FoldedRun]], decided: list[findings.Finding], settings: DictConfig
+) -> dict[str, tables.Table]:
     number_formats = dict(settings.number_formats)
     fc1, fc2 = _fc_widths(settings.table1_fc_widths), _fc_widths(settings.table2_fc_widths)
+    per_fold = {
+        f"table2_folds_{metric}": tables.build_table2_folds(cells["table2"], number_formats, metric, fc_widths=fc2)
+        for metric in tables.PER_FOLD_METRICS
+    }
     return {
         "table1": tables.build_table1(cells["table1"], number_formats, fc_widths=fc1),
         "ladder": tables.build_ladder(cells["table1"], number_formats),
         "table2": tables.build_table2(cells["table2"], number_formats, fc_widths=fc2),
         "table2_extra": tables.build_table2_extras(cells["table2"], number_formats, fc_widths=fc2),
-        "findings_summary": findings.build_findings_summary(findings.all_findings(cells["table1"], cells["table2"])),
+        **per_fold,
+        "findings_summary": findings.build_findings_summary(decided, number_formats),
         "fidelity": tables.build_fidelity([c.figure_run for t in ("table1", "table2") for c in cells[t].values()], number_formats),
     }
 
 
 def _write_tables(
-    built: dict[str, tables.Table], cells: dict[str, dict[CellKey, CellRun]], settings: DictConfig, label: ReportLabel, out_dir: Path
+    built: dict[str, tables.Table],
+    cells: dict[str, dict[CellKey, FoldedRun]],
+    decided: list[findings.Finding],
+    settings: DictConfig,
+    label: ReportLabel,
+    out_dir: Path,
 ) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
+    number_formats = dict(settings.number_formats)
     fc1, fc2 = _fc_widths(settings.table1_fc_widths), _fc_widths(settings.table2_fc_widths)
-    table1, table2, table2_extra = built["table1"], built["table2"], built["table2_extra"]
+    table1 = built["table1"]
+    table2_parts = [built["table2"], built["table2_extra"]] + [built[f"table2_folds_{m}"] for m in tables.PER_FOLD_METRICS]
+    findings_parts = [
+        built["findings_summary"],
+        findings.build_primary_folds(decided, number_formats),
+        findings.build_findings(decided, number_formats),
+    ]
     contents = {
         "table1.md": formats.to_markdown(table1, label=label.markdown("table1")) + "\n" + formats.to_markdown(built["ladder"], label=""),
         "table1.tex": formats.to_latex(table1, label_lines=label.lines("table1"))
         + "\n"
         + formats.to_latex(built["ladder"], label_lines=[]),
         "table1.csv": formats.to_csv(tables.table1_records(cells["table1"], fc_widths=fc1)),
-        "table2.md": formats.to_markdown(table2, label=label.markdown("table2")) + "\n" + formats.to_markdown(table2_extra, label=""),
-        "table2.tex": formats.to_latex(table2, label_lines=label.lines("table2")) + "\n" + formats.to_latex(table2_extra, label_lines=[]),
-        "table2.csv": formats.to_csv(tables.table2_records(cells["table2"], fc_widths=fc2)),
-        "findings.md": formats.to_markdown(built["findings_summary"], label=label.markdown("table2"))
-        + "\n"
-        + formats.to_markdown(
-            findings.build_findings(findings.all_findings(cells["table1"], cells["table2"]), dict(settings.number_formats)), label=""
+        "table2.md": "\n".join(
+            formats.to_markdown(t, label=label.markdown("table2") if i == 0 else "") for i, t in enumerate(table2_parts)
         ),
+        "table2.tex": "\n".join(
+            formats.to_latex(t, label_lines=label.lines("table2") if i == 0 else []) for i, t in enumerate(table2_parts)
+        ),
+        "table2.csv": formats.to_csv(tables.table2_records(cells["table2"], fc_widths=fc2)),
+        "findings.md": "\n".join(formats.to_markdown(t, label=label.markdown() if i == 0 else "") for i, t in enumerate(findings_parts)),
+        "findings.csv": formats.to_csv(findings.findings_records(decided)),
     }
     paths = []
     for name, text in contents.items():
@@ -213,42 +237,56 @@ def _write_tables(
 
 
 def figure_configuration(cells: dict[CellKey, CellRun], *, fc: int | None, dynthresh: bool | None) -> tuple[int, bool] | None:
-    """The Table 2 (fc, dynthresh) the figures show: as asked, else most methods then lowest mean MPJPE."""
-    configs: dict[tuple[int, bool], list[CellRun]] = {}
-    for key, run in cells.items():
-        if (fc is None or key.fc == fc) and (dynthresh is None or key.dynthresh == dynthresh):
-            configs.setdefault((key.fc, key.dynthresh), []).append(run)
+    """The Table 2 (fc, dynthresh) the figures show: as asked, else the paper's configuration (the
+    widest FC tracked, DynThrs on where tracked), never one chosen by its reported errors."""
+    configs = {
+        (key.fc, key.dynthresh) for key in cells if (fc is None or key.fc == fc) and (dynthresh is None or key.dynthresh == dynthresh)
+    }
     if not configs:
         return None
-
-    def rank(item: tuple[tuple[int, bool], list[CellRun]]) -> tuple[int, float]:
-        errors = [r.metrics["position_error_mm"] for r in item[1] if "position_error_mm" in r.metrics]
-        return len(item[1]), -float(np.mean(errors)) if errors else -np.inf
-
-    return max(configs.items(), key=rank)[0]
+    return max(configs, key=lambda config: (config[0], config[1]))
 
 
-def _write_figures(context: _Context, cells: dict[str, dict[CellKey, CellRun]]) -> dict[str, object]:
+def _write_figures(context: _Context, folded: dict[str, dict[CellKey, FoldedRun]]) -> dict[str, object]:
+    """Fig. 4 from each cell's representative run; figs. 6 and 7 once per fold of the Table 2 figure
+    configuration; the volume pictures from the paper split's fold (else the last)."""
     context.steps.start(STEPS[2])
-    figures: dict[str, object] = {"fig4": _fig4(context, cells["table1"])}
+    representative = {t: figure_cells(cells) for t, cells in folded.items()}
+    figures: dict[str, object] = {"fig4": _fig4(context, representative["table1"])}
     figure_settings = context.settings.figures
-    config = figure_configuration(cells["table2"], fc=figure_settings.fc, dynthresh=figure_settings.dynthresh)
+    config = figure_configuration(representative["table2"], fc=figure_settings.fc, dynthresh=figure_settings.dynthresh)
     if config is None:
         for figure in ("fig6", "fig7", "volume"):
             context.omit(figure, "no FINISHED Table 2 run matches the figure configuration")
         return figures
     fc, dynthresh = config
-    runs = {m: cells["table2"].get(CellKey("table2", m, fc, dynthresh)) for m in tables.table2_methods(cells["table2"])}
+    cells = {m: folded["table2"].get(CellKey("table2", m, fc, dynthresh)) for m in tables.table2_methods(folded["table2"])}
+    folds = sorted({f for cell in cells.values() if cell is not None for f in cell.folds}, key=fold_order)
+    per_fold = {f: {m: cell.by_fold.get(f) if cell is not None else None for m, cell in cells.items()} for f in folds}
+    paper = [f for f in folds if any(r is not None and is_paper_split(r) for r in per_fold[f].values())]
+    paper_fold = paper[0] if paper else folds[-1]
+    captions = {
+        f: tables.fold_caption(f, [r for r in runs.values() if r is not None], paper_split=f in paper) for f, runs in per_fold.items()
+    }
     caption = f"FC {tables.fc_label(fc)}, DynThrs {'on' if dynthresh else 'off'}"
     figures["config"] = caption
     context.steps.start(STEPS[3])
-    figures["fig6"] = _fig6(context, runs, caption)
+    figures["fig6"] = [FoldFigure(f, captions[f], _fig6(context, runs, f, f"{caption}, {captions[f]}")) for f, runs in per_fold.items()]
     context.steps.start(STEPS[4])
-    fig7, frames, predictions = _fig7(context, runs, caption)
-    figures["fig7"] = fig7
+    figures["fig7"], frames, predictions = [], [], {}
+    for f, runs in per_fold.items():
+        path, fold_frames, fold_predictions = _fig7(context, runs, f, f"{caption}, {captions[f]}")
+        figures["fig7"].append(FoldFigure(f, captions[f], path))
+        if f == paper_fold:
+            frames, predictions = fold_frames, fold_predictions
     context.steps.start(STEPS[5])
-    figures["volume"] = _volume_pictures(context, runs, frames, predictions)
+    figures["volume"] = _volume_pictures(context, per_fold[paper_fold], frames, predictions)
     return figures
+
+
+def fold_figure_path(out_dir: Path, stem: str, fold: str) -> Path:
+    """``<out_dir>/<stem>_fold_<fold>.png``: the figure ``stem`` of one fold."""
+    return out_dir / f"{stem}_fold_{fold}.png"
 
 
 def _fig4(context: _Context, cells: dict[CellKey, CellRun]) -> Path:
@@ -281,7 +319,7 @@ def _fig4(context: _Context, cells: dict[CellKey, CellRun]) -> Path:
     )
 
 
-def _fig6(context: _Context, runs: dict[str, CellRun | None], caption: str) -> Path:
+def _fig6(context: _Context, runs: dict[str, CellRun | None], fold: str, caption: str) -> Path:
     series = []
     for method, run in runs.items():
         if run is None:
@@ -291,15 +329,15 @@ def _fig6(context: _Context, runs: dict[str, CellRun | None], caption: str) -> P
         series.append(Panel(method, read_per_frame_errors(path)) if path else Panel(method, None, "no per_frame_errors.csv"))
     return plot_per_frame_errors(
         series,
-        context.out_dir / "fig6_per_frame_error.png",
+        fold_figure_path(context.out_dir, "fig6_per_frame_error", fold),
         title=f"Fig. 6: per-frame error on the test sequence ({caption})",
         footer=context.label.footer(),
         dpi=context.settings.figures.dpi,
     )
 
 
-def _fig7(context: _Context, runs: dict[str, CellRun | None], caption: str):
-    """-> (the figure's path or None, the frames drawn, method -> predictions)."""
+def _fig7(context: _Context, runs: dict[str, CellRun | None], fold: str, caption: str):
+    """Fig. 7 of one fold -> (the figure's path or None, the frames drawn, method -> predictions)."""
     from mvvbench.report.skeletons import common_frames, plot_skeleton_grid
 
     settings = context.settings.figures.fig7
@@ -312,13 +350,14 @@ def _fig7(context: _Context, runs: dict[str, CellRun | None], caption: str):
     present = [p for p in predictions.values() if p is not None]
     frames = common_frames(present, settings.frames)
     capture_paths = {r.capture_path for r in runs.values() if r is not None and r.capture_path}
+    figure = f"fig7 fold {fold}"
     if not frames:
-        context.omit("fig7", "no predictions.npz with frames shared by the methods")
+        context.omit(figure, "no predictions.npz with frames shared by the methods")
         return None, frames, predictions
     if len(capture_paths) != 1:
-        context.omit("fig7", f"expected one test capture (tag mvvbench.capture_path), got {sorted(capture_paths)}")
+        context.omit(figure, f"expected one test capture (tag mvvbench.capture_path), got {sorted(capture_paths)}")
         return None, frames, predictions
-    capture = _open_capture(context, "fig7", capture_paths.pop())
+    capture = _open_capture(context, figure, capture_paths.pop())
     if capture is None:
         return None, frames, predictions
     with capture:
@@ -326,13 +365,14 @@ def _fig7(context: _Context, runs: dict[str, CellRun | None], caption: str):
             capture,
             panels,
             frames,
-            context.out_dir / "fig7_skeletons.png",
+            fold_figure_path(context.out_dir, "fig7_skeletons", fold),
             camera_index=settings.camera,
             margin=settings.crop_margin,
             panel_height_px=settings.panel_height_px,
             thickness_px=settings.bone_thickness_px,
             footer=context.label.footer() + f"  |  {caption}",
             dpi=context.settings.figures.dpi,
+            subtitle=caption,
         )
     return path, frames, predictions
 
