@@ -241,6 +241,7 @@ def test_cell_run_logs_contract_fields_and_rerun_reuses_it(workspace):
     assert tags["mlflow.parentRunId"] == parent.info.run_id
     assert tags["mvvbench.table"] == "table1" and tags["mvvbench.row"] == "tiny"
     assert tags["mvvbench.profile"] == "smoke" and tags["mvvbench.git_commit"]
+    assert tags["mvvbench.versions"].startswith("python ") and "numpy " in tags["mvvbench.versions"]
     assert tags["mvvbench.capture_path"] == str(workspace / "data.npy")
     assert cell.data.params["scale"] == "1.0" and cell.data.params["row"] == "tiny"
     assert cell.data.metrics["mean_error"] == pytest.approx(first.metrics["mean_error"])

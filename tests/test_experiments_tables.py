@@ -153,3 +153,29 @@ def test_report_fills_every_cell_from_the_tracked_runs(workspace):
         text, number = (table1, f"{np.mean(values):.2f} ±") if key[0] == "table1" else (table2, f"{np.mean(values):.1f} ±")
         assert number in text, f"{key}: the mean over folds with its interval"
     assert (out / "findings.md").is_file()
+
+
+def test_reg_fine_tuned_from_cnn1_is_a_row_of_its_own_that_starts_from_the_rom_cnn1(workspace, compose_config):
+    from mvvbench.experiments.runner import run_cell
+    from mvvbench.experiments.table2 import build_cell
+
+    overrides = [*_overrides(workspace), "experiment=table2", "experiment.fold=0", "experiment.progress=false"]
+    plain = compose_config("run", [*overrides, "table2_method=reg"])
+    tuned = compose_config("run", [*overrides, "table2_method=reg_ft"])
+    cache = StageCache(workspace / "cache")
+
+    def cnn2_of(cfg):
+        stages, todo = [], [build_cell(cfg, cache).final]
+        while todo:
+            stage = todo.pop()
+            stages.append(stage)
+            todo += [s for s in stage.inputs.values() if hasattr(s, "inputs")]
+        return next(s for s in stages if s.name == "cnn2")
+
+    assert "cnn1" not in cnn2_of(plain).inputs
+    assert cnn2_of(tuned).inputs["cnn1"].name == "cnn1" and cnn2_of(tuned).digest != cnn2_of(plain).digest
+    result = run_cell(tuned)
+    assert "cnn2" in result.computed_stages and "cnn1" not in result.computed_stages, "the sweep's paper-split CNN1 is reused"
+    (run,) = [c for c in _cells(workspace, "table2") if c.info.run_id == result.run_id]
+    assert run.data.params["method"] == "REG+FT" and run.data.tags["mvvbench.row"] == "REG+FT"
+    assert run.data.metrics["position_error_mm"] > 0 and "rotations/angle_error_deg" not in run.data.metrics

@@ -75,7 +75,7 @@ LADDER_ROWS: dict[str, str] = {
 _LADDER_ONLY = frozenset(LADDER_ROWS) - frozenset(TABLE1_ROWS)
 TABLE2_METHODS: tuple[str, ...] = ("NN", "PLE", "GP", "GPLVM", "REG")
 GP_METHODS = frozenset({"GP", "GPLVM"})
-POSITION_ONLY_METHODS = frozenset({"REG"})
+POSITION_ONLY_METHODS = frozenset({"REG", "REG+FT"})  # REG+FT: CNN2 fine-tuned from CNN1 (regression_model.init_from_cnn1)
 # Table 2 metrics in the order of the extra-metrics table: name -> (Markdown, LaTeX, format key).
 TABLE2_EXTRA_METRICS: dict[str, tuple[str, str, str]] = {
     "position_error_mm": ("MPJPE (mm)", "MPJPE (mm)", "position_mm"),

@@ -9,6 +9,9 @@ defaults:
 
 profile_name: study
 
+train:
+  fc_widths: [1024, 4096]   # the paper's FC widths (sec. 3.2), on the quick profile's quarter-width convs
+
 studio:
   rom:
     performers: 25          # the paper's 20 train / 5 test performers
