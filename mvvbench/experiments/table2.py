@@ -58,6 +58,7 @@ from mvvbench.experiments.runner import ARTIFACTS_DIR, Cell
 
 METHODS = ("NN", "PLE", "GP", "GPLVM", "REG", "MEAN", "ORACLE")
 EMBEDDINGS = ("NN", "PLE", "GP", "GPLVM")
+FINE_TUNED_REG = "REG+FT"  # REG whose CNN2 starts from the ROM CNN1 (regression_model.init_from_cnn1)
 YAW_MODES = ("histogram_shift", "none")
 YAW_REFERENCES = ("histogram", "descriptor")
 ROOTS = ("centroid", "centroid_plus_train_offset", "centroid_plus_pose_offset")
@@ -325,13 +326,17 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
         else:
             name = method.lower()
             embedding = {"method": name, name: container(cfg.embedding[name])}  # conf/embedding/<name>.yaml
-            estimate = Stage("embedding", "2", {**placement, "embedding": embedding}, inputs, _embed)
+            # GP and GP-LVM fit with torch: their figures depend on the thread count as CNN1's do.
+            config = {**placement, "embedding": embedding, "threads": int(cfg.train.threads)}
+            estimate = Stage("embedding", "2", config, inputs, _embed)
     dynthresh = bool(representation["dynthresh"]["enabled"])
-    title = f"{method}, FC {fc}, dynamic threshold {'on' if dynthresh else 'off'}"
+    # The paper's fine-tuning experiment (sec. 4.3: "negligible difference") is a row of its own.
+    row = FINE_TUNED_REG if method == "REG" and cfg.regression_model.init_from_cnn1 else method
+    title = f"{row}, FC {fc}, dynamic threshold {'on' if dynthresh else 'off'}"
     evaluate = Stage("table2_evaluate", "1", {"title": title}, {"estimate": estimate, "features": ballet_features}, _evaluate)
     datasets += [(d, "test" if d.path.stem in test_names else "train") for d in ballet]
     test_capture = next(d.path for d in ballet if d.path.stem == test_names[-1])
-    params = {"method": method, "fc": fc, "dynthresh": dynthresh, "fold": fold, "paper_split": paper_split}
+    params = {"method": row, "fc": fc, "dynthresh": dynthresh, "fold": fold, "paper_split": paper_split}
     from mvvbench.experiments.estimator_logging import estimator_logging  # tracking.log_models: log + register the estimator
 
-    return Cell("table2", method, params, estimator_logging(cfg, evaluate, method, paper_split=paper_split), tuple(datasets), test_capture)
+    return Cell("table2", row, params, estimator_logging(cfg, evaluate, method, paper_split=paper_split), tuple(datasets), test_capture)
