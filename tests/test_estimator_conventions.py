@@ -167,9 +167,13 @@ def test_not_fitted_error_is_scikit_learns_a_value_error_and_an_attribute_error(
         (GaussianProcessEmbedding(), {"variant": "dense"}),
         (GPLVMEmbedding(), {"inference_steps": -1}),
         (SVMClassifier(num_classes=3), {"num_classes": 1}),
+        (SVMClassifier(num_classes=3), {"scaling": "rank"}),
+        (SVMClassifier(num_classes=3), {"variance_floor": -0.1}),
+        (SVMClassifier(num_classes=3), {"inner_folds": 1}),
+        (SVMClassifier(num_classes=3), {"C_grid": [1.0, 0.0]}),
         (PoseRootOffset(), {"alpha": 0.0}),
     ],
-    ids=["PLE", "GP", "GPLVM", "SVM", "PoseRootOffset"],
+    ids=["PLE", "GP", "GPLVM", "SVM", "SVM-scaling", "SVM-variance_floor", "SVM-inner_folds", "SVM-C_grid", "PoseRootOffset"],
 )
 def test_init_and_set_params_store_bad_values_and_fit_names_them(estimator, bad):
     [(name, value)] = bad.items()

@@ -24,6 +24,7 @@ pytestmark = pytest.mark.slow
 TABLE1_ROWS = {"DFT+SVM", "CNN1+DA1", "CNN1+DA2", "CNN1+DA2+SVM", "JOINTS+SVM", "SPATIAL+SVM"}
 TABLE2_METHODS = {"NN", "PLE", "GP", "GPLVM", "REG", "MEAN", "ORACLE"}
 FOLDS = {"0", "1"}  # the smoke profile's rom_folds and ballet_folds
+SEEDS = {"0", "1"}  # the smoke profile's train_seeds (Table 1's CNN1 rows)
 
 
 def _overrides(root: Path) -> list[str]:
@@ -66,7 +67,10 @@ def _artifact_text(root: Path, run_id: str, name: str) -> str:
 
 def test_table1_cells_are_tracked_as_the_contract_says(workspace):
     cells = _cells(workspace, "table1")
-    assert {(c.data.tags["mvvbench.row"], c.data.params["fold"]) for c in cells} == {(r, f) for r in TABLE1_ROWS for f in FOLDS}
+    keys = [(c.data.tags["mvvbench.row"], c.data.params["fold"], c.data.params.get("seed")) for c in cells]
+    networks = {r for r in TABLE1_ROWS if r.startswith("CNN1")}
+    expected = [(r, f, s) for r in networks for f in FOLDS for s in SEEDS] + [(r, f, None) for r in TABLE1_ROWS - networks for f in FOLDS]
+    assert sorted(keys, key=str) == sorted(expected, key=str), "one cell per seed for a network's row, one for the others"
     assert {c.data.params["fold"] for c in cells if c.data.params["paper_split"] == "true"} == {"1"}, "the last fold is the paper's split"
     for cell in cells:
         tags, params, metrics = cell.data.tags, cell.data.params, cell.data.metrics
@@ -88,7 +92,7 @@ def test_table1_cells_are_tracked_as_the_contract_says(workspace):
         names = {a.path for a in _client(workspace).list_artifacts(cell.info.run_id)}
         assert {"confusion_matrix.csv", "confusion_matrix.png", "config.yaml"} <= names
     for fold in FOLDS:
-        by_row = {c.data.tags["mvvbench.row"]: c for c in cells if c.data.params["fold"] == fold}
+        by_row = {c.data.tags["mvvbench.row"]: c for c in cells if c.data.params["fold"] == fold and c.data.params.get("seed", "0") == "0"}
         assert (
             by_row["CNN1+DA2"].data.tags["mvvbench.stage.cnn1"].split(":")[1]
             == (by_row["CNN1+DA2+SVM"].data.tags["mvvbench.stage.cnn1"].split(":")[1])

@@ -8,9 +8,15 @@ import pytest
 
 from mvvbench.capture import open_capture
 from mvvbench.capture.validation import validate_capture
+from mvvbench.skeleton import quaternion as quat
+from mvvbench.skeleton.bvh_writer import save_bvh
 from mvvbench.skeleton.joints import NUM_JOINTS
+from mvvbench.skeleton.motion import MotionClip
+from mvvbench.skeleton.quaternion import to_euler
 from mvvbench.studio import synthesise
+from mvvbench.studio.poses import ballet_motion
 from mvvbench.studio.studio import Studio, rng_for
+from mvvbench.studio.synthesise import plan
 
 CMU = Path("/usr/share/assimp/models/BVH/01_01.bvh")
 
@@ -90,7 +96,7 @@ def test_silhouette_shows_in_the_stored_images(rom):
 def test_same_seed_same_bytes_other_seed_other_bytes(rom, tmp_path, synth_config):
     cfg, path = rom
     again = synthesise(cfg, tmp_path / "again.mcap")[0]
-    other = synthesise(synth_config("dataset=rom", "seed=1"), tmp_path / "other.mcap")[0]
+    other = synthesise(synth_config("dataset=rom", f"seed={cfg.seed + 1}"), tmp_path / "other.mcap")[0]
     with open_capture(path) as a, open_capture(again) as b, open_capture(other) as c:
         assert a.digest == b.digest != c.digest
         assert a.encoded_images(5) == b.encoded_images(5)
@@ -116,15 +122,38 @@ def test_ballet_turns_rotate_the_dancer(ballet, synth_config):
     cfg, paths = ballet
     turns = next(p for p in paths if p.stem == "turns")
     cfg2 = synth_config("dataset=ballet", "studio.ballet.frames_per_sequence=60")
-    from mvvbench.studio.poses import ballet_motion
-
     seq = next(s for s in cfg2.dataset.sequences if s.name == "turns")
-    q, _ = ballet_motion(seq, cfg2.dataset.base_pose, Studio.from_config(cfg2).performers[0].skeleton, 60, 25.0, np.zeros(3))
-    from mvvbench.skeleton.quaternion import to_euler
-
+    skeleton = Studio.from_config(cfg2).performers[0].skeleton
+    q, _ = ballet_motion(seq, cfg2.dataset.moves, cfg2.dataset.base_pose, skeleton, 60, 25.0, np.zeros(3))
     yaw = np.unwrap(to_euler(q[:, 0], "zyx")[:, 0])
     assert yaw.max() - yaw.min() > 2 * np.pi, "a pirouette turns more than once"
     assert turns.is_file()
+
+
+def test_ballet_plan_is_deterministic_for_a_seed(synth_config):
+    cfg = synth_config("dataset=ballet")
+    a, b = (plan(cfg, Studio.from_config(cfg), Path("unused")) for _ in range(2))
+    for x, y in zip(a, b, strict=True):
+        assert x.name == y.name
+        np.testing.assert_array_equal(x.local_rotations, y.local_rotations)
+        np.testing.assert_array_equal(x.root_positions, y.root_positions)
+
+
+def test_ballet_from_a_bvh_recording_of_the_dancer(tmp_path, synth_config):
+    """``motion.source: bvh`` drives the dancer from a recording (here one of our own motions, saved as BVH)."""
+    cfg = synth_config("dataset=ballet", "studio.ballet.frames_per_sequence=30")
+    seq = next(s for s in cfg.dataset.sequences if s.name == "releve")
+    skeleton = Studio.from_config(cfg).performers[0].skeleton
+    q, roots = ballet_motion(seq, cfg.dataset.moves, cfg.dataset.base_pose, skeleton, 30, 25.0, np.zeros(3))
+    recording = save_bvh(tmp_path / "recorded.bvh", MotionClip(skeleton, q, roots, 25.0))
+    bvh = synth_config(
+        "dataset=ballet", "dataset.motion.source=bvh", f"dataset.motion.bvh_files=[{recording}]", "studio.ballet.frames_per_sequence=4"
+    )
+    (path,) = synthesise(bvh, tmp_path / "out")
+    with open_capture(path) as capture:
+        assert path.stem == "recorded" and capture.frame_count == 4
+        assert capture.metadata.extra["motion_source"] == "bvh"
+        assert np.all(quat.angle_between(capture.poses().local_rotations, q[:4]) < 1e-4)
 
 
 @pytest.mark.skipif(not CMU.is_file(), reason="Debian package assimp-testmodels is not installed")

@@ -31,7 +31,7 @@ train.strategy: {one_of: [auto, ddp]}
 train.deterministic: {one_of: [true, false, warn]}
 train.num_workers: {type: int, min: 0}
 train.stats_frames: {type: int, min: 1}
-train.cpu_threads: {type: int, min: 1, or: [null]}
+train.threads: {type: int, min: 1}
 train.enable_progress_bar: {type: bool}
 model.name: {group: model}
 model.arch: {one_of: [small, paper]}
@@ -118,17 +118,27 @@ embedding.gplvm.dtype: {one_of: [float32, float64]}
 embedding.gplvm.seed: {type: int, min: 0}
 classifier.name: {group: classifier}
 classifier.C: {type: number, above: 0}
-classifier.gamma: {type: number, above: 0, or: [scale, auto]}
+classifier.gamma: {type: number, above: 0, or: [scale]}
+classifier.C_grid: {type: number, above: 0, each: true, or: [null]}
+classifier.gamma_scale_grid: {type: number, above: 0, each: true, or: [null]}
+classifier.inner_folds: {type: int, min: 2}
+classifier.scaling: {one_of: [per_feature, global, floored]}
+classifier.variance_floor: {type: number, min: 0}
 classifier.seed: {type: int, min: 0}
 
 # --- experiments (conf/run.yaml) ---
 main_job.sweep_jobs: {type: int, min: 1}
+main_job.robustness: {type: bool}
+robustness.folds: {type: int, min: 1}
+robustness.rom.performers: {type: int, min: 1}
+robustness.rom.repetitions: {type: int, min: 1}
 tracking.log_models: {one_of: [all, paper_split, none]}
 experiment.table: {group: experiment, or: [null]}
 experiment.rom_test_performers: {type: int, min: 1}
 experiment.ballet_test_sequences: {type: int, min: 1}
 experiment.fold: {type: int, min: 0, or: [paper]}
 experiment.rom_folds: {type: int, min: 1}
+experiment.train_seeds: {type: int, min: 1}
 experiment.ballet_folds: {type: int, min: 1}
 experiment.progress: {type: bool}
 experiment.feature_workers: {type: int, min: 1, or: [auto]}
@@ -164,6 +174,12 @@ dataset.rig.focal_px: {type: number, above: 0, or: [auto]}
 dataset.rig.fit_margin: {type: number, min: 0, below: 1}
 dataset.placement_jitter_m: {type: number, min: 0}
 dataset.variation_deg: {type: number, min: 0}
+dataset.facing_spread_deg: {type: number, min: 0, max: 180}
+dataset.twins: {one_of: [natural, exact]}
+dataset.bone_asymmetry: {type: number, min: 0}
+dataset.twin_asymmetry_deg: {type: number, min: 0}
+dataset.dominance_deg: {type: number, min: 0}
+dataset.right_handed: {type: number, min: 0, max: 1}
 dataset.motion.source: {one_of: [procedural, bvh]}
 dataset.motion.start_s: {type: number, min: 0}
 

@@ -8,7 +8,7 @@ defaults:
   - profile: quick
 
 output: ???          # ROM: a .mcap file (or a directory, holding rom.mcap); Ballet: a directory
-seed: 0
+seed: 1             # the reported captures; seed 0 is the development seed settings are chosen on (docs/protocol.md)
 executor: local      # where studio.workers render: local (processes on this machine) | ray (docs/scale_out.md)
 ray:
   address: null      # null: a cluster of num_cpus on loopback for this call; host:port or auto: an existing one

@@ -5,9 +5,11 @@ CNN1+DA2 (CNN1's softmax), CNN1+DA2+SVM (an SVM on CNN1's descriptors), and the 
 ladder's extra rungs, the same SVM on the ground-truth joints (JOINTS+SVM, the ceiling) and on the
 spatial histograms (SPATIAL+SVM). Scores of the test performers' frames give MAP (one-vs-rest AP
 averaged over classes), accuracy, pair-merged accuracy (a mirror twin counts as right) and the
-confusion matrix; the SVM rows also score the frames they were fitted to (training MAP). The
-CNN1 of CNN1+DA2 is trained once per fold and shared with CNN1+DA2+SVM. ``experiment.fold``
-picks the held-out performers (``common.rom_held_out``).
+confusion matrix; the SVM rows also score the frames they were fitted to (training MAP) and log
+the C and gamma their inner cross-validation over the training performers chose (``svm/C``,
+``svm/gamma``, and its best MAP ``svm/inner_cv_map_pct``). The CNN1 of CNN1+DA2 is trained
+once per fold and shared with CNN1+DA2+SVM. ``experiment.fold`` picks the held-out performers
+(``common.rom_held_out``).
 """
 
 from __future__ import annotations
@@ -38,15 +40,16 @@ DESCRIPTORS = ("JOINTS", "SPATIAL", "DFT", "CNN1")
 # The representation kind each descriptor is read from (JOINTS: the feature set's ground truth).
 _REPRESENTATION = {"JOINTS": "spatial", "SPATIAL": "spatial", "DFT": "dft", "CNN1": "spatial"}
 CLASSIFIERS = ("SVM", "softmax")
+SVM_SELECTION_FILE = "svm_selection.json"  # the SVM stage's C, gamma and, where it selected them, the inner CV's best MAP %
 
 
-def _split(features_path: Path, held_out: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(train frames, test frames, pose_class of all frames): labelled frames, ``held_out`` performers tested."""
+def _split(features_path: Path, held_out: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(train frames, test frames, pose_class and performer (str) of all frames): labelled frames, ``held_out`` performers tested."""
     from mvvbench.models.data import HistogramSet, split_by_performer
 
     data = HistogramSet.from_features(load_features(features_path), source=str(features_path)).labelled()
     train, test = split_by_performer(data, list(held_out))
-    return train.frames, test.frames, np.asarray(data.pose_class)
+    return train.frames, test.frames, np.asarray(data.pose_class), np.asarray(data.require("performer")).astype(str)
 
 
 def _svm_inputs(inputs: StageInputs) -> np.ndarray:
@@ -64,11 +67,16 @@ def _svm_scores(inputs: StageInputs) -> dict[str, int]:
     from mvvbench.embeddings import make_classifier
 
     config = inputs.config
-    train, test, classes = _split(inputs.paths["features"], config["held_out"])
+    train, test, classes, performers = _split(inputs.paths["features"], config["held_out"])
     X = _svm_inputs(inputs)
     train, test = np.sort(train), np.sort(test)
     svm = make_classifier(config["svm"], num_classes=config["num_classes"])
-    svm.fit(np.asarray(X[train]), classes[train])
+    # C and gamma are chosen by inner cross-validation over the training performers: the test fold is not in X[train].
+    svm.fit(np.asarray(X[train]), classes[train], groups=performers[train])
+    selection = {"C": svm.C_, "gamma": svm.gamma_}
+    if svm.inner_cv_map_ is not None:
+        selection["inner_cv_map_pct"] = 100.0 * float(svm.inner_cv_map_.max())
+    (inputs.work.out_dir / SVM_SELECTION_FILE).write_text(json.dumps(selection))
     _save_scores(inputs.work.out_dir, svm.decision_function(np.asarray(X[test])), classes[test], test)
     np.save(inputs.work.out_dir / "train_scores.npy", svm.decision_function(np.asarray(X[train])))
     np.save(inputs.work.out_dir / "train_labels.npy", classes[train])
@@ -81,7 +89,7 @@ def _softmax_scores(inputs: StageInputs) -> dict[str, int]:
     from mvvbench.models.inference import predict_class_scores
     from mvvbench.models.train import SUMMARY_FILE, load_model
 
-    _, test, classes = _split(inputs.paths["features"], inputs.config["held_out"])
+    _, test, classes, _ = _split(inputs.paths["features"], inputs.config["held_out"])
     test = np.sort(test)
     model = load_model(inputs.paths["cnn1"] / "model.ckpt")
     histograms = load_features(inputs.paths["features"]).histograms
@@ -130,6 +138,9 @@ def _evaluate(inputs: StageInputs) -> None:
         fitted, fitted_labels = np.load(train_scores), np.load(inputs.paths["scores"] / "train_labels.npy")
         metrics["train_map_pct"] = 100.0 * mean_average_precision(fitted_labels, fitted)
         metrics["train_accuracy_pct"] = 100.0 * accuracy(fitted_labels, np.argmax(fitted, axis=1))
+    selection = inputs.paths["scores"] / SVM_SELECTION_FILE
+    if selection.is_file():  # the SVM rows: the C and gamma the inner cross-validation chose, and its best MAP
+        metrics |= {f"svm/{name}": value for name, value in json.loads(selection.read_text()).items()}
     write_metrics(out, metrics)
     artifacts = out / ARTIFACTS_DIR
     artifacts.mkdir()
@@ -167,21 +178,23 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
             f"table1 row {row.row}: classifier {row.classifier} does not match the composed classifier "
             f"({None if composed is None else composed.name}); choose the row with table1_row=NAME"
         )
-    svm_config = {**split, "svm": {k: v for k, v in container(composed).items() if k != "description"}} if composed is not None else {}
+    svm = {k: v for k, v in container(composed).items() if k != "description"} if composed is not None else None
+    # The kernel's BLAS products run on train.threads threads (mvvbench.base.threads), part of the key.
+    svm_config = {**split, "svm": svm, "threads": int(cfg.train.threads)} if svm is not None else {}
     if row.descriptor != "CNN1":
-        scores = Stage("svm", "2", {**svm_config, "descriptor": row.descriptor}, {"features": features}, _svm_scores)
+        scores = Stage("svm", "3", {**svm_config, "descriptor": row.descriptor}, {"features": features}, _svm_scores)
     else:
         cnn1 = cnn1_stage(cfg, features, held_out)
         if row.classifier == "softmax":
             scores = Stage("softmax_scores", "2", split, {"cnn1": cnn1, "features": features}, _softmax_scores, display=display)
         else:
             descriptors = descriptors_stage(cfg, cnn1, features)
-            scores = Stage("svm", "2", svm_config, {"features": features, "descriptors": descriptors}, _svm_scores)
+            scores = Stage("svm", "3", svm_config, {"features": features, "descriptors": descriptors}, _svm_scores)
     augment = str(cfg.augment.name) if row.descriptor == "CNN1" else "none"
     fc = int(cfg.model.fc)
     title = f"{row.row} (FC {fc})" if row.descriptor == "CNN1" else row.row
     evaluate = Stage(
-        "table1_evaluate", "2", {"num_classes": split["num_classes"], "title": title}, {"scores": scores, "capture": rom}, _evaluate
+        "table1_evaluate", "3", {"num_classes": split["num_classes"], "title": title}, {"scores": scores, "capture": rom}, _evaluate
     )
     paper_split = sorted(held_out) == sorted(rom_held_out(cfg, rom, "paper"))
     params = {
@@ -192,4 +205,6 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
         "fold": fold,
         "paper_split": paper_split,
     }
+    if row.descriptor == "CNN1":  # a network's training seed: the report averages a fold's seeds
+        params["seed"] = int(cfg.train.seed)
     return Cell("table1", str(row.row), params, evaluate, ((rom, "train+test, split by performer"),), rom.path)

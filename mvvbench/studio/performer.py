@@ -1,10 +1,10 @@
 """Synthetic performers: proportions, clothing and colours, and their bodies as solids.
 
-A performer is a 21-joint skeleton (``Skeleton.standard(height, limb_scale)``) dressed in
-capsules (limbs, neck, head) and ellipsoids (pelvis, abdomen, chest, skirt). Sizes are for a
-1.75 m adult and scale with height; ``girth`` widens the torso and limbs. Every joint lies on
-a capsule's axis or inside an ellipsoid, so it projects inside the silhouette in every view.
-Colours are BGR in [0, 1].
+A performer is a 21-joint skeleton (``Skeleton.standard(height, limb_scale)``, optionally made a
+little asymmetric left to right, :func:`asymmetric_skeleton`) dressed in capsules (limbs, neck,
+head) and ellipsoids (pelvis, abdomen, chest, skirt). Sizes are for a 1.75 m adult and scale
+with height; ``girth`` widens the torso and limbs. Every joint lies on a capsule's axis or
+inside an ellipsoid, so it projects inside the silhouette in every view. Colours are BGR in [0, 1].
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from mvvbench.skeleton import quaternion as quat
-from mvvbench.skeleton.joints import JOINT_INDEX, Skeleton
+from mvvbench.skeleton.joints import JOINT_INDEX, JOINT_NAMES, MIRROR_INDEX, Skeleton
 from mvvbench.studio.raycast import Primitives
 
 _REFERENCE_HEIGHT_M = 1.75
@@ -87,6 +87,21 @@ def sample_performer(rng: np.random.Generator, cfg: DictConfig, name: str) -> Pe
         bottom_colour=_colour(rng, cfg.garment_bgr),
         shoe_colour=_colour(rng, cfg.shoe_bgr),
     )
+
+
+def asymmetric_skeleton(skeleton: Skeleton, rng: np.random.Generator, sd: float) -> Skeleton:
+    """``skeleton`` with each left/right pair of bones (every ``left_`` joint's offset and its
+    ``right_`` twin's) of unlike lengths: left times exp(d / 2), right times exp(-d / 2), with
+    d ~ N(0, ``sd``) per pair, so the relative difference is about d. Directions are kept."""
+    if sd < 0:
+        raise ValueError(f"bone asymmetry must be >= 0, got {sd}")
+    offsets = skeleton.offsets.copy()
+    for j, name in enumerate(JOINT_NAMES):
+        if name.startswith("left_"):
+            d = rng.normal(0.0, sd)
+            offsets[j] *= np.exp(d / 2)
+            offsets[MIRROR_INDEX[j]] *= np.exp(-d / 2)
+    return Skeleton(offsets, skeleton.names, skeleton.parents)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

@@ -3,10 +3,12 @@
 A pose is written as joint -> ``[x, y, z]``: extrinsic Euler angles in degrees about the
 parent frame's axes (rest: T-pose facing +Y, left towards -X, Z up); joints not named take
 the dataset's ``base_pose``. ROM poses marked ``mirror`` become a ``left_`` and a ``right_``
-class (the right one is the mirror image, :func:`mirror_local_rotations`). Ballet sequences
-are cycles of keyframes, eased and slerped, travelling along an ellipse with optional turns
-(pirouettes within a cycle) and a slow promenade (the facing turning steadily, so that a
-sequence shows the dancer from every side, as a real capture would).
+class (the right one's template is the mirror image, :func:`mirror_local_rotations`); with
+``twins: natural`` each performer holds each side her own way (:func:`performer_pose_classes`).
+Ballet sequences are phrases of moves from a shared vocabulary (``dataset.moves``), each move a
+cycle of keyframes, eased and slerped, from and back to the base pose; a sequence plays its
+phrase in a loop, each entry at its own tempo and facing, travelling along an ellipse with an
+optional promenade (the facing turning steadily) and the moves' pirouettes.
 Feet are kept on the floor: the root height puts the lowest foot joint at its rest height.
 """
 
@@ -76,24 +78,85 @@ def _mirrored_spec(spec: list) -> list:
 
 @dataclass(frozen=True)
 class PoseClass:
-    """A ROM pose class: its index, name and (21, 4) wxyz local rotations (root excluded)."""
+    """A ROM pose class: its index, name and (21, 4) wxyz local rotations (root excluded).
+
+    ``pose`` names its spec in ``dataset.poses`` and ``side`` is ``"left"`` or ``"right"`` for the
+    two classes of a mirrored pose, None for the others.
+    """
 
     index: int
     name: str
     rotations: np.ndarray
+    pose: str = ""
+    side: str | None = None
 
 
 def rom_pose_classes(dataset: DictConfig) -> list[PoseClass]:
-    """The ROM classes in config order; a ``mirror`` pose gives ``left_<name>`` then ``right_<name>``."""
+    """The ROM class templates in config order; a ``mirror`` pose gives ``left_<name>`` then ``right_<name>``,
+    the right one the exact mirror image of the left."""
     classes: list[PoseClass] = []
     for spec in dataset.poses:
-        q = pose_from_spec(spec.joints, dataset.base_pose, where=f"dataset.poses[{spec.name}]")
+        name = str(spec.name)
+        q = pose_from_spec(spec.joints, dataset.base_pose, where=f"dataset.poses[{name}]")
         if spec.get("mirror", False):
-            classes.append(PoseClass(len(classes), f"left_{spec.name}", q))
-            classes.append(PoseClass(len(classes), f"right_{spec.name}", mirror_local_rotations(q)))
+            classes.append(PoseClass(len(classes), f"left_{name}", q, name, "left"))
+            classes.append(PoseClass(len(classes), f"right_{name}", mirror_local_rotations(q), name, "right"))
         else:
-            classes.append(PoseClass(len(classes), str(spec.name), q))
+            classes.append(PoseClass(len(classes), name, q, name))
     return classes
+
+
+def dominant_side_styles(classes: list[PoseClass], rng: np.random.Generator, sigma_deg: float) -> dict[str, np.ndarray]:
+    """How the dominant side holds each mirrored pose differently, shared by the population.
+
+    Returns pose name -> (21, 4) wxyz rotations of about ``sigma_deg`` degrees per joint (the
+    root's the identity: the facing is drawn apart), to compose onto the right class of a
+    right-handed performer (mirrored, onto the left class of a left-handed one). Drawn once per
+    dataset: it is what most performers' left and right have systematically unlike, which a
+    descriptor blind to mirror images can learn across performers.
+    """
+    styles = {}
+    for c in classes:
+        if c.side == "right":
+            styles[c.pose] = np.tile(quat.IDENTITY, (len(c.rotations), 1))
+            styles[c.pose][1:] = vary(styles[c.pose][1:], rng, sigma_deg)
+    return styles
+
+
+def performer_pose_classes(
+    classes: list[PoseClass],
+    rng: np.random.Generator,
+    *,
+    habit_deg: float,
+    dominant: str,
+    styles: Mapping[str, np.ndarray],
+) -> list[PoseClass]:
+    """One performer's own way of holding the mirrored poses, left and right each its own.
+
+    Args:
+        classes: the templates (:func:`rom_pose_classes`).
+        rng: this performer's generator; each side of each mirrored pose draws a habit of about
+            ``habit_deg`` degrees per joint but the root (:func:`vary`), fixed for all her repetitions.
+        dominant: ``"left"`` or ``"right"``, her dominant side, which also takes ``styles``
+            (:func:`dominant_side_styles`, mirrored for a left-handed performer).
+
+    Returns:
+        The classes in the same order; the non-mirrored ones unchanged.
+    """
+    if dominant not in ("left", "right"):
+        raise ValueError(f"dominant side must be 'left' or 'right', got {dominant!r}")
+    out = []
+    for c in classes:
+        if c.side is None:
+            out.append(c)
+            continue
+        q = c.rotations.copy()
+        q[1:] = vary(c.rotations[1:], rng, habit_deg)
+        if c.side == dominant:
+            style = styles[c.pose]
+            q = quat.multiply(q, style if dominant == "right" else mirror_local_rotations(style))
+        out.append(PoseClass(c.index, c.name, q, c.pose, c.side))
+    return out
 
 
 def vary(rotations: np.ndarray, rng: np.random.Generator, sigma_deg: float) -> np.ndarray:
@@ -127,16 +190,19 @@ def _smoothstep(x: np.ndarray) -> np.ndarray:
     return x * x * (3 - 2 * x)
 
 
-def keyframe_cycle(sequence: DictConfig, base: Mapping, phase: np.ndarray) -> np.ndarray:
-    """(F, 21, 4) rotations at cycle phases in [0, 1): eased slerp between consecutive keyframes."""
-    keys = sorted(sequence.keyframes, key=lambda k: float(k.phase))
+def keyframe_cycle(move: DictConfig, base: Mapping, phase: np.ndarray, *, where: str) -> np.ndarray:
+    """(F, 21, 4) rotations at cycle phases in [0, 1): eased slerp between consecutive keyframes,
+    the last one back to the first (phase 0) at phase 1."""
+    keys = sorted(move.keyframes, key=lambda k: float(k.phase))
     if not keys or float(keys[0].phase) != 0.0:
-        raise ValueError(f"ballet sequence {sequence.name}: keyframes must start at phase 0")
+        raise ValueError(f"{where}: keyframes must start at phase 0")
     phases = np.array([float(k.phase) for k in keys] + [1.0])
+    if np.any(np.diff(phases) <= 0):
+        raise ValueError(f"{where}: keyframe phases must be distinct and below 1, got {phases[:-1].tolist()}")
     poses = []
     for k in keys:
         joints = symmetric_spec(k.joints) if k.get("symmetric", False) else k.joints
-        poses.append(pose_from_spec(joints, base, where=f"ballet sequence {sequence.name}"))
+        poses.append(pose_from_spec(joints, base, where=where))
     poses.append(poses[0])
     poses = np.stack(poses)
     segment = np.clip(np.searchsorted(phases, phase, side="right") - 1, 0, len(keys) - 1)
@@ -145,28 +211,95 @@ def keyframe_cycle(sequence: DictConfig, base: Mapping, phase: np.ndarray) -> np
     return quat.slerp(poses[segment], poses[segment + 1], t)
 
 
+@dataclass(frozen=True)
+class PhraseEntry:
+    """One move of a Ballet sequence's phrase, as that sequence dances it.
+
+    Attributes:
+        move: its name in ``dataset.moves``.
+        duration_s: the move's ``duration_s`` over the entry's ``tempo``, seconds.
+        facing_deg: the direction faced during it, degrees counter-clockwise (seen from above)
+            from the sequence's own facing.
+        turns: whole turns (pirouettes, signed: + counter-clockwise) between ``turn_phases``.
+        turn_phases: (start, end) phases of the turns within the move.
+    """
+
+    move: str
+    duration_s: float
+    facing_deg: float
+    turns: float
+    turn_phases: tuple[float, float]
+
+
+# The dancer turns to an entry's facing during the first quarter of it, on her way out of the base pose.
+_FACING_EASE = 0.25
+
+
+def ballet_phrase(sequence: DictConfig, moves: DictConfig) -> list[PhraseEntry]:
+    """The entries of ``sequence.moves`` (``move``, optional ``tempo`` 1 and ``facing_deg`` 0), checked
+    against the vocabulary ``moves`` (name -> ``duration_s``, ``keyframes``, optional ``turns``)."""
+    where = f"ballet sequence {sequence.name}"
+    if not sequence.get("moves"):
+        raise ValueError(f"{where}: needs a list of moves, e.g. [{{move: demi_plie}}]")
+    entries = []
+    for k, entry in enumerate(sequence.moves):
+        name = str(entry.move)
+        if name not in moves:
+            raise ValueError(f"{where}, move {k}: unknown move {name!r}, expected one of {sorted(moves)}")
+        move = moves[name]
+        tempo, duration = float(entry.get("tempo", 1.0)), float(move.duration_s)
+        if not (tempo > 0 and duration > 0):
+            raise ValueError(f"{where}, move {k} ({name}): duration_s and tempo must be positive, got {duration} and {tempo}")
+        turns = float(move.get("turns", 0.0))
+        phases = (0.0, 1.0)
+        if turns:
+            phases = tuple(float(v) for v in move.turn_phases)
+            if not (len(phases) == 2 and 0 <= phases[0] < phases[1] <= 1):
+                raise ValueError(f"ballet move {name}: turn_phases must be [start, end] within [0, 1], got {list(phases)}")
+        entries.append(PhraseEntry(name, duration / tempo, float(entry.get("facing_deg", 0.0)), turns, phases))
+    return entries
+
+
 def ballet_motion(
-    sequence: DictConfig, base: Mapping, skeleton: Skeleton, frames: int, frame_rate: float, centre: np.ndarray
+    sequence: DictConfig, moves: DictConfig, base: Mapping, skeleton: Skeleton, frames: int, frame_rate: float, centre: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Procedural dance: (F, 21, 4) wxyz local rotations and (F, 3) root positions, metres."""
+    """Procedural dance: (F, 21, 4) wxyz local rotations and (F, 3) root positions, metres.
+
+    The sequence loops its phrase (:func:`ballet_phrase`) from time 0; ``moves`` is the vocabulary.
+    """
+    entries = ballet_phrase(sequence, moves)
     time = np.arange(frames) / frame_rate
-    cycle = time / float(sequence.cycle_s)
-    phase = cycle % 1.0
-    rotations = keyframe_cycle(sequence, base, phase)
+    durations = np.array([e.duration_s for e in entries])
+    starts = np.concatenate([[0.0], np.cumsum(durations)])
+    loop, within = np.divmod(time, starts[-1])
+    index = np.clip(np.searchsorted(starts, within, side="right") - 1, 0, len(entries) - 1)
+    phase = np.clip((within - starts[index]) / durations[index], 0.0, 1.0)
+
+    rotations = np.empty((frames, NUM_JOINTS, 4))
+    turned = np.zeros(frames)  # whole turns of the pirouettes so far
+    turns = np.array([e.turns for e in entries])
+    turns_before = np.concatenate([[0.0], np.cumsum(turns)])
+    for k, entry in enumerate(entries):
+        at = index == k
+        rotations[at] = keyframe_cycle(moves[entry.move], base, phase[at], where=f"ballet move {entry.move}")
+        start, end = entry.turn_phases
+        turned[at] = turns_before[k] + entry.turns * _smoothstep(np.clip((phase[at] - start) / (end - start), 0, 1))
+    turned += loop * turns_before[-1]
+
+    facing = np.deg2rad([e.facing_deg for e in entries])
+    previous = np.where(index > 0, facing[index - 1], np.where(loop > 0, facing[-1], facing[0]))
+    ease = _smoothstep(np.clip(phase / _FACING_EASE, 0, 1))
+    entry_facing = previous + (facing[index] - previous) * ease
+
     ax, ay = (float(v) for v in sequence.travel_m)
     omega = 2 * np.pi / float(sequence.travel_period_s)
     xy = centre[:2] + np.stack([ax * np.cos(omega * time), ay * np.sin(omega * time)], axis=1)
     velocity = np.stack([-ax * np.sin(omega * time), ay * np.cos(omega * time)], axis=1)
     moving = np.linalg.norm(velocity, axis=1) > 1e-9
     heading = np.where(moving, np.arctan2(velocity[:, 1], velocity[:, 0]) - np.pi / 2, 0.0)
-    yaw = heading + np.deg2rad(float(sequence.facing_deg))
+    yaw = heading + np.deg2rad(float(sequence.facing_deg)) + entry_facing + 2 * np.pi * turned
     promenade = float(sequence.get("facing_period_s", 0.0))  # seconds per full turn; the sign sets the direction
     if promenade:
         yaw = yaw + 2 * np.pi * time / promenade
-    turns = float(sequence.get("turns_per_cycle", 0.0))
-    if turns:
-        start, end = (float(v) for v in sequence.turn_phases)
-        within = _smoothstep(np.clip((phase - start) / (end - start), 0, 1))
-        yaw = yaw + 2 * np.pi * turns * (np.floor(cycle) + within)
     rotations = with_yaw(rotations, yaw)
     return rotations, grounded_roots(skeleton, rotations, xy)

@@ -9,7 +9,7 @@ bytes whatever the number of workers.
 from __future__ import annotations
 
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -18,7 +18,7 @@ from omegaconf import DictConfig
 from mvvbench.capture.camera import Camera
 from mvvbench.skeleton.kinematics import forward_kinematics
 from mvvbench.studio.backdrop import Backdrop, composite, make_backdrop
-from mvvbench.studio.performer import Performer, body_primitives, sample_performer
+from mvvbench.studio.performer import Performer, asymmetric_skeleton, body_primitives, sample_performer
 from mvvbench.studio.raycast import ViewRays, cast
 from mvvbench.studio.rig import ring_rig
 
@@ -60,6 +60,13 @@ class Studio:
         count = performer_count(cfg)
         rng = rng_for(cfg.seed, f"{dataset.name}/performers")
         performers = [sample_performer(rng, performer_cfg, f"p{i:02d}") for i in range(count)]
+        if natural_twins(dataset):
+            # a generator of its own per performer: the proportions and clothes stay those of exact twins
+            bones = float(dataset.bone_asymmetry)
+            performers = [
+                replace(p, skeleton=asymmetric_skeleton(p.skeleton, rng_for(cfg.seed, f"{dataset.name}/bones", i), bones))
+                for i, p in enumerate(performers)
+            ]
         return cls(cfg, cameras, rays, backdrops, performers, vmin, vmax)
 
     def render(
@@ -93,6 +100,15 @@ def image_size(cfg: DictConfig) -> tuple[int, int]:
     where the profile sets them, else ``studio.image_width``/``_height``."""
     sizes = cfg.studio.get(cfg.dataset.name) or {}
     return (int(sizes.get("image_width", cfg.studio.image_width)), int(sizes.get("image_height", cfg.studio.image_height)))
+
+
+def natural_twins(dataset: DictConfig) -> bool:
+    """Whether the dataset's left/right twins are a real performer's (``twins: natural``: asymmetric
+    bodies and sides) or exact mirror images (``exact``); datasets without pose twins have no ``twins``."""
+    twins = dataset.get("twins")
+    if twins not in (None, "natural", "exact"):
+        raise ValueError(f"dataset.twins must be 'natural' or 'exact', got {twins!r}")
+    return twins == "natural"
 
 
 def performer_count(cfg: DictConfig) -> int:

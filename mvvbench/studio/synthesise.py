@@ -1,7 +1,8 @@
 """Plan a dataset's frames, render them (in a process pool or on Ray when it pays) and write MCAP captures.
 
 ROM: one file; performer by performer, repetition by repetition, the 20 pose classes in
-order, each with per-repetition joint variation, random facing and placement; labels
+order (as that performer holds them, ``dataset.twins``), each with per-repetition joint
+variation, a facing within ``dataset.facing_spread_deg`` of the front and a random placement; labels
 ``pose_class``, ``pose_name``, ``performer`` (``p00``...) and ``sequence``
 (``p00_rep0``...). Ballet: one file per sequence, one dancer, 21-joint ground truth, motion
 from procedural keyframes or BVH recordings (``dataset.motion``).
@@ -27,12 +28,14 @@ from mvvbench.skeleton.bvh_reader import load_bvh
 from mvvbench.skeleton.kinematics import forward_kinematics_per_frame
 from mvvbench.studio.poses import (
     ballet_motion,
+    dominant_side_styles,
     grounded_roots,
+    performer_pose_classes,
     rom_pose_classes,
     vary,
     with_yaw,
 )
-from mvvbench.studio.studio import Studio, rng_for
+from mvvbench.studio.studio import Studio, natural_twins, rng_for
 
 GENERATOR = "mvvbench.studio"
 _FRAMES_PER_TASK = 4
@@ -66,16 +69,27 @@ def plan(cfg: DictConfig, studio: Studio, output: Path) -> list[SequencePlan]:
 
 def _plan_rom(cfg: DictConfig, studio: Studio, output: Path) -> SequencePlan:
     path = output if output.suffix == ".mcap" else output / "rom.mcap"
-    classes = rom_pose_classes(cfg.dataset)
+    dataset = cfg.dataset
+    templates = rom_pose_classes(dataset)
     repetitions = int(cfg.studio.rom.repetitions)
     centre = (studio.volume_min + studio.volume_max) / 2
-    jitter = float(cfg.dataset.placement_jitter_m)
+    jitter = float(dataset.placement_jitter_m)
+    spread = float(dataset.facing_spread_deg)
+    if not 0 <= spread <= 180:
+        raise ValueError(f"dataset.facing_spread_deg must be within [0, 180], got {spread}")
+    natural = natural_twins(dataset)
+    styles = dominant_side_styles(templates, rng_for(cfg.seed, "rom/dominance"), float(dataset.dominance_deg)) if natural else {}
     performer_ids, rotations, roots, labels = [], [], [], []
     for p, performer in enumerate(studio.performers):
+        classes = templates
+        if natural:
+            rng = rng_for(cfg.seed, "rom/twins", p)
+            dominant = "right" if rng.random() < float(dataset.right_handed) else "left"
+            classes = performer_pose_classes(templates, rng, habit_deg=float(dataset.twin_asymmetry_deg), dominant=dominant, styles=styles)
         for rep in range(repetitions):
             rng = rng_for(cfg.seed, "rom/variation", p, rep)
             for pose in classes:
-                q = with_yaw(vary(pose.rotations, rng, float(cfg.dataset.variation_deg)), rng.uniform(0, 2 * np.pi))
+                q = with_yaw(vary(pose.rotations, rng, float(dataset.variation_deg)), np.deg2rad(rng.uniform(-spread, spread)))
                 xy = centre[:2] + rng.uniform(-jitter, jitter, 2)
                 performer_ids.append(p)
                 rotations.append(q)
@@ -95,7 +109,7 @@ def _plan_ballet(cfg: DictConfig, studio: Studio, output: Path) -> list[Sequence
     plans = []
     if motion.source == "procedural":
         for seq in cfg.dataset.sequences:
-            q, roots = ballet_motion(seq, cfg.dataset.base_pose, dancer.skeleton, frames, rate, centre)
+            q, roots = ballet_motion(seq, cfg.dataset.moves, cfg.dataset.base_pose, dancer.skeleton, frames, rate, centre)
             plans.append(_ballet_plan(str(seq.name), output, q, roots, dancer.name))
     elif motion.source == "bvh":
         if not motion.bvh_files:
@@ -228,6 +242,8 @@ def capture_metadata(cfg: DictConfig, studio: Studio, sequence: SequencePlan) ->
     extra = {"profile": str(cfg.get("profile_name", "")), "performers": json.dumps(performers)}
     if cfg.dataset.name == "rom":
         extra["pose_classes"] = json.dumps([c.name for c in rom_pose_classes(cfg.dataset)])
+        extra["twins"] = str(cfg.dataset.twins)
+        extra["facing_spread_deg"] = f"{float(cfg.dataset.facing_spread_deg):g}"
     else:
         extra["motion_source"] = str(cfg.dataset.motion.source)
     return CaptureMetadata(

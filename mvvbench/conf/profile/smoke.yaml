@@ -30,6 +30,7 @@ experiment:
   rom_test_performers: 1
   ballet_test_sequences: 1
   rom_folds: 2                  # cross-validation folds over performers (the last one is the paper's split)
+  train_seeds: 2                # training seeds of each CNN1 row (two: enough to exercise the averaging)
   ballet_folds: 2               # folds over the 5 Ballet sequences
   progress: false
 
