@@ -39,6 +39,7 @@ experiment:
   ballet_test_sequences: 1          # the paper's Ballet split: 4 sequences train, the last one (sorted by name) tests
   fold: paper                       # paper (the split above) | 0 .. folds-1: cross-validation fold (a sweep axis)
   rom_folds: 5                      # Table 1: k folds over the sorted performers (contiguous groups)
+  train_seeds: 3                    # Table 1: training seeds of each CNN1 row per fold (train.seed 0 .. n-1, averaged within the fold)
   ballet_folds: 5                   # Table 2: folds over the sorted Ballet sequences (5: leave one sequence out)
   progress: true                    # tqdm bars inside stages
   feature_workers: auto             # feature extraction processes (auto: one per core for long captures)
