@@ -7,7 +7,8 @@ The package reads as the pipeline, in layers that import only downwards (lowest 
    MLflow store's names and searches, console errors, worker pools.
 2. ``skeleton`` (joints, quaternions, BVH) -> ``capture`` (MCAP captures and cameras) ->
    ``studio`` (synthetic captures) -> ``volume`` (PVH, spherical histograms).
-3. ``evaluation``, ``embeddings`` (SVM, NN, PLE, GP), ``models`` (CNN1, CNN2).
+3. ``evaluation`` (the metrics) -> ``embeddings`` (SVM, NN, PLE, GP), ``models`` (CNN1, CNN2):
+   the SVM's inner cross-validation scores with the tables' own MAP.
 4. ``report`` (tables and figures from the tracked runs) -> ``estimate`` (a logged model on a
    capture) -> ``experiments`` (Hydra sweeps, MLflow runs, the main job).
 5. ``cli`` and ``tracking_server``: the commands.

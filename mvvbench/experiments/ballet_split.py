@@ -6,19 +6,25 @@ when the yaw is estimated from the histogram (a rotation-invariant descriptor ca
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 
-def split_frames(features: Any, test_sequences: list[str], source: str) -> tuple[np.ndarray, np.ndarray]:
-    """(train frames, test frames) by sequence name; test frames in capture order (sequence, frame)."""
+def split_frames(features: Any, split: Mapping[str, Any], source: str) -> tuple[np.ndarray, np.ndarray]:
+    """(train frames, test frames) of ``split``: ``test_sequences`` (names) held out, and every
+    ``train_stride``-th training frame kept (1: all; the learning curve trains on fewer). Train frames
+    ascending, test frames in capture order (sequence, frame)."""
     from mvvbench.models.data import HistogramSet, split_by_sequence
 
+    stride = int(split["train_stride"])
+    if stride < 1:
+        raise ValueError(f"experiment.ballet_train_stride must be >= 1, got {stride}")
     data = HistogramSet.from_features(features, source=source)
-    train, test = split_by_sequence(data, test_sequences)
+    train, test = split_by_sequence(data, list(split["test_sequences"]))
     order = np.lexsort((np.asarray(features.frame_index)[test.frames], np.asarray(features.sequence)[test.frames]))
-    return np.sort(train.frames), test.frames[order]
+    return np.sort(train.frames)[::stride], test.frames[order]
 
 
 def fitting_rotations(rotations: np.ndarray, yaw: str) -> np.ndarray:

@@ -105,7 +105,7 @@ def build_estimator(config: Mapping[str, Any], paths: Mapping[str, Path]) -> tup
 
     method, placement_config = config["method"], config["placement"]
     features = load_features(paths["features"])
-    train, test = split_frames(features, placement_config["test_sequences"], str(paths["features"]))
+    train, test = split_frames(features, placement_config, str(paths["features"]))
     rotations = np.asarray(features.local_rotations, dtype=np.float64)[train]
     bones = np.asarray(features.bone_offsets, dtype=np.float64)[train]
     centroids = np.asarray(features.centroids, dtype=np.float64)[train]

@@ -71,7 +71,7 @@ def _facing(inputs: StageInputs) -> dict[str, Any]:
 
     config = inputs.config
     features = load_features(inputs.paths["features"])
-    train, test = split_frames(features, config["test_sequences"], str(inputs.paths["features"]))
+    train, test = split_frames(features, config, str(inputs.paths["features"]))
     histograms = features.histograms
     bands = config["latitude_bands"]
     query = longitude_spectra(histograms, frames=test, latitude_bands=bands)
@@ -126,7 +126,7 @@ def _place(
 def _embed(inputs: StageInputs) -> dict[str, Any]:
     config = inputs.config
     features = load_features(inputs.paths["features"])
-    train, test = split_frames(features, config["test_sequences"], str(inputs.paths["features"]))
+    train, test = split_frames(features, config, str(inputs.paths["features"]))
     descriptors = np.load(inputs.paths["descriptors"] / "descriptors.npy", mmap_mode="r")
     rotations = fitting_rotations(np.asarray(features.local_rotations, dtype=np.float64)[train], config["yaw"])
     from mvvbench.embeddings import make_embedding, predicts_std
@@ -150,7 +150,7 @@ def _mean_pose(inputs: StageInputs) -> dict[str, Any]:
 
     config = inputs.config
     features = load_features(inputs.paths["features"])
-    train, test = split_frames(features, config["test_sequences"], str(inputs.paths["features"]))
+    train, test = split_frames(features, config, str(inputs.paths["features"]))
     pose = mean_pose(fitting_rotations(np.asarray(features.local_rotations, dtype=np.float64)[train], config["yaw"]))
     _place(inputs, features, train, test, np.repeat(pose[None], len(test), axis=0))
     return {"train_frames": len(train), "test_frames": len(test)}
@@ -164,7 +164,7 @@ def _oracle_pose(inputs: StageInputs) -> dict[str, Any]:
 
     config = inputs.config
     features = load_features(inputs.paths["features"])
-    train, test = split_frames(features, config["test_sequences"], str(inputs.paths["features"]))
+    train, test = split_frames(features, config, str(inputs.paths["features"]))
     rotations = np.asarray(features.local_rotations, dtype=np.float64)
     truth = facing_free(rotations[test])
     nearest, angle_deg = nearest_pose_indices(truth, facing_free(rotations[train]))
@@ -179,7 +179,7 @@ def _fit_cnn2(inputs: StageInputs) -> dict[str, Any]:
 
     config = inputs.config
     features = load_features(inputs.paths["features"])
-    train, _ = split_frames(features, config["test_sequences"], str(inputs.paths["features"]))
+    train, _ = split_frames(features, config, str(inputs.paths["features"]))
     data = HistogramSet.from_features(features, source=str(inputs.paths["features"])).subset(train)
     init_from = load_model(inputs.paths["cnn1"] / "model.ckpt") if "cnn1" in inputs.paths else None
     model = fit_cnn2(data, None, fit_sections(config), checkpoint_dir=inputs.work.checkpoint_dir, logger=inputs.logger, init_from=init_from)
@@ -193,7 +193,7 @@ def _regress(inputs: StageInputs) -> dict[str, Any]:
     from mvvbench.models.train import load_model
 
     features = load_features(inputs.paths["features"])
-    _, test = split_frames(features, inputs.config["test_sequences"], str(inputs.paths["features"]))
+    _, test = split_frames(features, inputs.config, str(inputs.paths["features"]))
     model = load_model(inputs.paths["cnn2"] / "model.ckpt")
     positions = predict_positions(
         model, features.histograms[test], centroids=np.asarray(features.centroids)[test], progress=inputs.config["progress"]
@@ -288,7 +288,7 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     names = sorted(d.path.stem for d in ballet)
     fold, test_names = _held_out_sequences(cfg, names)
     paper_split = sorted(test_names) == sorted(_held_out_sequences(cfg, names, "paper")[1])
-    split = {"test_sequences": test_names}
+    split = {"test_sequences": test_names, "train_stride": int(cfg.experiment.ballet_train_stride)}
     display = {"progress": bool(cfg.experiment.progress)}
     fc = int(cfg.model.fc)
     datasets: list[tuple[Any, str]] = []
