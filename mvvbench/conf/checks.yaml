@@ -139,6 +139,7 @@ experiment.ballet_test_sequences: {type: int, min: 1}
 experiment.fold: {type: int, min: 0, or: [paper]}
 experiment.rom_folds: {type: int, min: 1}
 experiment.train_seeds: {type: int, min: 1}
+experiment.ballet_train_stride: {type: int, min: 1}
 experiment.ballet_folds: {type: int, min: 1}
 experiment.progress: {type: bool}
 experiment.feature_workers: {type: int, min: 1, or: [auto]}

@@ -41,6 +41,7 @@ experiment:
   rom_folds: 5                      # Table 1: k folds over the sorted performers (contiguous groups)
   train_seeds: 3                    # Table 1: training seeds of each CNN1 row per fold (train.seed 0 .. n-1, averaged within the fold)
   ballet_folds: 5                   # Table 2: folds over the sorted Ballet sequences (5: leave one sequence out)
+  ballet_train_stride: 1            # Table 2: every k-th training frame is fitted to (1: all; the learning curve's axis)
   progress: true                    # tqdm bars inside stages
   feature_workers: auto             # feature extraction processes (auto: one per core for long captures)
 
