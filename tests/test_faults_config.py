@@ -32,7 +32,7 @@ COMMANDS = {
 }
 # Further groups each command is composed with: every shipped option.
 VARIANTS = {
-    "run": [f"experiment={e}" for e in ("table1", "table2")]
+    "run": [f"experiment={e}" for e in ("table1", "table2", "robustness")]
     + [f"table1_row={p.stem}" for p in sorted((CONF_DIR / "table1_row").glob("*.yaml"))]
     + [f"table2_method={p.stem}" for p in sorted((CONF_DIR / "table2_method").glob("*.yaml"))]
     + [f"representation={p.stem}" for p in sorted((CONF_DIR / "representation").glob("*.yaml"))]
@@ -62,7 +62,7 @@ def _refusal(cfg: DictConfig) -> str:
 def test_every_shipped_profile_and_option_passes(name, command_config):
     """Each profile with the command's defaults (and each experiment), each other option at the quick profile."""
     profiles = [f"profile={profile}" for profile in PROFILES] if name != "estimate" else [None]  # no profile there
-    experiments = ["experiment=table1", "experiment=table2"] if name == "run" else []
+    experiments = ["experiment=table1", "experiment=table2", "experiment=robustness"] if name == "run" else []
     for profile in profiles:
         for variant in [None, *experiments]:
             check(command_config(name, [o for o in (profile, variant) if o]))
@@ -71,7 +71,7 @@ def test_every_shipped_profile_and_option_passes(name, command_config):
             check(command_config(name, [variant]))
 
 
-@pytest.mark.parametrize("experiment", ["table1", "table2"])
+@pytest.mark.parametrize("experiment", ["table1", "table2", "robustness"])
 def test_every_cell_of_the_shipped_sweeps_passes(experiment, compose_config):
     """The experiment file's own sweep axes at every profile (fold ranges, methods, FC widths from the
     profile); its group axes (table1_row) are composed option by option above."""
@@ -86,6 +86,7 @@ def test_every_rule_names_a_key_that_a_command_has(command_config):
     configs = [command_config(name) for name in COMMANDS] + [command_config("synth", ["dataset=ballet"])]
     configs += [command_config("run", [f"table2_method={method}"]) for method in ("nn", "ple", "gp", "gplvm")]
     configs += [command_config("run", ["table1_row=dft_svm"])]  # the SVM rows compose conf/classifier/svm.yaml
+    configs += [command_config("run", ["experiment=robustness"])]  # its sizes: robustness.rom, robustness.folds
     present = {key for key in load_rules() for cfg in configs if OmegaConf.select(cfg, key, default=KeyError) is not KeyError}
     assert set(load_rules()) - present == set()
 

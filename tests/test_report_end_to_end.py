@@ -526,7 +526,7 @@ def test_index_links_every_table_and_figure(report):
     for path in report[1]:
         if path.suffix == ".png":
             assert f"({path.relative_to(report[0]).as_posix()})" in text
-    assert "FC 1K, DynThrs on" in text, "the figure configuration is the one with the lowest error"
+    assert "FC 4K, DynThrs on" in text, "the figures are at the paper's configuration (widest FC, DynThrs on)"
     assert "did not finish: 2 FAILED" in text
 
 

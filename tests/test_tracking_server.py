@@ -35,6 +35,7 @@ pytestmark = pytest.mark.skipif(
 )
 
 TABLE1_ROWS = {"DFT+SVM", "CNN1+DA1", "CNN1+DA2", "CNN1+DA2+SVM", "JOINTS+SVM", "SPATIAL+SVM"}
+SEEDS = ["0", "1"]  # the smoke profile's train_seeds (Table 1's CNN1 rows)
 FOLDS = {"0", "1"}  # the smoke profile's rom_folds
 ADMIN = ("admin", "a-test-password-of-this-module")
 
@@ -107,8 +108,9 @@ def _runs(url: str, role: str) -> list:
 
 def test_two_concurrent_sweeps_leave_every_cell_finished_exactly_once(server, swept):
     cells = _runs(server.url, "cell")
-    assert sorted((c.data.tags["mvvbench.row"], c.data.params["fold"]) for c in cells) == sorted(
-        (row, fold) for row in TABLE1_ROWS for fold in FOLDS
+    seeds = {row: (SEEDS if row.startswith("CNN1") else [None]) for row in TABLE1_ROWS}
+    assert sorted(((c.data.tags["mvvbench.row"], c.data.params["fold"], c.data.params.get("seed")) for c in cells), key=str) == sorted(
+        ((row, fold, seed) for row in TABLE1_ROWS for fold in FOLDS for seed in seeds[row]), key=str
     ), "one run per cell: the sweep that came second reused the other's runs"
     assert {c.info.status for c in cells} == {"FINISHED"}
     assert len({c.data.tags["mvvbench.cell_digest"] for c in cells}) == len(cells)

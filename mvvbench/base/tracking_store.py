@@ -27,6 +27,7 @@ EXPERIMENTS: dict[str, str] = {
     "table2": "mvvbench-table2",
     "ladder": "mvvbench-ladder",
     "features": "mvvbench-features",
+    "robustness": "mvvbench-robustness",
 }
 TAG_ROLE = "mvvbench.role"
 TAG_TABLE = "mvvbench.table"
@@ -58,6 +59,9 @@ EXPERIMENT_DESCRIPTIONS: dict[str, str] = {
     "descriptors (its cells run in the Table 1 sweep).",
     "features": "mvvbench features: one run per `mvvbench features` call, with the PVH's fidelity to the synthetic "
     "body (metrics volume/*).",
+    "robustness": "mvvbench robustness study: Table 1's rows and the information ladder on synthetic ROM captures "
+    "made with other facing spreads and twin kinds (params setting, facing_spread_deg, twins); a child run per "
+    "cell (row x setting x fold), a parent run per sweep with its table (robustness.json, .md, .csv).",
 }
 # The figures every cell of a table logs as they are (its result metrics: a comparison of the
 # table's cells has no empty rows). An evaluation figure only some cells have is logged under the
@@ -65,6 +69,7 @@ EXPERIMENT_DESCRIPTIONS: dict[str, str] = {
 # the networks' final figures under <stage>/, the front end's under volume/.
 RESULT_METRICS: dict[str, tuple[str, ...]] = {
     "table1": ("map_pct", "accuracy_pct", "pair_merged_accuracy_pct"),
+    "robustness": ("map_pct", "accuracy_pct", "pair_merged_accuracy_pct"),  # Table 1's cells on other captures
     "table2": (
         "position_error_mm",
         "position_error_cumulative_mm",

@@ -20,6 +20,7 @@ tracking_uri: ${oc.env:MLFLOW_TRACKING_URI,sqlite:///mlflow.db}
 # The main job (`mvvbench` with no arguments; mvvbench.experiments.main_job).
 main_job:
   sweep_jobs: 3                     # table cells run side by side (Hydra's joblib launcher, one torch thread each when jobs >= cores; one more job than the 2 cores keeps them busy while a cell waits on a stage lock or the tracking store); 1: one after another
+  robustness: false                 # then the robustness study too (conf/experiment/robustness.yaml): its captures, its sweep; the study profile sets it
 
 # Content-addressed stage store (features, CNN1, descriptors, SVM, embeddings, CNN2, evaluation).
 cache_dir: .mvvbench_cache

@@ -159,7 +159,8 @@ class SVMClassifier(ClassifierMixin, BaseEstimator):
         """Train on ``X`` (N, ...) float and ``y`` (N,) int class indices in [0, num_classes).
 
         ``groups`` (N,): each row's group (its performer); with it and a grid of more than one
-        point, C and gamma are chosen by grouped inner cross-validation over these rows alone.
+        point, C and gamma are chosen by grouped inner cross-validation over these rows alone
+        (with fewer than two groups there is nothing to cross-validate over: the configured values).
         """
         C_values, gamma_factors = self._check_params()
         X = self._features(X)
@@ -189,11 +190,13 @@ class SVMClassifier(ClassifierMixin, BaseEstimator):
         gamma = (1.0 / (X.shape[1] * variance) if variance > 0 else 1.0) if self.gamma == "scale" else float(self.gamma)
         squared = squared_distances(self.train_scaled_, self.train_scaled_)
         self.C_, self.gamma_, self.inner_cv_map_ = float(self.C), gamma, None
-        if groups is not None and len(C_values) * len(gamma_factors) > 1:
+        # Fewer than two groups (a smoke fold training on one performer): nothing to cross-validate over.
+        grouped = groups is not None and len(np.unique(groups)) >= 2
+        if grouped and len(C_values) * len(gamma_factors) > 1:
             self.inner_cv_map_ = self._inner_cv_map(squared, y, np.asarray(groups), gamma, C_values, gamma_factors)
             best_C, best_factor = np.unravel_index(np.argmax(self.inner_cv_map_), self.inner_cv_map_.shape)
             self.C_, self.gamma_ = C_values[best_C], gamma * gamma_factors[best_factor]
-        elif groups is not None:
+        elif grouped:
             self.C_, self.gamma_ = C_values[0], gamma * gamma_factors[0]
         self.trained_classes_, self.svcs_ = _fit_one_vs_rest(np.exp(-self.gamma_ * squared), y, self.C_)
         return self
@@ -203,8 +206,6 @@ class SVMClassifier(ClassifierMixin, BaseEstimator):
     ) -> np.ndarray:
         """(len C_values, len gamma_factors) mean MAP over grouped folds of the (N, N) training ``squared`` distances."""
         names = np.unique(groups)
-        if len(names) < 2:
-            raise ValueError(f"grouped inner cross-validation needs at least two groups, got {names.tolist()}")
         folds = GroupKFold(n_splits=min(self.inner_folds, len(names)), shuffle=True, random_state=self.seed)
         splits = list(folds.split(squared, y, groups))
         maps = np.zeros((len(C_values), len(gamma_factors), len(splits)))

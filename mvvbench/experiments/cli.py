@@ -20,7 +20,15 @@ if TYPE_CHECKING:
 # The overrides that change which captures a run reads; a sweep over any of them is checked value
 # by value (other sweeps are checked at their first value: they do not move the captures).
 _CAPTURE_KEYS = frozenset(
-    {"experiment", "data_dir", "experiment.rom_capture", "experiment.ballet_captures", "table2_method", "table2.method"}
+    {
+        "experiment",
+        "data_dir",
+        "experiment.rom_capture",
+        "experiment.ballet_captures",
+        "table2_method",
+        "table2.method",
+        "robustness.setting",
+    }
 )
 
 
@@ -36,20 +44,27 @@ def main(cfg: DictConfig) -> dict[str, float]:
     return dict(result.metrics)
 
 
-def required_captures(cfg: DictConfig, methods: Sequence[str]) -> dict[str, Path]:
-    """``{dataset: path}`` of the captures the experiment of ``cfg`` reads under ``cfg.data_dir``
-    (``methods``: the Table 2 methods it runs): Table 1 reads ROM; Table 2 reads Ballet, and ROM
-    too when a method embeds CNN1 descriptors. No experiment selected: none."""
+def required_captures(cfg: DictConfig, methods: Sequence[str], *, all_settings: bool = False) -> dict[str, tuple[Path, list[str]]]:
+    """``{dataset: (path, its synth overrides)}`` of the captures the experiment of ``cfg`` reads under
+    ``cfg.data_dir`` (``methods``: the Table 2 methods it runs): Table 1 reads ROM; Table 2 reads
+    Ballet, and ROM too when a method embeds CNN1 descriptors; the robustness study the ROM capture
+    of its setting, or of every setting (``all_settings``: the experiment's own sweep). No
+    experiment selected: none."""
+    from mvvbench.experiments import robustness
     from mvvbench.experiments.table2 import EMBEDDINGS
 
     data_dir = Path(cfg.data_dir)
     table = cfg.experiment.table
+    if table == robustness.TABLE:
+        settings = robustness.capture_settings(cfg)
+        chosen = settings.values() if all_settings else [robustness.selected_setting(cfg)]
+        return {f"rom ({s.name})": (robustness.capture_path(cfg, s.name), robustness.synth_overrides(cfg, s)) for s in chosen}
     needed: dict[str, Path] = {}
     if table == "table2":
         needed["ballet"] = data_dir / cfg.experiment.ballet_captures
     if table == "table1" or table == "table2" and any(method in EMBEDDINGS for method in methods):
         needed["rom"] = data_dir / cfg.experiment.rom_capture
-    return needed
+    return {dataset: (path, []) for dataset, path in needed.items()}
 
 
 def check_captures(conf_dir: Path, overrides: Sequence[str], *, multirun: bool) -> None:
@@ -69,6 +84,7 @@ def check_captures(conf_dir: Path, overrides: Sequence[str], *, multirun: bool) 
     fixed, swept = [], []
     parsed = parser.parse_overrides(list(overrides))
     method_given = any(override.key_or_group in ("table2_method", "table2.method") for override in parsed)
+    setting_given = any(override.key_or_group == "robustness.setting" for override in parsed)
     for override in parsed:
         if not override.is_sweep_override():
             fixed.append(override.input_line)
@@ -83,14 +99,14 @@ def check_captures(conf_dir: Path, overrides: Sequence[str], *, multirun: bool) 
             cfg = compose("run", overrides=[*fixed, *combination], return_hydra_config=multirun)
             require_reachable(str(cfg.tracking_uri))
             methods = [str(cfg.table2.method)] if method_given or not multirun else _swept_methods(cfg, parser)
-            for dataset, path in required_captures(cfg, methods).items():
+            for dataset, (path, synth) in required_captures(cfg, methods, all_settings=multirun and not setting_given).items():
                 try:
                     capture_files(path)
                 except FileNotFoundError:
+                    command = " ".join([f"mvvbench synth dataset={dataset.split()[0]} profile={cfg.profile_name} output={path}", *synth])
                     raise FileNotFoundError(
                         f"{path}: no {dataset} capture there (experiment {cfg.experiment.table} reads it from "
-                        f"data_dir={cfg.data_dir}); write it with `mvvbench synth dataset={dataset} "
-                        f"profile={cfg.profile_name} output={path}`, or run the main job `mvvbench`"
+                        f"data_dir={cfg.data_dir}); write it with `{command}`, or run the main job `mvvbench`"
                     ) from None
 
 

@@ -4,7 +4,10 @@
    are there, valid, and were written by the same synth config: a stamp file remembers it).
 2. Run ``mvvbench run -m experiment=table1`` and then ``experiment=table2`` (subprocesses, so
    each sweep is exactly what a user would run; their progress streams to this console).
-3. Write the report from the tracked runs and say where it is and how to open the MLflow UI.
+3. Where the profile asks for it (``main_job.robustness``), synthesise the robustness study's ROM
+   capture of every setting (``robustness.settings``, at ``robustness.rom``'s size; skipped as in 1)
+   and run ``mvvbench run -m experiment=robustness``.
+4. Write the report from the tracked runs and say where it is and how to open the MLflow UI.
 """
 
 from __future__ import annotations
@@ -54,25 +57,42 @@ def _valid_existing(output: Path, config_digest: str) -> bool:
         return False
 
 
-def synthesise_datasets(run_cfg: DictConfig, profile: str) -> dict[str, Path]:
-    """ROM and Ballet under ``run_cfg.data_dir`` at ``profile``; returns ``{dataset: path}``."""
+def _synthesise(label: str, output: Path, profile: str, overrides: Sequence[str]) -> None:
+    """``mvvbench synth OVERRIDES profile=PROFILE output=OUTPUT``, unless the stamp says it is there."""
     from mvvbench.studio import synthesise
 
+    synth_cfg = _compose("synth", [*overrides, f"profile={profile}", f"output={output}"])
+    digest = hashlib.sha256(OmegaConf.to_yaml(synth_cfg, resolve=True).encode()).hexdigest()
+    if _valid_existing(output, digest):
+        print(f"[mvvbench] {label}: {output} is there and valid; not synthesised again")
+        return
+    started = time.time()
+    print(f"[mvvbench] synthesising {label} ({profile} profile) into {output}")
+    output.parent.mkdir(parents=True, exist_ok=True)
+    synthesise(synth_cfg, output)
+    _stamp_path(output).write_text(json.dumps({"config_digest": digest, "profile": profile}))
+    print(f"[mvvbench] {label}: done in {time.time() - started:.0f} s")
+
+
+def synthesise_datasets(run_cfg: DictConfig, profile: str) -> dict[str, Path]:
+    """ROM and Ballet under ``run_cfg.data_dir`` at ``profile``; returns ``{dataset: path}``."""
     data_dir = Path(run_cfg.data_dir)
     paths = {}
     for dataset, key in DATASETS.items():
-        output = (data_dir / run_cfg.experiment[key]).resolve()
-        synth_cfg = _compose("synth", [f"dataset={dataset}", f"profile={profile}", f"output={output}"])
-        digest = hashlib.sha256(OmegaConf.to_yaml(synth_cfg, resolve=True).encode()).hexdigest()
-        if _valid_existing(output, digest):
-            print(f"[mvvbench] {dataset}: {output} is there and valid; not synthesised again")
-        else:
-            started = time.time()
-            print(f"[mvvbench] synthesising {dataset} ({profile} profile) into {output}")
-            synthesise(synth_cfg, output)
-            _stamp_path(output).write_text(json.dumps({"config_digest": digest, "profile": profile}))
-            print(f"[mvvbench] {dataset}: done in {time.time() - started:.0f} s")
-        paths[dataset] = output
+        paths[dataset] = (data_dir / run_cfg.experiment[key]).resolve()
+        _synthesise(dataset, paths[dataset], profile, [f"dataset={dataset}"])
+    return paths
+
+
+def synthesise_robustness_captures(robustness_cfg: DictConfig, profile: str) -> dict[str, Path]:
+    """The robustness study's ROM capture of every setting (``robustness_cfg``: the run config with
+    ``experiment=robustness``), at ``robustness.rom``'s size; returns ``{setting: path}``."""
+    from mvvbench.experiments import robustness
+
+    paths = {}
+    for name, setting in robustness.capture_settings(robustness_cfg).items():
+        paths[name] = robustness.capture_path(robustness_cfg, name).resolve()
+        _synthesise(f"rom ({name})", paths[name], profile, ["dataset=rom", *robustness.synth_overrides(robustness_cfg, setting)])
     return paths
 
 
@@ -117,6 +137,9 @@ def main(overrides: Sequence[str] | None = None) -> Path:
     sweep_overrides = parallel_overrides(int(run_cfg.main_job.sweep_jobs))
     for table in TABLES:
         run_sweep(table, [*sweep_overrides, *overrides])
+    if run_cfg.main_job.robustness:
+        synthesise_robustness_captures(_compose("run", [*overrides, "experiment=robustness"]), profile)
+        run_sweep("robustness", [*sweep_overrides, *overrides])
     from mvvbench.report import write_report
 
     tracking_uri = str(run_cfg.tracking_uri)

@@ -8,8 +8,9 @@ the parent sweep run, params, config, datasets, metrics and artifacts (``docs/tr
 Importing it registers the resolver ``${mvvbench.unique:}`` of ``conf/run.yaml``'s run and sweep
 folders: ``<pid>-<random hex>``, one value within one config (Hydra copies a sweep's resolver
 cache into each job's config), so runs and sweeps started in the same second get folders of
-their own. Every process that composes or runs ``run`` imports it (the task function's module,
-the sweep callback).
+their own; and ``${mvvbench.keys:${node}}``, the keys of a config mapping as a sweep axis
+(``conf/experiment/robustness.yaml`` sweeps its ``robustness.settings``). Every process that
+composes or runs ``run`` imports it (the task function's module, the sweep callback).
 """
 
 from __future__ import annotations
@@ -49,6 +50,14 @@ def unique_suffix() -> str:
 
 
 OmegaConf.register_new_resolver("mvvbench.unique", unique_suffix, use_cache=True, replace=True)
+
+
+def mapping_keys(node: Mapping[str, Any]) -> str:
+    """``a,b,c``: the keys of a config mapping, comma-separated, in order (a sweep over its entries)."""
+    return ",".join(str(key) for key in node)
+
+
+OmegaConf.register_new_resolver("mvvbench.keys", mapping_keys, replace=True)
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,7 @@ OUTCOME_FILE = "mvvbench_cell.json"
 # The figures a table cell is summarised by on the parent run (the table's headline columns).
 HEADLINE_METRICS: dict[str, tuple[str, ...]] = {
     "table1": ("map_pct",),
+    "robustness": ("map_pct",),
     "table2": ("position_error_mm", "angle_error_deg"),
 }
 STATUSES = ("computed", "reused", "failed")
@@ -96,6 +97,8 @@ def _cell_label(table: str, key: Any) -> str:
 
     if table == "table1":
         return table1_row_label(key.row, key.fc)
+    if table == "robustness":
+        return f"{table1_row_label(key.row, key.fc)} {key.setting}"
     state = "on" if key.dynthresh else "off"
     return f"{key.row} FC {fc_label(key.fc)} DynThrs {state}"
 
@@ -115,11 +118,11 @@ def sweep_table(runs: list[Any], sweep: Any = None) -> tuple[str, str, dict[str,
 
     Returns (Markdown, CSV, the table as columns for ``MlflowClient.log_table``, summary metrics).
     Markdown holds the table's grids as ``mvvbench report`` draws them (Table 1 and the
-    information ladder, or Table 2 and its further metrics) for the cells the sweep ran; CSV and
+    information ladder, Table 2 and its further metrics, or the robustness study's grids) for the cells the sweep ran; CSV and
     the MLflow table its flat records (one per cell, fold means at full precision, ``n/a`` where
     a figure does not apply). ``sweep``: the ``report.store.SweepRun`` the cells are shown under.
     """
-    from mvvbench.report import formats, tables
+    from mvvbench.report import formats, robustness, tables
     from mvvbench.report.folds import fold_cells
     from mvvbench.report.store import cell_run
     from mvvbench.report.write import default_settings
@@ -138,6 +141,10 @@ def sweep_table(runs: list[Any], sweep: Any = None) -> tuple[str, str, dict[str,
         if any(key.row in tables.LADDER_ROWS and key.row not in tables.TABLE1_ROWS for key in folded):
             grids.append(tables.build_ladder(folded, number_formats))
         records = tables.table1_records(folded)
+    elif table == robustness.TABLE:
+        grids = [robustness.build_grid(folded, number_formats, metric) for metric in robustness.METRICS]
+        grids.append(robustness.build_differences(folded, number_formats))
+        records = robustness.records(folded)
     else:
         grids = [tables.build_table2(folded, number_formats), tables.build_table2_extras(folded, number_formats)]
         records = tables.table2_records(folded)

@@ -63,7 +63,7 @@ def _method_option_nodes(table: str, params: Mapping[str, Any]) -> tuple[str, ..
         if method == "REG":
             return ("regression_model", "augment")  # CNN2 and the augmentation it trains with
         return (f"embedding.{method.lower()}",) if method in ("NN", "PLE", "GP", "GPLVM") else ()
-    if table == "table1":
+    if table in ("table1", "robustness"):  # the robustness study's cells are Table 1's on other captures
         nodes = ("model", "augment") if str(params.get("descriptor", "")) == "CNN1" else ()
         return nodes + (("classifier",) if str(params.get("classifier", "")) == "SVM" else ())
     return ()

@@ -47,10 +47,18 @@ FIGURES = {  # key -> title; fig. 4 is one file, figs. 6 and 7 one per fold
 
 
 def write_index(
-    out_dir: Path, label: ReportLabel, runs: TrackedRuns, tables: list[Table], figures: dict[str, object], omissions: Sequence[Omission]
+    out_dir: Path,
+    label: ReportLabel,
+    runs: TrackedRuns,
+    tables: list[Table],
+    figures: dict[str, object],
+    omissions: Sequence[Omission],
+    *,
+    sections: Sequence[str] = (),
 ) -> Path:
     """Write ``out_dir/index.md``: the label, the rule, the tables inline with links to their files,
-    the figures drawn, and why any was not drawn."""
+    the figures drawn, further studies' ``sections`` (Markdown, e.g. ``report.robustness``'s), and
+    why any figure was not drawn."""
     lines = ["# mvvbench report", "", label.markdown(), "", "## How cells are chosen", "", SELECTION_RULE, ""]
     ignored = ", ".join(f"{n} {status}" for status, n in sorted(runs.ignored.items()))
     if ignored:
@@ -88,6 +96,7 @@ def write_index(
         lines += ["### Volume: PVH and spherical histograms of one test frame", ""]
         for picture in volume:
             lines += [f"![{picture.stem}]({picture.relative_to(out_dir).as_posix()})", ""]
+    lines += list(sections)
     if omissions:
         lines += ["## Not drawn", ""] + [f"- {o.figure}: {o.reason}" for o in omissions] + [""]
     path = out_dir / "index.md"

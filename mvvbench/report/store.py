@@ -2,7 +2,8 @@
 
 A cell's key is ``(table, row, fc, dynthresh, fold)``: Table 1 keys carry the FC width for CNN1
 rows (None for the others) and no dynamic-threshold flag; Table 2 keys carry both; ``fold`` is
-the cross-validation fold (``report.folds`` groups a cell's folds).
+the cross-validation fold (``report.folds`` groups a cell's folds). The robustness study's cells
+(table ``robustness``) are keyed as Table 1's plus their capture ``setting``.
 
 Selection rule (``select_cells``): only child runs tagged ``mvvbench.role=cell`` whose status
 is FINISHED count. Of the runs sharing a key, the cell comes from the newest sweep (the parent
@@ -28,7 +29,8 @@ class CellKey:
     """Where a run lands in a table; ``fc`` in units, ``dynthresh`` None where not an axis,
     ``fold`` the cross-validation fold (``paper``, ``0`` ... ; ``all`` once folds are grouped),
     ``seed`` the training seed of a cell that trains a network (``0`` for the others; ``all``
-    once seeds are grouped)."""
+    once seeds are grouped), ``setting`` the capture setting of a robustness cell (``""`` for
+    Tables 1 and 2)."""
 
     table: str
     row: str
@@ -36,6 +38,7 @@ class CellKey:
     dynthresh: bool | None
     fold: str = "all"
     seed: str = "all"
+    setting: str = ""
 
 
 @dataclass(frozen=True)
@@ -112,19 +115,20 @@ def cell_key(table: str, row: str, params: dict[str, str], run_id: str) -> CellK
     """The key of a cell run from its tags and params (docs/tracking.md)."""
     fold = str(params.get("fold", "paper"))
     seed = str(params.get("seed", "0"))
-    if table == "table1":
+    if table in ("table1", "robustness"):
         descriptor = _param(params, "descriptor", run_id)
         fc = int(_param(params, "fc", run_id)) if descriptor.upper() == "CNN1" else None
-        return CellKey(table, row, fc, None, fold, seed)
+        setting = _param(params, "setting", run_id) if table == "robustness" else ""
+        return CellKey(table, row, fc, None, fold, seed, setting)
     if table == "table2":
         fc = int(_param(params, "fc", run_id))
         dynthresh = parse_bool(_param(params, "dynthresh", run_id), run_id=run_id, name="dynthresh")
         return CellKey(table, row, fc, dynthresh, fold, seed)
-    raise ReportError(f"run {run_id}: tag mvvbench.table={table!r} is neither table1 nor table2")
+    raise ReportError(f"run {run_id}: tag mvvbench.table={table!r} is none of table1, table2, robustness")
 
 
 def load_tracked_runs(tracking_uri: str) -> TrackedRuns:
-    """Read every sweep and cell run of the two studies from ``tracking_uri``."""
+    """Read every sweep and cell run of the studies (``tracking_store.EXPERIMENTS``) from ``tracking_uri``."""
     from mlflow.tracking import MlflowClient
 
     check_store_exists(tracking_uri)

@@ -1,7 +1,8 @@
 # @package _global_
 # Profile "study": the quick profile's methods on data closer to the paper's sizes (paper: 25
 # ROM performers, ~25k ROM frames, 9435 Ballet frames), sized for a 2-core CPU within two hours
-# (`mvvbench profile=study` measured about 46 minutes of computing there; reports/study/).
+# (`mvvbench profile=study` measured about 46 minutes of computing there for the two tables,
+# reports/study/; the robustness study, below, adds an estimated 33-37).
 # Everything not named here is the quick profile's.
 defaults:
   - quick
@@ -23,3 +24,19 @@ experiment:
   rom_test_performers: 5    # the paper's split
   rom_folds: 5
   ballet_folds: 5
+
+# The robustness study (conf/experiment/robustness.yaml) after the two tables, sized to add at most
+# ~40 minutes (the tables took ~46). CPU seconds measured on this 2-core machine at the quick ROM size
+# (12 performers x 4 repetitions, 960 frames; two runs agreed within 10%): a capture's synthesis 97, its
+# spatial and DFT features ~35 each; per fold CNN1+DA2 83 and CNN1+DA1 71 (their CNN1s), the four SVM
+# rows ~50 together: ~205 per fold, so 6 settings x (70 + 3 folds x 205) = ~4700 CPU s with the
+# syntheses, 39-44 min on 2 cores. The study's own 25 x 5 (2.6x the frames) would take ~1 h 40 min, and
+# 5 folds ~1.6x the sweep. Hence 10 x 4 (800 frames, time ~ frames: ~33-37 min) and the first 3 of the
+# 5 folds (each holds out 2 performers and trains on 8, 4/5 of them as in Table 1's cells).
+main_job:
+  robustness: true
+robustness:
+  rom:
+    performers: 10
+    repetitions: 4
+  folds: 3
