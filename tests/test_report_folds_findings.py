@@ -241,3 +241,14 @@ def test_the_per_fold_table_lists_every_fold_in_order_at_the_papers_configuratio
     assert rows["NN"][:4] == ["NN", 100.0, 110.0, 120.0] and float(rows["NN"][4]) == pytest.approx(110.0)
     assert rows["GP"][1:] == [MISSING] * 4, "a method without runs is missing, never filled in"
     assert "FC 4K, DynThrs on" in table.title
+
+
+def test_fine_tuning_compares_reg_ft_with_reg_fold_by_fold_and_is_absent_without_reg_ft() -> None:
+    from mvvbench.report.findings import build_fine_tuning
+
+    plain = [run("REG", str(f), table="table2", dynthresh=True, position_error_mm=100.0 + f) for f in range(3)]
+    tuned = [run("REG+FT", str(f), table="table2", dynthresh=True, position_error_mm=99.0 + f) for f in range(3)]
+    assert build_fine_tuning(fold_cells(cells_of(*plain)), FORMATS) is None
+    table = build_fine_tuning(fold_cells(cells_of(*plain, *tuned)), FORMATS)
+    ((where, difference, n, _),) = table.rows
+    assert where == "FC 1K, DynThrs on" and difference.startswith("+1.0") and n == "3"

@@ -392,6 +392,36 @@ def build_findings(findings: list[Finding], formats: dict[str, str]) -> Table:
     return Table("findings", "Secondary comparisons (shown, not counted)", columns, rows, notes)
 
 
+FINE_TUNED = "REG+FT"  # mvvbench.experiments.table2.FINE_TUNED_REG: CNN2 started from the ROM CNN1
+
+
+def build_fine_tuning(cells: dict[CellKey, FoldedRun], formats: dict[str, str]) -> Table | None:
+    """The paper's fine-tuning experiment (sec. 4.3: "negligible difference in final accuracy"): REG+FT
+    against REG at every (FC, DynThrs) both have, MPJPE, unadjusted; None when no REG+FT cell is tracked.
+
+    A claim of no difference is not one a t-test can reproduce, so this decides nothing: the
+    interval says how large a difference the folds leave possible.
+    """
+    keys = sorted({(k.fc, k.dynthresh) for k in cells if k.row == FINE_TUNED and k.fc is not None}, key=lambda c: (c[0], c[1]))
+    if not keys:
+        return None
+    columns = [
+        Column("configuration", "Configuration", "Configuration", align="l"),
+        Column("difference", "REG - REG+FT, MPJPE mm (mean ± 95%)", "REG - REG+FT", align="l"),
+        Column("n", "n", "n"),
+        Column("p", "p (unadjusted)", "p"),
+    ]
+    number = _number(POSITION_METRIC, formats)
+    rows = []
+    for fc, dynthresh in keys:
+        where = f"FC {fc_label(fc)}, DynThrs {'on' if dynthresh else 'off'}"
+        tuned, plain = cells.get(CellKey("table2", FINE_TUNED, fc, dynthresh)), cells.get(CellKey("table2", "REG", fc, dynthresh))
+        c = compare(tuned, plain, POSITION_METRIC, lower_is_better=True, text=where)
+        rows.append([where, MISSING, MISSING, MISSING] if c is None else [where, _interval(c, number), str(c.n), _p(c.p_value, c)])
+    notes = ["Positive: fine-tuning from CNN1 lowers the error. The paper found a negligible difference; this decides nothing."]
+    return Table("fine_tuning", "Fine-tuning CNN2 from CNN1 (sec. 4.3)", columns, rows, notes)
+
+
 def findings_records(findings: list[Finding]) -> list[dict[str, object]]:
     """Every comparison as a flat record for CSV: the primary ones with their test and verdict, then the secondary ones."""
     records = []

@@ -231,6 +231,7 @@ def _write_tables(
         built["findings_summary"],
         findings.build_primary_folds(decided, number_formats),
         findings.build_findings(decided, number_formats),
+        *filter(None, [findings.build_fine_tuning(cells["table2"], number_formats)]),
     ]
     contents = {
         "table1.md": formats.to_markdown(table1, label=label.markdown("table1")) + "\n" + formats.to_markdown(built["ladder"], label=""),
