@@ -6,7 +6,7 @@ Lightning's run includes what ``fit_cnn1`` really does (per-epoch checkpoints an
 first epoch of each run is a warm-up and is not timed. Runs alternate, and the median over
 repeats is reported, so load from other processes hits both sides alike.
 
-    .venv/bin/python benchmarks/bench_training.py [throughput] [--frames 2048] [--epochs 2] [--repeats 5] [--threads 1]
+    .venv/bin/python benchmarks/bench_training.py [throughput] [--frames 2048] [--epochs 2] [--repeats 5] [--threads 1]  (the quick profile's network)
 
 ``fit``: one training as the main job runs it (the profile's composed ``model``/``augment``/
 ``train`` config plus Hydra overrides, no validation set during training), timed, then the
@@ -16,6 +16,8 @@ held out; accuracy and MAP), CNN2 on Ballet feature folders, one per sequence (t
 sequence by name held out; MPJPE against the mean training pose's). One JSON line per run.
 
     .venv/bin/python benchmarks/bench_training.py fit --network cnn1 --features ROM_DIR [--profile quick] [override ...]
+
+Give ``fit`` features of development captures (seed 0, docs/protocol.md), never the reported ones.
     .venv/bin/python benchmarks/bench_training.py fit --network cnn2 --features SEQ_DIR [SEQ_DIR ...] [override ...]
 """
 
@@ -115,11 +117,8 @@ def fit_main(argv: list[str]) -> None:
     parser.add_argument("--network", choices=["cnn1", "cnn2"], default="cnn1")
     parser.add_argument("--features", nargs="+", required=True, help="ROM folder (cnn1) or one folder per Ballet sequence")
     parser.add_argument("--profile", default="quick")
-    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
-    parser.add_argument("overrides", nargs="*", help="Hydra overrides of conf/run.yaml, e.g. train.epochs=30")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides of conf/run.yaml, e.g. train.epochs=30 train.threads=2")
     args = parser.parse_args(argv)
-    if args.threads:
-        torch.set_num_threads(args.threads)
     cfg = _compose("run", [f"profile={args.profile}", *args.overrides])
     fit_cfg = training_config(cfg, "model" if args.network == "cnn1" else "regression_model")
     fit_cfg["train"]["enable_progress_bar"] = False
@@ -139,7 +138,7 @@ def fit_main(argv: list[str]) -> None:
         "network": args.network,
         "profile": args.profile,
         "overrides": args.overrides,
-        "threads": torch.get_num_threads(),
+        "threads": int(fit_cfg["train"]["threads"]),  # the fit computes on train.threads (mvvbench.base.threads)
         "fit_wall_s": round(wall, 1),
         "fit_cpu_s": round(cpu, 1),
         "load_1min": round(os.getloadavg()[0], 1),
@@ -167,40 +166,29 @@ def main() -> None:
     parser.add_argument("--augment", default="da2", choices=["none", "da1", "da2"])
     parser.add_argument("--norm", default="lrn", choices=["lrn", "batch"])
     parser.add_argument("--longitude-padding", default="zeros", choices=["zeros", "circular"])
-    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    parser.add_argument("--threads", type=int, default=1, help="train.threads: torch CPU threads of both loops")
     args = parser.parse_args()
     if args.epochs < 2:
         parser.error("--epochs must be >= 2 (the first is a warm-up)")
-    if args.threads:
-        torch.set_num_threads(args.threads)
+    torch.set_num_threads(args.threads)  # the plain loop's; fit_cnn1 fixes its own to train.threads
 
     rng = np.random.default_rng(0)
     data = HistogramSet(rng.random((args.frames, 5, args.size, args.size), dtype=np.float32), pose_class=rng.integers(0, 20, args.frames))
-    cfg = OmegaConf.create(
-        {
-            "model": {
-                "arch": "small",
-                "conv_widths": None,
-                "fc": args.fc,
-                "dropout": 0.5,
-                "norm": args.norm,
-                "longitude_padding": args.longitude_padding,
-            },
-            "augment": {"name": args.augment, "noise_std": 0.1, "blur_sigma_min_deg": 0.0, "blur_sigma_max_deg": 5.0},
-            "train": {
-                "seed": 0,
-                "epochs": args.epochs,
-                "batch_size": args.batch_size,
-                "optimizer": "adamw",
-                "lr": 1e-3,
-                "weight_decay": 1e-4,
-                "scheduler": "none",
-                "accelerator": "auto",
-                "deterministic": "warn",
-                "enable_progress_bar": False,
-            },
-        }
-    )
+    from mvvbench.experiments.main_job import _compose
+
+    overrides = [
+        "profile=quick",
+        f"model.fc={args.fc}",
+        f"augment={args.augment}",
+        f"train.norm={args.norm}",
+        f"train.longitude_padding={args.longitude_padding}",
+        f"train.epochs={args.epochs}",
+        f"train.batch_size={args.batch_size}",
+        f"train.threads={args.threads}",
+        "train.scheduler=none",
+        "train.enable_progress_bar=false",
+    ]
+    cfg = OmegaConf.masked_copy(_compose("run", overrides), ["model", "augment", "train"])
     timed_samples = args.frames * (args.epochs - 1)
     plain, lightning = [], []
     for repeat in range(args.repeats):
