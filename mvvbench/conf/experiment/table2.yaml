@@ -10,6 +10,9 @@ defaults:
   - override /table2_method: nn
 experiment:
   table: table2
+  # The methods the sweep runs (conf/table2_method/); the study profile adds reg_ft, the paper's
+  # fine-tuning experiment (20 more CNN2 trainings, more than the quick profile's 20 minutes allow).
+  table2_methods: nn,ple,gp,gplvm,reg,mean,oracle
   cell_builder:
     _target_: mvvbench.experiments.table2.build_cell
 hydra:
@@ -18,6 +21,6 @@ hydra:
       # The first axis varies slowest. Fold first and the widths and thresholds last, so that cells
       # side by side (main_job.sweep_jobs) train different CNN1s rather than wait for the same one.
       experiment.fold: range(0,${experiment.ballet_folds})
-      table2_method: nn,ple,gp,gplvm,reg,mean,oracle
+      table2_method: ${experiment.table2_methods}
       model.fc: ${train.fc_widths[0]},${train.fc_widths[1]}
       representation.dynthresh.enabled: false,true

@@ -35,6 +35,9 @@ experiment:
   rom_test_performers: 2
   ballet_test_sequences: 1
   rom_folds: 5                  # cross-validation folds over performers (the last one is the paper's split)
+  train_seeds: 1                # one CNN1 seed per fold: each CNN1 takes ~75 s of a core here, and three seeds
+                                # (30 trainings) would take Table 1 alone past the 20 minutes `make run` has; the
+                                # study profile trains three
   ballet_folds: 5               # folds over the 5 Ballet sequences (leave one out)
   progress: true
 

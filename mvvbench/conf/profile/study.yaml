@@ -2,7 +2,7 @@
 # Profile "study": the quick profile's methods on data closer to the paper's sizes (paper: 25
 # ROM performers, ~25k ROM frames, 9435 Ballet frames), sized for a 2-core CPU within two hours
 # (`mvvbench profile=study` measured about 46 minutes of computing there for the two tables,
-# reports/study/; the robustness study, below, adds an estimated 33-37).
+# reports/study/; the robustness study, below, adds an estimated 33-37; the learning curve, below, is not yet timed).
 # Everything not named here is the quick profile's.
 defaults:
   - quick
@@ -21,6 +21,8 @@ studio:
     frames_per_sequence: 250  # 10 s per sequence at 25 fps, 1250 Ballet frames
 
 experiment:
+  table2_methods: nn,ple,gp,gplvm,reg,reg_ft,mean,oracle  # with the paper's fine-tuning row (REG+FT)
+  train_seeds: 3            # Table 1: three CNN1 seeds per fold, averaged within the fold
   rom_test_performers: 5    # the paper's split
   rom_folds: 5
   ballet_folds: 5
@@ -33,7 +35,13 @@ experiment:
 # syntheses, 39-44 min on 2 cores. The study's own 25 x 5 (2.6x the frames) would take ~1 h 40 min, and
 # 5 folds ~1.6x the sweep. Hence 10 x 4 (800 frames, time ~ frames: ~33-37 min) and the first 3 of the
 # 5 folds (each holds out 2 performers and trains on 8, 4/5 of them as in Table 1's cells).
+# The learning curve (conf/experiment/learning_curve.yaml) after Table 2: NN and REG at the widest FC,
+# DynThrs on, at 1/8, 1/4, 1/2 and all of the ~1000 training frames, 5 folds. Its stride-1 cells are
+# Table 2's stages; the new work per fold is three CNN2 trainings on 1/8 + 1/4 + 1/2 of the frames (at a
+# fixed epoch count, time ~ frames: 7/8 of one of Table 2's 4K REG trainings) and NN's facing and
+# embedding stages on as many frames. Not yet timed on its own.
 main_job:
+  learning_curve: true
   robustness: true
 robustness:
   rom:
