@@ -107,7 +107,6 @@ def _features(folders: list[str], network: str) -> HistogramSet:
 def fit_main(argv: list[str]) -> None:
     """Time one fit_cnn1 / fit_cnn2 on real features and score it (see the module docstring)."""
     from mvvbench.evaluation.classification import mean_average_precision
-    from mvvbench.experiments.common import training_config
     from mvvbench.experiments.main_job import _compose
     from mvvbench.models.data import split_by_performer, split_by_sequence
     from mvvbench.models.inference import predict_class_scores
@@ -120,8 +119,12 @@ def fit_main(argv: list[str]) -> None:
     parser.add_argument("overrides", nargs="*", help="Hydra overrides of conf/run.yaml, e.g. train.epochs=30 train.threads=2")
     args = parser.parse_args(argv)
     cfg = _compose("run", [f"profile={args.profile}", *args.overrides])
-    fit_cfg = training_config(cfg, "model" if args.network == "cnn1" else "regression_model")
-    fit_cfg["train"]["enable_progress_bar"] = False
+    model_key = "model" if args.network == "cnn1" else "regression_model"
+    sections = {
+        name: OmegaConf.to_container(cfg[key], resolve=True)
+        for name, key in (("model", model_key), ("augment", "augment"), ("train", "train"))
+    }
+    fit_cfg = OmegaConf.create({**sections, "train": {**sections["train"], "enable_progress_bar": False}})
     data = _features(args.features, args.network)
     if args.network == "cnn1":
         train, test = split_by_performer(data.labelled(), int(cfg.experiment.rom_test_performers))

@@ -144,15 +144,19 @@ SUBCOMMANDS: dict[str, Subcommand] = {
     ),
     "run": Subcommand(
         _run,
-        "run an experiment: run experiment=table1|table2|robustness [-m for its whole sweep]",
+        "run an experiment: run experiment=table1|table2|robustness|learning_curve [-m for its whole sweep]",
         config="run",
         plain_output=False,
-        usage="mvvbench run experiment=table1|table2|robustness [-m] [profile=NAME] [key=value ...]",
+        usage="mvvbench run experiment=table1|table2|robustness|learning_curve [-m] [profile=NAME] [key=value ...]",
         description="Run one cell of Table 1 or Table 2, or with -m the experiment's whole sweep, tracked in\n"
         "MLflow. Needs its captures under data_dir first (`mvvbench synth ...`, or the main job).",
         options=(
             ("experiment=table1|table2", "the table (Table 1: ROM classification; Table 2: Ballet poses)"),
             ("experiment=robustness", "Table 1's rows on ROM captures of other facing spreads and twins (robustness.setting=NAME)"),
+            (
+                "experiment=learning_curve",
+                "Table 2's NN and REG fitted to every k-th Ballet training frame (experiment.ballet_train_stride=K)",
+            ),
             ("-m", "the experiment's whole sweep (add axes: model.fc=1024,4096)"),
             ("profile=NAME", "sizes (smoke | quick | study | paper; default quick)"),
             ("data_dir=PATH", "where the captures are (default data: rom.mcap, ballet/)"),

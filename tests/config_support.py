@@ -30,7 +30,7 @@ def compose_config(config_name: str = "run", overrides: Sequence[str] = (), *, r
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    import mvvbench.experiments.runner  # noqa: F401  # its resolvers (${mvvbench.unique:}, ${mvvbench.keys:}), as `mvvbench run` has them
+    import mvvbench.experiments.runner  # noqa: F401  # its resolvers (${mvvbench.unique:}, .keys:, .values:), as `mvvbench run` has them
 
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):

@@ -32,7 +32,7 @@ COMMANDS = {
 }
 # Further groups each command is composed with: every shipped option.
 VARIANTS = {
-    "run": [f"experiment={e}" for e in ("table1", "table2", "robustness")]
+    "run": [f"experiment={e}" for e in ("table1", "table2", "robustness", "learning_curve")]
     + [f"table1_row={p.stem}" for p in sorted((CONF_DIR / "table1_row").glob("*.yaml"))]
     + [f"table2_method={p.stem}" for p in sorted((CONF_DIR / "table2_method").glob("*.yaml"))]
     + [f"representation={p.stem}" for p in sorted((CONF_DIR / "representation").glob("*.yaml"))]
@@ -62,7 +62,7 @@ def _refusal(cfg: DictConfig) -> str:
 def test_every_shipped_profile_and_option_passes(name, command_config):
     """Each profile with the command's defaults (and each experiment), each other option at the quick profile."""
     profiles = [f"profile={profile}" for profile in PROFILES] if name != "estimate" else [None]  # no profile there
-    experiments = ["experiment=table1", "experiment=table2", "experiment=robustness"] if name == "run" else []
+    experiments = [f"experiment={e}" for e in ("table1", "table2", "robustness", "learning_curve")] if name == "run" else []
     for profile in profiles:
         for variant in [None, *experiments]:
             check(command_config(name, [o for o in (profile, variant) if o]))
@@ -71,7 +71,7 @@ def test_every_shipped_profile_and_option_passes(name, command_config):
             check(command_config(name, [variant]))
 
 
-@pytest.mark.parametrize("experiment", ["table1", "table2", "robustness"])
+@pytest.mark.parametrize("experiment", ["table1", "table2", "robustness", "learning_curve"])
 def test_every_cell_of_the_shipped_sweeps_passes(experiment, compose_config):
     """The experiment file's own sweep axes at every profile (fold ranges, methods, FC widths from the
     profile); its group axes (table1_row) are composed option by option above."""
@@ -87,6 +87,7 @@ def test_every_rule_names_a_key_that_a_command_has(command_config):
     configs += [command_config("run", [f"table2_method={method}"]) for method in ("nn", "ple", "gp", "gplvm")]
     configs += [command_config("run", ["table1_row=dft_svm"])]  # the SVM rows compose conf/classifier/svm.yaml
     configs += [command_config("run", ["experiment=robustness"])]  # its sizes: robustness.rom, robustness.folds
+    configs += [command_config("run", ["experiment=learning_curve"])]  # its axis: learning_curve.strides
     present = {key for key in load_rules() for cfg in configs if OmegaConf.select(cfg, key, default=KeyError) is not KeyError}
     assert set(load_rules()) - present == set()
 
@@ -155,6 +156,11 @@ def test_choice_lists_agree_with_the_code():
         ("run", "train.fc_widths=[32,0]", "train.fc_widths = [32, 0]: must be a list of 2 items, each an integer >= 1"),
         ("run", "representation.histogram.bins=1", "representation.histogram.bins = 1: must be an integer >= 2"),
         ("run", "main_job.sweep_jobs=0", "main_job.sweep_jobs = 0: must be an integer >= 1"),
+        (
+            "run",
+            "experiment=learning_curve learning_curve.strides=[4,0]",
+            "learning_curve.strides = [4, 0]: must be a list of items, each an integer >= 1",
+        ),
         ("run", "table2_method=nn table2.method=KNN", "table2.method = KNN: must be one of NN, PLE, GP, GPLVM, REG, MEAN, ORACLE"),
         ("run", "representation.dynthresh.enabled=yes", "representation.dynthresh.enabled = yes: must be true or false"),
         ("run", "profile_name=fast", "profile_name = fast: must be one of paper, quick, smoke, study"),

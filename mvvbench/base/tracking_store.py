@@ -28,6 +28,7 @@ EXPERIMENTS: dict[str, str] = {
     "ladder": "mvvbench-ladder",
     "features": "mvvbench-features",
     "robustness": "mvvbench-robustness",
+    "learning_curve": "mvvbench-learning-curve",
 }
 TAG_ROLE = "mvvbench.role"
 TAG_TABLE = "mvvbench.table"
@@ -62,6 +63,9 @@ EXPERIMENT_DESCRIPTIONS: dict[str, str] = {
     "robustness": "mvvbench robustness study: Table 1's rows and the information ladder on synthetic ROM captures "
     "made with other facing spreads and twin kinds (params setting, facing_spread_deg, twins); a child run per "
     "cell (row x setting x fold), a parent run per sweep with its table (robustness.json, .md, .csv).",
+    "learning_curve": "mvvbench learning curve: Table 2's NN and REG cells (widest FC, dynamic threshold on) fitted to "
+    "every k-th Ballet training frame (params train_stride, setting 1/k, train_frames); a child run per cell "
+    "(method x stride x fold), a parent run per sweep with its table (learning_curve.json, .md, .csv).",
 }
 # The figures every cell of a table logs as they are (its result metrics: a comparison of the
 # table's cells has no empty rows). An evaluation figure only some cells have is logged under the
@@ -71,6 +75,15 @@ RESULT_METRICS: dict[str, tuple[str, ...]] = {
     "table1": ("map_pct", "accuracy_pct", "pair_merged_accuracy_pct"),
     "robustness": ("map_pct", "accuracy_pct", "pair_merged_accuracy_pct"),  # Table 1's cells on other captures
     "table2": (
+        "position_error_mm",
+        "position_error_cumulative_mm",
+        "position_error_yaw_aligned_mm",
+        "pa_mpjpe_mm",
+        "pck150_pct",
+        "velocity_error_mm",
+        "acceleration_error_mm",
+    ),
+    "learning_curve": (  # Table 2's cells fitted to fewer training frames
         "position_error_mm",
         "position_error_cumulative_mm",
         "position_error_yaw_aligned_mm",

@@ -1,4 +1,4 @@
-# `mvvbench run experiment=table1|table2 [-m]`: one table cell per job, a sweep per table.
+# `mvvbench run experiment=table1|table2|robustness|learning_curve [-m]`: one table cell per job, a sweep per table.
 # The experiment file picks the table and carries its sweep; the profile sizes everything.
 defaults:
   - model: cnn1
@@ -20,6 +20,7 @@ tracking_uri: ${oc.env:MLFLOW_TRACKING_URI,sqlite:///mlflow.db}
 # The main job (`mvvbench` with no arguments; mvvbench.experiments.main_job).
 main_job:
   sweep_jobs: 3                     # table cells run side by side (Hydra's joblib launcher, one torch thread each when jobs >= cores; one more job than the 2 cores keeps them busy while a cell waits on a stage lock or the tracking store); 1: one after another
+  learning_curve: false             # after Table 2, the learning curve (conf/experiment/learning_curve.yaml): its sweep on Table 2's captures; the study profile sets it
   robustness: false                 # then the robustness study too (conf/experiment/robustness.yaml): its captures, its sweep; the study profile sets it
 
 # Content-addressed stage store (features, CNN1, descriptors, SVM, embeddings, CNN2, evaluation).

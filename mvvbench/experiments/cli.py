@@ -46,11 +46,11 @@ def main(cfg: DictConfig) -> dict[str, float]:
 
 def required_captures(cfg: DictConfig, methods: Sequence[str], *, all_settings: bool = False) -> dict[str, tuple[Path, list[str]]]:
     """``{dataset: (path, its synth overrides)}`` of the captures the experiment of ``cfg`` reads under
-    ``cfg.data_dir`` (``methods``: the Table 2 methods it runs): Table 1 reads ROM; Table 2 reads
-    Ballet, and ROM too when a method embeds CNN1 descriptors; the robustness study the ROM capture
-    of its setting, or of every setting (``all_settings``: the experiment's own sweep). No
-    experiment selected: none."""
-    from mvvbench.experiments import robustness
+    ``cfg.data_dir`` (``methods``: the Table 2 methods it runs): Table 1 reads ROM; Table 2 and the
+    learning curve read Ballet, and ROM too when a method embeds CNN1 descriptors; the robustness study
+    the ROM capture of its setting, or of every setting (``all_settings``: the experiment's own sweep).
+    No experiment selected: none."""
+    from mvvbench.experiments import learning_curve, robustness
     from mvvbench.experiments.table2 import EMBEDDINGS
 
     data_dir = Path(cfg.data_dir)
@@ -60,9 +60,10 @@ def required_captures(cfg: DictConfig, methods: Sequence[str], *, all_settings: 
         chosen = settings.values() if all_settings else [robustness.selected_setting(cfg)]
         return {f"rom ({s.name})": (robustness.capture_path(cfg, s.name), robustness.synth_overrides(cfg, s)) for s in chosen}
     needed: dict[str, Path] = {}
-    if table == "table2":
+    reads_ballet = table in ("table2", learning_curve.TABLE)
+    if reads_ballet:
         needed["ballet"] = data_dir / cfg.experiment.ballet_captures
-    if table == "table1" or table == "table2" and any(method in EMBEDDINGS for method in methods):
+    if table == "table1" or reads_ballet and any(method in EMBEDDINGS for method in methods):
         needed["rom"] = data_dir / cfg.experiment.rom_capture
     return {dataset: (path, []) for dataset, path in needed.items()}
 

@@ -4,10 +4,12 @@
    are there, valid, and were written by the same synth config: a stamp file remembers it).
 2. Run ``mvvbench run -m experiment=table1`` and then ``experiment=table2`` (subprocesses, so
    each sweep is exactly what a user would run; their progress streams to this console).
-3. Where the profile asks for it (``main_job.robustness``), synthesise the robustness study's ROM
+3. Where the profile asks for it (``main_job.learning_curve``), run ``mvvbench run -m
+   experiment=learning_curve`` on the same captures (its stride-1 cells reuse Table 2's stages).
+4. Where the profile asks for it (``main_job.robustness``), synthesise the robustness study's ROM
    capture of every setting (``robustness.settings``, at ``robustness.rom``'s size; skipped as in 1)
    and run ``mvvbench run -m experiment=robustness``.
-4. Write the report from the tracked runs and say where it is and how to open the MLflow UI.
+5. Write the report from the tracked runs and say where it is and how to open the MLflow UI.
 """
 
 from __future__ import annotations
@@ -137,6 +139,8 @@ def main(overrides: Sequence[str] | None = None) -> Path:
     sweep_overrides = parallel_overrides(int(run_cfg.main_job.sweep_jobs))
     for table in TABLES:
         run_sweep(table, [*sweep_overrides, *overrides])
+    if run_cfg.main_job.learning_curve:
+        run_sweep("learning_curve", [*sweep_overrides, *overrides])
     if run_cfg.main_job.robustness:
         synthesise_robustness_captures(_compose("run", [*overrides, "experiment=robustness"]), profile)
         run_sweep("robustness", [*sweep_overrides, *overrides])

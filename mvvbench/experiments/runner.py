@@ -8,8 +8,10 @@ the parent sweep run, params, config, datasets, metrics and artifacts (``docs/tr
 Importing it registers the resolver ``${mvvbench.unique:}`` of ``conf/run.yaml``'s run and sweep
 folders: ``<pid>-<random hex>``, one value within one config (Hydra copies a sweep's resolver
 cache into each job's config), so runs and sweeps started in the same second get folders of
-their own; and ``${mvvbench.keys:${node}}``, the keys of a config mapping as a sweep axis
-(``conf/experiment/robustness.yaml`` sweeps its ``robustness.settings``). Every process that
+their own; ``${mvvbench.keys:${node}}``, the keys of a config mapping as a sweep axis
+(``conf/experiment/robustness.yaml`` sweeps its ``robustness.settings``); and
+``${mvvbench.values:${node}}``, the items of a config list as one (``conf/experiment/learning_curve.yaml``
+sweeps its ``learning_curve.strides``). Every process that
 composes or runs ``run`` imports it (the task function's module, the sweep callback).
 """
 
@@ -21,7 +23,7 @@ import os
 import secrets
 import sys
 import uuid
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -58,6 +60,14 @@ def mapping_keys(node: Mapping[str, Any]) -> str:
 
 
 OmegaConf.register_new_resolver("mvvbench.keys", mapping_keys, replace=True)
+
+
+def sequence_values(node: Sequence[Any]) -> str:
+    """``8,4,2,1``: the items of a config list, comma-separated, in order (a sweep over them)."""
+    return ",".join(str(value) for value in node)
+
+
+OmegaConf.register_new_resolver("mvvbench.values", sequence_values, replace=True)
 
 
 @dataclass(frozen=True)

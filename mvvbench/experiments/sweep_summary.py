@@ -33,6 +33,7 @@ HEADLINE_METRICS: dict[str, tuple[str, ...]] = {
     "table1": ("map_pct",),
     "robustness": ("map_pct",),
     "table2": ("position_error_mm", "angle_error_deg"),
+    "learning_curve": ("position_error_mm",),
 }
 STATUSES = ("computed", "reused", "failed")
 _UNSAFE_NAME = re.compile(r"[^\w.\- /]+")  # what MLflow refuses in a metric name (e.g. "+")
@@ -100,7 +101,8 @@ def _cell_label(table: str, key: Any) -> str:
     if table == "robustness":
         return f"{table1_row_label(key.row, key.fc)} {key.setting}"
     state = "on" if key.dynthresh else "off"
-    return f"{key.row} FC {fc_label(key.fc)} DynThrs {state}"
+    label = f"{key.row} FC {fc_label(key.fc)} DynThrs {state}"
+    return f"{label} stride {key.setting}" if table == "learning_curve" else label
 
 
 def _rows_with_results(grid: Any) -> Any:
@@ -118,11 +120,12 @@ def sweep_table(runs: list[Any], sweep: Any = None) -> tuple[str, str, dict[str,
 
     Returns (Markdown, CSV, the table as columns for ``MlflowClient.log_table``, summary metrics).
     Markdown holds the table's grids as ``mvvbench report`` draws them (Table 1 and the
-    information ladder, Table 2 and its further metrics, or the robustness study's grids) for the cells the sweep ran; CSV and
-    the MLflow table its flat records (one per cell, fold means at full precision, ``n/a`` where
-    a figure does not apply). ``sweep``: the ``report.store.SweepRun`` the cells are shown under.
+    information ladder, Table 2 and its further metrics, the robustness study's grids, or the learning
+    curve's table) for the cells the sweep ran; CSV and the MLflow table its flat records (one per cell,
+    fold means at full precision, ``n/a`` where a figure does not apply). ``sweep``: the
+    ``report.store.SweepRun`` the cells are shown under.
     """
-    from mvvbench.report import formats, robustness, tables
+    from mvvbench.report import formats, learning_curve, robustness, tables
     from mvvbench.report.folds import fold_cells
     from mvvbench.report.store import cell_run
     from mvvbench.report.write import default_settings
@@ -145,6 +148,9 @@ def sweep_table(runs: list[Any], sweep: Any = None) -> tuple[str, str, dict[str,
         grids = [robustness.build_grid(folded, number_formats, metric) for metric in robustness.METRICS]
         grids.append(robustness.build_differences(folded, number_formats))
         records = robustness.records(folded)
+    elif table == learning_curve.TABLE:
+        grids = [learning_curve.build_table(folded, number_formats)]
+        records = learning_curve.records(folded)
     else:
         grids = [tables.build_table2(folded, number_formats), tables.build_table2_extras(folded, number_formats)]
         records = tables.table2_records(folded)

@@ -58,7 +58,7 @@ _MAX_ERROR_CHARS = 5000
 def _method_option_nodes(table: str, params: Mapping[str, Any]) -> tuple[str, ...]:
     """The config nodes holding the options of the method a cell runs (its estimator, not the
     front end or the study settings every cell shares; those are in its ``config.yaml``)."""
-    if table == "table2":
+    if table in ("table2", "learning_curve"):  # the learning curve's cells are Table 2's fitted to fewer frames
         method = str(params.get("method", ""))
         if method == "REG":
             return ("regression_model", "augment")  # CNN2 and the augmentation it trains with

@@ -2,9 +2,9 @@
 
 ``write_report(tracking_uri, out_dir)`` reads the runs docs/tracking.md describes, picks one
 run per cell (rule: ``store``), and writes ``table1``/``table2`` as Markdown, LaTeX and CSV,
-figs. 4, 6 and 7, the volume pictures, the robustness study's table and figure (``robustness``,
-where the store holds its runs) and ``index.md``. ``mvvbench report [TRACKING_URI]``
-is its command.
+figs. 4, 6 and 7, the volume pictures, the robustness study's and the learning curve's tables and
+figures (``robustness``, ``learning_curve``, where the store holds their runs) and ``index.md``.
+``mvvbench report [TRACKING_URI]`` is its command.
 """
 
 from mvvbench.report.errors import ReportError

@@ -57,8 +57,8 @@ def write_index(
     sections: Sequence[str] = (),
 ) -> Path:
     """Write ``out_dir/index.md``: the label, the rule, the tables inline with links to their files,
-    the figures drawn, further studies' ``sections`` (Markdown, e.g. ``report.robustness``'s), and
-    why any figure was not drawn."""
+    the figures drawn, further studies' ``sections`` (Markdown: ``report.robustness``'s,
+    ``report.learning_curve``'s), and why any figure was not drawn."""
     lines = ["# mvvbench report", "", label.markdown(), "", "## How cells are chosen", "", SELECTION_RULE, ""]
     ignored = ", ".join(f"{n} {status}" for status, n in sorted(runs.ignored.items()))
     if ignored:

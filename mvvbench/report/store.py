@@ -3,7 +3,8 @@
 A cell's key is ``(table, row, fc, dynthresh, fold)``: Table 1 keys carry the FC width for CNN1
 rows (None for the others) and no dynamic-threshold flag; Table 2 keys carry both; ``fold`` is
 the cross-validation fold (``report.folds`` groups a cell's folds). The robustness study's cells
-(table ``robustness``) are keyed as Table 1's plus their capture ``setting``.
+(table ``robustness``) are keyed as Table 1's plus their capture ``setting``; the learning curve's
+(table ``learning_curve``) as Table 2's plus their training stride (param ``train_stride``) as ``setting``.
 
 Selection rule (``select_cells``): only child runs tagged ``mvvbench.role=cell`` whose status
 is FINISHED count. Of the runs sharing a key, the cell comes from the newest sweep (the parent
@@ -29,8 +30,8 @@ class CellKey:
     """Where a run lands in a table; ``fc`` in units, ``dynthresh`` None where not an axis,
     ``fold`` the cross-validation fold (``paper``, ``0`` ... ; ``all`` once folds are grouped),
     ``seed`` the training seed of a cell that trains a network (``0`` for the others; ``all``
-    once seeds are grouped), ``setting`` the capture setting of a robustness cell (``""`` for
-    Tables 1 and 2)."""
+    once seeds are grouped), ``setting`` the capture setting of a robustness cell or the training
+    stride of a learning-curve cell (``"4"``; ``""`` for Tables 1 and 2)."""
 
     table: str
     row: str
@@ -120,11 +121,12 @@ def cell_key(table: str, row: str, params: dict[str, str], run_id: str) -> CellK
         fc = int(_param(params, "fc", run_id)) if descriptor.upper() == "CNN1" else None
         setting = _param(params, "setting", run_id) if table == "robustness" else ""
         return CellKey(table, row, fc, None, fold, seed, setting)
-    if table == "table2":
+    if table in ("table2", "learning_curve"):
         fc = int(_param(params, "fc", run_id))
         dynthresh = parse_bool(_param(params, "dynthresh", run_id), run_id=run_id, name="dynthresh")
-        return CellKey(table, row, fc, dynthresh, fold, seed)
-    raise ReportError(f"run {run_id}: tag mvvbench.table={table!r} is none of table1, table2, robustness")
+        stride = _param(params, "train_stride", run_id) if table == "learning_curve" else ""
+        return CellKey(table, row, fc, dynthresh, fold, seed, stride)
+    raise ReportError(f"run {run_id}: tag mvvbench.table={table!r} is none of table1, table2, robustness, learning_curve")
 
 
 def load_tracked_runs(tracking_uri: str) -> TrackedRuns:

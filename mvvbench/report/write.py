@@ -14,7 +14,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
-from mvvbench.report import findings, formats, robustness, tables
+from mvvbench.report import findings, formats, learning_curve, robustness, tables
 from mvvbench.report.artifacts import read_confusion_matrix, read_per_frame_errors, read_predictions
 from mvvbench.report.errors import ReportError
 from mvvbench.report.figures import Panel, plot_confusion_matrices, plot_per_frame_errors
@@ -33,12 +33,25 @@ TABLE_FILES = (
     "findings.md",
     "findings.csv",
     *robustness.FILES,
+    *learning_curve.FILES,
 )
 # Figs. 6 and 7 are drawn once per fold: <stem>_fold_<fold>.png (the stem alone: reports written before).
-FIGURE_FILES = ("fig4_confusion.png", "fig6_per_frame_error*.png", "fig7_skeletons*.png", robustness.FIGURE)
+FIGURE_FILES = ("fig4_confusion.png", "fig6_per_frame_error*.png", "fig7_skeletons*.png", robustness.FIGURE, learning_curve.FIGURE)
 VOLUME_DIR = "volume"
+# Further studies: each its own table of runs, files, figure and index section, written where the store holds its runs.
+STUDIES = (robustness, learning_curve)
 # What the progress bar names, in order; the volume pictures (a PVH of one test frame) take longest.
-STEPS = ("reading the tracked runs", "tables", "fig. 4", "fig. 6", "fig. 7", "volume pictures", "robustness study", "index.md")
+STEPS = (
+    "reading the tracked runs",
+    "tables",
+    "fig. 4",
+    "fig. 6",
+    "fig. 7",
+    "volume pictures",
+    "robustness study",
+    "learning curve",
+    "index.md",
+)
 
 
 class _Steps:
@@ -104,8 +117,8 @@ def write_report(
     settings: DictConfig | None = None,
     progress: bool = True,
 ) -> list[Path]:
-    """Write Table 1, Table 2, figs. 4, 6, 7, the volume pictures, the robustness study (where the
-    store holds its runs) and ``index.md`` into ``out_dir``.
+    """Write Table 1, Table 2, figs. 4, 6, 7, the volume pictures, the robustness study and the learning
+    curve (each where the store holds its runs) and ``index.md`` into ``out_dir``.
 
     Reads only the tracked runs at ``tracking_uri`` (selection rule: ``store`` module). ``commit``
     and ``command`` label every output (default: this checkout's commit, ``sys.argv``);
@@ -130,9 +143,11 @@ def _write_report(
     settings = settings if settings is not None else default_settings()
     steps.start(STEPS[0])
     runs = load_tracked_runs(tracking_uri)
-    selected = {t: select_cells(runs, t, profile=settings.runs_profile) for t in ("table1", "table2", robustness.TABLE)}
-    if not selected[robustness.TABLE][1]:  # a profile that does not run the study: no section, nothing to say
-        del selected[robustness.TABLE]
+    tables_read = ("table1", "table2", *(study.TABLE for study in STUDIES))
+    selected = {t: select_cells(runs, t, profile=settings.runs_profile) for t in tables_read}
+    for study in STUDIES:
+        if not selected[study.TABLE][1]:  # a profile that does not run the study: no section, nothing to say
+            del selected[study.TABLE]
     cells = {t: chosen for t, (_, chosen) in selected.items()}
     label = ReportLabel(
         command=command or " ".join(["mvvbench", *sys.argv[1:]]),
@@ -156,13 +171,14 @@ def _write_report(
     written += [path for path in figures.values() if isinstance(path, Path)]
     written += [f.path for key in ("fig6", "fig7") for f in figures.get(key, []) if f.path is not None]
     written += figures.get("volume", [])
-    steps.start(STEPS[6])
     sections = []
-    if robustness.TABLE in folded:
-        files, section = robustness.write(folded[robustness.TABLE], dict(settings.number_formats), label, out_dir, dpi=settings.figures.dpi)
-        written += files
-        sections.append(section)
-    steps.start(STEPS[7])
+    for step, study in zip(STEPS[6:8], STUDIES, strict=True):
+        steps.start(step)
+        if study.TABLE in folded:
+            files, section = study.write(folded[study.TABLE], dict(settings.number_formats), label, out_dir, dpi=settings.figures.dpi)
+            written += files
+            sections.append(section)
+    steps.start(STEPS[8])
     written.append(write_index(out_dir, label, runs, list(built.values()), figures, context.omissions, sections=sections))
     return written
 

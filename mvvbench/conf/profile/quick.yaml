@@ -9,7 +9,9 @@ train:
   conv_widths: null         # the small arch's quarter-width convs
   fc_widths: [256, 1024]    # the paper's 1K and 4K, scaled down by 4 as the convs are
   epochs: 40                # CNN1: 96-97% training accuracy on ~800 ROM frames (benchmarks/bench_training.py fit)
-  cnn2_epochs: 10           # CNN2 (~320 Ballet frames; 20 trainings in the main job): at 15 epochs training MPJPE was 37-42 mm against the mean pose's 176-195 mm
+  cnn2_epochs: 30           # CNN2 (~320 Ballet frames, 20 trainings in the main job). Development Ballet (seed 0, FC 1K,
+                            # benchmarks/bench_training.py fit): 10 epochs 61 mm training / 61 mm held-out MPJPE (7 s), 40: 27 / 27 (28 s),
+                            # 120: 15 / 18 (92 s), still falling: not converged. 30 is what make run's 20 minutes leave room for
   batch_size: 64
 
 # Synthetic studio (mvvbench synth): ROM 960 frames x 8 views at 320x240 and Ballet 5 x 80 frames x
