@@ -71,27 +71,21 @@ EXPERIMENT_DESCRIPTIONS: dict[str, str] = {
 # table's cells has no empty rows). An evaluation figure only some cells have is logged under the
 # prefix of its family instead (PREFIXED_METRICS); training curves and figures go under train/,
 # the networks' final figures under <stage>/, the front end's under volume/.
+_TABLE1_RESULTS = ("map_pct", "accuracy_pct", "pair_merged_accuracy_pct")
+_TABLE2_RESULTS = (
+    "position_error_mm",
+    "position_error_cumulative_mm",
+    "position_error_yaw_aligned_mm",
+    "pa_mpjpe_mm",
+    "pck150_pct",
+    "velocity_error_mm",
+    "acceleration_error_mm",
+)
 RESULT_METRICS: dict[str, tuple[str, ...]] = {
-    "table1": ("map_pct", "accuracy_pct", "pair_merged_accuracy_pct"),
-    "robustness": ("map_pct", "accuracy_pct", "pair_merged_accuracy_pct"),  # Table 1's cells on other captures
-    "table2": (
-        "position_error_mm",
-        "position_error_cumulative_mm",
-        "position_error_yaw_aligned_mm",
-        "pa_mpjpe_mm",
-        "pck150_pct",
-        "velocity_error_mm",
-        "acceleration_error_mm",
-    ),
-    "learning_curve": (  # Table 2's cells fitted to fewer training frames
-        "position_error_mm",
-        "position_error_cumulative_mm",
-        "position_error_yaw_aligned_mm",
-        "pa_mpjpe_mm",
-        "pck150_pct",
-        "velocity_error_mm",
-        "acceleration_error_mm",
-    ),
+    "table1": _TABLE1_RESULTS,
+    "robustness": _TABLE1_RESULTS,  # Table 1's cells on other captures
+    "table2": _TABLE2_RESULTS,
+    "learning_curve": _TABLE2_RESULTS,  # Table 2's cells fitted to fewer training frames
 }
 PREFIXED_METRICS: dict[str, str] = {  # the evaluation's name (metrics.json) -> the tracked name
     "train_map_pct": "train/map_pct",  # Table 1, SVM rows: on the frames the SVM was fitted to

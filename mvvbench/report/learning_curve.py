@@ -22,7 +22,7 @@ from mvvbench.report.figures import constrained, pyplot, save
 from mvvbench.report.folds import Estimate, FoldedRun
 from mvvbench.report.label import ReportLabel
 from mvvbench.report.store import CellKey
-from mvvbench.report.tables import MISSING, Column, Marker, Table, Value, fc_label, with_interval
+from mvvbench.report.tables import MISSING, Column, Marker, Table, Value, fc_label, provenance, with_interval
 
 TABLE = "learning_curve"
 FILES = ("learning_curve.md", "learning_curve.csv")
@@ -131,12 +131,7 @@ def records(cells: Mapping[CellKey, FoldedRun]) -> list[dict[str, object]]:
                 "train_frames_mean": _training_frames([cell]) if cell is not None else MISSING,
             }
             record |= with_interval(METRIC, _estimate(cell))
-            record |= {
-                "status": "finished" if cell is not None else "missing",
-                "folds": ";".join(cell.cv_folds) if cell is not None else "",
-                "run_id": cell.run_id if cell is not None else "",
-                "profile": cell.profile if cell is not None else "",
-            }
+            record |= provenance(cell)
             out.append(record)
     return out
 

@@ -22,7 +22,7 @@ from mvvbench.report.figures import constrained, pyplot, save
 from mvvbench.report.folds import Estimate, FoldedRun
 from mvvbench.report.label import ReportLabel
 from mvvbench.report.store import CellKey
-from mvvbench.report.tables import MISSING, TABLE1_ROWS, Column, Marker, Table, Value, table1_row_label, with_interval
+from mvvbench.report.tables import MISSING, TABLE1_ROWS, Column, Marker, Table, Value, provenance, table1_row_label, with_interval
 
 TABLE = "robustness"
 FILES = ("robustness.md", "robustness.csv")
@@ -171,12 +171,7 @@ def records(cells: Mapping[CellKey, FoldedRun]) -> list[dict[str, object]]:
             }
             for metric in ("map_pct", "accuracy_pct", "pair_merged_accuracy_pct"):
                 record |= with_interval(metric, _estimate(cell, metric))
-            record |= {
-                "status": "finished" if cell is not None else "missing",
-                "folds": ";".join(cell.cv_folds) if cell is not None else "",
-                "run_id": cell.run_id if cell is not None else "",
-                "profile": cell.profile if cell is not None else "",
-            }
+            record |= provenance(cell)
             out.append(record)
     return out
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
 
-from mvvbench.report.folds import fold_order
+from mvvbench.report.folds import FoldedRun, fold_order
 from mvvbench.report.store import CellKey, CellRun
 
 
@@ -417,6 +417,13 @@ def table2_records(cells: dict[CellKey, CellRun], *, fc_widths: list[int] | None
                     record |= with_interval(m, table2_value(run, method, m))
                 records.append(record | _provenance(run))
     return records
+
+
+def provenance(cell: FoldedRun | None) -> dict[str, object]:
+    """A study CSV record's closing columns: whether the cell ran, its folds, its runs and their profile."""
+    if cell is None:
+        return {"status": "missing", "folds": "", "run_id": "", "profile": ""}
+    return {"status": "finished", "folds": ";".join(cell.cv_folds), "run_id": cell.run_id, "profile": cell.profile}
 
 
 def with_interval(name: str, value: float | Marker) -> dict[str, object]:
