@@ -289,7 +289,8 @@ def all_findings(table1: dict[CellKey, FoldedRun], table2: dict[CellKey, FoldedR
 
 _NOTES = [
     "Each finding is decided by one primary comparison declared in advance (mvvbench/report/findings.py says which and "
-    "why), at the widest FC width tracked (the paper's 4K) and, for Table 2, DynThrs on. Per fold the difference of the "
+    "why), at the widest FC width tracked (the paper's 4K where a profile has it: the study's; the quick profile's "
+    "widths 256 and 1K are the paper's 1K and 4K scaled down by 4, as its convolutions are) and, for Table 2, DynThrs on. Per fold the difference of the "
     "two cells, signed so that a positive difference supports the paper; the paired two-sided t-test of its mean over "
     f"the folds gives p. Holm-Bonferroni over the eight primary p-values (family-wise alpha {FAMILY_ALPHA}): reproduced "
     "when Holm rejects and the difference is positive, contradicted when it rejects and the difference is negative, "
