@@ -112,7 +112,8 @@ def test_table2_grid_is_complete_and_each_cnn1_is_trained_once(workspace):
             21 * metrics["position_error_mm"], rel=1e-6
         )
         assert ("rotations/angle_error_deg" in metrics) == (cell.data.params["method"] != "REG")
-        assert metrics["position_error_yaw_aligned_mm"] <= metrics["position_error_mm"] + 1e-6
+        # (That yaw alignment never raises the squared error it minimises is a unit test's: with a smoke CNN2 metres
+        # off, the mean of distances can rise a little while their squares fall.)
         assert ("gp/mean_predictive_variance" in metrics) == (cell.data.params["method"] in ("GP", "GPLVM"))
         per_frame = _artifact_text(workspace, cell.info.run_id, "per_frame_errors.csv").splitlines()
         assert per_frame[0] == "frame_index,angle_error_deg,position_error_mm"
@@ -153,7 +154,8 @@ def test_report_fills_every_cell_from_the_tracked_runs(workspace):
         p = cell.data.params
         means.setdefault(("table2", p["method"], p["fc"], p["dynthresh"]), []).append(cell.data.metrics["position_error_mm"])
     for key, values in means.items():
-        assert len(values) == len(FOLDS)
+        seeds = SEEDS if key[0] == "table1" and key[1].startswith("CNN1") else {"0"}
+        assert len(values) == len(FOLDS) * len(seeds), f"{key}: one run per fold (and per seed for a network's row)"
         text, number = (table1, f"{np.mean(values):.2f} ±") if key[0] == "table1" else (table2, f"{np.mean(values):.1f} ±")
         assert number in text, f"{key}: the mean over folds with its interval"
     assert (out / "findings.md").is_file()
