@@ -117,7 +117,9 @@ def test_two_concurrent_sweeps_leave_every_cell_finished_exactly_once(server, sw
     parents = _runs(server.url, "sweep")
     assert len(parents) == 2 and {p.info.status for p in parents} == {"FINISHED"}
     assert sum(p.data.metrics["sweep/cells_computed"] for p in parents) == len(cells)
-    assert all(p.data.metrics["sweep/cells_computed"] + p.data.metrics["sweep/cells_reused"] == len(cells) for p in parents)
+    # Each sweep has rows x folds x seeds jobs; a row without a network runs once, its other seeds reuse it.
+    jobs = len(TABLE1_ROWS) * len(FOLDS) * len(SEEDS)
+    assert all(p.data.metrics["sweep/cells_computed"] + p.data.metrics["sweep/cells_reused"] == jobs for p in parents)
     assert all(p.data.metrics["sweep/cells_failed"] == 0 for p in parents)
 
 
@@ -155,8 +157,9 @@ def test_report_over_http_draws_table1_from_the_servers_runs(server, swept):
     assert {r["row"].split(" ")[-1] for r in rows} == TABLE1_ROWS - {"JOINTS+SVM", "SPATIAL+SVM"}, "the paper's rows"
     for row in rows:
         folds = [cells[run_id] for run_id in row["run_id"].split()]
-        assert sorted(c.data.params["fold"] for c in folds) == sorted(FOLDS)
-        for metric in ("map_pct", "accuracy_pct"):
+        seeds = SEEDS if row["row"].split(" ")[-1].startswith("CNN1") else ["0"]
+        assert sorted(c.data.params["fold"] for c in folds) == sorted(f for f in FOLDS for _ in seeds), "every fold, once per seed"
+        for metric in ("map_pct", "accuracy_pct"):  # each fold averages its seeds; with as many seeds in every fold, the plain mean
             assert float(row[metric]) == pytest.approx(np.mean([c.data.metrics[metric] for c in folds]))
 
 
