@@ -33,7 +33,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from mvvbench.capture.reader import open_capture  # noqa: E402
-from mvvbench.estimate.model import Estimator, FacingModel, Placement, StageTimes  # noqa: E402
+from mvvbench.estimate.estimator import Estimator, FacingModel, Placement, StageTimes  # noqa: E402
 
 TRAIN, TEST = ("arabesque", "plie", "port_de_bras", "releve"), "turns"
 METHODS = ("NN", "PLE", "GP", "REG", "MEAN")
@@ -111,18 +111,25 @@ def fit_estimators(cfg, representation: dict, train: dict[str, np.ndarray]) -> d
     )
     descriptors = extract(cnn1, train["histograms"], str(cfg.model.descriptor_layer), progress=False)
     estimators = {
-        "REG": Estimator("REG", representation, skeleton, network=cnn2),
+        "REG": Estimator(kind="regression", method="REG", representation=representation, skeleton=skeleton, network=cnn2),
         "MEAN": Estimator(
-            "MEAN", representation, skeleton, mean_pose=mean_pose(facing_free(rotations)), facing=facing, placement=placement
+            kind="floor",
+            method="MEAN",
+            representation=representation,
+            skeleton=skeleton,
+            mean_pose=mean_pose(facing_free(rotations)),
+            facing=facing,
+            placement=placement,
         ),
     }
     for method in ("NN", "PLE", "GP"):
         name = method.lower()
         embedding = make_embedding({"method": name, name: embedding_options(cfg, name)}).fit(descriptors, facing_free(rotations))
         estimators[method] = Estimator(
-            method,
-            representation,
-            skeleton,
+            kind="embedding",
+            method=method,
+            representation=representation,
+            skeleton=skeleton,
             network=cnn1,
             descriptor_layer=str(cfg.model.descriptor_layer),
             embedding=embedding,
@@ -167,7 +174,12 @@ def main() -> None:
             print(f"synthesised Ballet ({profile} profile) in {time.perf_counter() - started:.0f} s")
         representation = container(cfg.representation)
         probe = Estimator(
-            "MEAN", representation, np.zeros((21, 3)), mean_pose=np.tile([1.0, 0, 0, 0], (21, 1)), placement=Placement("centroid")
+            kind="floor",
+            method="MEAN",
+            representation=representation,
+            skeleton=np.zeros((21, 3)),
+            mean_pose=np.tile([1.0, 0, 0, 0], (21, 1)),
+            placement=Placement("centroid"),
         )
         parts = [front_end_arrays(probe, data / f"{name}.mcap") for name in TRAIN]
         train = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}

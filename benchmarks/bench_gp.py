@@ -1,6 +1,6 @@
 """GP regression embedding against scikit-learn's GaussianProcessRegressor on the same data.
 
-Synthetic smooth mapping 64-D descriptors -> 21 joint quaternions (mvvbench.embeddings.synthetic),
+Synthetic smooth mapping 64-D descriptors -> 21 joint quaternions (tests/support/synthetic.py),
 targets prepared identically (sign-aligned, standardised components; kernel amplitude x RBF +
 noise, one kernel for all 84 outputs in both). At 2k pairs: our exact and sparse GP against
 scikit-learn's exact GP with its L-BFGS-B capped at ``--sklearn-maxiter`` iterations. At 8k
@@ -16,8 +16,10 @@ Ratios are against scikit-learn in the same run.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -25,9 +27,12 @@ import scipy.optimize
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Kernel, WhiteKernel
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))  # the tests' helpers (not in the package)
+
+from support.synthetic import smooth_pose_mapping
+
 from mvvbench.embeddings.gp_regression import GaussianProcessEmbedding
 from mvvbench.embeddings.preprocessing import PoseStandardiser
-from mvvbench.embeddings.synthetic import smooth_pose_mapping
 from mvvbench.evaluation import joint_angle_error_deg
 
 

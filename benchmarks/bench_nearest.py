@@ -1,7 +1,7 @@
 """Nearest-neighbour search for the NN and PLE embeddings: brute force (a matrix product, the
 default) against kd-trees (scipy's cKDTree, as the paper; scikit-learn's KD tree) at the paper's
 descriptor widths, 1K and 4K. Descriptors lie on a low-dimensional pose manifold plus noise, as
-CNN1 descriptors of a performer do (mvvbench.embeddings.synthetic). Times include building the
+CNN1 descriptors of a performer do (tests/support/synthetic.py). Times include building the
 index; ratios are against brute force in the same run.
 
     .venv/bin/python benchmarks/bench_nearest.py [--train 5000] [--queries 1000] [--dims 1024 4096]
@@ -10,14 +10,19 @@ index; ratios are against brute force in the same run.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 from sklearn.neighbors import NearestNeighbors
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))  # the tests' helpers (not in the package)
+
+from support.synthetic import smooth_pose_mapping
+
 from mvvbench.embeddings.nearest import DescriptorIndex
-from mvvbench.embeddings.synthetic import smooth_pose_mapping
 
 
 def _timed(search: Callable[[], np.ndarray]) -> tuple[float, np.ndarray]:

@@ -32,16 +32,19 @@ import cv2
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))  # the tests' helpers (not in the package)
+
+from config_support import representation
+from support.analytic import camera_ring, mannequin, render_silhouette
 
 from mvvbench.base.executors import Executor
 from mvvbench.capture import format as fmt
 from mvvbench.capture.camera import Camera
 from mvvbench.capture.writer import CaptureWriter
-from mvvbench.volume.analytic import camera_ring, mannequin, render_silhouette
 from mvvbench.volume.features import ARRAYS, extract_features
 
 VOLUME_MIN, VOLUME_MAX = np.array([-4.0, -2.0, 0.0]), np.array([4.0, 2.0, 2.0])
-REPRESENTATION = {"histogram": {"bins": 64}, "decode": {"reduction": 2}}
+OVERRIDES = ["histogram.bins=64", "decode.reduction=2"]  # conf/representation/spatial.yaml with these
 WORKERS = 2
 
 
@@ -101,18 +104,17 @@ def main() -> None:
     import ray
 
     print(f"load average (1/5/15 min) before: {load()} on {os.cpu_count()} cores")
+    spatial = representation("spatial", OVERRIDES)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         capture = tmp / "bench.mcap"
         write_capture(capture, frames)
-        alone_s, alone = timed(
-            lambda r: extract_features(capture, REPRESENTATION, cache_dir=tmp / f"one{r}", workers=1, progress=False), repeats
-        )
+        alone_s, alone = timed(lambda r: extract_features(capture, spatial, cache_dir=tmp / f"one{r}", workers=1, progress=False), repeats)
         opencv_threads = cv2.getNumThreads()
         cv2.setNumThreads(1)
         try:
             one_core_s, _ = timed(
-                lambda r: extract_features(capture, REPRESENTATION, cache_dir=tmp / f"core{r}", workers=1, progress=False), repeats
+                lambda r: extract_features(capture, spatial, cache_dir=tmp / f"core{r}", workers=1, progress=False), repeats
             )
         finally:
             cv2.setNumThreads(opencv_threads)
@@ -122,9 +124,7 @@ def main() -> None:
         try:
             executor = Executor("ray")
             ray_s, distributed = timed(
-                lambda r: extract_features(
-                    capture, REPRESENTATION, cache_dir=tmp / f"ray{r}", workers=WORKERS, executor=executor, progress=False
-                ),
+                lambda r: extract_features(capture, spatial, cache_dir=tmp / f"ray{r}", workers=WORKERS, executor=executor, progress=False),
                 repeats,
             )
         finally:

@@ -36,18 +36,22 @@ import cv2
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))  # the tests' helpers (not in the package)
+
+from config_support import representation, representation_config  # noqa: E402
+from support.analytic import camera_ring, mannequin, render_silhouette  # noqa: E402
 
 from mvvbench.capture import format as fmt  # noqa: E402
 from mvvbench.capture.camera import Camera  # noqa: E402
 from mvvbench.capture.reader import open_capture  # noqa: E402
 from mvvbench.capture.writer import CaptureWriter  # noqa: E402
-from mvvbench.volume import FrontEnd, RepresentationConfig, dynamic_threshold  # noqa: E402
-from mvvbench.volume.analytic import camera_ring, mannequin, render_silhouette  # noqa: E402
+from mvvbench.volume import FrontEnd, dynamic_threshold  # noqa: E402
 from mvvbench.volume.features import extract_features  # noqa: E402
 
 VOLUME_MIN, VOLUME_MAX = np.array([-4.0, -2.0, 0.0]), np.array([4.0, 2.0, 2.0])
 REDUCTION = 2
-CONFIG = RepresentationConfig(bins=64, decode_reduction=REDUCTION)
+OVERRIDES = ["histogram.bins=64", f"decode.reduction={REDUCTION}"]  # conf/representation/spatial.yaml with these
+CONFIG = representation_config("spatial", OVERRIDES)
 
 
 def reduced_camera(camera: Camera, reduction: int) -> Camera:
@@ -204,7 +208,7 @@ def main() -> None:
             start = time.perf_counter()
             extract_features(
                 path,
-                {"histogram": {"bins": 64}, "decode": {"reduction": REDUCTION}},
+                representation("spatial", OVERRIDES),
                 cache_dir=Path(tmp) / f"c{r}",
                 workers=2,
                 progress=False,

@@ -317,8 +317,9 @@ def _run_hydra(name: str, sub: Subcommand, rest: list[str]) -> None:
     import hydra
 
     from mvvbench.base.config_checks import check_overrides
+    from mvvbench.base.plugins import with_plugin_search_path
 
-    overrides = _as_overrides(sub, rest)
+    overrides = with_plugin_search_path(_as_overrides(sub, rest))  # installed plug-ins' configs (docs/extending.md)
     multirun = any(arg in ("-m", "--multirun") for arg in rest)
     if not _HYDRA_PRINT_FLAGS.intersection(rest):
         check_overrides(sub.config, _key_values(overrides))

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from capture_support import random_poses, write_small_capture
+from config_support import compose_config
 
 from mvvbench.capture import CaptureError, open_capture
 from mvvbench.capture.export import export_capture
@@ -35,17 +36,37 @@ def assert_same_cameras(a, b):
         assert (x.width, x.height) == (y.width, y.height)
 
 
+def _configured(overrides: list[str]) -> ImportSpec:
+    """``conf/import.yaml`` as ``mvvbench import`` reads it (``cli.spec_from_config``), paths to be replaced."""
+    return cli.spec_from_config(compose_config("import", ["output=unset.mcap", "views=[unset]", "calibration=unset.json", *overrides]))
+
+
+def import_spec(**fields) -> ImportSpec:
+    """The ImportSpec of ``conf/import.yaml``'s defaults (no BVH), ``fields`` replaced."""
+    return replace(_configured([]), **fields)
+
+
+def ground_truth(path: Path, **fields) -> GroundTruthSource:
+    """The ``bvh`` section of ``conf/import.yaml`` for the BVH at ``path``, ``fields`` replaced."""
+    return replace(_configured([f"bvh.path={path}"]).ground_truth, **fields)
+
+
+def size_fit(mode: str, **fields) -> SizeFit:
+    """``size_mismatch=mode``, the other ``size_*`` options ``conf/import.yaml``'s unless given."""
+    return replace(_configured([]).size_fit, mode=mode, **fields)
+
+
 def import_back(exported: Path, output: Path, calibration: str, views: list[Path], **changes) -> Path:
     fields = dict(
         output=output,
         views=views,
         calibration=exported / calibration,
         frame_rate=25.0,
-        ground_truth=GroundTruthSource(exported / "ground_truth.bvh", joint_map="mvvbench"),
+        ground_truth=ground_truth(exported / "ground_truth.bvh", joint_map="mvvbench"),
         performer="p0",
         progress=False,
     )
-    return import_capture(ImportSpec(**{**fields, **changes}))
+    return import_capture(import_spec(**{**fields, **changes}))
 
 
 def test_image_folders_and_json_calibration_round_trip_exactly(source, tmp_path):
@@ -85,12 +106,12 @@ def test_bvh_time_offset_and_rate_conversion_pick_the_right_instants(tmp_path, s
     clip = MotionClip(skeleton, np.stack([p.local_rotations for p in poses]), np.stack([p.root_position for p in poses]), 50.0)
     save_bvh(tmp_path / "gt.bvh", clip)
     exported = export_capture(source.path, tmp_path / "layout")
-    spec = ImportSpec(
+    spec = import_spec(
         output=tmp_path / "offset.mcap",
         views=[exported / f"cam{c}" for c in range(3)],
         calibration=exported / "calibration.json",
         frame_rate=25.0,
-        ground_truth=GroundTruthSource(tmp_path / "gt.bvh", joint_map="mvvbench", time_offset_s=0.02),
+        ground_truth=ground_truth(tmp_path / "gt.bvh", joint_map="mvvbench", time_offset_s=0.02),
         max_frames=4,
         progress=False,
     )
@@ -116,11 +137,11 @@ def test_frames_outside_the_bvh_span_are_an_error_or_dropped(tmp_path, source):
     )
     with pytest.raises(CaptureError, match="2 video frames fall outside the BVH's time span"):
         import_capture(
-            ImportSpec(output=tmp_path / "a.mcap", ground_truth=GroundTruthSource(tmp_path / "short.bvh", joint_map="mvvbench"), **spec)
+            import_spec(output=tmp_path / "a.mcap", ground_truth=ground_truth(tmp_path / "short.bvh", joint_map="mvvbench"), **spec)
         )
-    dropping = GroundTruthSource(tmp_path / "short.bvh", joint_map="mvvbench", outside="drop")
+    dropping = ground_truth(tmp_path / "short.bvh", joint_map="mvvbench", outside="drop")
     with pytest.warns(UserWarning, match="dropped"):
-        path = import_capture(ImportSpec(output=tmp_path / "b.mcap", ground_truth=dropping, **spec))
+        path = import_capture(import_spec(output=tmp_path / "b.mcap", ground_truth=dropping, **spec))
     with open_capture(path) as capture:
         assert capture.frame_count == 3
 
@@ -130,12 +151,12 @@ def test_import_refuses_mismatched_views(tmp_path, source):
     (exported / "cam2" / "000004.png").unlink()
     base = dict(calibration=exported / "calibration.json", frame_rate=25.0, progress=False)
     with pytest.raises(CaptureError, match="2 views for 3 calibrated cameras"):
-        import_capture(ImportSpec(output=tmp_path / "x.mcap", views=[exported / "cam0", exported / "cam1"], **base))
+        import_capture(import_spec(output=tmp_path / "x.mcap", views=[exported / "cam0", exported / "cam1"], **base))
     with pytest.raises(CaptureError, match=r"different lengths \(cam0: 5, cam1: 5, cam2: 4\)"):
-        import_capture(ImportSpec(output=tmp_path / "x.mcap", views=[exported / f"cam{c}" for c in range(3)], **base))
+        import_capture(import_spec(output=tmp_path / "x.mcap", views=[exported / f"cam{c}" for c in range(3)], **base))
     with pytest.raises(CaptureError, match="image folders carry no frame rate"):
         import_capture(
-            ImportSpec(
+            import_spec(
                 output=tmp_path / "x.mcap",
                 views=[exported / f"cam{c}" for c in range(3)],
                 calibration=base["calibration"],
@@ -232,7 +253,7 @@ def test_a_view_of_another_size_is_refused_naming_the_option(source, tmp_path):
     narrower = [replace(c, width=c.width - 4) for c in source.cameras]
     recalibrated(exported, narrower, "narrow.json")
     with pytest.raises(CaptureError, match=r"size_mismatch=pad cannot fit them: frames are 40x30 .* set size_mismatch=crop"):
-        import_back(exported, tmp_path / "x.mcap", "narrow.json", views, size_fit=SizeFit("pad"))
+        import_back(exported, tmp_path / "x.mcap", "narrow.json", views, size_fit=size_fit("pad"))
     assert not (tmp_path / "x.mcap").exists()
 
 
@@ -245,7 +266,7 @@ def test_pad_fills_frames_to_the_calibrated_size_and_keeps_K(source, tmp_path, a
         tmp_path / "pad.mcap",
         "tall.json",
         [exported / f"cam{c}" for c in range(3)],
-        size_fit=SizeFit("pad", anchor=anchor, pad=fill),
+        size_fit=size_fit("pad", anchor=anchor, pad=fill),
         image_format="png",
     )
     with open_capture(imported) as back:
@@ -271,7 +292,7 @@ def test_crop_cuts_frames_to_the_calibrated_size_and_keeps_K(source, tmp_path, a
         tmp_path / "crop.mcap",
         "small.json",
         [exported / f"cam{c}" for c in range(3)],
-        size_fit=SizeFit("crop", anchor=anchor),
+        size_fit=size_fit("crop", anchor=anchor),
         image_format="png",
     )
     with open_capture(imported) as back:
@@ -288,7 +309,7 @@ def test_scale_resizes_the_intrinsics_to_the_video(source, tmp_path):
     half = [scaled_camera(c, c.width // 2, c.height // 2) for c in source.cameras]
     recalibrated(exported, half, "half.json")
     views = [exported / f"cam{c}.avi" for c in range(3)]
-    imported = import_back(exported, tmp_path / "scaled.mcap", "half.json", views, frame_rate=None, size_fit=SizeFit("scale"))
+    imported = import_back(exported, tmp_path / "scaled.mcap", "half.json", views, frame_rate=None, size_fit=size_fit("scale"))
     points = np.array([[0.1, -0.2, 1.0], [0.3, 0.2, 1.4]])
     with open_capture(imported) as back:
         for theirs, small, ours in zip(source.cameras, half, back.cameras, strict=True):
@@ -315,4 +336,14 @@ def test_size_options_come_from_the_hydra_config(tmp_path, source, compose_confi
     spec = cli.spec_from_config(compose_config("import", overrides))
     assert spec.size_fit == SizeFit("pad", anchor="centre", pad="black")
     with pytest.raises(ValueError, match="size_mismatch must be one of refuse|scale|crop|pad, got 'stretch'"):
-        SizeFit("stretch")
+        SizeFit("stretch", anchor="top_left", pad="replicate")
+
+
+def test_conf_import_yaml_holds_every_default_of_the_import():
+    from dataclasses import MISSING, fields
+
+    for cls in (ImportSpec, GroundTruthSource, SizeFit):
+        assert all(f.default is MISSING and f.default_factory is MISSING for f in fields(cls)), cls.__name__
+    cfg = compose_config("import", ["output=x.mcap", "views=[cam0]", "calibration=c.json", "bvh.path=gt.bvh"])
+    spec = cli.spec_from_config(cfg)
+    assert (spec.jpeg_quality, spec.size_fit.pad, spec.ground_truth.outside) == (cfg.jpeg_quality, cfg.size_pad, cfg.bvh.outside)

@@ -251,8 +251,9 @@ train = OmegaConf.merge(OmegaConf.load(CONF_DIR / "train" / "default.yaml"),
                         {"arch": "small", "conv_widths": [8, 8, 8, 8, 8], "fc_widths": [8, 16], "epochs": 1, "cnn2_epochs": None,
                          "batch_size": 8, "scheduler": "none", "accelerator": "cpu", "deterministic": True,
                          "enable_progress_bar": False})
-cfg = {"model": {"arch": "small", "conv_widths": [8, 8, 8, 8, 8], "fc": 16, "dropout": 0.0, "norm": "lrn",
-                 "longitude_padding": "zeros", "num_classes": 4, "descriptor_layer": "fc2"},
+cfg = {"model": {"fc": 16, "num_classes": 4, "descriptor_layer": "fc2",
+                 "network": {"_target_": "mvvbench.models.trunk.AlexNetTrunk", "arch": "small", "conv_widths": [8, 8, 8, 8, 8],
+                             "dropout": 0.0, "norm": "lrn", "longitude_padding": "zeros"}},
        "augment": {"name": "da2", "noise_std": 0.1, "blur_sigma_min_deg": 0.0, "blur_sigma_max_deg": 2.0},
        "train": OmegaConf.to_container(train)}
 model = fit_cnn1(data, None, cfg, checkpoint_dir=sys.argv[1])

@@ -9,10 +9,10 @@ import pytest
 import torch
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+from support.synthetic import smooth_pose_mapping
 
 from mvvbench.embeddings import NearestNeighbourEmbedding, predicts_std
 from mvvbench.embeddings.gp_regression import GaussianProcessEmbedding, SharedKernelGP, _SharedOutputGaussianNLL
-from mvvbench.embeddings.synthetic import smooth_pose_mapping
 from mvvbench.evaluation import joint_angle_error_deg
 
 

@@ -6,10 +6,10 @@ import pickle
 
 import numpy as np
 import pytest
+from support.synthetic import smooth_pose_mapping
 
 from mvvbench.embeddings import NearestNeighbourEmbedding, predicts_std
 from mvvbench.embeddings.gplvm import GPLVMEmbedding
-from mvvbench.embeddings.synthetic import smooth_pose_mapping
 from mvvbench.evaluation import joint_angle_error_deg
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from support.synthetic import smooth_pose_mapping
 
 from mvvbench.embeddings import (
     DescriptorIndex,
@@ -13,7 +14,6 @@ from mvvbench.embeddings import (
     PoseEmbedding,
 )
 from mvvbench.embeddings.pose_vectors import mean_rotation_per_joint
-from mvvbench.embeddings.synthetic import smooth_pose_mapping
 from mvvbench.evaluation import joint_angle_error_deg
 
 

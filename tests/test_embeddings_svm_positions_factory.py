@@ -160,7 +160,7 @@ def test_table1_svm_cell_selects_and_fits_on_the_training_performers_frames_alon
     config = {"held_out": ["p3"], "num_classes": 4, "descriptor": "DFT", "svm": svm}
     out = tmp_path / "out"
     out.mkdir()
-    table1._svm_scores(StageInputs(config, {"features": tmp_path}, StageWork(out, tmp_path / "checkpoints"), None))
+    table1._classifier_scores(StageInputs(config, {"features": tmp_path}, StageWork(out, tmp_path / "checkpoints"), None))
     training = np.flatnonzero((performers != "p3") & (pose_class >= 0))
     np.testing.assert_array_equal(seen["frames"], training)
     np.testing.assert_array_equal(seen["y"], pose_class[training])

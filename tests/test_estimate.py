@@ -1,13 +1,16 @@
 """``mvvbench estimate``: the estimator, its MLflow model, the MCAP/BVH output and the live loop.
 
-The fast tests use a tiny fitted NN estimator (an untrained CNN1's descriptors, nearest
-neighbour on two smoke Ballet sequences, the histogram facing and pose root offset) on a third
-sequence. The slow test runs Table 2 cells as ``mvvbench run`` does and checks that estimating
+What an estimator computes follows its declared kind, not its method's name: unknown kinds and
+the oracle are refused, and a folder or registered model logged before estimators recorded their
+kind is refused with a message naming it. The fast tests use a tiny fitted NN estimator (an
+untrained CNN1's descriptors, nearest neighbour on two smoke Ballet sequences, the histogram
+facing and pose root offset) on a third sequence. The slow test runs Table 2 cells as ``mvvbench run`` does and checks that estimating
 the test sequence with the registered models gives the metrics the cells tracked.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import threading
 import time
@@ -17,7 +20,8 @@ import numpy as np
 import pytest
 
 from mvvbench.capture.reader import open_capture
-from mvvbench.estimate.model import Estimator, FacingModel, Placement, load_estimator, mlflow_store
+from mvvbench.estimate.estimator import FORMAT_VERSION, Estimator, EstimatorFormatError, FacingModel, Placement
+from mvvbench.estimate.mlflow_model import load_estimator, mlflow_store
 
 SMOKE = ["profile=smoke", "representation.voxel_size_m=0.1"]
 TRAIN, TEST = ("arabesque", "plie"), "turns"
@@ -35,6 +39,18 @@ def _front_end_arrays(estimator: Estimator, path: Path) -> tuple[np.ndarray, np.
         poses.local_rotations,
         poses.bone_offsets,
         poses.positions,
+    )
+
+
+def _floor(representation: dict, method: str = "MEAN") -> Estimator:
+    """A floor estimator: the identity pose at the centroid (no network to fit)."""
+    return Estimator(
+        kind="floor",
+        method=method,
+        representation=representation,
+        skeleton=np.zeros((21, 3)),
+        mean_pose=np.tile([1.0, 0, 0, 0], (21, 1)),
+        placement=Placement("centroid"),
     )
 
 
@@ -58,17 +74,16 @@ def world(tmp_path_factory, compose_config) -> dict:
     network = CNN1(
         int(cfg.model.num_classes), descriptor_layer=str(cfg.model.descriptor_layer), **network_kwargs(sections, in_channels=5)
     ).eval()
-    probe = Estimator(
-        "MEAN", representation, np.zeros((21, 3)), mean_pose=np.tile([1.0, 0, 0, 0], (21, 1)), placement=Placement("centroid")
-    )
+    probe = _floor(representation)
     parts = [_front_end_arrays(probe, root / "ballet" / f"{name}.mcap") for name in TRAIN]
     histograms, centroids, rotations, bones, positions = (np.concatenate(a) for a in zip(*parts, strict=True))
     descriptors = extract(network, histograms, "fc2", progress=False)
     embedding = make_embedding({"method": "nn", "nn": container(cfg.embedding.nn)}).fit(descriptors, facing_free(rotations))
     estimator = Estimator(
-        "NN",
-        representation,
-        bones.mean(axis=0),
+        kind="embedding",
+        method="NN",
+        representation=representation,
+        skeleton=bones.mean(axis=0),
         network=network,
         descriptor_layer="fc2",
         embedding=embedding,
@@ -92,6 +107,68 @@ def test_estimator_folder_round_trip_gives_the_same_estimates(world, tmp_path):
     assert np.isfinite(world["reference"].positions).all() and world["reference"].positions.shape == (12, 21, 3)
 
 
+def test_behaviour_follows_the_kind_whatever_the_method_is_called():
+    """A plug-in's floor named FOO is a floor; unknown kinds, the oracle and missing parts are refused."""
+    floor = _floor({}, method="FOO")
+    estimates = floor.estimate(np.zeros((3, 1, 2, 2), np.float32), np.array([[0.0, 0.0, 1.0]] * 3))
+    assert floor.gives_rotations and estimates.variance is None
+    np.testing.assert_array_equal(estimates.rotations, np.tile([1.0, 0, 0, 0], (3, 21, 1)))
+    np.testing.assert_allclose(estimates.positions[:, 0], [[0.0, 0.0, 1.0]] * 3)
+    parts = {"representation": {}, "skeleton": np.zeros((21, 3)), "mean_pose": np.tile([1.0, 0, 0, 0], (21, 1))}
+    with pytest.raises(ValueError, match=r"estimator FOO: kind must be one of \('embedding', 'regression', 'floor'\), got 'retrieval'"):
+        Estimator(kind="retrieval", method="FOO", placement=Placement("centroid"), **parts)
+    with pytest.raises(ValueError, match=r"estimator ORACLE: kind 'oracle' is not an estimator"):
+        Estimator(kind="oracle", method="ORACLE", placement=Placement("centroid"), **parts)
+    with pytest.raises(ValueError, match=r"estimator FOO \(kind embedding\) needs \['network', 'embedding'\]"):
+        Estimator(kind="embedding", method="FOO", placement=Placement("centroid"), **parts)
+    with pytest.raises(ValueError, match=r"estimator REG\+FT \(kind regression\) needs \['network'\]"):
+        Estimator(kind="regression", method="REG+FT", **parts)
+    with pytest.raises(TypeError):  # kind and method are keywords: two strings are never swapped
+        Estimator("floor", "MEAN", {}, np.zeros((21, 3)))  # type: ignore[misc]
+
+
+def test_a_folder_logged_without_a_kind_is_refused_naming_the_folder(tmp_path):
+    folder = _floor({}, method="GP+X").save(tmp_path / "old-estimator")
+    settings = json.loads((folder / "estimator.json").read_text())
+    assert settings["format"] == FORMAT_VERSION and settings["kind"] == "floor" and settings["method"] == "GP+X"
+    loaded = Estimator.load(folder)
+    assert (loaded.kind, loaded.method) == ("floor", "GP+X")
+    del settings["kind"]
+    settings["format"] = 1
+    (folder / "estimator.json").write_text(json.dumps(settings))
+    for load in (Estimator.load, load_estimator):
+        with pytest.raises(EstimatorFormatError, match=rf"{folder}: an estimator without a kind .*older mvvbench.*re-log it"):
+            load(str(folder))
+
+
+def test_a_registered_model_of_an_older_mvvbench_is_refused_naming_its_uri(tmp_path, monkeypatch):
+    """Format 1 through the registry: an estimator.json without a kind, or the model file of
+    before the split (``mvvbench.estimate.model``), gives the re-log message, not an ImportError."""
+    import mlflow
+
+    from mvvbench.estimate.mlflow_model import log_estimator
+
+    monkeypatch.chdir(tmp_path)  # the store's default artifact root is ./mlruns
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    client = mlflow.MlflowClient(uri)
+    run = client.create_run(client.create_experiment("old-models"))
+    folders = {}
+    for name in ("old-kind", "old-code"):
+        info, _ = log_estimator(_floor({}, method="MEAN"), tracking_uri=uri, run_id=run.info.run_id, registered_model_name=name)
+        (folders[name],) = (tmp_path / "mlruns").rglob(info.model_id)
+    client.set_terminated(run.info.run_id)
+    settings_path = next(folders["old-kind"].rglob("estimator.json"))
+    settings = json.loads(settings_path.read_text())
+    del settings["kind"]
+    settings_path.write_text(json.dumps({**settings, "format": 1}))
+    code = next(folders["old-code"].rglob("pyfunc_model.py"))
+    code.write_text(code.read_text().replace("mvvbench.estimate.mlflow_model", "mvvbench.estimate.model"))
+    with pytest.raises(EstimatorFormatError, match=r"^models:/old-kind/1: .*an estimator without a kind .*re-log it"):
+        load_estimator("models:/old-kind/1", tracking_uri=uri)
+    with pytest.raises(EstimatorFormatError, match=r"^models:/old-code/1: logged by an older mvvbench .*re-log it"):
+        load_estimator("models:/old-code/1", tracking_uri=uri)
+
+
 def test_one_frame_of_views_gives_that_frame_of_the_capture_estimate(world):
     """The live path (a batch of one, the capture's skeleton) agrees with the batch over the capture."""
     estimator = world["estimator"]
@@ -107,7 +184,7 @@ def test_logged_model_loads_from_models_runs_and_local_uris_and_predicts_the_est
     import mlflow
     import pandas as pd
 
-    from mvvbench.experiments.estimator_logging import log_estimator
+    from mvvbench.estimate.mlflow_model import log_estimator
 
     monkeypatch.chdir(tmp_path)  # the store's default artifact root is ./mlruns
     uri = f"sqlite:///{tmp_path}/mlflow.db"

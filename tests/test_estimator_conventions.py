@@ -16,8 +16,9 @@ import numpy as np
 import pytest
 from sklearn.base import BaseEstimator, clone
 from sklearn.exceptions import NotFittedError as SklearnNotFittedError
-from sklearn.utils.estimator_checks import parametrize_with_checks
+from sklearn.utils.estimator_checks import check_estimators_unfitted, parametrize_with_checks
 from sklearn.utils.validation import check_is_fitted
+from support.synthetic import smooth_pose_mapping
 
 from mvvbench.embeddings import (
     NearestNeighbourEmbedding,
@@ -29,7 +30,6 @@ from mvvbench.embeddings import (
 from mvvbench.embeddings.gp_regression import GaussianProcessEmbedding
 from mvvbench.embeddings.gplvm import GPLVMEmbedding
 from mvvbench.embeddings.root_offset import PoseRootOffset
-from mvvbench.embeddings.synthetic import smooth_pose_mapping
 from mvvbench.skeleton.joints import Skeleton
 
 pytest.importorskip("sklearn", minversion="1.6", reason="expected_failed_checks needs scikit-learn >= 1.6")
@@ -208,3 +208,35 @@ def test_pose_root_offset_clones_and_is_fitted_like_an_estimator():
     assert clone(model).get_params() == {"alpha": 0.5}
     with pytest.raises(NotFittedError):
         clone(model).predict(poses, bones)
+
+
+def test_pose_root_offset_before_fit_raises_not_fitted_error_as_scikit_learn_calls_it():
+    # scikit-learn's own check calls predict(X) with one argument: the bone offsets default to the fitted ones.
+    check_estimators_unfitted("PoseRootOffset", PoseRootOffset())
+    _, poses, _ = _pairs()
+    with pytest.raises(NotFittedError):
+        PoseRootOffset().predict(poses)
+
+
+def test_pose_root_offset_predicts_with_the_training_bones_when_given_none():
+    _, poses, _ = _pairs()
+    bones = np.stack([Skeleton.standard(height).offsets for height in np.linspace(1.6, 1.8, len(poses))])
+    hips = np.random.default_rng(3).normal(size=(len(poses), 3))
+    model = PoseRootOffset().fit(poses, bones, hips, hips + 0.1)
+    np.testing.assert_allclose(model.bone_offsets_, bones.mean(axis=0))
+    np.testing.assert_array_equal(model.predict(poses[:5]), model.predict(poses[:5], bones.mean(axis=0)))
+
+
+def test_pose_root_offset_refuses_no_frames_and_non_finite_centroids():
+    _, poses, _ = _pairs()
+    bones = Skeleton.standard(1.7).offsets
+    hips = np.random.default_rng(4).normal(size=(len(poses), 3))
+    with pytest.raises(ValueError, match="at least one training frame"):
+        PoseRootOffset().fit(poses[:0], bones, hips[:0], hips[:0])
+    centroids = hips + 0.1
+    centroids[[3, 7]] = np.nan  # empty hulls
+    with pytest.raises(ValueError, match=r"centroids of 2 of 40 frames are not finite, the first at frame 3 \(an empty hull"):
+        PoseRootOffset().fit(poses, bones, hips, centroids)
+    hips[5, 2] = np.inf
+    with pytest.raises(ValueError, match="hips of 1 of 40 frames are not finite, the first at frame 5"):
+        PoseRootOffset().fit(poses, bones, hips, hips + 0.1)

@@ -99,7 +99,6 @@ def test_choice_lists_agree_with_the_code():
         SIZE_ANCHORS,
         SIZE_MISMATCH_MODES,
     )
-    from mvvbench.experiments import table1, table2
     from mvvbench.experiments.estimator_logging import LOG_MODELS
     from mvvbench.models.network import OPTIMIZERS, SCHEDULERS
     from mvvbench.models.trunk import (
@@ -108,13 +107,9 @@ def test_choice_lists_agree_with_the_code():
         LONGITUDE_PADDINGS,
         NORMS,
     )
-    from mvvbench.volume import config, histogram, hull, mattes, projection, threshold
+    from mvvbench.volume import histogram, hull, mattes, projection, threshold
 
     expected = {
-        "table2.method": table2.METHODS,
-        "table2.root": table2.ROOTS,
-        "table2.yaw": table2.YAW_MODES,
-        "table2.yaw_reference": table2.YAW_REFERENCES,
         "train.optimizer": OPTIMIZERS,
         "train.scheduler": SCHEDULERS,
         "train.arch": tuple(ARCHS),
@@ -126,7 +121,6 @@ def test_choice_lists_agree_with_the_code():
         "size_anchor": SIZE_ANCHORS,
         "size_pad": PAD_FILLS,
         "calibration_format": ("auto", *FORMATS),
-        "representation.kind": config.KINDS,
         "representation.matte.source": mattes.MATTE_SOURCES,
         "representation.matte.background_model": mattes.BACKGROUND_MODELS,
         "representation.hull.fusion": hull.FUSIONS,
@@ -135,8 +129,6 @@ def test_choice_lists_agree_with_the_code():
         "representation.histogram.sampling": histogram.SAMPLINGS,
         "representation.dynthresh.grid": threshold.GRIDS,
         "representation.decode.reduction": ("auto", *projection.REDUCTIONS),
-        "table1.descriptor": (*table1.DESCRIPTORS, None),
-        "table1.classifier": (*table1.CLASSIFIERS, None),
     }
     rules = load_rules()
     for key, choices in expected.items():
@@ -161,7 +153,6 @@ def test_choice_lists_agree_with_the_code():
             "experiment=learning_curve learning_curve.strides=[4,0]",
             "learning_curve.strides = [4, 0]: must be a list of items, each an integer >= 1",
         ),
-        ("run", "table2_method=nn table2.method=KNN", "table2.method = KNN: must be one of NN, PLE, GP, GPLVM, REG, MEAN, ORACLE"),
         ("run", "representation.dynthresh.enabled=yes", "representation.dynthresh.enabled = yes: must be true or false"),
         ("run", "profile_name=fast", "profile_name = fast: must be one of paper, quick, smoke, study"),
         ("run", "representation.matte.key.black=1.0", "representation.matte.key.black = 1.0: must be auto, null or a number in [0, 1)"),

@@ -26,8 +26,9 @@ from mvvbench.base import tracking_store
 from mvvbench.base.content_store import MANIFEST, StageCache
 from mvvbench.base.owner import OWNER_FILE, Owner
 from mvvbench.experiments.callbacks import SweepTracking
-from mvvbench.experiments.runner import SweepContext, clean_up_after_dead_processes, run_cell
+from mvvbench.experiments.runner import SweepContext, run_cell
 from mvvbench.experiments.sweep_summary import OUTCOME_FILE
+from mvvbench.experiments.tracking import clean_up_after_dead_processes
 
 # The issue asks for a failure within 15 s; the bound here is wider for a loaded 2-core machine
 # (the probe itself gives up after console.PROBE_TIMEOUT_S = 5 s; MLflow alone took > 10 min).

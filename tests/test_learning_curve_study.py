@@ -111,7 +111,7 @@ def test_each_stride_is_a_cell_of_its_own_filed_under_its_own_table_with_the_str
         }
     assert tracking_store.EXPERIMENTS[cell.table] == "mvvbench-learning-curve" != tracking_store.EXPERIMENTS["table2"]
     logged = cell_params(resolved_container(cfg), table=cell.table, row=cell.row, profile="smoke", params=cell.params)
-    options = "regression_model.arch" if method == "reg" else "embedding.nn.algorithm"
+    options = "regression_model.network.arch" if method == "reg" else "embedding.nn.algorithm"
     assert {"train_stride", "setting", "train_frames", options} <= set(logged), "the stride and the method's own options"
 
 
@@ -130,12 +130,6 @@ def test_a_stride_1_cell_is_made_of_table2s_stages_and_a_thinner_one_refits_only
     thinner, full = stages(built[4].final), stages(table2_cell.final)
     assert all(thinner[name] == full[name] for name in shared), "the features (and NN's CNN1) are Table 2's"
     assert all(thinner[name] != full[name] for name in refitted)
-
-
-def test_table2_methods_other_than_nn_and_reg_are_refused(captures, compose_config):
-    cfg = compose_config("run", [*SMOKE, *workspace(captures), "table2_method=gp"])
-    with pytest.raises(ValueError, match=r"runs NN and REG \(table2_method=nn\|reg\), got table2.method=GP"):
-        learning_curve.build_cell(cfg, StageCache(cfg.cache_dir))
 
 
 def test_registering_an_estimator_is_refused(captures, compose_config):

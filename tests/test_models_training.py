@@ -18,6 +18,7 @@ from mvvbench.models.cnn2 import CNN2
 from mvvbench.models.data import HistogramSet
 from mvvbench.models.inference import predict_class_scores, predict_positions
 from mvvbench.models.train import SUMMARY_FILE, fit_cnn1, fit_cnn2, load_model, network_kwargs, save_model
+from mvvbench.models.trunk import AlexNetTrunk
 
 TRAIN_DEFAULTS = OmegaConf.load(CONF_DIR / "train" / "default.yaml")  # the one home of the training settings
 
@@ -28,14 +29,17 @@ def config(epochs=2, augment="none", seed=0, lr=3e-3, dropout=0.0, **train):
     return OmegaConf.create(
         {
             "model": {
-                "arch": "small",
-                "conv_widths": [8, 16, 16, 16, 16],
                 "fc": 64,
-                "dropout": dropout,
-                "norm": "lrn",
-                "longitude_padding": "zeros",
                 "num_classes": 20,
                 "descriptor_layer": "fc2",
+                "network": {
+                    "_target_": "mvvbench.models.trunk.AlexNetTrunk",
+                    "arch": "small",
+                    "conv_widths": [8, 16, 16, 16, 16],
+                    "dropout": dropout,
+                    "norm": "lrn",
+                    "longitude_padding": "zeros",
+                },
             },
             "augment": {"name": augment, "noise_std": 0.1, "blur_sigma_min_deg": 0.0, "blur_sigma_max_deg": 10.0},
             "train": OmegaConf.merge(
@@ -210,9 +214,10 @@ def test_profile_and_group_configs_compose_into_a_network(profile, model_key, co
     cfg = compose_config("run", ["augment=da2", f"profile={profile}"])
     kwargs = network_kwargs(training_config(cfg, model_key), in_channels=5)
     assert kwargs["fc_width"] == cfg.train.fc_widths[1]
-    assert kwargs["arch"] == ("paper" if profile == "paper" else "small")
+    assert kwargs["descriptor_network"]["arch"] == ("paper" if profile == "paper" else "small")
     net = CNN1(20, descriptor_layer="fc2", **kwargs) if model_key == "model" else CNN2(**kwargs)
-    assert net.trunk.spec.nominal_input in (64, 227)
+    assert isinstance(net.trunk, AlexNetTrunk) and net.trunk.spec.nominal_input in (64, 227)
+    assert net.head.in_features == net.trunk.fc_width == cfg.train.fc_widths[1]
 
 
 def rotated_patterns(F=80, seed=0):
@@ -231,7 +236,7 @@ def rotated_patterns(F=80, seed=0):
 def test_cnn1_with_batch_norm_fits_rotated_patterns_under_da2_to_high_training_accuracy(tmp_path):
     data = rotated_patterns()
     cfg = config(epochs=25, augment="da2", lr=3e-3, warmup_epochs=1, scheduler="cosine")
-    cfg.model.norm = "batch"
+    cfg.model.network.norm = "batch"
     model = fit_cnn1(data, None, cfg, checkpoint_dir=tmp_path)
     assert model.training_summary["train_accuracy"] >= 0.95
 
@@ -339,6 +344,15 @@ def test_a_cnn2_saved_before_target_standardisation_loads_as_raw_metres(tmp_path
     torch.save(saved, path)
     loaded = load_model(path)
     assert loaded.target_scale.item() == 1.0 and not loaded.target_offset.any()
+
+
+def test_a_model_saved_before_the_network_node_is_refused_by_name(tmp_path):
+    path = save_model(untrained_cnn2(), tmp_path / "model.ckpt")
+    saved = torch.load(path, weights_only=True)
+    del saved["hyper_parameters"]["descriptor_network"]
+    torch.save(saved, path)
+    with pytest.raises(ValueError, match="a CNN2 saved before the network had its model.network node; retrain it"):
+        load_model(path)
 
 
 def test_paper_profile_keeps_the_papers_network_and_training(compose_config):

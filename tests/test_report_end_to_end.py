@@ -19,14 +19,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from config_support import representation as representation_mapping
 
 pytest.importorskip("mlflow")
 
+from config_support import table2_declaration  # noqa: E402
 from mlflow.entities import Metric, Param, RunTag  # noqa: E402
 from mlflow.tracking import MlflowClient  # noqa: E402
 
 from mvvbench.report import write_report  # noqa: E402
-from mvvbench.report.tables import PAPER_TABLE1_MAP_PCT, TABLE2_METHODS  # noqa: E402
+from mvvbench.report.tables import PAPER_TABLE1_MAP_PCT  # noqa: E402
+from mvvbench.report.tables import PAPER_TABLE2_ROWS as TABLE2_METHODS
 from mvvbench.skeleton.joints import NUM_JOINTS, PARENTS, Skeleton  # noqa: E402
 from mvvbench.skeleton.kinematics import forward_kinematics  # noqa: E402
 
@@ -118,13 +121,10 @@ class FixtureStore:
         }
         run = self.client.create_run(self.experiments[table], start_time=start_ms, run_name=f"{row}-{start_ms}")
         run_id = run.info.run_id
-        representation = {
-            "name": "spatial",
-            "kind": "spatial",
-            "voxel_size_m": 0.1,
-            "histogram": {"bins": 16},
-            "dynthresh": {"enabled": params.get("dynthresh", "false") == "true"},
-        }
+        dynthresh = params.get("dynthresh", "false") == "true"
+        representation = representation_mapping(
+            "spatial", ["voxel_size_m=0.1", "histogram.bins=16", f"dynthresh.enabled={str(dynthresh).lower()}"]
+        )
         config = {"representation": representation}
         flat = {**params, "representation.histogram.bins": "16", "representation.voxel_size_m": "0.1"}
         self.client.log_batch(
@@ -258,7 +258,7 @@ def store(tmp_path_factory) -> FixtureStore:
         start_ms=2_100,
         end_ms=2_200,
         profile="paper",
-        params={"method": "NN", "fc": 2048, "dynthresh": "true"},
+        params={**table2_declaration("NN"), "fc": 2048, "dynthresh": "true"},
         metrics={"angle_error_deg": 1.0, "position_error_mm": 1.0},
         artifacts={},
     )
@@ -284,7 +284,7 @@ def store(tmp_path_factory) -> FixtureStore:
                         metrics["root_yaw_error_deg"] = 3.0 + int(fold)
                     if method in ("GP", "GPLVM"):
                         metrics["mean_predictive_variance"] = 0.0123
-                    params = {"method": method, "fc": fc, "dynthresh": str(dynthresh).lower()}
+                    params = {**table2_declaration(method), "fc": fc, "dynthresh": str(dynthresh).lower()}
                     store.cell(
                         "table2",
                         sweep2,

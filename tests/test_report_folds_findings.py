@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from config_support import table2_declaration
 from scipy import stats
 
 from mvvbench.report.findings import CONTRADICTED, REPRODUCED, UNDECIDED, all_findings, build_findings_summary
@@ -36,7 +37,7 @@ def run(
         profile="quick",
         git_commit="c0ffee",
         capture_path="",
-        params={"fold": fold, "paper_split": "true" if paper_split else "false"},
+        params={"fold": fold, "paper_split": "true" if paper_split else "false"} | (table2_declaration(row) if table == "table2" else {}),
         metrics=metrics,
     )
 

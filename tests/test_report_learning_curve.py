@@ -16,6 +16,7 @@ import pytest
 
 pytest.importorskip("mlflow")
 
+from config_support import table2_declaration  # noqa: E402
 from mlflow.entities import Metric, Param, RunTag  # noqa: E402
 from mlflow.tracking import MlflowClient  # noqa: E402
 
@@ -58,7 +59,7 @@ class Store:
         return self.client.create_run(self.experiments[table], start_time=start_ms, run_name=f"{table}-sweep", tags=tags).info.run_id
 
     def cell(self, table: str, sweep: str, method: str, params: dict, metrics: dict, *, at_ms: int, status: str = "FINISHED") -> None:
-        params = {"method": method, "fc": FC, "dynthresh": "true"} | params
+        params = {**table2_declaration(method), "fc": FC, "dynthresh": "true"} | params
         tags = {
             "mlflow.parentRunId": sweep,
             "mvvbench.role": "cell",

@@ -65,7 +65,7 @@ def test_each_setting_reads_a_capture_of_its_own_under_data_dir(compose_config, 
     assert all(path.parent == tmp_path / "robustness" and path.name == f"rom_{name}.mcap" for name, path in paths.items())
     assert (
         paths["facing90_natural"]
-        == tmp_path / compose_config("run", [*SMOKE, "robustness.setting=facing90_natural"]).experiment.rom_capture
+        == tmp_path / compose_config("run", [*SMOKE, "robustness.setting=facing90_natural"]).experiment.classification_capture
     )
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from config_support import compose_config
+from config_support import compose_config, representation
 from lightning.pytorch.loggers import MLFlowLogger
 from mlflow.tracking import MlflowClient
 from omegaconf import DictConfig, OmegaConf
@@ -23,7 +23,7 @@ from mvvbench.studio import synthesise
 from mvvbench.volume.features import ARRAYS, FeatureSet, extract_features
 
 RAY = ["executor=ray", "ray.num_cpus=2"]
-REPRESENTATION = {"histogram": {"bins": 16}, "decode": {"reduction": 2}}
+REPRESENTATION = ["histogram.bins=16", "decode.reduction=2"]  # conf/representation/spatial.yaml with these
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +56,11 @@ def test_ray_synth_writes_the_same_capture_as_one_process(one_process_capture, r
 
 @pytest.mark.slow
 def test_ray_features_equal_one_process_array_for_array(one_process_capture, ray_installed, tmp_path) -> None:
-    alone = FeatureSet.load(extract_features(one_process_capture, REPRESENTATION, cache_dir=tmp_path / "a", workers=1, progress=False))
+    alone = FeatureSet.load(
+        extract_features(
+            one_process_capture, representation("spatial", REPRESENTATION), cache_dir=tmp_path / "a", workers=1, progress=False
+        )
+    )
     features = compose_config(
         "features",
         [
@@ -73,7 +77,7 @@ def test_ray_features_equal_one_process_array_for_array(one_process_capture, ray
     distributed = FeatureSet.load(
         extract_features(
             one_process_capture,
-            REPRESENTATION,
+            representation("spatial", REPRESENTATION),
             cache_dir=features.cache_dir,
             workers=features.workers,
             executor=Executor.from_config(features),

@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from support.quaternion import angle_between, to_axis_angle
 
 from mvvbench.skeleton import quaternion as quat
 from mvvbench.skeleton.bvh_file import BvhError, axis_to_world, file_forward_kinematics, parse_bvh
@@ -97,7 +98,7 @@ def test_saved_clip_reads_back_identically(cmu_clip, tmp_path):
     back = load_bvh(save_bvh(tmp_path / "clip.bvh", clip))
     np.testing.assert_allclose(back.skeleton.offsets, clip.skeleton.offsets, atol=1e-7)
     np.testing.assert_allclose(back.root_positions, clip.root_positions, atol=1e-7)
-    assert np.all(quat.angle_between(back.local_rotations, clip.local_rotations) < 1e-6)
+    assert np.all(angle_between(back.local_rotations, clip.local_rotations) < 1e-6)
     assert back.frame_rate == pytest.approx(3.0)
 
 
@@ -153,7 +154,7 @@ def test_resampling_keeps_the_ends_and_changes_the_rate():
     clip = MotionClip(skeleton, q, np.linspace([0, 0, 1], [1, 0, 1], 121), 120.0)
     out = clip.resampled(25.0)
     assert out.frame_count == 26 and out.frame_rate == 25.0
-    np.testing.assert_allclose(quat.to_axis_angle(out.local_rotations[-1, 0]), [0, 0, 1.0], atol=1e-9)
+    np.testing.assert_allclose(to_axis_angle(out.local_rotations[-1, 0]), [0, 0, 1.0], atol=1e-9)
     np.testing.assert_allclose(out.root_positions[13], [0.52, 0, 1], atol=1e-9)
 
 

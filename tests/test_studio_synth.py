@@ -5,14 +5,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from support.quaternion import angle_between, to_euler
 
 from mvvbench.capture import open_capture
 from mvvbench.capture.validation import validate_capture
-from mvvbench.skeleton import quaternion as quat
 from mvvbench.skeleton.bvh_writer import save_bvh
 from mvvbench.skeleton.joints import NUM_JOINTS
 from mvvbench.skeleton.motion import MotionClip
-from mvvbench.skeleton.quaternion import to_euler
 from mvvbench.studio import synthesise
 from mvvbench.studio.poses import ballet_motion
 from mvvbench.studio.studio import Studio, rng_for
@@ -153,7 +152,7 @@ def test_ballet_from_a_bvh_recording_of_the_dancer(tmp_path, synth_config):
     with open_capture(path) as capture:
         assert path.stem == "recorded" and capture.frame_count == 4
         assert capture.metadata.extra["motion_source"] == "bvh"
-        assert np.all(quat.angle_between(capture.poses().local_rotations, q[:4]) < 1e-4)
+        assert np.all(angle_between(capture.poses().local_rotations, q[:4]) < 1e-4)
 
 
 @pytest.mark.skipif(not CMU.is_file(), reason="Debian package assimp-testmodels is not installed")

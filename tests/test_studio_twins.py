@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.quaternion import angle_between, inverse
 
 from mvvbench.base.config_checks import ConfigValueError, check
 from mvvbench.embeddings.yaw import yaw_of
@@ -51,7 +52,7 @@ def twin_frames(sequence: SequencePlan) -> list[tuple[int, int]]:
 def mirror_gap_deg(sequence: SequencePlan) -> np.ndarray:
     """Per twin pair, the mean angle (joints 1..20) between left_X and the mirror image of right_X."""
     q = sequence.local_rotations
-    gaps = [quat.angle_between(q[i, 1:], mirror_local_rotations(q[j])[1:]).mean() for i, j in twin_frames(sequence)]
+    gaps = [angle_between(q[i, 1:], mirror_local_rotations(q[j])[1:]).mean() for i, j in twin_frames(sequence)]
     return np.degrees(gaps)
 
 
@@ -59,7 +60,7 @@ def test_exact_twins_without_variation_are_mirror_images_on_symmetric_bodies(rom
     studio, sequence = rom_plan("dataset.twins=exact", "dataset.variation_deg=0", "dataset.facing_spread_deg=0")
     q = sequence.local_rotations
     for i, j in twin_frames(sequence):
-        np.testing.assert_allclose(quat.angle_between(q[i], mirror_local_rotations(q[j])), 0.0, atol=1e-6)
+        np.testing.assert_allclose(angle_between(q[i], mirror_local_rotations(q[j])), 0.0, atol=1e-6)
     for performer in studio.performers:
         lengths = performer.skeleton.bone_lengths
         np.testing.assert_allclose(lengths[LEFTS], lengths[[MIRROR_INDEX[j] for j in LEFTS]], rtol=1e-12)
@@ -88,14 +89,14 @@ def test_the_dominant_side_style_is_shared_by_right_handed_performers_and_habits
     def twin_rotation(sequence: SequencePlan) -> np.ndarray:
         """Per performer (one repetition), what turns mirror(left_X) into right_X, joints 1..20."""
         q = sequence.local_rotations
-        return np.stack([quat.multiply(quat.inverse(mirror_local_rotations(q[i])[1:]), q[j, 1:]) for i, j in twin_frames(sequence)])
+        return np.stack([quat.multiply(inverse(mirror_local_rotations(q[i])[1:]), q[j, 1:]) for i, j in twin_frames(sequence)])
 
     still = ["dataset.variation_deg=0", "dataset.right_handed=1", "studio.rom.performers=3"]
     per_performer = twin_rotation(rom_plan(*still, "dataset.twin_asymmetry_deg=0")[1]).reshape(3, 8, 20, 4)
-    np.testing.assert_allclose(quat.angle_between(per_performer[1:], per_performer[:1]), 0.0, atol=1e-6)
-    assert np.degrees(quat.angle_between(per_performer[0], quat.IDENTITY)).mean() > 2.0
+    np.testing.assert_allclose(angle_between(per_performer[1:], per_performer[:1]), 0.0, atol=1e-6)
+    assert np.degrees(angle_between(per_performer[0], quat.IDENTITY)).mean() > 2.0
     habits = twin_rotation(rom_plan(*still, "dataset.dominance_deg=0")[1]).reshape(3, 8, 20, 4)
-    assert np.degrees(quat.angle_between(habits[1:], habits[:1])).mean() > 2.0
+    assert np.degrees(angle_between(habits[1:], habits[:1])).mean() > 2.0
 
 
 def frame_yaw_deg(sequence: SequencePlan) -> np.ndarray:

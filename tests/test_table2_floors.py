@@ -28,7 +28,6 @@ def test_the_paper_fold_tests_on_the_last_sequence_and_the_folds_leave_each_one_
         cfg = OmegaConf.create({"experiment": {"ballet_test_sequences": 1, **experiment}})
         return _held_out_sequences(cfg, SEQUENCES)
 
-    assert held() == ("paper", ["turns"]), "no fold keys: the paper's split"
     assert held(fold="paper", ballet_folds=5) == ("paper", ["turns"])
     folds = [held(fold=k, ballet_folds=5) for k in range(5)]
     assert [f for f, _ in folds] == ["0", "1", "2", "3", "4"]
@@ -47,13 +46,14 @@ def test_a_table2_method_composes_its_own_embedding_only(method, compose_config)
         assert cfg.get("embedding") is None
 
 
-def test_a_table2_method_that_does_not_match_the_composed_embedding_is_refused(compose_config):
+def test_a_table2_row_whose_kind_does_not_match_what_it_composes_is_refused(compose_config):
     from mvvbench.experiments.table2 import build_cell
 
     for overrides, wanted in (
-        (["table2.method=GP"], "table2_method=gp"),
-        (["table2_method=reg", "table2.method=NN"], "table2_method=nn"),
-        (["table2_method=gp", "table2.method=REG"], "table2_method=reg"),
+        (["table2_method=mean", "table2.kind=embedding"], "is an embedding but composes no estimator"),
+        (["table2_method=gp", "table2.kind=regression"], "composes the embedding gp"),
+        (["table2_method=nn", "table2.kind=ensemble"], "kind must be one of"),
+        (["table2_method=nn", "table2.rotations=sometimes"], "rotations must be true or false"),
     ):
         with pytest.raises(ValueError, match=wanted):
             build_cell(compose_config("run", ["experiment=table2", *overrides]), cache=None)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from support.quaternion import angle_between, rotate
 
 from mvvbench.embeddings.floors import mean_pose, nearest_pose_indices
 from mvvbench.embeddings.yaw import (
@@ -44,7 +45,7 @@ def test_turning_about_the_vertical_adds_to_the_yaw_and_keeps_the_tilt():
     turned = quat.multiply(about_vertical(turn), q)
     np.testing.assert_allclose(wrap_angle(yaw_of(turned) - yaw_of(q) - turn), 0.0, atol=1e-9)
     up = np.array([0.0, 0.0, 1.0])
-    np.testing.assert_allclose(quat.rotate(turned, up)[:, 2], quat.rotate(q, up)[:, 2], atol=1e-12)
+    np.testing.assert_allclose(rotate(turned, up)[:, 2], rotate(q, up)[:, 2], atol=1e-12)
 
 
 def test_setting_the_yaw_replaces_it_and_leaves_a_pure_tilt_at_zero():
@@ -54,7 +55,7 @@ def test_setting_the_yaw_replaces_it_and_leaves_a_pure_tilt_at_zero():
     np.testing.assert_allclose(wrap_angle(yaw_of(with_yaw_of(q, target)) - target), 0.0, atol=1e-9)
     level = with_yaw_of(q, 0.0)
     np.testing.assert_allclose(level[:, 3], 0.0, atol=1e-12)  # no twist about Z is left
-    np.testing.assert_allclose(quat.angle_between(quat.multiply(about_vertical(yaw_of(q)), level), q), 0, atol=1e-7)
+    np.testing.assert_allclose(angle_between(quat.multiply(about_vertical(yaw_of(q)), level), q), 0, atol=1e-7)
 
 
 def test_root_yaw_changes_only_joint_zero():
@@ -64,7 +65,7 @@ def test_root_yaw_changes_only_joint_zero():
     np.testing.assert_allclose(yaw_of(free[:, 0]), 0.0, atol=1e-9)
     np.testing.assert_array_equal(free[:, 1:], rotations[:, 1:])
     back = with_root_yaw(free, yaw_of(rotations[:, 0]))
-    np.testing.assert_allclose(quat.angle_between(back, rotations), 0.0, atol=1e-7)
+    np.testing.assert_allclose(angle_between(back, rotations), 0.0, atol=1e-7)
 
 
 def test_a_rolled_copy_aligns_at_its_shift_with_zero_distance():
@@ -139,12 +140,12 @@ def test_mean_pose_is_sign_blind_and_the_oracle_finds_the_closest_training_pose(
     rng = np.random.default_rng(6)
     pose = _unit(rng, (21,))
     signs = rng.choice([-1.0, 1.0], size=(9, 21, 1))
-    np.testing.assert_allclose(quat.angle_between(mean_pose(signs * pose[None]), pose), 0.0, atol=1e-7)
+    np.testing.assert_allclose(angle_between(mean_pose(signs * pose[None]), pose), 0.0, atol=1e-7)
     training = _unit(rng, (30, 21))
     noise = quat.from_axis_angle(rng.normal(0, 0.02, (5, 21, 3)))
     picks = np.array([4, 17, 17, 0, 29])
     query = -quat.multiply(training[picks], noise)
     found, angle = nearest_pose_indices(query, training)
     np.testing.assert_array_equal(found, picks)
-    expected = np.degrees(quat.angle_between(query, training[picks])).mean(axis=1)
+    expected = np.degrees(angle_between(query, training[picks])).mean(axis=1)
     np.testing.assert_allclose(angle, expected, atol=1e-6)

@@ -18,7 +18,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from mvvbench.base import tracking_store
 from mvvbench.base.content_store import StageCache
+from mvvbench.base.methods import table2_method
 from mvvbench.base.stages import Dataset, Stage, StageInputs, file_digest
+from mvvbench.evaluation import metric_names, pose_error_summary
 from mvvbench.experiments import tracking
 from mvvbench.experiments.callbacks import SweepTracking
 from mvvbench.experiments.runner import ARTIFACTS_DIR, METRICS_FILE, Cell, SweepContext, run_cell
@@ -50,7 +52,7 @@ def _evaluate(inputs: StageInputs) -> None:
         if config["svm"]:
             metrics["train_map_pct"] = 98.0
     else:
-        metrics = {name: error for name in tracking_store.RESULT_METRICS["table2"]}
+        metrics = {name: error for name in metric_names.RESULT_METRICS["table2"]}
         if config["method"] != "REG":
             metrics |= {"angle_error_deg": error / 10, "angle_error_nonroot_deg": error / 10}
         if config["method"] in ("GP", "GPLVM"):
@@ -81,7 +83,7 @@ def build_view_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     else:
         method = row = str(cfg.table2.method)
         params = {
-            "method": method,
+            **table2_method(cfg.table2).params(),  # what the row is, as the table module declares it
             "fc": fc,
             "dynthresh": bool(cfg.representation.dynthresh.enabled),
             "fold": fold,
@@ -181,7 +183,8 @@ def test_table2_cells_log_the_params_that_describe_them_and_only_their_own_metho
     for method in ("NN", "GP", "REG", "MEAN"):
         run_cell(composed(overrides(workspace, "experiment=table2", f"table2_method={method.lower()}")))
     cfg = composed(overrides(workspace, "experiment=table2", "table2_method=gp"))
-    identity = {"table", "row", "method", "fc", "dynthresh", "profile", "fold", "paper_split"}
+    declared = {"method", "kind", "probabilistic", "rotations"}  # what the row is (mvvbench.base.methods)
+    identity = {"table", "row", *declared, "fc", "dynthresh", "profile", "fold", "paper_split"}
     by_method = {run.data.params["method"]: run.data.params for run in cell_runs(workspace, "table2")}
     assert set(by_method) == {"NN", "GP", "REG", "MEAN"}
     for method, params in by_method.items():
@@ -226,7 +229,7 @@ def test_cells_of_a_table_share_their_result_metrics_and_keep_the_rest_under_pre
         run_cell(composed(overrides(workspace, "experiment=table2", f"table2_method={method.lower()}")))
     runs = {run.data.params["method"]: run for run in cell_runs(workspace, "table2")}
     unprefixed = {method: _unprefixed(run.data.metrics) for method, run in runs.items()}
-    assert all(names == set(tracking_store.RESULT_METRICS["table2"]) for names in unprefixed.values()), unprefixed
+    assert all(names == set(metric_names.RESULT_METRICS["table2"]) for names in unprefixed.values()), unprefixed
     assert "rotations/angle_error_deg" in runs["NN"].data.metrics and not any(
         name.startswith("rotations/") for name in runs["REG"].data.metrics
     )
@@ -234,7 +237,21 @@ def test_cells_of_a_table_share_their_result_metrics_and_keep_the_rest_under_pre
     for table1_row in ("cnn1_da2_svm", "cnn1_da2"):
         run_cell(composed(overrides(workspace, "experiment=table1", f"table1_row={table1_row}")))
     table1 = [_unprefixed(run.data.metrics) for run in cell_runs(workspace, "table1")]
-    assert table1 == [set(tracking_store.RESULT_METRICS["table1"])] * 2
+    assert table1 == [set(metric_names.RESULT_METRICS["table1"])] * 2
+
+
+def test_table2_result_metrics_are_what_the_evaluation_computes_and_its_angles_go_under_rotations():
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    truth, estimate = rng.normal(size=(2, 4, 21, 3))
+    rotations = rng.normal(size=(2, 4, 21, 4))
+    assert set(pose_error_summary(truth, estimate)) == set(metric_names.TABLE2_METRICS)
+    with_angles = pose_error_summary(truth, estimate, rotations[0], rotations[1])
+    assert set(with_angles) - set(metric_names.TABLE2_METRICS) == set(metric_names.ROTATION_METRICS)
+    tracked = metric_names.tracked_metrics(with_angles)
+    assert {name for name in tracked if "/" in name} == {f"rotations/{name}" for name in metric_names.ROTATION_METRICS}
+    assert metric_names.evaluation_metrics(tracked) == with_angles
 
 
 def test_training_curves_go_under_train_and_the_fit_does_not_end_the_cells_run(workspace, composed):

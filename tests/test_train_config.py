@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import inspect
+import re
 
 import pytest
 import yaml
@@ -16,6 +17,7 @@ from mvvbench.models.cnn1 import CNN1
 from mvvbench.models.network import HistogramNetwork
 from mvvbench.models.settings import PRESENTATION_KEYS
 from mvvbench.models.train import network_kwargs
+from mvvbench.models.trunk import AlexNetTrunk
 
 SIZE_KEYS = {"arch", "conv_widths", "fc_widths", "epochs", "cnn2_epochs", "batch_size"}
 OTHER_VALUE = {"enable_progress_bar": False, "num_workers": 3}
@@ -70,12 +72,12 @@ def test_the_paper_profile_trains_with_the_papers_recipe(compose_config):
 
 
 def test_the_networks_take_every_setting_from_the_config_and_default_none():
-    for constructor in (HistogramNetwork.__init__, CNN1.__init__, Augmentation):
+    for constructor in (HistogramNetwork.__init__, CNN1.__init__, AlexNetTrunk.__init__, Augmentation):
         defaulted = [p.name for p in inspect.signature(constructor).parameters.values() if p.default is not inspect.Parameter.empty]
         assert defaulted == [], f"{constructor.__qualname__} has code defaults {defaulted}"
 
 
-@pytest.mark.parametrize("section", ["model", "augment", "train"])
+@pytest.mark.parametrize("section", ["model", "train"])
 def test_a_setting_missing_from_the_config_is_an_error_not_a_fallback(section, compose_config):
     sections = training_config(compose_config("run", ["profile=smoke"]))
     read = set()
@@ -93,3 +95,21 @@ def test_a_setting_missing_from_the_config_is_an_error_not_a_fallback(section, c
     for key in sorted(read):
         with pytest.raises(KeyError, match=key):
             network_kwargs({**sections, section: {k: v for k, v in sections[section].items() if k != key}}, in_channels=5)
+
+
+@pytest.mark.parametrize("node", ["model.network", "augment"])
+def test_every_key_of_the_network_and_augment_nodes_is_a_required_argument(node, compose_config):
+    """Both nodes go whole to their classes (``model.network`` through its ``_target_``): each key is an argument."""
+    sections = training_config(compose_config("run", ["profile=smoke"]))
+
+    def without(key: str) -> dict:
+        if node == "augment":
+            return {**sections, "augment": {k: v for k, v in sections["augment"].items() if k != key}}
+        network = {k: v for k, v in sections["model"]["network"].items() if k != key}
+        return {**sections, "model": {**sections["model"], "network": network}}
+
+    keys = sections["augment"] if node == "augment" else sections["model"]["network"]
+    CNN1(20, descriptor_layer="fc2", **network_kwargs(sections, in_channels=5))  # whole, they build
+    for key in keys:
+        with pytest.raises(Exception, match=re.escape(key)):
+            CNN1(20, descriptor_layer="fc2", **network_kwargs(without(key), in_channels=5))

@@ -4,23 +4,30 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
+from config_support import representation, representation_config
+from support.analytic import camera_ring, mannequin, render_studio_image
 
 from mvvbench.capture import format as fmt
 from mvvbench.capture.writer import CaptureWriter
 from mvvbench.skeleton.joints import Skeleton
 from mvvbench.skeleton.kinematics import forward_kinematics
-from mvvbench.volume import FrontEnd, RepresentationConfig, blue_dominance, difference_matte, fit_background
-from mvvbench.volume.analytic import camera_ring, mannequin, render_studio_image
+from mvvbench.volume import FrontEnd, blue_dominance, difference_matte, fit_background
 from mvvbench.volume.features import FeatureSet, extract_features
 
 VOLUME_MIN, VOLUME_MAX = np.array([-1.0, -1.0, 0.0]), np.array([1.0, 1.0, 2.0])
 FRAMES = 6
-SMALL = {"histogram": {"bins": 16}, "decode": {"reduction": 2}}
+SMALL = ["histogram.bins=16", "decode.reduction=2"]
+
+
+def small(name: str = "spatial") -> dict:
+    """The ``name`` representation of conf/representation/ with 16 bins, decoded at 1/2."""
+    return representation(name, SMALL)
 
 
 def studio_frames(count: int) -> tuple[list, list[list[np.ndarray]]]:
@@ -59,7 +66,7 @@ def capture_path(tmp_path_factory) -> Path:
 def test_extract_features_writes_the_feature_set_and_serves_a_second_call_from_the_cache(capture_path, tmp_path) -> None:
     from mvvbench.base.content_store import StageCache
 
-    stored = extract_features(capture_path, SMALL, cache_dir=tmp_path, progress=False)
+    stored = extract_features(capture_path, small(), cache_dir=tmp_path, progress=False)
     features = FeatureSet.load(stored)
     assert features.histograms.shape == (FRAMES, 5, 16, 16) and features.histograms.dtype == np.float32
     assert isinstance(features.histograms, np.memmap)
@@ -71,16 +78,16 @@ def test_extract_features_writes_the_feature_set_and_serves_a_second_call_from_t
     assert list(features.performer) == ["p1"] * FRAMES and list(features.frame_index) == list(range(FRAMES))
     assert features.histograms.max() > 0 and np.all(features.thresholds > 0)
     assert features.meta["decode_reduction"] == 2
-    again = extract_features(capture_path, SMALL, cache_dir=tmp_path, progress=False)
+    again = extract_features(capture_path, small(), cache_dir=tmp_path, progress=False)
     assert again == stored
     assert [e["event"] for e in StageCache(tmp_path).events()] == ["computed", "hit"]
-    other = extract_features(capture_path, {**SMALL, "kind": "dft"}, cache_dir=tmp_path, progress=False)
+    other = extract_features(capture_path, small("dft"), cache_dir=tmp_path, progress=False)
     assert other != stored and FeatureSet.load(other).histograms.shape == (FRAMES, 5, 16, 9)
 
 
 def test_worker_processes_give_the_same_features(capture_path, tmp_path) -> None:
-    alone = FeatureSet.load(extract_features(capture_path, SMALL, cache_dir=tmp_path / "a", workers=1, progress=False))
-    pooled = FeatureSet.load(extract_features(capture_path, SMALL, cache_dir=tmp_path / "b", workers=2, chunk_frames=2, progress=False))
+    alone = FeatureSet.load(extract_features(capture_path, small(), cache_dir=tmp_path / "a", workers=1, progress=False))
+    pooled = FeatureSet.load(extract_features(capture_path, small(), cache_dir=tmp_path / "b", workers=2, chunk_frames=2, progress=False))
     np.testing.assert_array_equal(alone.histograms, pooled.histograms)
 
 
@@ -125,10 +132,10 @@ def test_failed_extraction_leaves_no_cache_entry(capture_path, tmp_path, monkeyp
 
     monkeypatch.setattr(features, "_process_chunk", broken)
     with pytest.raises(RuntimeError, match="disk full"):
-        extract_features(capture_path, SMALL, cache_dir=tmp_path, workers=1, progress=False)
+        extract_features(capture_path, small(), cache_dir=tmp_path, workers=1, progress=False)
     assert not list((tmp_path / "objects").rglob("*.npy")) and not list((tmp_path / "tmp").iterdir())
     monkeypatch.undo()
-    extract_features(capture_path, SMALL, cache_dir=tmp_path, workers=1, progress=False)
+    extract_features(capture_path, small(), cache_dir=tmp_path, workers=1, progress=False)
     assert [e["event"] for e in StageCache(tmp_path).events()] == ["failed", "computed"]
 
 
@@ -143,10 +150,10 @@ def test_reduced_decode_gives_the_same_hull_as_full_decode() -> None:
     encoded = [cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for image in images]
     volumes = {}
     for reduction in (1, 2, 4):
-        front = FrontEnd(cameras, VOLUME_MIN, VOLUME_MAX, RepresentationConfig(decode_reduction=reduction, bins=16))
+        front = FrontEnd(cameras, VOLUME_MIN, VOLUME_MAX, representation_config(decode_reduction=reduction, bins=16))
         assert front.decode(encoded)[0].shape == (240 // reduction, 320 // reduction, 3)
         volumes[reduction] = front.process_encoded(encoded)
-    assert FrontEnd(cameras, VOLUME_MIN, VOLUME_MAX, RepresentationConfig(bins=16)).reduction == 2
+    assert FrontEnd(cameras, VOLUME_MIN, VOLUME_MAX, representation_config(bins=16)).reduction == 2
     for reduction, min_iou, max_drift in ((2, 0.85, 0.025), (4, 0.8, 0.03)):
         for level in (0.25, 0.5):
             full = volumes[1].hull.dense() >= level
@@ -158,12 +165,12 @@ def test_reduced_decode_gives_the_same_hull_as_full_decode() -> None:
 def test_volume_pictures_are_written(capture_path, tmp_path) -> None:
     from mvvbench.volume.pictures import write_volume_pictures
 
-    paths = write_volume_pictures(capture_path, 2, {**SMALL, "kind": "dft"}, tmp_path)
+    paths = write_volume_pictures(capture_path, 2, small("dft"), tmp_path)
     assert [p.name for p in paths] == ["pvh_frame2.png", "shells_frame2.png", "occupancy_frame2.png"]
     for path in paths:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
     with pytest.raises(ValueError, match="frame 99"):
-        write_volume_pictures(capture_path, 99, SMALL, tmp_path)
+        write_volume_pictures(capture_path, 99, small(), tmp_path)
 
 
 def test_keyed_matte_empties_a_dull_blue_screen_so_the_centroid_follows_the_performer() -> None:
@@ -177,7 +184,7 @@ def test_keyed_matte_empties_a_dull_blue_screen_so_the_centroid_follows_the_perf
     mannequin_centre = root + (0.0, 0.0, 0.95)
     errors = {}
     for black in ("auto", None):
-        front = FrontEnd(cameras, volume_min, volume_max, RepresentationConfig(bins=16, key_black=black))
+        front = FrontEnd(cameras, volume_min, volume_max, representation_config(bins=16, key_black=black))
         centroid = front.process_mattes(front.mattes_from_images(images)).centroid
         errors[black] = np.linalg.norm(centroid[:2] - mannequin_centre[:2])
     assert errors["auto"] < 0.1
@@ -202,7 +209,7 @@ def test_decoding_and_keying_each_view_in_turn_gives_the_mattes_of_decoded_image
     """mattes_from_encoded (decode and key one view at a time) equals decode, then mattes_from_images, bit for bit."""
     cameras, frames = studio_frames(1)
     encoded = [cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes() for image in frames[0]]
-    front = FrontEnd(cameras, VOLUME_MIN, VOLUME_MAX, RepresentationConfig(bins=16))
+    front = FrontEnd(cameras, VOLUME_MIN, VOLUME_MAX, representation_config(bins=16))
     expected = [view.copy() for view in front.mattes_from_images(front.decode(encoded)).views]
     got = front.mattes_from_encoded(encoded).views
     assert all(np.array_equal(g, e) for g, e in zip(got, expected))
@@ -220,3 +227,35 @@ def test_the_keyed_matte_is_eq1_gated_and_clipped() -> None:
     keyed = keyed_blue_dominance(image, dark=30.0, black="auto", softness=0.12, margin=0.05)
     assert np.array_equal(keyed, expected)
     assert np.all(keyed[:30] == 0.0)
+
+
+@pytest.mark.parametrize("name", ["spatial", "dft"])
+def test_the_representation_config_is_its_yaml_with_no_default_of_its_own(name) -> None:
+    from dataclasses import MISSING, fields
+
+    from mvvbench.volume.config import RepresentationConfig
+
+    assert all(f.default is MISSING and f.default_factory is MISSING for f in fields(RepresentationConfig))
+    yaml = representation(name)
+    assert RepresentationConfig.from_mapping(yaml).as_mapping() == yaml
+    del yaml["histogram"]["bins"]
+    with pytest.raises(ValueError, match=r"representation: missing keys \['histogram.bins'\]"):
+        RepresentationConfig.from_mapping(yaml)
+    literal = RepresentationConfig.from_mapping({**representation(name), "matte": {**representation(name)["matte"], "key": None}})
+    assert (literal.key_black, literal.key_softness) == (None, None) and literal.as_mapping()["matte"]["key"] is None
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("bins", 1, "representation.histogram.bins = 1: must be an integer >= 2"),
+        ("kind", "fourier", "representation.kind = fourier: must be one of spatial, dft"),
+        ("key_black", 1.0, "representation.matte.key.black = 1.0: must be auto, null or a number in [0, 1)"),
+        ("decode_reduction", 3, "representation.decode.reduction = 3: must be one of auto, 1, 2, 4, 8"),
+    ],
+)
+def test_a_representation_config_built_in_python_is_held_to_the_rules_of_checks_yaml(field, value, message) -> None:
+    from mvvbench.base.config_checks import ConfigValueError
+
+    with pytest.raises(ConfigValueError, match=re.escape(message)):
+        representation_config(**{field: value})

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from config_support import representation_config
 from scipy.ndimage import gaussian_filter
+from support.analytic import Capsule, Sphere, Union, camera_ring, mannequin, render_silhouette
 
-from mvvbench.volume import FrontEnd, RepresentationConfig, dft_histogram, dynamic_threshold, shell_edges, spherical_histogram
-from mvvbench.volume.analytic import Capsule, Sphere, Union, camera_ring, mannequin, render_silhouette
+from mvvbench.volume import FrontEnd, dft_histogram, dynamic_threshold, shell_edges, spherical_histogram
 
 N = 16
 EDGES = shell_edges(1.0)
@@ -98,7 +99,7 @@ def test_rotating_a_performer_about_the_vertical_axis_shifts_the_histogram_by_as
     The DFT variant is held to the same 1.5 x floor: its change is that resampling noise."""
     root = np.array([0.05, -0.05, 0.1])
     performer = mannequin(tuple(root), heading=0.2)
-    config = RepresentationConfig(
+    config = representation_config(
         voxel_size_m=0.025, bins=N, r_max_m=1.0, decode_reduction=1, dynthresh=False, fixed_threshold=0.05, histogram_sampling=sampling
     )
 

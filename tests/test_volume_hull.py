@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.ndimage import gaussian_filter
+from support.analytic import Sphere, UprightCylinder, camera_ring, mannequin, render_silhouette, voxelise
 
 from mvvbench.capture.camera import Camera
 from mvvbench.volume import ProjectionMap, VoxelGrid, probabilistic_visual_hull, weighted_centroid
-from mvvbench.volume.analytic import Sphere, UprightCylinder, camera_ring, mannequin, render_silhouette, voxelise
 from mvvbench.volume.hull import fuse
 
 VOLUME_MIN, VOLUME_MAX = np.array([-1.0, -1.0, 0.0]), np.array([1.0, 1.0, 2.0])

@@ -1,7 +1,8 @@
 """The MLflow store's names and its read side, shared by every layer that touches the store.
 
-The experiment names, tag keys and tracked metric names (the contract in ``docs/tracking.md``),
-a client on an explicit URI, run searches whose filter literals MLflow reads back unchanged
+The experiment names and tag keys (the contract in ``docs/tracking.md``; the metric names are the
+evaluation's, ``mvvbench.evaluation.metric_names``), the training curves' ``train/`` names, a client
+on an explicit URI, run searches whose filter literals MLflow reads back unchanged
 (:func:`filter_literal`; a value no literal holds is compared here instead), the store's one-time
 preparation and the package's git commit. Writing runs is ``mvvbench.experiments.tracking``'s job.
 """
@@ -67,34 +68,8 @@ EXPERIMENT_DESCRIPTIONS: dict[str, str] = {
     "every k-th Ballet training frame (params train_stride, setting 1/k, train_frames); a child run per cell "
     "(method x stride x fold), a parent run per sweep with its table (learning_curve.json, .md, .csv).",
 }
-# The figures every cell of a table logs as they are (its result metrics: a comparison of the
-# table's cells has no empty rows). An evaluation figure only some cells have is logged under the
-# prefix of its family instead (PREFIXED_METRICS); training curves and figures go under train/,
-# the networks' final figures under <stage>/, the front end's under volume/.
-_TABLE1_RESULTS = ("map_pct", "accuracy_pct", "pair_merged_accuracy_pct")
-_TABLE2_RESULTS = (
-    "position_error_mm",
-    "position_error_cumulative_mm",
-    "position_error_yaw_aligned_mm",
-    "pa_mpjpe_mm",
-    "pck150_pct",
-    "velocity_error_mm",
-    "acceleration_error_mm",
-)
-RESULT_METRICS: dict[str, tuple[str, ...]] = {
-    "table1": _TABLE1_RESULTS,
-    "robustness": _TABLE1_RESULTS,  # Table 1's cells on other captures
-    "table2": _TABLE2_RESULTS,
-    "learning_curve": _TABLE2_RESULTS,  # Table 2's cells fitted to fewer training frames
-}
-PREFIXED_METRICS: dict[str, str] = {  # the evaluation's name (metrics.json) -> the tracked name
-    "train_map_pct": "train/map_pct",  # Table 1, SVM rows: on the frames the SVM was fitted to
-    "train_accuracy_pct": "train/accuracy_pct",  # Table 1: the row's classifier on its training frames
-    "angle_error_deg": "rotations/angle_error_deg",  # Table 2: every method but REG (positions only)
-    "angle_error_nonroot_deg": "rotations/angle_error_nonroot_deg",
-    "root_yaw_error_deg": "rotations/root_yaw_error_deg",
-    "mean_predictive_variance": "gp/mean_predictive_variance",  # Table 2: GP and GPLVM
-}
+# Training curves and figures are tracked under train/ (training_metric_name); what the evaluation's
+# figures are tracked as is mvvbench.evaluation.metric_names' (the names belong with the code computing them).
 TRAINING_PREFIX = "train/"
 _PAGE_SIZE = 1000
 
@@ -232,18 +207,6 @@ def library_versions() -> str:
             return "absent"
 
     return ", ".join([f"python {platform.python_version()}", *(f"{name} {installed(name)}" for name in NUMERICAL_LIBRARIES)])
-
-
-def tracked_metrics(metrics: Mapping[str, float]) -> dict[str, float]:
-    """An evaluation's figures (``metrics.json`` names) under their tracked names (``PREFIXED_METRICS``)."""
-    return {PREFIXED_METRICS.get(name, name): float(value) for name, value in metrics.items()}
-
-
-def evaluation_metrics(metrics: Mapping[str, float]) -> dict[str, float]:
-    """The inverse of :func:`tracked_metrics`: tracked names back to the evaluation's (a store written
-    before the prefixes reads unchanged)."""
-    names = {tracked: name for name, tracked in PREFIXED_METRICS.items()}
-    return {names.get(name, name): value for name, value in metrics.items()}
 
 
 def training_metric_name(name: str) -> str:

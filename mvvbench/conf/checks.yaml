@@ -33,22 +33,13 @@ train.num_workers: {type: int, min: 0}
 train.stats_frames: {type: int, min: 1}
 train.threads: {type: int, min: 1}
 train.enable_progress_bar: {type: bool}
-model.name: {group: model}
-model.arch: {one_of: [small, paper]}
-model.conv_widths: {type: int, min: 1, each: true, length: 5, or: [null]}
+# model.network / regression_model.network: no rules. Their keys are the arguments of whatever class
+# _target_ names (AlexNetTrunk's are train.*'s above, and the trunk refuses bad ones when it is built).
+# model.name / regression_model.name: labels; Hydra refuses a model= option it cannot find (a plug-in's too).
 model.fc: {type: int, min: 1}
-model.dropout: {type: number, min: 0, max: 1}
-model.norm: {one_of: [lrn, batch]}
-model.longitude_padding: {one_of: [zeros, circular]}
 model.num_classes: {type: int, min: 2}
 model.descriptor_layer: {one_of: [fc1, fc2]}
-regression_model.name: {group: model}
-regression_model.arch: {one_of: [small, paper]}
-regression_model.conv_widths: {type: int, min: 1, each: true, length: 5, or: [null]}
 regression_model.fc: {type: int, min: 1}
-regression_model.dropout: {type: number, min: 0, max: 1}
-regression_model.norm: {one_of: [lrn, batch]}
-regression_model.longitude_padding: {one_of: [zeros, circular]}
 regression_model.init_from_cnn1: {type: bool}
 augment.name: {group: augment}
 augment.noise_std: {type: number, min: 0}
@@ -116,7 +107,6 @@ embedding.gplvm.inference_learning_rate: {type: number, above: 0}
 embedding.gplvm.inference_batch: {type: int, min: 1}
 embedding.gplvm.dtype: {one_of: [float32, float64]}
 embedding.gplvm.seed: {type: int, min: 0}
-classifier.name: {group: classifier}
 classifier.C: {type: number, above: 0}
 classifier.gamma: {type: number, above: 0, or: [scale]}
 classifier.C_grid: {type: number, above: 0, each: true, or: [null]}
@@ -145,9 +135,8 @@ experiment.ballet_train_stride: {type: int, min: 1}
 experiment.ballet_folds: {type: int, min: 1}
 experiment.progress: {type: bool}
 experiment.feature_workers: {type: int, min: 1, or: [auto]}
-table1.descriptor: {one_of: [JOINTS, SPATIAL, DFT, CNN1, null]}
-table1.classifier: {one_of: [SVM, softmax, null]}
-table2.method: {one_of: [NN, PLE, GP, GPLVM, REG, MEAN, ORACLE]}
+# table1.row/descriptor/classifier and table2.method/kind/probabilistic/rotations: what a row is,
+# checked where it is read (mvvbench.base.methods), for plug-in rows as for the paper's.
 table2.root: {one_of: [centroid, centroid_plus_train_offset, centroid_plus_pose_offset]}
 table2.yaw: {one_of: [histogram_shift, none]}
 table2.yaw_reference: {one_of: [histogram, descriptor]}

@@ -21,6 +21,9 @@ tracking_uri: ${oc.env:MLFLOW_TRACKING_URI,sqlite:///mlflow.db}
 main_job:
   sweep_jobs: 3                     # table cells run side by side (Hydra's joblib launcher, one torch thread each when jobs >= cores; one more job than the 2 cores keeps them busy while a cell waits on a stage lock or the tracking store); 1: one after another
   learning_curve: false             # after Table 2, the learning curve (conf/experiment/learning_curve.yaml): its sweep on Table 2's captures; the study profile sets it
+  datasets:                         # the dataset synthesised for each role (conf/dataset/<name>.yaml, which must declare that role)
+    classification: rom
+    estimation: ballet
   robustness: false                 # then the robustness study too (conf/experiment/robustness.yaml): its captures, its sweep; the study profile sets it
 
 # Content-addressed stage store (features, CNN1, descriptors, SVM, embeddings, CNN2, evaluation).
@@ -35,8 +38,9 @@ experiment:
   cell_builder:                     # the function building the cell: (cfg, cache) -> Cell (the experiment file names it)
     _target_: null
     _partial_: true
-  rom_capture: rom.mcap             # under data_dir
-  ballet_captures: ballet           # under data_dir: one .mcap per sequence
+  # The captures the tables read, by the role a dataset declares (conf/dataset/<name>.yaml `role`), under data_dir:
+  classification_capture: rom.mcap  # classification: pose classes per frame, split by performer (Table 1; CNN1's training for Table 2)
+  estimation_captures: ballet       # estimation: continuous sequences with ground truth, one .mcap each (Table 2)
   rom_test_performers: 5            # the paper's ROM split by performer (20 train / 5 test); the profile sizes it
   ballet_test_sequences: 1          # the paper's Ballet split: 4 sequences train, the last one (sorted by name) tests
   fold: paper                       # paper (the split above) | 0 .. folds-1: cross-validation fold (a sweep axis)
@@ -47,15 +51,19 @@ experiment:
   progress: true                    # tqdm bars inside stages
   feature_workers: auto             # feature extraction processes (auto: one per core for long captures)
 
-table1:                             # set by conf/table1_row/<row>.yaml
-  row: null
-  descriptor: null                  # DFT | CNN1
-  classifier: null                  # SVM | softmax
+table1:                             # what the row is: set by conf/table1_row/<row>.yaml (mvvbench.base.methods, docs/extending.md)
+  row: null                         # its label in the tables, params and MLflow
+  descriptor: null                  # what it classifies: JOINTS | SPATIAL | DFT | CNN1 (the descriptor of the `model` network)
+  classifier: null                  # softmax (the network's own) | the label of the scikit-learn classifier composed under `classifier`
 
 table2:
-  method: NN                        # set by conf/table2_method/<method>.yaml: NN | PLE | GP | GPLVM | REG | MEAN (floor: mean training pose) | ORACLE (ceiling: nearest true training pose, true yaw)
+  # What the row is: set by conf/table2_method/<method>.yaml (mvvbench.base.methods, docs/extending.md).
+  method: null                      # its label in the tables, params and registered models (NN, GP, REG+FT, ...)
+  kind: null                        # embedding (CNN1 descriptor -> the estimator of embedding.<embedding.method>) | regression (CNN2) | floor (no descriptor: MEAN) | oracle (the truth's nearest training pose: ORACLE)
+  probabilistic: false              # it predicts a variance per frame (the report's GP variance column)
+  rotations: true                   # it estimates joint rotations: the angle metrics apply
   root: centroid_plus_pose_offset   # FK root of embedded poses: centroid | centroid_plus_train_offset (mean hips-centroid offset of the training frames) | centroid_plus_pose_offset (hips-centroid offset regressed on the estimated pose, facing frame; mvvbench.embeddings.root_offset)
-  yaw: histogram_shift              # root facing of NN/PLE/GP/GPLVM/MEAN: histogram_shift (estimated by longitude alignment of histograms) | none (as regressed)
+  yaw: histogram_shift              # root facing of the embedding and floor rows: histogram_shift (estimated by longitude alignment of histograms) | none (as regressed)
   yaw_reference: histogram          # histogram: nearest training histograms after alignment | descriptor: among the yaw_candidates nearest CNN1 descriptors
   yaw_neighbours: 5                 # aligned training frames whose yaw + shift are averaged on the circle (inverse-distance weights)
   yaw_candidates: 10                # yaw_reference=descriptor: nearest descriptors searched

@@ -13,7 +13,7 @@ Heavy modules (torch, gpytorch) load only when a GP embedding is built.
 from sklearn.exceptions import NotFittedError
 
 from mvvbench.embeddings.base import PoseEmbedding, ProbabilisticPoseEmbedding, predicts_std
-from mvvbench.embeddings.factory import make_classifier, make_embedding
+from mvvbench.embeddings.factory import class_scores, fit_classifier, make_classifier, make_embedding
 from mvvbench.embeddings.nearest import DescriptorIndex, NearestNeighbourEmbedding
 from mvvbench.embeddings.piecewise_linear import PiecewiseLinearEmbedding
 from mvvbench.embeddings.positions import joint_positions_from_rotations, mean_root_offset
@@ -27,6 +27,8 @@ __all__ = [
     "PoseEmbedding",
     "ProbabilisticPoseEmbedding",
     "SVMClassifier",
+    "class_scores",
+    "fit_classifier",
     "joint_positions_from_rotations",
     "make_classifier",
     "make_embedding",

@@ -1,4 +1,4 @@
-"""Build an embedding or the SVM from its Hydra config node (``conf/embedding/*.yaml``, ``conf/classifier/svm.yaml``).
+"""Build an embedding or a classifier from its Hydra config node (``conf/embedding/*.yaml``, ``conf/classifier/svm.yaml``).
 
 An embedding node names its ``method`` and holds that method's estimator under a key of the same
 name: ``{method: gp, gp: {_target_: mvvbench.embeddings.gp_regression.GaussianProcessEmbedding,
@@ -9,13 +9,14 @@ arguments. The classifier node is ``{_target_: ..., <its arguments>}`` beside it
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
 from sklearn.base import BaseEstimator
 
 from mvvbench.embeddings.base import PoseEmbedding
-from mvvbench.embeddings.svm import SVMClassifier
 
 _LABELS = ("name", "description")
 
@@ -61,8 +62,37 @@ def make_embedding(cfg: Any) -> PoseEmbedding:
     return cls(**arguments)  # type: ignore[return-value]
 
 
-def make_classifier(cfg: Any, *, num_classes: int) -> SVMClassifier:
-    """An unfitted classifier from ``cfg`` = ``{name, description, _target_: CLASS, <arguments>}``."""
+def make_classifier(cfg: Any, *, num_classes: int) -> BaseEstimator:
+    """An unfitted classifier from ``cfg`` = ``{name, description, _target_: CLASS, <arguments>}``: any
+    scikit-learn classifier; ``num_classes`` is passed to a class that takes it (the SVM)."""
     arguments = {key: value for key, value in _plain(cfg).items() if key not in _LABELS}
     cls = _estimator_class(arguments.pop("_target_", None), "classifier")
-    return cls(num_classes=num_classes, **arguments)  # type: ignore[return-value]
+    if "num_classes" in cls._get_param_names():
+        arguments["num_classes"] = num_classes
+    return cls(**arguments)
+
+
+def fit_classifier(classifier: BaseEstimator, X: np.ndarray, y: np.ndarray, groups: np.ndarray) -> BaseEstimator:
+    """``classifier.fit(X, y)``, with ``groups`` (each row's performer) where its ``fit`` takes them (the
+    SVM's inner cross-validation over performers)."""
+    if "groups" in inspect.signature(classifier.fit).parameters:
+        return classifier.fit(X, y, groups=groups)
+    return classifier.fit(X, y)
+
+
+def class_scores(classifier: BaseEstimator, X: np.ndarray, num_classes: int) -> np.ndarray:
+    """(N, num_classes) float64 per-class scores of a fitted classifier: ``decision_function`` where it
+    has one (one-vs-rest decision values), else ``predict_proba``; a class it never saw in training
+    scores below every other (a column of its lowest score minus one)."""
+    raw = classifier.decision_function(X) if hasattr(classifier, "decision_function") else classifier.predict_proba(X)
+    raw = np.asarray(raw, dtype=np.float64)
+    classes = np.asarray(classifier.classes_)
+    if raw.ndim == 1:  # a binary decision function scores the second class
+        raw = np.stack([-raw, raw], axis=1)
+    if raw.shape == (len(X), num_classes) and np.array_equal(classes, np.arange(num_classes)):
+        return raw
+    if raw.shape != (len(X), len(classes)) or classes.min() < 0 or classes.max() >= num_classes:
+        raise ValueError(f"a classifier of classes {classes.tolist()} gave scores {raw.shape} for {num_classes} classes")
+    scores = np.full((len(X), num_classes), (raw.min() if raw.size else 0.0) - 1.0)
+    scores[:, classes.astype(np.int64)] = raw
+    return scores

@@ -1,4 +1,4 @@
-"""GP regression embedding P_nle (sec. 3.3.3, eq. 15 as METHOD.md reads it).
+"""GP regression embedding P_nle (sec. 3.3.3, eq. 15 as docs/method.md reads it).
 
 ``q* = k(c*, C) [k(C, C) + s^2 I]^-1 Q``: a Gaussian process from (PCA-reduced) descriptors to
 the 84 sign-aligned, standardised quaternion components, renormalised per joint afterwards.

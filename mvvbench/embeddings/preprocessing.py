@@ -1,6 +1,6 @@
 """Shared input and output transforms of the GP embeddings.
 
-Descriptors: optionally PCA-reduced (a GP over 1K-4K raw dimensions is costly; METHOD.md
+Descriptors: optionally PCA-reduced (a GP over 1K-4K raw dimensions is costly; docs/method.md
 allows reducing them if it is config and reported), always centred. Poses: sign-aligned per
 joint to the training set's mean rotation, flattened to 84 components and standardised per
 component; the inverse renormalises each joint's quaternion.

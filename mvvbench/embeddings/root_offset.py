@@ -42,11 +42,11 @@ class PoseRootOffset(BaseEstimator):
     """Ridge regression of ``hips - centroid`` (facing frame) on the pose; see the module docstring.
 
     Args:
-        alpha: ridge penalty on squared metres of joint position (0.1 is where the quick
-            profile's held-out Ballet error flattens; 1e-3..1 all do about as well).
+        alpha: ridge penalty on squared metres of joint position.
 
-    Fitted attribute: ``ridge_``, the ``Ridge`` from (F, 63) hip-relative joint positions to the
-    (F, 3) facing-frame offset.
+    Fitted attributes: ``ridge_``, the ``Ridge`` from (F, 63) hip-relative joint positions to the
+    (F, 3) facing-frame offset; ``bone_offsets_``, the training frames' mean (21, 3) bone offsets,
+    metres (what :meth:`predict` uses when it is given none).
     """
 
     def __init__(self, *, alpha: float = 0.1) -> None:
@@ -54,21 +54,41 @@ class PoseRootOffset(BaseEstimator):
 
     def fit(self, rotations: np.ndarray, bone_offsets: np.ndarray, hips: np.ndarray, centroids: np.ndarray) -> PoseRootOffset:
         """Fit on training frames: (N, 21, 4) wxyz true rotations, (N, 21, 3) or (21, 3) bone
-        offsets, (N, 3) true hips and (N, 3) hull centroids, world metres."""
+        offsets, (N, 3) true hips and (N, 3) hull centroids, world metres.
+
+        Raises:
+            ValueError: ``alpha`` is not positive, there are no frames, the shapes disagree, or a
+                hips or centroid value is not finite (an empty hull has no centroid).
+        """
         from sklearn.linear_model import Ridge
 
         if not self.alpha > 0:
             raise ValueError(f"alpha must be positive, got {self.alpha}")
+        rotations = np.asarray(rotations, dtype=np.float64)
+        if len(rotations) == 0:
+            raise ValueError("PoseRootOffset.fit needs at least one training frame, got none")
         hips, centroids = np.asarray(hips, dtype=np.float64), np.asarray(centroids, dtype=np.float64)
         if hips.shape != (len(rotations), 3) or centroids.shape != hips.shape:
             raise ValueError(f"expected hips and centroids ({len(rotations)}, 3), got {hips.shape}, {centroids.shape}")
-        target = _turned(hips - centroids, -yaw_of(np.asarray(rotations, dtype=np.float64)[:, 0]))
-        self.ridge_ = Ridge(alpha=self.alpha).fit(_pose_features(rotations, bone_offsets), target)
+        for name, values in (("hips", hips), ("centroids", centroids)):
+            bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
+            if bad.size:
+                hint = " (an empty hull has no centroid: leave those frames out)" if name == "centroids" else ""
+                raise ValueError(f"{name} of {bad.size} of {len(values)} frames are not finite, the first at frame {bad[0]}{hint}")
+        features = _pose_features(rotations, bone_offsets)
+        target = _turned(hips - centroids, -yaw_of(rotations[:, 0]))
+        self.ridge_ = Ridge(alpha=self.alpha).fit(features, target)
+        offsets = np.asarray(bone_offsets, dtype=np.float64)
+        self.bone_offsets_ = offsets if offsets.ndim == 2 else offsets.mean(axis=0)
         return self
 
-    def predict(self, rotations: np.ndarray, bone_offsets: np.ndarray) -> np.ndarray:
-        """(F, 3) world offsets, metres, for estimated rotations (F, 21, 4) facing their root's yaw."""
+    def predict(self, rotations: np.ndarray, bone_offsets: np.ndarray | None = None) -> np.ndarray:
+        """(F, 3) world offsets, metres, for estimated rotations (F, 21, 4) facing their root's yaw.
+
+        ``bone_offsets``: (F, 21, 3) or (21, 3) metres; None: the training frames' mean
+        (``bone_offsets_``). Before :meth:`fit`, raises scikit-learn's ``NotFittedError``.
+        """
         check_is_fitted(self)
         rotations = np.asarray(rotations, dtype=np.float64)
-        local = self.ridge_.predict(_pose_features(rotations, bone_offsets))
+        local = self.ridge_.predict(_pose_features(rotations, self.bone_offsets_ if bone_offsets is None else bone_offsets))
         return _turned(local, yaw_of(rotations[:, 0]))

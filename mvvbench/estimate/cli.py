@@ -80,7 +80,7 @@ def _say(text: str) -> None:
 def run(cfg: DictConfig) -> dict[str, Any]:
     """Estimate ``cfg.capture`` with ``cfg.model_uri``; returns ``frames``, ``metrics`` (tracked names; empty
     without ground truth), ``seconds`` per stage and ``frames_per_s`` (and ``latency`` when following)."""
-    from mvvbench.estimate.model import load_estimator
+    from mvvbench.estimate.mlflow_model import load_estimator
 
     OmegaConf.resolve(cfg)
     capture_path = Path(str(cfg.capture)).expanduser()
@@ -114,19 +114,20 @@ def run(cfg: DictConfig) -> dict[str, Any]:
 def tracked_metrics(estimates: Any, positions_true: np.ndarray, rotations_true: np.ndarray | None) -> dict[str, float]:
     """The metrics a Table 2 cell tracks (``mvvbench.evaluation.pose_error_summary`` as the cell's
     evaluation stage computes them, under their tracked names)."""
-    from mvvbench.base import tracking_store
     from mvvbench.evaluation import pose_error_summary
+    from mvvbench.evaluation.metric_names import GP_VARIANCE_METRIC
+    from mvvbench.evaluation.metric_names import tracked_metrics as tracked_names
 
     q_est = estimates.rotations
     metrics = pose_error_summary(positions_true, estimates.positions, None if q_est is None else rotations_true, q_est)
     if estimates.variance is not None:
-        metrics["mean_predictive_variance"] = float(np.mean(estimates.variance))
-    return tracking_store.tracked_metrics(metrics)
+        metrics[GP_VARIANCE_METRIC] = float(np.mean(estimates.variance))
+    return tracked_names(metrics)
 
 
 def _whole(cfg: DictConfig, estimator: Any, capture_path: Path) -> dict[str, Any]:
     from mvvbench.capture.reader import open_capture
-    from mvvbench.estimate.model import StageTimes, capture_bone_offsets
+    from mvvbench.estimate.estimator import StageTimes, capture_bone_offsets
 
     times = StageTimes()
     written: list[Path] = []
@@ -232,18 +233,18 @@ def _follow(cfg: DictConfig, estimator: Any, capture_path: Path) -> dict[str, An
     written = [Path(str(cfg.output))] if writer is not None else []
     metrics: dict[str, float] = {}
     if results and all(p is not None for p in truth):
-        from mvvbench.estimate.model import Estimates
+        from mvvbench.estimate.estimator import Estimates
 
         stacked = Estimates(
             np.concatenate([r.estimates.positions for r in results]),
-            None if estimator.method == "REG" else np.concatenate([r.estimates.rotations for r in results]),
+            None if not estimator.gives_rotations else np.concatenate([r.estimates.rotations for r in results]),
             None if results[0].estimates.variance is None else np.concatenate([r.estimates.variance for r in results]),
         )
         metrics = tracked_metrics(stacked, np.stack([p.positions for p in truth]), np.stack([p.local_rotations for p in truth]))
     if cfg.bvh_output and results:
         from mvvbench.estimate.writer import write_bvh
 
-        rotations = None if estimator.method == "REG" else np.concatenate([r.estimates.rotations for r in results])
+        rotations = None if not estimator.gives_rotations else np.concatenate([r.estimates.rotations for r in results])
         positions = np.concatenate([r.estimates.positions for r in results])
         written.append(write_bvh(str(cfg.bvh_output), rotations, positions, results[0].bone_offsets, reader.metadata.frame_rate))
     seconds = {stage: float(sum(r.stage_s[stage] for r in results)) for stage in results[0].stage_s} if results else {}

@@ -32,7 +32,7 @@ from mvvbench.capture import format as fmt
 from mvvbench.capture.camera import Camera
 from mvvbench.capture.errors import CaptureError
 from mvvbench.capture.schemas import MESSAGE_CLASSES
-from mvvbench.estimate.model import STAGES, Estimates, Estimator, StageTimes
+from mvvbench.estimate.estimator import STAGES, Estimates, Estimator, StageTimes
 
 _MAGIC = b"\x89MCAP0\r\n"
 _RECORD_HEADER = 9  # opcode u8, length u64

@@ -3,6 +3,6 @@ the model folder and runs it on load; ``load_context`` then reads the ``estimato
 
 from mlflow.models import set_model
 
-from mvvbench.estimate.model import EstimatorModel
+from mvvbench.estimate.mlflow_model import EstimatorModel
 
 set_model(EstimatorModel())

@@ -1,8 +1,8 @@
 """Estimates out: an MCAP file Foxglove shows beside the capture, and a BVH.
 
 The MCAP holds, per frame at the frame's capture time (``log_time``): ``/estimate/skeleton``
-(``mvvbench.SkeletonPose``, the schema of the capture's ``/mocap/skeleton``; REG estimates carry
-no ``local_rotation``) and ``/estimate/skeleton_scene`` (a ``foxglove.SceneUpdate`` drawn in blue
+(``mvvbench.SkeletonPose``, the schema of the capture's ``/mocap/skeleton``; a regression's estimates
+carry no ``local_rotation``) and ``/estimate/skeleton_scene`` (a ``foxglove.SceneUpdate`` drawn in blue
 and magenta, where the capture's ground truth is orange and green). Optionally the input views
 (``/cam{c}/image`` with ``/cam{c}/calibration`` and ``/tf``) and the ground truth
 (``/mocap/skeleton``, ``/mocap/skeleton_scene``) are copied, so one file shows both skeletons
@@ -35,7 +35,7 @@ _IDENTITY = np.tile([1.0, 0.0, 0.0, 0.0], (21, 1))
 
 
 def _frame_pose(positions: np.ndarray, rotations: np.ndarray | None, bone_offsets: np.ndarray) -> fmt.FramePose:
-    """A FramePose of an estimate; without rotations (REG) identity ones stand in (and are not written)."""
+    """A FramePose of an estimate; without rotations (a regression) identity ones stand in (and are not written)."""
     positions = np.asarray(positions, dtype=np.float64)
     if positions.shape != (21, 3):
         raise ValueError(f"expected positions (21, 3) metres, got {positions.shape}")
@@ -152,8 +152,8 @@ def write_bvh(path: str | Path, rotations: np.ndarray | None, positions: np.ndar
 
     if rotations is None:
         raise ValueError(
-            f"{path}: this model (REG) estimates joint positions only and a BVH needs joint rotations;"
-            " use an NN, PLE, GP, GPLVM or MEAN model, or write the MCAP only"
+            f"{path}: this model (a regression) estimates joint positions only and a BVH needs joint rotations;"
+            " use a model of an embedding or floor method, or write the MCAP only"
         )
     rotations = np.asarray(rotations, dtype=np.float64)
     rotations = rotations / np.linalg.norm(rotations, axis=-1, keepdims=True)

@@ -21,6 +21,18 @@ from mvvbench.evaluation._checks import MM_PER_M, joint_arrays
 from mvvbench.evaluation.alignment import yaw_aligned
 from mvvbench.evaluation.temporal import temporal_errors_mm
 
+# The names of :func:`pose_error_summary`'s figures (``docs/tracking.md``): the position errors every
+# Table 2 cell has (``temporal.TEMPORAL_METRICS`` are the others), and the angle errors of the
+# methods that estimate rotations (REG regresses positions only).
+POSITION_METRICS: tuple[str, ...] = (
+    "position_error_mm",
+    "position_error_cumulative_mm",
+    "position_error_yaw_aligned_mm",
+    "pa_mpjpe_mm",
+    "pck150_pct",
+)
+ROTATION_METRICS: tuple[str, ...] = ("angle_error_deg", "angle_error_nonroot_deg", "root_yaw_error_deg")
+
 
 def joint_angle_error_deg(truth_wxyz: np.ndarray, estimate_wxyz: np.ndarray) -> np.ndarray:
     """Per-joint rotation angle between truth and estimate, degrees in [0, 180].

@@ -17,6 +17,9 @@ import numpy as np
 from mvvbench.evaluation._checks import MM_PER_M, joint_arrays
 from mvvbench.evaluation.alignment import yaw_aligned
 
+# The names of :func:`temporal_errors_mm`'s figures.
+TEMPORAL_METRICS: tuple[str, ...] = ("velocity_error_mm", "acceleration_error_mm")
+
 
 def _root_relative(positions_m: np.ndarray) -> np.ndarray:
     return positions_m - positions_m[..., :1, :]

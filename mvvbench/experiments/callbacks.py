@@ -3,7 +3,7 @@
 Before any job starts it creates the MLflow store and the study experiments (parallel workers
 creating a fresh SQLite store at once fail), marks FAILED the runs (cells and parents) whose
 process is gone and removes the temporary stage folders such processes left
-(``runner.clean_up_after_dead_processes``), and holds the sweep folder's lock for as long as the
+(``tracking.clean_up_after_dead_processes``), and holds the sweep folder's lock for as long as the
 sweep lives: a second sweep given the same folder is refused rather than overwriting its job
 records (the default folder is unique per sweep, ``conf/run.yaml``). Jobs create the parent run lazily (one per
 table in the sweep, under a lock); at the end this callback logs on each the table its cells
@@ -29,7 +29,6 @@ from mvvbench.base import tracking_store
 from mvvbench.base.content_store import StageCache
 from mvvbench.base.owner import Owner
 from mvvbench.experiments import sweep_summary, tracking
-from mvvbench.experiments.runner import SWEEP_OWNER_VAR, clean_up_after_dead_processes, sweep_key
 
 
 class SweepTracking(Callback):
@@ -48,7 +47,7 @@ class SweepTracking(Callback):
         experiment_ids = tracking_store.prepare_store(tracking_uri, cache.root / "locks")
         client = tracking_store.client_for(tracking_uri)
         sweep_dir = str(Path(config.hydra.sweep.dir).resolve())
-        lock = cache.lock(f"sweep-{sweep_key(sweep_dir)}")
+        lock = tracking.sweep_lock(cache, sweep_dir)
         try:
             lock.acquire(timeout=0)
         except Timeout:
@@ -58,11 +57,11 @@ class SweepTracking(Callback):
                 f"mvvbench run: hydra.sweep.dir={sweep_dir} is the folder of a sweep still running; give "
                 "this sweep another (the default, multirun/DATE/TIME-PID-RANDOM, is unique)"
             ) from None
-        os.environ[SWEEP_OWNER_VAR] = str(Owner.current())  # the jobs' parent runs are this process's to end
+        os.environ[tracking.SWEEP_OWNER_VAR] = str(Owner.current())  # the jobs' parent runs are this process's to end
         self._open = (tracking_uri, experiment_ids, sweep_dir, lock)
         tracking.raise_on_sigterm()
         atexit.register(self._finish, "the sweep ended before all its jobs returned")
-        clean_up_after_dead_processes(client, experiment_ids, cache)  # last: should it raise, the sweep still ends its runs
+        tracking.clean_up_after_dead_processes(client, experiment_ids, cache)  # last: should it raise, the sweep still ends its runs
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         atexit.unregister(self._finish)
@@ -78,8 +77,14 @@ class SweepTracking(Callback):
         try:
             outcomes = sweep_summary.read_outcomes(sweep_dir)
             try:
-                lock_path = str(Path(lock.lock_file).resolve())
-                result = sweep_summary.log_sweep_tables(client, experiment_ids, sweep_dir, lock_path, outcomes, Owner.current())
+                lock_path, owner = str(Path(lock.lock_file).resolve()), Owner.current()
+
+                def parent_of(table: str, profile: str) -> str:
+                    return tracking.sweep_run(
+                        client, experiment_ids[table], table=table, sweep_dir=sweep_dir, lock_path=lock_path, profile=profile, owner=owner
+                    )
+
+                result = sweep_summary.log_sweep_tables(client, outcomes, parent_of)
             except Exception as failure:  # the table is a view: never leave the parent runs open for it
                 print(f"[mvvbench] the sweep's table was not logged: {tracking.error_text(failure)}", file=sys.stderr)
                 result = sweep_summary.SweepOutcomes(outcomes)

@@ -23,8 +23,8 @@ _CAPTURE_KEYS = frozenset(
     {
         "experiment",
         "data_dir",
-        "experiment.rom_capture",
-        "experiment.ballet_captures",
+        "experiment.classification_capture",
+        "experiment.estimation_captures",
         "table2_method",
         "table2.method",
         "robustness.setting",
@@ -44,14 +44,17 @@ def main(cfg: DictConfig) -> dict[str, float]:
     return dict(result.metrics)
 
 
-def required_captures(cfg: DictConfig, methods: Sequence[str], *, all_settings: bool = False) -> dict[str, tuple[Path, list[str]]]:
+def required_captures(
+    cfg: DictConfig, method_configs: Sequence[DictConfig], *, all_settings: bool = False
+) -> dict[str, tuple[Path, list[str]]]:
     """``{dataset: (path, its synth overrides)}`` of the captures the experiment of ``cfg`` reads under
-    ``cfg.data_dir`` (``methods``: the Table 2 methods it runs): Table 1 reads ROM; Table 2 and the
-    learning curve read Ballet, and ROM too when a method embeds CNN1 descriptors; the robustness study
+    ``cfg.data_dir`` (``method_configs``: ``cfg`` composed with each Table 2 method it runs): Table 1 reads
+    ROM; Table 2 and the learning curve read Ballet, and ROM too when a method embeds CNN1 descriptors
+    or starts CNN2 from CNN1 (``regression_model.init_from_cnn1``); the robustness study
     the ROM capture of its setting, or of every setting (``all_settings``: the experiment's own sweep).
     No experiment selected: none."""
+    from mvvbench.base.methods import table2_method
     from mvvbench.experiments import learning_curve, robustness
-    from mvvbench.experiments.table2 import EMBEDDINGS
 
     data_dir = Path(cfg.data_dir)
     table = cfg.experiment.table
@@ -61,10 +64,12 @@ def required_captures(cfg: DictConfig, methods: Sequence[str], *, all_settings: 
         return {f"rom ({s.name})": (robustness.capture_path(cfg, s.name), robustness.synth_overrides(cfg, s)) for s in chosen}
     needed: dict[str, Path] = {}
     reads_ballet = table in ("table2", learning_curve.TABLE)
+    datasets = cfg.main_job.datasets  # the dataset of each role, as the main job synthesises it
     if reads_ballet:
-        needed["ballet"] = data_dir / cfg.experiment.ballet_captures
-    if table == "table1" or reads_ballet and any(method in EMBEDDINGS for method in methods):
-        needed["rom"] = data_dir / cfg.experiment.rom_capture
+        needed[datasets.estimation] = data_dir / cfg.experiment.estimation_captures
+    reads_cnn1 = reads_ballet and any(table2_method(c.table2).uses_cnn1 or c.regression_model.init_from_cnn1 for c in method_configs)
+    if table == "table1" or reads_cnn1:
+        needed[datasets.classification] = data_dir / cfg.experiment.classification_capture
     return {dataset: (path, []) for dataset, path in needed.items()}
 
 
@@ -99,8 +104,10 @@ def check_captures(conf_dir: Path, overrides: Sequence[str], *, multirun: bool) 
         for combination in itertools.product(*swept):
             cfg = compose("run", overrides=[*fixed, *combination], return_hydra_config=multirun)
             require_reachable(str(cfg.tracking_uri))
-            methods = [str(cfg.table2.method)] if method_given or not multirun else _swept_methods(cfg, parser)
-            for dataset, (path, synth) in required_captures(cfg, methods, all_settings=multirun and not setting_given).items():
+            options = [] if method_given or not multirun else _swept_methods(cfg, parser)
+            method_configs = [compose("run", overrides=[*fixed, *combination, f"table2_method={o}"]) for o in options] or [cfg]
+            needed = required_captures(cfg, method_configs, all_settings=multirun and not setting_given)
+            for dataset, (path, synth) in needed.items():
                 try:
                     capture_files(path)
                 except FileNotFoundError:
@@ -112,12 +119,11 @@ def check_captures(conf_dir: Path, overrides: Sequence[str], *, multirun: bool) 
 
 
 def _swept_methods(cfg: DictConfig, parser: OverridesParser) -> list[str]:
-    """The Table 2 methods a sweep covers: the experiment's ``table2_method`` axis (upper-cased, as
-    ``table2.method`` has them), if it has one."""
+    """The ``table2_method`` options (conf/table2_method/ file stems) the experiment's sweep covers; none
+    when it has no such axis."""
     params = cfg.hydra.sweeper.get("params") or {}
     axis = params.get("table2_method")
     if axis is None:
-        return [str(cfg.table2.method)]
+        return []
     (override,) = parser.parse_overrides([f"table2_method={axis}"])
-    values = list(override.sweep_string_iterator()) if override.is_sweep_override() else [str(override.value())]
-    return [value.upper() for value in values]
+    return list(override.sweep_string_iterator()) if override.is_sweep_override() else [str(override.value())]

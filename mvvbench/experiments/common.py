@@ -39,14 +39,15 @@ def capture_files(path: str | Path) -> list[Path]:
     return [path]
 
 
-def capture_datasets(name: str, path: str | Path) -> list[Dataset]:
-    """One :class:`Dataset` per capture file, with the capture's content digest."""
+def capture_datasets(path: str | Path) -> list[Dataset]:
+    """One :class:`Dataset` per capture file, with the capture's content digest, named by the dataset the
+    capture says it holds (``rom``; ``ballet/<sequence>`` for one of a folder's)."""
     from mvvbench.capture.reader import open_capture
 
     datasets = []
     for file in capture_files(path):
         with open_capture(file) as capture:
-            digest = capture.digest
+            digest, name = capture.digest, capture.metadata.dataset
         label = name if file == Path(path).expanduser().resolve() else f"{name}/{file.stem}"
         datasets.append(Dataset(label, file, digest))
     return datasets

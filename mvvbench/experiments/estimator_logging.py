@@ -2,50 +2,43 @@
 
 :func:`with_estimator_logging` puts a stage after a cell's evaluation stage. It is not stored
 (like the features stage), so it runs every time the cell is tracked: it rebuilds the
-:class:`~mvvbench.estimate.model.Estimator` from the stages the cell resolved (their folders in
+:class:`~mvvbench.estimate.estimator.Estimator` from the stages the cell resolved (their folders in
 the stage store), checks that it gives the evaluated estimates on the first test frames' stored
-histograms, logs it with ``mlflow.pyfunc`` into the cell's run (found by its running status and
-``mvvbench.cell_digest`` tag) and registers it as ``mvvbench-<table>-<method>-fc<width>-<dyn|fixed>``.
+histograms, logs it with ``mlflow.pyfunc`` into the cell's run (the one the runner holds open,
+``tracking.open_cell_run_id``) and registers it as ``mvvbench-<table>-<method>-fc<width>-<dyn|fixed>``
+(:func:`registered_name`: one registered model per row, FC width and threshold setting).
+What the estimator computes follows the method's declared kind (``mvvbench.base.methods``), never its name.
 Its output folder is the evaluation stage's, so the cell reads its metrics as before.
 """
 
 from __future__ import annotations
 
 import pickle
-import tempfile
+import re
 import time
-import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from mvvbench.base.stages import Stage, StageInputs, combined_digest
-from mvvbench.estimate.model import Estimator, FacingModel, Placement, mlflow_store
+from mvvbench.base.methods import Table2Method
+from mvvbench.base.stages import Stage, StageInputs
+from mvvbench.estimate.estimator import Estimator, FacingModel, Placement
+from mvvbench.estimate.mlflow_model import log_estimator
+from mvvbench.experiments.tracking import open_cell_run_id
 
-MODEL_NAME = "estimator"  # the logged model's name inside the run
 REPRODUCTION_FRAMES = 16  # test frames the logged estimator is checked on against the evaluated estimates
-MODEL_CODE = Path(__file__).parents[1] / "estimate" / "pyfunc_model.py"  # logged as code, not as a pickle of the wrapper
-# Runtime requirements written into the MLmodel (explicit: inferring them imports and times the model).
-REQUIREMENTS = (
-    "mvvbench",
-    "torch",
-    "numpy",
-    "scipy",
-    "scikit-learn",
-    "gpytorch",
-    "opencv-python-headless",
-    "mcap",
-    "mcap-protobuf-support",
-    "foxglove-schemas-protobuf",
-    "pandas",
-)
+# Characters a registered name keeps from the method's name: MLflow refuses "/" and ":", and a
+# models:/NAME/VERSION URI must stay one Hydra override word (no spaces, quotes or brackets).
+_NAME_UNSAFE = re.compile(r"[^A-Za-z0-9_.+-]")
 
 
 def registered_name(table: str, method: str, fc: int, dynthresh: bool) -> str:
-    """The Model Registry name of a cell's method, e.g. ``mvvbench-table2-NN-fc1024-dyn``."""
-    return f"mvvbench-{table}-{method}-fc{fc}-{'dyn' if dynthresh else 'fixed'}"
+    """The Model Registry name of a cell's row: ``mvvbench-<table>-<method>-fc<fc>-<dyn|fixed>``, the
+    method's declared name with any character but letters, digits and ``_ . + -`` written as ``_``
+    (``mvvbench-table2-NN-fc1024-dyn``, ``mvvbench-table2-REG+FT-fc1024-dyn``)."""
+    return f"mvvbench-{table}-{_NAME_UNSAFE.sub('_', method)}-fc{fc}-{'dyn' if dynthresh else 'fixed'}"
 
 
 def _collect(stage: Stage, found: dict[str, Stage]) -> None:
@@ -56,9 +49,19 @@ def _collect(stage: Stage, found: dict[str, Stage]) -> None:
 
 
 def with_estimator_logging(
-    evaluate: Stage, *, table: str, row: str, method: str, representation: Mapping[str, Any], fc: int, dynthresh: bool, tracking_uri: str
+    evaluate: Stage,
+    *,
+    table: str,
+    row: str,
+    method: str,
+    kind: str,
+    representation: Mapping[str, Any],
+    fc: int,
+    dynthresh: bool,
+    tracking_uri: str,
 ) -> Stage:
-    """The stage that logs the estimator of the cell ending in ``evaluate`` (module docstring)."""
+    """The stage that logs the estimator of the cell ending in ``evaluate`` (module docstring);
+    ``method`` is the row's declared name, ``kind`` its Table 2 kind (what the estimator computes)."""
     estimate = evaluate.inputs["estimate"]
     stages: dict[str, Stage] = {"estimate": estimate}
     _collect(estimate, stages)
@@ -71,6 +74,7 @@ def with_estimator_logging(
         "table": table,
         "row": row,
         "method": method,
+        "kind": kind,
         "representation": dict(representation),
         "registered_name": registered_name(table, method, fc, dynthresh),
         "fc": fc,
@@ -79,19 +83,9 @@ def with_estimator_logging(
         "facing": dict(stages["facing"].config) if "facing" in stages else None,
         "layer": stages["descriptors"].config["layer"] if "descriptors" in stages else None,
     }
-    stage = Stage("estimator_model", "1", config, inputs, _log_cell_estimator, stored=False, display={"tracking_uri": tracking_uri})
-    stage.display = {**stage.display, "cell_digest": _LazyDigest(table, row, stage)}
+    # Version 2: the estimator records its kind (estimator format 2); cells re-log theirs once.
+    stage = Stage("estimator_model", "2", config, inputs, _log_cell_estimator, stored=False, display={"tracking_uri": tracking_uri})
     return stage
-
-
-class _LazyDigest:
-    """The digest of the cell whose final stage is ``stage`` (known once the stage exists)."""
-
-    def __init__(self, table: str, row: str, stage: Stage) -> None:
-        self.table, self.row, self.stage = table, row, stage
-
-    def __str__(self) -> str:
-        return combined_digest(self.table, self.row, self.stage.digest)
 
 
 def build_estimator(config: Mapping[str, Any], paths: Mapping[str, Path]) -> tuple[Estimator, np.ndarray]:
@@ -103,7 +97,7 @@ def build_estimator(config: Mapping[str, Any], paths: Mapping[str, Path]) -> tup
     from mvvbench.experiments.common import load_features
     from mvvbench.models.train import load_model
 
-    method, placement_config = config["method"], config["placement"]
+    kind, placement_config = config["kind"], config["placement"]
     features = load_features(paths["features"])
     train, test = split_frames(features, placement_config, str(paths["features"]))
     rotations = np.asarray(features.local_rotations, dtype=np.float64)[train]
@@ -117,8 +111,14 @@ def build_estimator(config: Mapping[str, Any], paths: Mapping[str, Path]) -> tup
         "test_sequences": list(placement_config["test_sequences"]),
         "registered_name": config["registered_name"],
     }
-    common = {"method": method, "representation": config["representation"], "skeleton": bones.mean(axis=0), "info": info}
-    if method == "REG":
+    common = {
+        "kind": kind,
+        "method": config["method"],
+        "representation": config["representation"],
+        "skeleton": bones.mean(axis=0),
+        "info": info,
+    }
+    if kind == "regression":
         return Estimator(**common, network=load_model(paths["cnn2"] / "model.ckpt")), test
     facing = None
     if config["facing"] is not None:
@@ -146,9 +146,11 @@ def build_estimator(config: Mapping[str, Any], paths: Mapping[str, Path]) -> tup
 
         hips = np.asarray(features.joint_positions, dtype=np.float64)[train, 0]
         placement.pose_offset = PoseRootOffset().fit(rotations, bones, hips, centroids)
-    if method == "MEAN":
+    if kind == "floor":
         pose = mean_pose(fitting_rotations(rotations, placement_config["yaw"]))
         return Estimator(**common, mean_pose=pose, facing=facing, placement=placement), test
+    if kind != "embedding":
+        raise ValueError(f"estimator logging: {config['method']} is of kind {kind!r}, which has no estimator")
     with open(paths["estimate"] / "model.pkl", "rb") as stream:
         embedding = pickle.load(stream)  # the embedding stage's own output
     network = load_model(paths["cnn1"] / "model.ckpt")
@@ -177,87 +179,12 @@ def reproduction_error_m(estimator: Estimator, paths: Mapping[str, Path], test: 
     return float(np.nanmax(np.abs(ours.positions - evaluated["positions_est"][: len(rows)])))
 
 
-def log_estimator(
-    estimator: Estimator,
-    *,
-    tracking_uri: str,
-    run_id: str,
-    registered_model_name: str | None = None,
-    metadata: Mapping[str, Any] | None = None,
-) -> tuple[Any, str | None]:
-    """Log ``estimator`` as the pyfunc model ``estimator`` of run ``run_id`` and register it under
-    ``registered_model_name`` (if given); returns MLflow's ModelInfo and the registered version."""
-    import mlflow
-    from mlflow.models import Model
-
-    from mvvbench.estimate.model import ARTIFACT_KEY, signature
-
-    client = mlflow.MlflowClient(tracking_uri, registry_uri=tracking_uri)
-    experiment_id = client.get_run(run_id).info.experiment_id
-    with tempfile.TemporaryDirectory() as tmp, mlflow_store(tracking_uri, experiment_id=experiment_id), warnings.catch_warnings():
-        # MLflow's advice to pass an input example: one would be a capture path, run at logging time.
-        warnings.filterwarnings("ignore", message=".*input example was not provided", category=UserWarning)
-        folder = estimator.save(Path(tmp) / "estimator")
-        info = Model.log(
-            artifact_path=None,
-            name=MODEL_NAME,
-            flavor=mlflow.pyfunc,
-            run_id=run_id,
-            python_model=str(MODEL_CODE),
-            artifacts={ARTIFACT_KEY: str(folder)},
-            signature=signature(),
-            pip_requirements=list(REQUIREMENTS),
-            metadata={"mvvbench_method": estimator.method, **(metadata or {})},
-        )
-        if registered_model_name is None:
-            return info, None
-        # Inside the store's context: the registry resolves the models:/ source through it.
-        return info, str(register(client, registered_model_name, info, run_id, estimator).version)
-
-
-def register(client: Any, name: str, info: Any, run_id: str, estimator: Estimator) -> Any:
-    """A new version of registered model ``name`` (created if absent) for the logged model ``info``."""
-    from mlflow.exceptions import MlflowException
-
-    table, row = estimator.info.get("table", "table2"), estimator.info.get("row", estimator.method)
-    try:
-        client.create_registered_model(
-            name,
-            description=f"mvvbench {table} {row} estimator (fc {estimator.info.get('fc')},"
-            f" dynamic threshold {estimator.info.get('dynthresh')}): `mvvbench estimate"
-            f" CAPTURE model=models:/{name}/VERSION output=estimates.mcap`",
-        )
-    except MlflowException as error:
-        # Registered already (by an earlier cell, or by a cell running beside this one).
-        if error.error_code not in ("RESOURCE_ALREADY_EXISTS", "ALREADY_EXISTS"):
-            raise
-    tags = {k: str(v) for k, v in estimator.info.items() if k in ("table", "row", "fc", "dynthresh", "test_sequences")}
-    return client.create_model_version(
-        name, source=f"models:/{info.model_id}", run_id=run_id, tags=tags, model_id=info.model_id, await_creation_for=0
-    )
-
-
-def _running_cell(tracking_uri: str, cell_digest: str) -> str:
-    """The run id of the running cell run tagged ``cell_digest`` (the one this process opened)."""
-    from mvvbench.base import tracking_store
-
-    client = tracking_store.client_for(tracking_uri)
-    experiments = [e.experiment_id for e in client.search_experiments()]
-    runs = tracking_store.search_runs(client, experiments, tags={tracking_store.TAG_CELL_DIGEST: cell_digest}, status="RUNNING")
-    if len(runs) != 1:
-        raise RuntimeError(
-            f"estimator logging: expected one running cell run of digest {cell_digest[:12]}, found {len(runs)}"
-            " (set tracking.log_models=none to run the cell without it)"
-        )
-    return runs[0].info.run_id
-
-
 def _log_cell_estimator(inputs: StageInputs) -> Path:
     config, paths = inputs.config, inputs.paths
     start = time.perf_counter()
     estimator, test = build_estimator(config, paths)
     error = reproduction_error_m(estimator, paths, test)
-    run_id = _running_cell(str(config["tracking_uri"]), str(config["cell_digest"]))
+    run_id = open_cell_run_id()  # the cell's own run, which the runner holds open while its stages run
     _, version = log_estimator(
         estimator,
         tracking_uri=str(config["tracking_uri"]),
@@ -275,25 +202,26 @@ def _log_cell_estimator(inputs: StageInputs) -> Path:
 LOG_MODELS = ("all", "paper_split", "none")
 
 
-def estimator_logging(cfg: Any, evaluate: Stage, method: str, *, paper_split: bool) -> Stage:
+def estimator_logging(cfg: Any, evaluate: Stage, method: Table2Method, *, paper_split: bool) -> Stage:
     """A Table 2 cell's final stage: ``evaluate``, followed by :func:`with_estimator_logging`
-    when the method is an estimator (not ORACLE) and ``tracking.log_models`` asks for this cell:
-    ``all`` cells, the ``paper_split`` cells only (the models a user takes to new captures: one per
-    method, FC width and threshold, rather than one per cross-validation fold too), or ``none``."""
-    from mvvbench.estimate.model import METHODS
+    when the method is an estimator (``method.is_estimator``: not the oracle) and
+    ``tracking.log_models`` asks for this cell: ``all`` cells, the ``paper_split`` cells only (the
+    models a user takes to new captures: one per row, FC width and threshold, rather than one per
+    cross-validation fold too), or ``none``."""
     from mvvbench.experiments.common import container
 
-    log_models = str(cfg.get("tracking", {}).get("log_models", "none"))
+    log_models = str(cfg.tracking.log_models)
     if log_models not in LOG_MODELS:
         raise ValueError(f"tracking.log_models must be one of {LOG_MODELS}, got {log_models!r}")
-    if method not in METHODS or log_models == "none" or (log_models == "paper_split" and not paper_split):
+    if not method.is_estimator or log_models == "none" or (log_models == "paper_split" and not paper_split):
         return evaluate
     representation = container(cfg.representation)
     return with_estimator_logging(
         evaluate,
         table="table2",
-        row=method,
-        method=method,
+        row=method.name,
+        method=method.name,
+        kind=method.kind,
         representation=representation,
         fc=int(cfg.model.fc),
         dynthresh=bool(representation["dynthresh"]["enabled"]),

@@ -1,7 +1,7 @@
 """The learning curve: Table 2's NN and REG cells fitted to fewer Ballet training frames.
 
-A cell is the Table 2 cell (``table2.build_cell``) of ``table2_method`` (nn | reg; the experiment's sweep
-runs both) on one fold of the profile's ``experiment.ballet_folds``, at the widest FC width (``model.fc``'s
+A cell is the Table 2 cell (``table2.build_cell``) of ``table2_method`` (the experiment's sweep runs nn
+and reg; any other row fits the same way) on one fold of the profile's ``experiment.ballet_folds``, at the widest FC width (``model.fc``'s
 default) with dynamic thresholding on (``conf/experiment/learning_curve.yaml``), whose estimator is fitted
 to every ``experiment.ballet_train_stride``-th training frame (``ballet_split.split_frames``; the sweep
 runs ``learning_curve.strides``). It is filed under the table ``learning_curve`` (its own MLflow
@@ -24,7 +24,6 @@ from mvvbench.experiments import table2
 from mvvbench.experiments.runner import Cell
 
 TABLE = "learning_curve"
-METHODS = ("NN", "REG")  # table2.method values: the retrieval method and the regression network
 
 
 def setting_name(stride: int) -> str:
@@ -47,11 +46,8 @@ def training_frames(training_captures: Sequence[Dataset], stride: int) -> int:
 
 
 def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
-    """The Table 2 cell ``cfg`` selects (NN or REG), fitted to every ``experiment.ballet_train_stride``-th
+    """The Table 2 cell ``cfg`` selects (the sweep's NN and REG, or any other row), fitted to every ``experiment.ballet_train_stride``-th
     training frame, filed under the table ``learning_curve``."""
-    method = str(cfg.table2.method)
-    if method not in METHODS:
-        raise ValueError(f"the learning curve runs {' and '.join(METHODS)} (table2_method=nn|reg), got table2.method={method}")
     log_models = str(cfg.tracking.log_models)
     if log_models != "none":
         raise ValueError(

@@ -27,9 +27,11 @@ from omegaconf import DictConfig, OmegaConf
 
 from mvvbench.base import config_checks
 from mvvbench.base.paths import CONF_DIR
+from mvvbench.base.plugins import with_plugin_search_path
 from mvvbench.capture.validation import validate_capture
 
-DATASETS = {"rom": "rom_capture", "ballet": "ballet_captures"}
+# The experiment key of the captures each dataset role is read from (run.yaml's `experiment` node).
+ROLE_CAPTURES = {"classification": "classification_capture", "estimation": "estimation_captures"}
 TABLES = ("table1", "table2")
 
 
@@ -77,11 +79,19 @@ def _synthesise(label: str, output: Path, profile: str, overrides: Sequence[str]
 
 
 def synthesise_datasets(run_cfg: DictConfig, profile: str) -> dict[str, Path]:
-    """ROM and Ballet under ``run_cfg.data_dir`` at ``profile``; returns ``{dataset: path}``."""
+    """The dataset of each role (``main_job.datasets``: ROM for classification, Ballet for estimation)
+    where the tables read that role's captures under ``run_cfg.data_dir``, at ``profile``; returns
+    ``{dataset: path}``. A dataset whose config declares another role is refused."""
     data_dir = Path(run_cfg.data_dir)
     paths = {}
-    for dataset, key in DATASETS.items():
-        paths[dataset] = (data_dir / run_cfg.experiment[key]).resolve()
+    for role, dataset in run_cfg.main_job.datasets.items():
+        declared = _compose("synth", [f"dataset={dataset}"]).dataset.role
+        if declared != role or role not in ROLE_CAPTURES:
+            raise ValueError(
+                f"main_job.datasets.{role}={dataset}: conf/dataset/{dataset}.yaml declares role {declared!r}; "
+                f"the roles the tables read are {sorted(ROLE_CAPTURES)}"
+            )
+        paths[dataset] = (data_dir / run_cfg.experiment[ROLE_CAPTURES[role]]).resolve()
         _synthesise(dataset, paths[dataset], profile, [f"dataset={dataset}"])
     return paths
 
@@ -130,7 +140,7 @@ def run_sweep(table: str, overrides: Sequence[str]) -> None:
 
 def main(overrides: Sequence[str] | None = None) -> Path:
     """The main job; ``overrides`` are Hydra overrides of ``conf/run.yaml`` (default profile quick)."""
-    overrides = list(overrides or [])
+    overrides = with_plugin_search_path(overrides or [])  # installed plug-ins' configs, as every command has them
     run_cfg = _compose("run", overrides)
     config_checks.check(run_cfg)  # before anything is synthesised
     profile = str(run_cfg.profile_name)

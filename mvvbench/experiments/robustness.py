@@ -3,7 +3,7 @@ two choices of the synthetic studio, how widely the performers face (``dataset.f
 and whether left/right twin poses are exact mirror images (``dataset.twins``).
 
 Each capture setting (``robustness.settings``: name -> facing spread and twins) is one ROM capture,
-``experiment.rom_capture`` with ``robustness.setting`` set to its name (``conf/experiment/robustness.yaml``:
+``experiment.classification_capture`` with ``robustness.setting`` set to its name (``conf/experiment/robustness.yaml``:
 ``<data_dir>/robustness/rom_<name>.mcap``; the main job synthesises them, :func:`synth_overrides`).
 A cell is the Table 1 cell (``table1.build_cell``) on that capture, filed under the table
 ``robustness`` (its own MLflow experiment, so Table 1's report, ladder and findings never select it),
@@ -78,10 +78,10 @@ def selected_setting(cfg: DictConfig) -> CaptureSetting:
 
 
 def capture_path(cfg: DictConfig, name: str) -> Path:
-    """``data_dir / experiment.rom_capture`` as a cell of setting ``name`` reads it."""
+    """``data_dir / experiment.classification_capture`` as a cell of setting ``name`` reads it."""
     job = cfg.copy()
     OmegaConf.update(job, "robustness.setting", name, merge=False)
-    return Path(job.data_dir) / job.experiment.rom_capture
+    return Path(job.data_dir) / job.experiment.classification_capture
 
 
 def synth_overrides(cfg: DictConfig, setting: CaptureSetting) -> list[str]:
@@ -113,7 +113,7 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     folds, rom_folds = int(cfg.robustness.folds), int(cfg.experiment.rom_folds)
     if not 1 <= folds <= rom_folds:
         raise ValueError(f"robustness.folds={folds} must be between 1 and experiment.rom_folds={rom_folds} (it runs the first ones)")
-    check_capture(Path(cfg.data_dir) / cfg.experiment.rom_capture, setting)
+    check_capture(Path(cfg.data_dir) / cfg.experiment.classification_capture, setting)
     cell = table1.build_cell(cfg, cache)
     params = {**cell.params, "setting": setting.name, "facing_spread_deg": setting.facing_spread_deg, "twins": setting.twins}
     return dataclasses.replace(cell, table=TABLE, params=params)

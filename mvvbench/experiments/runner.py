@@ -2,8 +2,10 @@
 
 A table module builds a :class:`Cell` (its row, its params and the stage graph ending in an
 evaluation stage whose folder holds ``metrics.json`` and ``artifacts/``); :func:`run_cell`
-does the rest the same way for every table: the cell's lock, reuse by ``mvvbench.cell_digest``,
-the parent sweep run, params, config, datasets, metrics and artifacts (``docs/tracking.md``).
+does the rest the same way for every table: it resolves the stages and logs the cell's params,
+config, datasets, metrics and artifacts (``docs/tracking.md``), while the cell's MLflow life (its
+lock, reuse by ``mvvbench.cell_digest``, orphans, the parent sweep run, the child run's end, the
+job's outcome record) is one ``tracking.CellTracking``, called once per step.
 
 Importing it registers the resolver ``${mvvbench.unique:}`` of ``conf/run.yaml``'s run and sweep
 folders: ``<pid>-<random hex>``, one value within one config (Hydra copies a sweep's resolver
@@ -17,11 +19,9 @@ composes or runs ``run`` imports it (the task function's module, the sweep callb
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import secrets
-import sys
 import uuid
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -30,20 +30,16 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from mvvbench.base import tracking_store
 from mvvbench.base.content_store import StageCache
-from mvvbench.base.owner import Owner
 from mvvbench.base.stages import Dataset, Pipeline, Stage, combined_digest
 from mvvbench.base.threads import fixed_threads
-from mvvbench.experiments import sweep_summary, tracking
-from mvvbench.experiments.sweep_summary import OUTCOME_FILE
+from mvvbench.evaluation.metric_names import evaluation_metrics, tracked_metrics
+from mvvbench.experiments import tracking
+from mvvbench.experiments.tracking import SweepContext
 
 METRICS_FILE = "metrics.json"
 ARTIFACTS_DIR = "artifacts"
 MODEL_FILES = ("model.ckpt", "model.pkl")
-# The sweep's launching process (``mvvbench.base.owner``), set by ``callbacks.SweepTracking``
-# for the job processes it starts: it owns the sweep's parent run, which a job creates.
-SWEEP_OWNER_VAR = "MVVBENCH_SWEEP_OWNER"
 
 
 def unique_suffix() -> str:
@@ -92,7 +88,10 @@ class Cell:
 
     @property
     def digest(self) -> str:
-        return combined_digest(self.table, self.row, self.final.digest)
+        """The cell's identity: its table, row, params (what it declares itself to be, the method's kind
+        included) and final stage; a finished run of the same digest is reused, not rerun."""
+        declared = ",".join(f"{key}={tracking.param_text(value)}" for key, value in sorted(self.params.items()))
+        return combined_digest(self.table, self.row, declared, self.final.digest)
 
     @property
     def run_name(self) -> str:
@@ -108,38 +107,6 @@ class CellResult:
     metrics: Mapping[str, float]
     reused: bool
     computed_stages: tuple[str, ...] = field(default=())
-
-
-@dataclass(frozen=True)
-class SweepContext:
-    """Which sweep a cell belongs to: ``sweep_dir`` names it, ``single`` when the cell is alone;
-    ``job_dir``: the job's own folder in a multirun, where it leaves its :data:`OUTCOME_FILE`."""
-
-    sweep_dir: str
-    single: bool
-    job_dir: str | None = None
-
-    @property
-    def owner(self) -> Owner:
-        """The process that ends the sweep's parent run: the launcher of a multirun, else this one."""
-        launcher = None if self.single else Owner.parse(os.environ.get(SWEEP_OWNER_VAR, ""))
-        return launcher or Owner.current()
-
-
-def sweep_key(sweep_dir: str) -> str:
-    return hashlib.sha256(sweep_dir.encode()).hexdigest()[:24]
-
-
-def clean_up_after_dead_processes(client: Any, experiment_ids: Mapping[str, str], cache: StageCache) -> None:
-    """What a killed process left: its RUNNING runs (marked FAILED) and its temporary stage folders
-    (removed). Called when a sweep, or a cell run alone, starts; only provably dead owners count."""
-    failed = tracking.fail_orphaned_runs(client, list(experiment_ids.values()))
-    removed = cache.remove_abandoned()
-    if failed or removed:
-        print(
-            f"[mvvbench] cleaned up after dead processes: {len(failed)} RUNNING run(s) marked FAILED, "
-            f"{len(removed)} abandoned temporary folder(s) removed"
-        )
 
 
 def current_sweep() -> SweepContext:
@@ -175,125 +142,21 @@ def run_cell(cfg: DictConfig, *, sweep: SweepContext | None = None) -> CellResul
     """Run (or reuse) the cell that ``cfg`` selects; see the module docstring."""
     if cfg.get("experiment") is None or not OmegaConf.select(cfg, "experiment.cell_builder._target_"):
         raise ValueError("no experiment selected: run `mvvbench run experiment=table1` (or table2)")
-    sweep = sweep or current_sweep()
     cache = StageCache(cfg.cache_dir)
-    tracking_uri = str(cfg.tracking_uri)
-    experiment_ids = tracking_store.prepare_store(tracking_uri, cache.root / "locks")
+    book = tracking.CellTracking(str(cfg.tracking_uri), cache, sweep or current_sweep(), profile=str(cfg.get("profile_name", "unknown")))
     cell = load_builder(cfg.experiment.cell_builder)(cfg, cache)
-    experiment_id = experiment_ids[cell.table]
-    client = tracking_store.client_for(tracking_uri)
-    profile = str(cfg.get("profile_name", "unknown"))
-    key = sweep_key(sweep.sweep_dir)
-    sweep_lock = cache.lock(f"sweep-{key}")
-    if sweep.single:
-        sweep_lock.acquire()
-        clean_up_after_dead_processes(client, experiment_ids, cache)
-    cell_lock = cache.lock(f"cell-{cell.digest}")
-    cell_lock_path = str(Path(cell_lock.lock_file).resolve())
-    error: BaseException | None = None
-    try:
-        with cell_lock:
-            done = tracking.find_finished_cell(client, experiment_id, cell.digest)
-            if done is not None:
-                print(f"[mvvbench] {cell.table} {cell.run_name}: reusing finished run {done.info.run_id}")
-                result = CellResult(done.info.run_id, tracking_store.evaluation_metrics(done.data.metrics), reused=True)
-            else:
-                tracking.fail_orphaned_runs(
-                    client, [experiment_id], tags={tracking_store.TAG_CELL_DIGEST: cell.digest}, held_lock=cell_lock_path
-                )
-                with cache.lock(f"sweep-{key}-parent"):
-                    parent = tracking.sweep_run(
-                        client,
-                        experiment_id,
-                        table=cell.table,
-                        sweep_dir=sweep.sweep_dir,
-                        lock_path=str(Path(sweep_lock.lock_file).resolve()),
-                        profile=profile,
-                        owner=sweep.owner,
-                    )
-                result = _tracked(cfg, cell, cache, client, tracking_uri, experiment_id, parent, cell_lock_path)
-                if sweep.single:
-                    _log_single_cell_table(
-                        client, experiment_ids, sweep, str(Path(sweep_lock.lock_file).resolve()), cell, profile, result.run_id
-                    )
-        _record_outcome(sweep, cell, profile, run_id=result.run_id, status="reused" if result.reused else "computed")
-        return result
-    except BaseException as raised:
-        error = raised
-        _record_outcome(sweep, cell, profile, run_id="", status="failed", error=tracking.error_text(raised))
-        raise
-    finally:
-        if sweep.single:
-            tracking.end_sweep_runs(client, [experiment_id], sweep.sweep_dir, error=None if error is None else repr(error))
-            sweep_lock.release()
+    with book.cell(table=cell.table, row=cell.row, run_name=cell.run_name, digest=cell.digest) as done:
+        if done is not None:
+            print(f"[mvvbench] {cell.table} {cell.run_name}: reusing finished run {done.info.run_id}")
+            return CellResult(done.info.run_id, evaluation_metrics(done.data.metrics), reused=True)
+        return _tracked(cfg, cell, cache, book)
 
 
-def _log_single_cell_table(
-    client: Any,
-    experiment_ids: Mapping[str, str],
-    sweep: SweepContext,
-    lock_path: str,
-    cell: Cell,
-    profile: str,
-    run_id: str,
-) -> None:
-    """A cell run alone has a parent run too: give it the one-cell table, as a sweep's parent has."""
-    outcome = sweep_summary.Outcome(sweep.sweep_dir, "computed", cell.table, cell.row, cell.run_name, run_id, profile)
-    try:
-        sweep_summary.log_sweep_tables(client, experiment_ids, sweep.sweep_dir, lock_path, (outcome,), sweep.owner)
-    except Exception as failure:  # the table is a view of the cell: it never fails the cell
-        print(f"[mvvbench] the cell's table was not logged on its parent run: {tracking.error_text(failure)}", file=sys.stderr)
-
-
-def _record_outcome(sweep: SweepContext, cell: Cell, profile: str, *, run_id: str, status: str, error: str = "") -> None:
-    """Leave the job's :data:`OUTCOME_FILE` (multirun jobs only)."""
-    if sweep.job_dir is None:
-        return
-    record = {
-        "table": cell.table,
-        "row": cell.row,
-        "run_name": cell.run_name,
-        "run_id": run_id,
-        "status": status,
-        "profile": profile,
-        "error": error,
-    }
-    path = Path(sweep.job_dir) / OUTCOME_FILE
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(record, indent=2))
-
-
-def _tracked(
-    cfg: DictConfig,
-    cell: Cell,
-    cache: StageCache,
-    client: Any,
-    tracking_uri: str,
-    experiment_id: str,
-    parent_run_id: str,
-    lock_path: str,
-) -> CellResult:
-    tags = {
-        tracking_store.TAG_TABLE: cell.table,
-        tracking_store.TAG_ROW: cell.row,
-        tracking_store.TAG_CELL_DIGEST: cell.digest,
-        tracking_store.TAG_PROFILE: str(cfg.get("profile_name", "unknown")),
-        tracking_store.TAG_CAPTURE: str(Path(cell.capture_path).resolve()),
-    }
+def _tracked(cfg: DictConfig, cell: Cell, cache: StageCache, book: tracking.CellTracking) -> CellResult:
     print(f"[mvvbench] {cell.table} {cell.run_name}: running (cell {cell.digest[:12]})")
-    with tracking.cell_run(
-        client,
-        tracking_uri,
-        experiment_id,
-        run_name=cell.run_name,
-        parent_run_id=parent_run_id,
-        tags=tags,
-        lock_path=lock_path,
-    ) as run:
+    with book.run(cell.capture_path) as run:
         container = resolved_container(cfg)
-        run.log_params(
-            tracking.cell_params(container, table=cell.table, row=cell.row, profile=tags[tracking_store.TAG_PROFILE], params=cell.params)
-        )
+        run.log_params(tracking.cell_params(container, table=cell.table, row=cell.row, profile=book.profile, params=cell.params))
         run.log_text(OmegaConf.to_yaml(OmegaConf.create(container)), "config.yaml")
         for dataset, context in cell.datasets:
             run.log_dataset(name=dataset.name, digest=dataset.digest, source=str(dataset.path), context=context)
@@ -301,7 +164,7 @@ def _tracked(
         with fixed_threads(int(cfg.train.threads)):
             final = pipeline.path(cell.final)
         metrics = json.loads((final / METRICS_FILE).read_text())
-        run.log_metrics(tracking_store.tracked_metrics(metrics))
+        run.log_metrics(tracked_metrics(metrics))
         run.log_metrics(volume_fidelity_metrics(pipeline) | training_metrics(pipeline))
         run.set_tags(
             {

@@ -16,14 +16,13 @@ import json
 import re
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from mvvbench.base import tracking_store
-from mvvbench.base.owner import Owner
-from mvvbench.experiments import tracking
+from mvvbench.evaluation.metric_names import tracked_name
 
 # A multirun job's record of its cell (table, row, run, computed | reused | failed); JSON in the
 # job's Hydra output folder.
@@ -165,7 +164,7 @@ def sweep_table(runs: list[Any], sweep: Any = None) -> tuple[str, str, dict[str,
         label = metric_label(_cell_label(table, key))
         for metric in HEADLINE_METRICS.get(table, ()):
             if metric in cell.metrics:
-                summary[f"{tracking_store.PREFIXED_METRICS.get(metric, metric)}/{label}"] = float(cell.metrics[metric])
+                summary[f"{tracked_name(metric)}/{label}"] = float(cell.metrics[metric])
     return markdown, formats.to_csv(records), columns, summary
 
 
@@ -179,16 +178,9 @@ def _json_value(value: Any) -> Any:
     return float(value) if isinstance(value, float) else value
 
 
-def log_sweep_tables(
-    client: Any,
-    experiment_ids: Mapping[str, str],
-    sweep_dir: str,
-    lock_path: str,
-    outcomes: tuple[Outcome, ...],
-    owner: Owner,
-) -> SweepOutcomes:
-    """Log each table's part of the sweep on its parent run (created, owned by ``owner``, when every
-    cell was reused)."""
+def log_sweep_tables(client: Any, outcomes: tuple[Outcome, ...], parent_of: Callable[[str, str], str]) -> SweepOutcomes:
+    """Log each table's part of the sweep on its parent run: ``parent_of(table, profile)``, the run id
+    (the launcher's ``tracking.sweep_run``, which creates it when every cell was reused)."""
     from mlflow.entities import Metric
 
     from mvvbench.report.errors import ReportError
@@ -198,9 +190,7 @@ def log_sweep_tables(
     for table in sorted({o.table for o in outcomes if o.table}):
         mine = [o for o in outcomes if o.table == table]
         profile = next((o.profile for o in mine if o.profile), "unknown")
-        parent = tracking.sweep_run(
-            client, experiment_ids[table], table=table, sweep_dir=sweep_dir, lock_path=lock_path, profile=profile, owner=owner
-        )
+        parent = parent_of(table, profile)
         parents[table] = parent
         finished = [client.get_run(o.run_id) for o in mine if o.status != "failed" and o.run_id]
         metrics = {f"sweep/cells_{status}": float(sum(o.status == status for o in mine)) for status in STATUSES}

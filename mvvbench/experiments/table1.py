@@ -22,6 +22,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from mvvbench.base.content_store import StageCache
+from mvvbench.base.methods import MethodDeclarationError, table1_row
 from mvvbench.base.stages import Stage, StageInputs
 from mvvbench.experiments.common import (
     capture_datasets,
@@ -36,10 +37,6 @@ from mvvbench.experiments.common import (
 from mvvbench.experiments.figures import confusion_matrix_png
 from mvvbench.experiments.runner import ARTIFACTS_DIR, Cell
 
-DESCRIPTORS = ("JOINTS", "SPATIAL", "DFT", "CNN1")
-# The representation kind each descriptor is read from (JOINTS: the feature set's ground truth).
-_REPRESENTATION = {"JOINTS": "spatial", "SPATIAL": "spatial", "DFT": "dft", "CNN1": "spatial"}
-CLASSIFIERS = ("SVM", "softmax")
 SVM_SELECTION_FILE = "svm_selection.json"  # the SVM stage's C, gamma and, where it selected them, the inner CV's best MAP %
 
 
@@ -63,25 +60,29 @@ def _svm_inputs(inputs: StageInputs) -> np.ndarray:
     return features.histograms
 
 
-def _svm_scores(inputs: StageInputs) -> dict[str, int]:
-    from mvvbench.embeddings import make_classifier
+def _classifier_scores(inputs: StageInputs) -> dict[str, int]:
+    """The composed scikit-learn classifier (``config["svm"]``: the stage key keeps its first name) fitted
+    to the training performers' frames, and its per-class scores of the test and training frames."""
+    from mvvbench.embeddings import class_scores, fit_classifier, make_classifier
 
     config = inputs.config
     train, test, classes, performers = _split(inputs.paths["features"], config["held_out"])
     X = _svm_inputs(inputs)
     train, test = np.sort(train), np.sort(test)
-    svm = make_classifier(config["svm"], num_classes=config["num_classes"])
-    # C and gamma are chosen by inner cross-validation over the training performers: the test fold is not in X[train].
-    svm.fit(np.asarray(X[train]), classes[train], groups=performers[train])
-    selection = {"C": svm.C_, "gamma": svm.gamma_}
-    if svm.inner_cv_map_ is not None:
-        selection["inner_cv_map_pct"] = 100.0 * float(svm.inner_cv_map_.max())
-    (inputs.work.out_dir / SVM_SELECTION_FILE).write_text(json.dumps(selection))
-    _save_scores(inputs.work.out_dir, svm.decision_function(np.asarray(X[test])), classes[test], test)
-    np.save(inputs.work.out_dir / "train_scores.npy", svm.decision_function(np.asarray(X[train])))
+    num_classes = int(config["num_classes"])
+    classifier = make_classifier(config["svm"], num_classes=num_classes)
+    # The SVM chooses C and gamma by inner cross-validation over the training performers: the test fold is not in X[train].
+    fit_classifier(classifier, np.asarray(X[train]), classes[train], performers[train])
+    if hasattr(classifier, "C_"):  # the SVM: the C and gamma it chose, and the inner CV's best MAP
+        selection = {"C": classifier.C_, "gamma": classifier.gamma_}
+        if classifier.inner_cv_map_ is not None:
+            selection["inner_cv_map_pct"] = 100.0 * float(classifier.inner_cv_map_.max())
+        (inputs.work.out_dir / SVM_SELECTION_FILE).write_text(json.dumps(selection))
+    _save_scores(inputs.work.out_dir, class_scores(classifier, np.asarray(X[test]), num_classes), classes[test], test)
+    np.save(inputs.work.out_dir / "train_scores.npy", class_scores(classifier, np.asarray(X[train]), num_classes))
     np.save(inputs.work.out_dir / "train_labels.npy", classes[train])
     with open(inputs.work.out_dir / "model.pkl", "wb") as stream:
-        pickle.dump(svm, stream)
+        pickle.dump(classifier, stream)
     return {"train_frames": len(train), "test_frames": len(test)}
 
 
@@ -151,48 +152,42 @@ def _evaluate(inputs: StageInputs) -> None:
 
 
 def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
-    """The Table 1 cell ``cfg.table1`` (row, descriptor, classifier) selects."""
-    row = cfg.table1
-    if row.descriptor not in DESCRIPTORS or row.classifier not in CLASSIFIERS:
-        raise ValueError(
-            f"table1: descriptor must be one of {DESCRIPTORS} and classifier one of {CLASSIFIERS}, "
-            f"got {row.descriptor!r} and {row.classifier!r}"
-        )
-    if row.descriptor != "CNN1" and row.classifier != "SVM":
-        raise ValueError(f"table1: {row.descriptor} inputs are classified by the SVM only (classifier=SVM)")
-    (rom,) = capture_datasets("rom", Path(cfg.data_dir) / cfg.experiment.rom_capture)
+    """The Table 1 cell of the row ``cfg.table1`` declares (its descriptor and classifier)."""
+    row = table1_row(cfg.table1)
+    (rom,) = capture_datasets(Path(cfg.data_dir) / cfg.experiment.classification_capture)
     representation = container(cfg.representation)
-    if representation["kind"] != _REPRESENTATION[row.descriptor]:
+    if representation["kind"] != row.representation_kind:
         raise ValueError(
-            f"table1 row {row.row}: descriptor {row.descriptor} needs representation kind "
-            f"{_REPRESENTATION[row.descriptor]}, got {representation['kind']!r}"
+            f"table1 row {row.name}: descriptor {row.descriptor} needs representation kind "
+            f"{row.representation_kind}, got {representation['kind']!r}"
         )
     features = dataset_features(cfg, [rom], cache.root)
     fold = str(cfg.experiment.fold)
     held_out = rom_held_out(cfg, rom)
     split = {"held_out": held_out, "num_classes": int(cfg.model.num_classes)}
     display = {"progress": bool(cfg.experiment.progress)}
-    composed = cfg.get("classifier")  # conf/classifier/<name>.yaml, which the row's config picks
-    if (row.classifier == "SVM") != (composed is not None):
-        raise ValueError(
-            f"table1 row {row.row}: classifier {row.classifier} does not match the composed classifier "
-            f"({None if composed is None else composed.name}); choose the row with table1_row=NAME"
+    composed = cfg.get("classifier")  # conf/classifier/<name>.yaml or the row's own node, which the row's config picks
+    if row.uses_classifier != (composed is not None):
+        raise MethodDeclarationError(
+            f"table1 row {row.name}: classifier {row.classifier} "
+            + ("composes no classifier node (classifier._target_)" if composed is None else "is CNN1's softmax but composes a classifier")
+            + "; choose the row with table1_row=NAME"
         )
     svm = {k: v for k, v in container(composed).items() if k != "description"} if composed is not None else None
     # The kernel's BLAS products run on train.threads threads (mvvbench.base.threads), part of the key.
     svm_config = {**split, "svm": svm, "threads": int(cfg.train.threads)} if svm is not None else {}
-    if row.descriptor != "CNN1":
-        scores = Stage("svm", "3", {**svm_config, "descriptor": row.descriptor}, {"features": features}, _svm_scores)
+    if not row.uses_network:
+        scores = Stage("svm", "3", {**svm_config, "descriptor": row.descriptor}, {"features": features}, _classifier_scores)
     else:
         cnn1 = cnn1_stage(cfg, features, held_out)
-        if row.classifier == "softmax":
+        if not row.uses_classifier:
             scores = Stage("softmax_scores", "2", split, {"cnn1": cnn1, "features": features}, _softmax_scores, display=display)
         else:
             descriptors = descriptors_stage(cfg, cnn1, features)
-            scores = Stage("svm", "3", svm_config, {"features": features, "descriptors": descriptors}, _svm_scores)
-    augment = str(cfg.augment.name) if row.descriptor == "CNN1" else "none"
+            scores = Stage("svm", "3", svm_config, {"features": features, "descriptors": descriptors}, _classifier_scores)
+    augment = str(cfg.augment.name) if row.uses_network else "none"
     fc = int(cfg.model.fc)
-    title = f"{row.row} (FC {fc})" if row.descriptor == "CNN1" else row.row
+    title = f"{row.name} (FC {fc})" if row.uses_network else row.name
     evaluate = Stage(
         "table1_evaluate", "3", {"num_classes": split["num_classes"], "title": title}, {"scores": scores, "capture": rom}, _evaluate
     )
@@ -205,6 +200,6 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
         "fold": fold,
         "paper_split": paper_split,
     }
-    if row.descriptor == "CNN1":  # a network's training seed: the report averages a fold's seeds
+    if row.uses_network:  # a network's training seed: the report averages a fold's seeds
         params["seed"] = int(cfg.train.seed)
-    return Cell("table1", str(row.row), params, evaluate, ((rom, "train+test, split by performer"),), rom.path)
+    return Cell("table1", row.name, params, evaluate, ((rom, "train+test, split by performer"),), rom.path)

@@ -37,6 +37,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from mvvbench.base.content_store import StageCache
+from mvvbench.base.methods import MethodDeclarationError, table2_method
 from mvvbench.base.stages import Stage, StageInputs
 from mvvbench.experiments.ballet_split import fitting_rotations, split_frames
 from mvvbench.experiments.common import (
@@ -55,13 +56,6 @@ from mvvbench.experiments.common import (
 )
 from mvvbench.experiments.figures import per_frame_errors_png
 from mvvbench.experiments.runner import ARTIFACTS_DIR, Cell
-
-METHODS = ("NN", "PLE", "GP", "GPLVM", "REG", "MEAN", "ORACLE")
-EMBEDDINGS = ("NN", "PLE", "GP", "GPLVM")
-FINE_TUNED_REG = "REG+FT"  # REG whose CNN2 starts from the ROM CNN1 (regression_model.init_from_cnn1)
-YAW_MODES = ("histogram_shift", "none")
-YAW_REFERENCES = ("histogram", "descriptor")
-ROOTS = ("centroid", "centroid_plus_train_offset", "centroid_plus_pose_offset")
 
 
 def _facing(inputs: StageInputs) -> dict[str, Any]:
@@ -242,8 +236,8 @@ def _held_out_sequences(cfg: DictConfig, names: list[str], fold: str | None = No
     last ``experiment.ballet_test_sequences`` names, sorted) or a fold of ``experiment.ballet_folds``."""
     from mvvbench.models.data import held_out_names
 
-    fold = str(cfg.experiment.get("fold", "paper")) if fold is None else fold
-    folds = int(cfg.experiment.get("ballet_folds", 5))
+    fold = str(cfg.experiment.fold) if fold is None else fold
+    folds = int(cfg.experiment.ballet_folds)
     return fold, held_out_names(names, fold, folds, int(cfg.experiment.ballet_test_sequences))
 
 
@@ -258,32 +252,27 @@ def _facing_config(cfg: DictConfig, split: dict[str, Any]) -> dict[str, Any]:
 
 
 def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
-    """The Table 2 cell of ``table2_method`` (``table2.method`` and the embedding it composes), ``model.fc``,
-    ``representation.dynthresh.enabled`` and ``experiment.fold``."""
-    method = str(cfg.table2.method)
-    if method not in METHODS:
-        raise ValueError(f"table2.method must be one of {METHODS}, got {method!r}")
-    composed = cfg.get("embedding")  # conf/embedding/<name>.yaml, which conf/table2_method/<name>.yaml picks
-    composed = None if composed is None else composed.get("method")
-    if composed != (method.lower() if method in EMBEDDINGS else None):
-        raise ValueError(
-            f"table2.method={method} does not match the composed embedding ({composed}); choose the "
-            f"method with table2_method={method.lower()}"
+    """The Table 2 cell of ``table2_method`` (the row ``cfg.table2`` declares, and the embedding it
+    composes), ``model.fc``, ``representation.dynthresh.enabled`` and ``experiment.fold``."""
+    method = table2_method(cfg.table2)
+    composed = cfg.get("embedding")  # conf/embedding/<name>.yaml or the row's own node (docs/extending.md)
+    embedding_name = None if composed is None else composed.get("method")
+    if method.uses_cnn1 and (embedding_name is None or composed.get(embedding_name) is None):
+        raise MethodDeclarationError(
+            f"table2.method={method.name} is an embedding but composes no estimator: its config must set "
+            f"embedding.method and embedding.<method> (with _target_); got embedding={embedding_name}"
         )
-    yaw = str(cfg.table2.get("yaw", "none"))
-    if yaw not in YAW_MODES:
-        raise ValueError(f"table2.yaw must be one of {YAW_MODES}, got {yaw!r}")
-    reference = str(cfg.table2.get("yaw_reference", "histogram"))
-    if reference not in YAW_REFERENCES:
-        raise ValueError(f"table2.yaw_reference must be one of {YAW_REFERENCES}, got {reference!r}")
-    root = str(cfg.table2.root)
-    if root not in ROOTS:
-        raise ValueError(f"table2.root must be one of {ROOTS}, got {root!r}")
+    if not method.uses_cnn1 and embedding_name is not None:
+        raise MethodDeclarationError(
+            f"table2.method={method.name} ({method.kind}) composes the embedding {embedding_name}; choose the row "
+            "with table2_method=NAME rather than table2.method"
+        )
+    yaw, reference, root = str(cfg.table2.yaw), str(cfg.table2.yaw_reference), str(cfg.table2.root)
     representation = container(cfg.representation)
     if representation["kind"] != "spatial":
         raise ValueError(f"table2 needs spatial histograms (representation kind 'spatial'), got {representation['kind']!r}")
     data_dir = Path(cfg.data_dir)
-    ballet = capture_datasets("ballet", data_dir / cfg.experiment.ballet_captures)
+    ballet = capture_datasets(data_dir / cfg.experiment.estimation_captures)
     ballet_features = dataset_features(cfg, ballet, cache.root)
     names = sorted(d.path.stem for d in ballet)
     fold, test_names = _held_out_sequences(cfg, names)
@@ -293,22 +282,22 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
     fc = int(cfg.model.fc)
     datasets: list[tuple[Any, str]] = []
     placement = {**split, "root": root, "yaw": yaw}
-    if method == "REG":
+    if method.kind == "regression":
         cnn2_config = {**split, "fit": training_config(cfg, "regression_model")}
         cnn2_inputs: dict[str, Any] = {"features": ballet_features}
         if cfg.regression_model.init_from_cnn1:  # the paper's fine-tuning: CNN2's trunk starts from ROM's CNN1
-            (rom,) = capture_datasets("rom", data_dir / cfg.experiment.rom_capture)
+            (rom,) = capture_datasets(data_dir / cfg.experiment.classification_capture)
             datasets.append((rom, "train (CNN1)"))
             cnn2_inputs["cnn1"] = cnn1_stage(cfg, dataset_features(cfg, [rom], cache.root), rom_held_out(cfg, rom, "paper"))
         cnn2 = Stage("cnn2", "2", cnn2_config, cnn2_inputs, _fit_cnn2, trains=True, display=training_display(cfg))
         estimate = Stage("cnn2_positions", "1", split, {"cnn2": cnn2, "features": ballet_features}, _regress, display=display)
-    elif method == "ORACLE":
+    elif method.kind == "oracle":
         estimate = Stage("oracle_pose", "1", {**split, "root": root}, {"features": ballet_features}, _oracle_pose)
     else:
         inputs: dict[str, Stage] = {"features": ballet_features}
         descriptors = None
-        if method in EMBEDDINGS:
-            (rom,) = capture_datasets("rom", data_dir / cfg.experiment.rom_capture)
+        if method.uses_cnn1:
+            (rom,) = capture_datasets(data_dir / cfg.experiment.classification_capture)
             datasets.append((rom, "train (CNN1)"))
             # The ROM split of the paper whatever the Ballet fold: one CNN1 per FC width and threshold.
             cnn1 = cnn1_stage(cfg, dataset_features(cfg, [rom], cache.root), rom_held_out(cfg, rom, "paper"))
@@ -316,27 +305,25 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
             inputs["descriptors"] = descriptors
         if yaw == "histogram_shift":
             if reference == "descriptor" and descriptors is None:
-                raise ValueError(f"table2.yaw_reference=descriptor needs CNN1 descriptors, which {method} has none of")
+                raise ValueError(f"table2.yaw_reference=descriptor needs CNN1 descriptors, which {method.name} has none of")
             facing_inputs = {"features": ballet_features}
             if reference == "descriptor":
                 facing_inputs["descriptors"] = descriptors
             inputs["facing"] = Stage("facing", "1", _facing_config(cfg, split), facing_inputs, _facing)
-        if method == "MEAN":
+        if method.kind == "floor":
             estimate = Stage("mean_pose", "1", placement, inputs, _mean_pose)
         else:
-            name = method.lower()
-            embedding = {"method": name, name: container(cfg.embedding[name])}  # conf/embedding/<name>.yaml
+            embedding = {"method": embedding_name, embedding_name: container(composed[embedding_name])}
             # GP and GP-LVM fit with torch: their figures depend on the thread count as CNN1's do.
             config = {**placement, "embedding": embedding, "threads": int(cfg.train.threads)}
             estimate = Stage("embedding", "2", config, inputs, _embed)
     dynthresh = bool(representation["dynthresh"]["enabled"])
-    # The paper's fine-tuning experiment (sec. 4.3: "negligible difference") is a row of its own.
-    row = FINE_TUNED_REG if method == "REG" and cfg.regression_model.init_from_cnn1 else method
+    row = method.name
     title = f"{row}, FC {fc}, dynamic threshold {'on' if dynthresh else 'off'}"
     evaluate = Stage("table2_evaluate", "1", {"title": title}, {"estimate": estimate, "features": ballet_features}, _evaluate)
     datasets += [(d, "test" if d.path.stem in test_names else "train") for d in ballet]
     test_capture = next(d.path for d in ballet if d.path.stem == test_names[-1])
-    params = {"method": row, "fc": fc, "dynthresh": dynthresh, "fold": fold, "paper_split": paper_split}
+    params = {**method.params(), "fc": fc, "dynthresh": dynthresh, "fold": fold, "paper_split": paper_split}
     from mvvbench.experiments.estimator_logging import estimator_logging  # tracking.log_models: log + register the estimator
 
     return Cell("table2", row, params, estimator_logging(cfg, evaluate, method, paper_split=paper_split), tuple(datasets), test_capture)

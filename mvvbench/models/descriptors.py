@@ -1,4 +1,5 @@
-"""The pose descriptor (sec. 3.2.1): activations of one of CNN1's fully connected layers."""
+"""The pose descriptor (sec. 3.2.1): activations of one of CNN1's descriptor layers (``fc1``, ``fc2``:
+the fully connected layers of the AlexNet trunk, or those of any ``model.network``, ``mvvbench.models.network``)."""
 
 from __future__ import annotations
 
@@ -21,9 +22,9 @@ def extract(
     """Descriptors of raw histograms, without augmentation or dropout.
 
     Args:
-        model: a trained CNN1 (or CNN2: same trunk).
-        histograms: (N, C, H, W) float32, may be memory-mapped.
-        layer: ``fc1`` or ``fc2`` (activations after ReLU); None: the model's
+        model: a trained CNN1 (or CNN2: same descriptor network).
+        histograms: (N, C, H, W) float32 raw histograms, may be memory-mapped.
+        layer: ``fc1`` or ``fc2`` (the AlexNet trunk's: after ReLU); None: the model's
             ``descriptor_layer`` (``fc2`` unless configured otherwise).
         batch_size: frames per forward pass.
 

@@ -1,4 +1,26 @@
-"""What CNN1 and CNN2 share: trunk + head, input standardisation, DA, optimiser, RNG in checkpoints.
+"""What CNN1 and CNN2 share: descriptor network + head, input standardisation, DA, optimiser, RNG in checkpoints.
+
+The descriptor network is the class ``model.network._target_`` names (``conf/model/*.yaml``),
+built by :func:`build_network` with the node's other keys as its arguments. The shipped one is
+the AlexNet trunk of sec. 3.2 (``mvvbench.models.trunk.AlexNetTrunk``); a network of another
+family plugs in as one module holding an ``nn.Module`` class that honours this contract:
+
+- ``Class(in_channels=K, representation=R, fc_width=D, **node)``: the node's keys are the
+  family's own settings; K, R and D are the benchmark's, and the node must not set them. K:
+  histogram shells (5). R: ``"spatial"``, histograms (K, N, N) of latitude rows (south to north)
+  by longitude columns (column j at 2 pi j / N about +Z; the last axis wraps around), or
+  ``"dft"``, (K, N, N // 2 + 1) magnitudes of each row's DFT over longitude (no longitude axis
+  left). D: the width of both descriptor layers, ``model.fc`` (the FC column the tables sweep).
+  The constructor initialises the weights, drawing from the global torch RNG (seeded per fit).
+- ``layers(x)``: x (B, K, H, W) float32 histograms standardised per shell (mean 0, std 1 over
+  the training frames: dimensionless) -> ``{"fc1": (B, D), "fc2": (B, D)}`` float32, the two
+  descriptor layers (``descriptors.extract`` returns either; sec. 3.2.1 uses fc2).
+- ``forward(x)``: ``layers(x)["fc2"]``, what the head reads.
+- attributes ``in_channels`` and ``fc_width``: K and D as given (``inference`` checks inputs by K).
+
+Everything else is this module's and the same for every family: the linear head (D -> 20 class
+logits for CNN1; D -> 63 standardised coordinates that CNN2 turns into (B, 21, 3) joint positions
+relative to the centroid, metres), the standardisation, augmentation, losses and optimiser.
 
 Inputs are standardised per shell with statistics of the training set, held as buffers so
 that a loaded checkpoint standardises exactly as training did. Augmentation runs inside
@@ -10,7 +32,7 @@ from __future__ import annotations
 
 import math
 import random
-from collections.abc import Sequence
+from collections.abc import Mapping
 from typing import Any
 
 import lightning as L
@@ -18,25 +40,50 @@ import numpy as np
 import torch
 from torch import nn
 
-from mvvbench.models.augment import Augmentation
-from mvvbench.models.trunk import DESCRIPTOR_LAYERS, AlexNetTrunk
+from mvvbench.models.augment import Augmentation, Representation
+from mvvbench.models.trunk import DESCRIPTOR_LAYERS
 
 OPTIMIZERS = ("sgd", "adamw")
 SCHEDULERS = ("none", "cosine")
+# The ``train`` settings the network takes, as its keyword arguments of the same names.
+OPTIMISER_SETTINGS = ("optimizer", "lr", "momentum", "weight_decay", "scheduler", "warmup_epochs")
+# The descriptor network's arguments that the benchmark gives (the module docstring), not its node.
+BENCHMARK_ARGUMENTS = ("in_channels", "representation", "fc_width")
+
+
+def build_network(node: Mapping[str, Any], *, in_channels: int, representation: Representation, fc_width: int) -> nn.Module:
+    """The descriptor network ``node`` = ``{_target_: CLASS, <its arguments>}`` describes (module docstring)."""
+    from hydra.utils import instantiate
+
+    if not isinstance(node, Mapping) or not isinstance(node.get("_target_"), str):
+        raise ValueError(f"model.network must be a node {{_target_: <network class>, <its arguments>}}, got {node!r}")
+    given = sorted(set(node) & set(BENCHMARK_ARGUMENTS))
+    if given:
+        raise ValueError(f"model.network sets {given}: the benchmark gives those ({', '.join(BENCHMARK_ARGUMENTS)})")
+    network = instantiate(dict(node), in_channels=in_channels, representation=representation, fc_width=fc_width, _convert_="all")
+    if not isinstance(network, nn.Module) or not callable(getattr(network, "layers", None)):
+        raise ValueError(f"model.network._target_ {node['_target_']!r} built a {type(network).__name__}, not an nn.Module with layers()")
+    kept = (getattr(network, "in_channels", None), getattr(network, "fc_width", None))
+    if kept != (in_channels, fc_width):
+        raise ValueError(
+            f"model.network._target_ {node['_target_']!r} keeps (in_channels, fc_width) = {kept}, not the {(in_channels, fc_width)} it was given"
+        )
+    return network
 
 
 class HistogramNetwork(L.LightningModule):
-    """``AlexNetTrunk`` followed by a linear head of ``out_features`` outputs.
+    """A descriptor network (``build_network``) followed by a linear head of ``out_features`` outputs.
 
-    Every argument is required: the values are the config's (``conf/train/``, ``conf/model/``,
-    ``conf/augment/``; ``mvvbench.models.train.network_kwargs`` maps them).
+    Every argument is required: the values are the config's (``conf/model/``, ``conf/augment/``,
+    ``conf/train/``; ``mvvbench.models.train.network_kwargs`` gathers them).
 
     Args:
         out_features: head outputs (20 classes for CNN1, 63 coordinates for CNN2).
-        in_channels, arch, fc_width, conv_widths, dropout, norm, longitude_padding: the trunk
-            (``AlexNetTrunk``).
-        augment: ``none`` | ``da1`` | ``da2``; noise_std, blur_sigma_min_deg, blur_sigma_max_deg
-            parametrise DA2 (see ``Augmentation``).
+        descriptor_network: the ``model.network`` node, ``{_target_: CLASS, <its arguments>}`` (not
+            ``network``: that is the name under which CNN1 and CNN2 pass these arguments on).
+        in_channels, representation: the training histograms' shells and kind (module docstring).
+        fc_width: the width of the descriptor layers, the head's input (``model.fc``).
+        augment: the ``augment`` node, ``Augmentation``'s fields (``none`` | ``da1`` | ``da2`` and DA2's parameters).
         optimizer: ``sgd`` (momentum) | ``adamw``; lr, momentum, weight_decay its settings.
         scheduler: ``none`` | ``cosine`` (cosine decay of lr to 0 over the run, stepped per batch).
         warmup_epochs: linear ramp of lr from ``lr / steps`` to ``lr`` over this many epochs
@@ -47,17 +94,11 @@ class HistogramNetwork(L.LightningModule):
         self,
         out_features: int,
         *,
+        descriptor_network: Mapping[str, Any],
         in_channels: int,
-        arch: str,
+        representation: Representation,
         fc_width: int,
-        conv_widths: Sequence[int] | None,
-        dropout: float,
-        norm: str,
-        longitude_padding: str,
-        augment: str,
-        noise_std: float,
-        blur_sigma_min_deg: float,
-        blur_sigma_max_deg: float,
+        augment: Mapping[str, Any],
         optimizer: str,
         lr: float,
         momentum: float,
@@ -72,13 +113,11 @@ class HistogramNetwork(L.LightningModule):
             raise ValueError(f"unknown scheduler {scheduler!r}; expected one of {SCHEDULERS}")
         if warmup_epochs < 0:
             raise ValueError(f"warmup_epochs must be >= 0, got {warmup_epochs}")
-        self.trunk = AlexNetTrunk(
-            in_channels, arch, fc_width, conv_widths=conv_widths, dropout=dropout, norm=norm, longitude_padding=longitude_padding
-        )
+        self.trunk = build_network(descriptor_network, in_channels=in_channels, representation=representation, fc_width=fc_width)
         self.head = nn.Linear(fc_width, out_features)
         nn.init.normal_(self.head.weight, std=0.01)  # outputs start near zero: uniform softmax, zero offsets
         nn.init.zeros_(self.head.bias)
-        self.augmentation = Augmentation(augment, noise_std, blur_sigma_min_deg, blur_sigma_max_deg)  # type: ignore[arg-type]
+        self.augmentation = Augmentation(**augment)
         # Kept here, not read from hparams: subclasses save only the arguments they were given.
         self.optimizer_name, self.lr, self.momentum, self.weight_decay = optimizer, lr, momentum, weight_decay
         self.scheduler_name, self.warmup_epochs = scheduler, warmup_epochs
@@ -100,7 +139,7 @@ class HistogramNetwork(L.LightningModule):
         return (histograms - self.input_mean[:, None, None]) / self.input_std[:, None, None]
 
     def layer_activations(self, histograms: torch.Tensor, layer: str) -> torch.Tensor:
-        """Activations (B, fc_width) of ``layer`` (``fc1`` | ``fc2``, after ReLU) for raw histograms."""
+        """Activations (B, fc_width) of descriptor layer ``layer`` (``fc1`` | ``fc2``) for raw (B, C, H, W) histograms."""
         if layer not in DESCRIPTOR_LAYERS:
             raise ValueError(f"unknown descriptor layer {layer!r}; expected one of {DESCRIPTOR_LAYERS}")
         return self.trunk.layers(self.standardise(histograms))[layer]

@@ -3,9 +3,9 @@
 ``cfg`` is a mapping (DictConfig or dict) with three sections, as composed from
 ``conf/model/*.yaml``, ``conf/augment/*.yaml`` and the profile's ``train:`` section:
 
-- ``model``: ``arch``, ``conv_widths`` (null: the arch's own), ``fc``, ``dropout``, ``norm``
-  (lrn | batch; default lrn), ``longitude_padding`` (zeros | circular; default zeros), and for
-  CNN1 ``num_classes`` and ``descriptor_layer``;
+- ``model``: ``network`` (the descriptor network: ``{_target_: CLASS, <its arguments>}``, see
+  ``mvvbench.models.network``; conf/model/ names ``mvvbench.models.trunk.AlexNetTrunk``), ``fc``
+  (the width of its descriptor layers), and for CNN1 ``num_classes`` and ``descriptor_layer``;
 - ``augment``: ``name`` (none | da1 | da2), ``noise_std``, ``blur_sigma_min_deg``,
   ``blur_sigma_max_deg``;
 - ``train``: ``seed``, ``epochs``, ``cnn2_epochs`` (optional: CNN2's epochs when they differ
@@ -52,7 +52,7 @@ from lightning.pytorch.strategies import DDPStrategy, Strategy
 from omegaconf import DictConfig, OmegaConf
 
 from mvvbench.base.threads import fixed_threads
-from mvvbench.models.augment import representation_of
+from mvvbench.models.augment import Representation, representation_of
 from mvvbench.models.cnn1 import CNN1
 from mvvbench.models.cnn2 import CNN2
 from mvvbench.models.data import (
@@ -62,7 +62,7 @@ from mvvbench.models.data import (
     make_loader,
     shell_statistics,
 )
-from mvvbench.models.network import HistogramNetwork
+from mvvbench.models.network import OPTIMISER_SETTINGS, HistogramNetwork
 from mvvbench.models.settings import computing_settings
 
 Network = TypeVar("Network", bound=HistogramNetwork)
@@ -79,34 +79,19 @@ def _sections(cfg: Mapping[str, Any] | DictConfig) -> dict[str, dict[str, Any]]:
     return {name: OmegaConf.to_container(root[name], resolve=True) for name in ("model", "augment", "train")}  # type: ignore[misc]
 
 
-def network_kwargs(sections: dict[str, dict[str, Any]], in_channels: int, representation: str = "spatial") -> dict[str, Any]:
-    """The ``HistogramNetwork`` keyword arguments a config describes.
-
-    ``representation`` (``spatial`` | ``dft``, see ``augment.representation_of``): DFT histograms
-    have no longitude axis to wrap, so they get zero padding whatever ``longitude_padding`` says.
-    """
-    model, augment, train = sections["model"], sections["augment"], sections["train"]
-    conv_widths = model["conv_widths"]
-    longitude_padding = str(model["longitude_padding"]) if representation == "spatial" else "zeros"
-    return dict(
-        in_channels=in_channels,
-        arch=model["arch"],
-        fc_width=int(model["fc"]),
-        conv_widths=None if conv_widths is None else [int(w) for w in conv_widths],
-        dropout=float(model["dropout"]),
-        norm=str(model["norm"]),
-        longitude_padding=longitude_padding,
-        augment=augment["name"],
-        noise_std=float(augment["noise_std"]),
-        blur_sigma_min_deg=float(augment["blur_sigma_min_deg"]),
-        blur_sigma_max_deg=float(augment["blur_sigma_max_deg"]),
-        optimizer=train["optimizer"],
-        lr=float(train["lr"]),
-        momentum=float(train["momentum"]),
-        weight_decay=float(train["weight_decay"]),
-        scheduler=train["scheduler"],
-        warmup_epochs=float(train["warmup_epochs"]),
-    )
+def network_kwargs(sections: dict[str, dict[str, Any]], in_channels: int, representation: Representation = "spatial") -> dict[str, Any]:
+    """The ``HistogramNetwork`` keyword arguments a config describes: the ``model.network`` and
+    ``augment`` nodes whole, ``model.fc``, the ``train`` settings of ``OPTIMISER_SETTINGS``, and the
+    histograms' ``in_channels`` and ``representation`` (``spatial`` | ``dft``, ``augment.representation_of``)."""
+    model, train = sections["model"], sections["train"]
+    return {
+        "descriptor_network": model["network"],
+        "in_channels": in_channels,
+        "representation": representation,
+        "fc_width": model["fc"],
+        "augment": sections["augment"],
+        **{key: train[key] for key in OPTIMISER_SETTINGS},
+    }
 
 
 def _check_or_record_config(checkpoint_dir: Path, record: dict[str, Any]) -> None:
@@ -310,7 +295,7 @@ def _prepare(
             f"{val_data.source}: validation histograms {val_data.histogram_shape} differ from "
             f"training histograms {train_data.histogram_shape}"
         )
-    if kwargs["augment"] != "none" and representation_of(train_data.histogram_shape) == "dft":
+    if sections["augment"]["name"] != "none" and kwargs["representation"] == "dft":
         warnings.warn(
             "DFT histograms are invariant to longitude rolls: DA1's roll is skipped (DA2's noise and blur still apply)", stacklevel=3
         )
@@ -428,7 +413,10 @@ def load_model(path: Path | str, *, map_location: str | torch.device = "cpu") ->
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such model file")
-    kind = torch.load(path, map_location="cpu", weights_only=True).get("mvvbench_model")
+    saved = torch.load(path, map_location="cpu", weights_only=True)
+    kind = saved.get("mvvbench_model")
     if kind not in _MODEL_CLASSES:
         raise ValueError(f"{path}: not a CNN1/CNN2 checkpoint (model kind {kind!r})")
+    if "descriptor_network" not in saved.get("hyper_parameters", {}):
+        raise ValueError(f"{path}: a {kind} saved before the network had its model.network node; retrain it (rerun its stage)")
     return _MODEL_CLASSES[kind].load_from_checkpoint(path, map_location=map_location).eval()  # type: ignore[return-value]

@@ -13,8 +13,11 @@ Longitude (the last axis of a spatial histogram) is periodic: ``longitude_paddin
 pads the convolutions' columns with the columns from the other side, so that the feature maps
 roll with the input (exactly where the width and the roll are multiples of the strides)
 instead of the performer being cut at the 0 / 2 pi seam; rows (latitude) are always zero-padded. ``"zeros"``
-is the usual AlexNet padding. DFT histograms' last axis is frequency, not longitude: they
-keep zero padding (``train.network_kwargs`` sees to it).
+is the usual AlexNet padding. DFT histograms' last axis is frequency, not longitude: a trunk
+built for ``representation="dft"`` keeps zero padding whatever ``longitude_padding`` says.
+
+``AlexNetTrunk`` is the descriptor network ``conf/model/*.yaml`` names (``network._target_``);
+the contract every such network honours is ``mvvbench.models.network``'s.
 
 The two fixed pools use ``ceil_mode``, which changes nothing at the paper's sizes (55 -> 27
 -> 13) and keeps narrow inputs (a DFT histogram of a small N) from collapsing to nothing.
@@ -28,10 +31,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import get_args
 
 import torch
 import torch.nn.functional as F
 from torch import nn
+
+from mvvbench.models.augment import Representation
 
 DESCRIPTOR_LAYERS: tuple[str, ...] = ("fc1", "fc2")
 NORMS: tuple[str, ...] = ("lrn", "batch")
@@ -107,13 +113,14 @@ class AlexNetTrunk(nn.Module):
 
     Args:
         in_channels: histogram shells (5).
-        arch: ``"small"`` or ``"paper"`` (see the module docstring).
+        representation: ``spatial`` or ``dft`` histograms (DFT: zero padding, see the module docstring).
         fc_width: width of FC1 and FC2 (1024 or 4096 in the paper).
+        arch: ``"small"`` or ``"paper"`` (see the module docstring).
         conv_widths: the five conv widths, or None for the arch's own.
         dropout: dropout probability before FC1 and before FC2 (training only).
         norm: ``lrn`` (the paper's: LRN after conv1 and conv2) or ``batch`` (batch norm after
             every convolution, no LRN; trains faster and further on small data and CPUs).
-        longitude_padding: ``zeros`` or ``circular`` (see the module docstring).
+        longitude_padding: ``zeros`` or ``circular`` for spatial histograms (see the module docstring).
 
     ``forward(x)`` takes ``(B, in_channels, H, W)`` float32 and returns FC2's activations
     ``(B, fc_width)`` (after its ReLU); ``layers(x)`` returns both FC activations by name.
@@ -121,14 +128,15 @@ class AlexNetTrunk(nn.Module):
 
     def __init__(
         self,
-        in_channels: int = 5,
-        arch: str = "small",
-        fc_width: int = 1024,
+        in_channels: int,
         *,
-        conv_widths: Sequence[int] | None = None,
-        dropout: float = 0.5,
-        norm: str = "lrn",
-        longitude_padding: str = "zeros",
+        representation: Representation,
+        fc_width: int,
+        arch: str,
+        conv_widths: Sequence[int] | None,
+        dropout: float,
+        norm: str,
+        longitude_padding: str,
     ) -> None:
         super().__init__()
         if fc_width < 1:
@@ -139,6 +147,10 @@ class AlexNetTrunk(nn.Module):
             raise ValueError(f"unknown norm {norm!r}; expected one of {NORMS}")
         if longitude_padding not in LONGITUDE_PADDINGS:
             raise ValueError(f"unknown longitude_padding {longitude_padding!r}; expected one of {LONGITUDE_PADDINGS}")
+        if representation not in get_args(Representation):
+            raise ValueError(f"unknown representation {representation!r}; expected one of {get_args(Representation)}")
+        if representation == "dft":
+            longitude_padding = "zeros"
         self.spec = spec = trunk_spec(arch, conv_widths)
         self.arch, self.in_channels, self.fc_width = arch, in_channels, fc_width
         self.norm, self.longitude_padding = norm, longitude_padding

@@ -25,9 +25,7 @@ def main(cfg: DictConfig) -> list[Path]:
     require_reachable(str(cfg.tracking_uri))
     out_dir = Path(cfg.out_dir)
     try:
-        written = write_report(
-            cfg.tracking_uri, out_dir, command=_command_line(), settings=cfg.report, progress=bool(cfg.get("progress", True))
-        )
+        written = write_report(cfg.tracking_uri, out_dir, command=_command_line(), settings=cfg.report, progress=bool(cfg.progress))
     except ReportError as error:
         print(f"mvvbench report: {error}", file=sys.stderr)
         raise SystemExit(1) from None

@@ -50,10 +50,9 @@ import numpy as np
 from mvvbench.report.folds import FoldedRun, interval_half_width
 from mvvbench.report.inference import FAMILY_ALPHA, POWER, holm_adjusted, minimum_detectable_effect, paired_t_p_value
 from mvvbench.report.store import CellKey
-from mvvbench.report.tables import MISSING, PAPER_TABLE1_MAP_PCT, Column, Table, fc_label
+from mvvbench.report.tables import MISSING, PAPER_TABLE1_MAP_PCT, Column, Table, fc_label, table2_method_of
 
 REPRODUCED, CONTRADICTED, UNDECIDED = "reproduced", "contradicted", "undecided"
-FLOOR_METHODS = frozenset({"MEAN", "ORACLE"})
 NLE = ("GP", "GPLVM")
 NLE_PRIMARY = "GP"  # eq. 15: the paper's P_nle
 SMOOTHNESS_BASELINE = "NN"
@@ -202,7 +201,7 @@ def table1_findings(cells: dict[CellKey, FoldedRun]) -> list[Finding]:
 def table2_findings(cells: dict[CellKey, FoldedRun]) -> list[Finding]:
     """Dynamic thresholding, REG's accuracy and roughness, NLE's smoothness, the small FC for NLE;
     undecided until ``decide``."""
-    methods = sorted({k.row for k in cells} - FLOOR_METHODS)
+    methods = sorted({k.row for k, run in cells.items() if not table2_method_of(run).is_reference})
     fcs = sorted({k.fc for k in cells if k.fc is not None})
     wide, small = (fcs[-1], fcs[0]) if fcs else (None, None)
     at_wide = f"FC {fc_label(wide)}, DynThrs on" if wide is not None else "widest FC, DynThrs on"
@@ -393,7 +392,7 @@ def build_findings(findings: list[Finding], formats: dict[str, str]) -> Table:
     return Table("findings", "Secondary comparisons (shown, not counted)", columns, rows, notes)
 
 
-FINE_TUNED = "REG+FT"  # mvvbench.experiments.table2.FINE_TUNED_REG: CNN2 started from the ROM CNN1
+FINE_TUNED = "REG+FT"  # the row conf/table2_method/reg_ft.yaml declares: CNN2 started from the ROM CNN1
 
 
 def build_fine_tuning(cells: dict[CellKey, FoldedRun], formats: dict[str, str]) -> Table | None:

@@ -21,7 +21,8 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import urlparse
 
-from mvvbench.base.tracking_store import EXPERIMENTS, TAG_ROLE, evaluation_metrics, search_runs
+from mvvbench.base.tracking_store import EXPERIMENTS, TAG_ROLE, search_runs
+from mvvbench.evaluation.metric_names import evaluation_metrics
 from mvvbench.report.errors import ReportError
 
 
@@ -159,7 +160,7 @@ def load_tracked_runs(tracking_uri: str) -> TrackedRuns:
 def cell_run(run: Any, sweeps: dict[str, SweepRun]) -> CellRun:
     """A FINISHED MLflow cell run as the report reads it; ``sweeps``: parent run id -> sweep.
 
-    Metrics go by the evaluation's names (``tracking_store.evaluation_metrics``: ``rotations/angle_error_deg``
+    Metrics go by the evaluation's names (``evaluation.metric_names.evaluation_metrics``: ``rotations/angle_error_deg``
     is read as ``angle_error_deg``), so stores written before the prefixes read the same.
     """
     tags, run_id = run.data.tags, run.info.run_id

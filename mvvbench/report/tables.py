@@ -12,6 +12,9 @@ from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
 
+from mvvbench.base.methods import Table2Method, table2_method_of_params
+from mvvbench.evaluation.metric_names import GP_VARIANCE_METRIC
+from mvvbench.evaluation.pose_errors import ROTATION_METRICS
 from mvvbench.report.folds import FoldedRun, fold_order
 from mvvbench.report.store import CellKey, CellRun
 
@@ -73,9 +76,9 @@ LADDER_ROWS: dict[str, str] = {
     "CNN1+DA2+SVM": "CNN1 FC2 descriptor",
 }
 _LADDER_ONLY = frozenset(LADDER_ROWS) - frozenset(TABLE1_ROWS)
-TABLE2_METHODS: tuple[str, ...] = ("NN", "PLE", "GP", "GPLVM", "REG")
-GP_METHODS = frozenset({"GP", "GPLVM"})
-POSITION_ONLY_METHODS = frozenset({"REG", "REG+FT"})  # REG+FT: CNN2 fine-tuned from CNN1 (regression_model.init_from_cnn1)
+# The paper's Table 2 rows, in its order (sec. 4.3); any other tracked row follows, by name. What a row
+# is (which metrics apply to it) its runs declare (mvvbench.base.methods).
+PAPER_TABLE2_ROWS: tuple[str, ...] = ("NN", "PLE", "GP", "GPLVM", "REG")
 # Table 2 metrics in the order of the extra-metrics table: name -> (Markdown, LaTeX, format key).
 TABLE2_EXTRA_METRICS: dict[str, tuple[str, str, str]] = {
     "position_error_mm": ("MPJPE (mm)", "MPJPE (mm)", "position_mm"),
@@ -237,25 +240,29 @@ def table2_fc_widths(cells: dict[CellKey, CellRun], fc_widths: list[int] | None)
 
 def table2_methods(cells: dict[CellKey, CellRun]) -> list[str]:
     """The paper's methods first, then any other tracked one."""
-    return list(TABLE2_METHODS) + sorted({k.row for k in cells} - set(TABLE2_METHODS))
+    return list(PAPER_TABLE2_ROWS) + sorted({k.row for k in cells} - set(PAPER_TABLE2_ROWS))
 
 
-ROTATION_METRICS = frozenset({"angle_error_deg", "angle_error_nonroot_deg", "root_yaw_error_deg"})
+def table2_method_of(run: CellRun) -> Table2Method:
+    """What the Table 2 row of ``run`` is, as its params declare."""
+    return table2_method_of_params(run.params, run.run_id)
 
 
-def _applicable(method: str, metric: str) -> bool:
+def _applicable(method: Table2Method, metric: str) -> bool:
     if metric in ROTATION_METRICS:
-        return method not in POSITION_ONLY_METHODS
-    if metric == "mean_predictive_variance":
-        return method in GP_METHODS
+        return method.rotations
+    if metric == GP_VARIANCE_METRIC:
+        return method.probabilistic
     if metric in REG_TRAINING_METRICS:
-        return method in POSITION_ONLY_METHODS
+        return method.kind == "regression"
     return True
 
 
-def table2_value(run: CellRun | None, method: str, metric: str) -> float | Marker:
-    """A Table 2 value: the run's metric, ``NOT_APPLICABLE`` for that method, or ``MISSING``."""
-    return _metric(run, metric) if _applicable(method, metric) else NOT_APPLICABLE
+def table2_value(run: CellRun | None, metric: str) -> float | Marker:
+    """A Table 2 value: the run's metric, ``NOT_APPLICABLE`` for what the run's method is, or ``MISSING``."""
+    if run is None:
+        return MISSING
+    return _metric(run, metric) if _applicable(table2_method_of(run), metric) else NOT_APPLICABLE
 
 
 def build_table2(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_widths: list[int] | None = None) -> Table:
@@ -273,7 +280,7 @@ def build_table2(cells: dict[CellKey, CellRun], formats: dict[str, str], *, fc_w
         for fc in table2_fc_widths(cells, fc_widths):
             row: list[Value] = [method, fc_label(fc)]
             for metric in ("angle_error_deg", "position_error_mm"):
-                row += [table2_value(cells.get(CellKey("table2", method, fc, d)), method, metric) for d in (False, True)]
+                row += [table2_value(cells.get(CellKey("table2", method, fc, d)), metric) for d in (False, True)]
             rows.append(row)
     notes = [
         "Position error is MPJPE, the mean over the 21 joints of the Euclidean joint error; angle error is "
@@ -300,9 +307,7 @@ def build_table2_extras(cells: dict[CellKey, CellRun], formats: dict[str, str], 
         for fc in table2_fc_widths(cells, fc_widths):
             for dynthresh in (False, True):
                 run = cells.get(CellKey("table2", method, fc, dynthresh))
-                rows.append(
-                    [method, fc_label(fc), "on" if dynthresh else "off"] + [table2_value(run, method, m) for m in TABLE2_EXTRA_METRICS]
-                )
+                rows.append([method, fc_label(fc), "on" if dynthresh else "off"] + [table2_value(run, m) for m in TABLE2_EXTRA_METRICS])
     notes = [
         "Cumulative is the sum over the 21 joints (the paper's 'total cumulative' error); PCK counts joints "
         "within 150 mm; root yaw is the error of the estimated facing (the root's rotation about the vertical); "
@@ -355,8 +360,8 @@ def build_table2_folds(cells: dict[CellKey, CellRun], formats: dict[str, str], m
         row: list[Value] = [method]
         for f in folds:
             one = _fold_run(run, f) if run is not None else None
-            row.append(table2_value(one, method, metric))
-        rows.append(row + [table2_value(run, method, metric)])
+            row.append(table2_value(one, metric))
+        rows.append(row + [table2_value(run, metric)])
     notes = [
         f"{what[0].upper()}{what[1:]} of each method on each fold at FC {fc_label(fc)}, DynThrs {'on' if dynthresh else 'off'} (the "
         "configuration the findings are decided at); each column is one held-out sequence, named after its test capture.",
@@ -414,7 +419,7 @@ def table2_records(cells: dict[CellKey, CellRun], *, fc_widths: list[int] | None
                 run = cells.get(CellKey("table2", method, fc, dynthresh))
                 record: dict[str, object] = {"method": method, "fc": fc, "dynthresh": dynthresh}
                 for m in metrics:
-                    record |= with_interval(m, table2_value(run, method, m))
+                    record |= with_interval(m, table2_value(run, m))
                 records.append(record | _provenance(run))
     return records
 

@@ -1,8 +1,9 @@
 """Quaternion helpers on scipy's ``Rotation``; every quaternion here is **wxyz** (scalar first).
 
 Arrays are ``(..., 4)`` float64 unit quaternions; conversions to and from scipy go through
-``scalar_first=True`` so the xyzw order appears only in :func:`to_xyzw` / :func:`from_xyzw`
-(the boundary with MCAP/Foxglove messages).
+``scalar_first=True``. The xyzw order appears only at the MCAP/Foxglove boundary
+(``mvvbench.capture.messages``). Only the helpers the package calls live here; the tests' own
+(angles between rotations, inverses, ...) are ``tests/support/quaternion.py``.
 """
 
 from __future__ import annotations
@@ -52,22 +53,6 @@ def multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return from_rotation(as_rotation(a) * as_rotation(b), shape)
 
 
-def inverse(q: np.ndarray) -> np.ndarray:
-    """(..., 4) -> the inverse rotation (the conjugate of a unit quaternion)."""
-    q = normalise(q)
-    return canonical(q * np.array([1.0, -1.0, -1.0, -1.0]))
-
-
-def rotate(q: np.ndarray, vectors: np.ndarray) -> np.ndarray:
-    """Rotate (..., 3) vectors by (..., 4) quaternions (broadcast): ``R(q) @ v``."""
-    q = _check(q)
-    vectors = np.asarray(vectors, dtype=np.float64)
-    shape = np.broadcast_shapes(q.shape[:-1], vectors.shape[:-1])
-    q_full = np.array(np.broadcast_to(q, (*shape, 4))).reshape(-1, 4)
-    v_full = np.array(np.broadcast_to(vectors, (*shape, 3))).reshape(-1, 3)
-    return Rotation.from_quat(q_full, scalar_first=True).apply(v_full).reshape(*shape, 3)
-
-
 def align_signs(q: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """Flip each quaternion of ``q`` (..., 4) onto the hemisphere of ``reference`` (broadcast)."""
     q, reference = _check(q), _check(reference, "reference")
@@ -93,13 +78,6 @@ def weighted_average(q: np.ndarray, weights: np.ndarray | None = None, *, axis: 
     return canonical(normalise(mean))
 
 
-def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Rotation angle (radians, in [0, pi]) of ``a^-1 b`` for (..., 4) wxyz quaternions."""
-    a, b = normalise(a), normalise(b)
-    dot = np.abs(np.sum(a * b, axis=-1))
-    return 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
-
-
 def slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray | float) -> np.ndarray:
     """Spherical linear interpolation from ``a`` (t = 0) to ``b`` (t = 1) along the shorter arc.
 
@@ -118,14 +96,6 @@ def slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray | float) -> np.ndarray:
     return canonical(normalise(wa * a + wb * b))
 
 
-def from_matrix(matrices: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotation matrices -> (..., 4) wxyz."""
-    m = np.asarray(matrices, dtype=np.float64)
-    if m.shape[-2:] != (3, 3):
-        raise ValueError(f"expected (..., 3, 3) rotations, got {m.shape}")
-    return from_rotation(Rotation.from_matrix(m.reshape(-1, 3, 3)), m.shape[:-2])
-
-
 def to_matrix(q: np.ndarray) -> np.ndarray:
     """(..., 4) wxyz -> (..., 3, 3) rotation matrices (column-vector convention)."""
     q = _check(q)
@@ -140,34 +110,10 @@ def from_axis_angle(rotvec: np.ndarray) -> np.ndarray:
     return from_rotation(Rotation.from_rotvec(v.reshape(-1, 3)), v.shape[:-1])
 
 
-def to_axis_angle(q: np.ndarray) -> np.ndarray:
-    """(..., 4) wxyz -> (..., 3) rotation vectors, angle in [0, pi] radians."""
-    q = _check(q)
-    return as_rotation(q).as_rotvec().reshape(*q.shape[:-1], 3)
-
-
 def from_euler(sequence: str, angles: np.ndarray, *, degrees: bool = False) -> np.ndarray:
     """Euler angles (..., 3) in scipy's ``sequence`` (upper case intrinsic, lower extrinsic) -> wxyz."""
     a = np.asarray(angles, dtype=np.float64)
     return from_rotation(Rotation.from_euler(sequence, a.reshape(-1, 3), degrees=degrees), a.shape[:-1])
-
-
-def to_euler(q: np.ndarray, sequence: str, *, degrees: bool = False) -> np.ndarray:
-    """(..., 4) wxyz -> Euler angles (..., 3) in scipy's ``sequence``."""
-    q = _check(q)
-    return as_rotation(q).as_euler(sequence, degrees=degrees).reshape(*q.shape[:-1], 3)
-
-
-def to_xyzw(q: np.ndarray) -> np.ndarray:
-    """(..., 4) wxyz -> (..., 4) xyzw (Foxglove/ROS and scipy's default order)."""
-    q = _check(q)
-    return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
-
-
-def from_xyzw(q: np.ndarray) -> np.ndarray:
-    """(..., 4) xyzw -> (..., 4) wxyz."""
-    q = _check(q)
-    return np.concatenate([q[..., 3:], q[..., :3]], axis=-1)
 
 
 def minimal_rotation(u: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -59,12 +59,12 @@ class SequencePlan:
 
 def plan(cfg: DictConfig, studio: Studio, output: Path) -> list[SequencePlan]:
     """The sequences the config asks for, with every frame's pose and label."""
-    name = cfg.dataset.name
-    if name == "rom":
+    role = cfg.dataset.role  # conf/dataset/<name>.yaml: what the tables read the dataset for
+    if role == "classification":  # performers holding labelled poses, as the ROM session
         return [_plan_rom(cfg, studio, output)]
-    if name == "ballet":
+    if role == "estimation":  # continuous sequences, as the Ballet ones
         return _plan_ballet(cfg, studio, output)
-    raise ValueError(f"dataset.name must be 'rom' or 'ballet', got {name!r}")
+    raise ValueError(f"dataset {cfg.dataset.name}: role must be 'classification' or 'estimation', got {role!r}")
 
 
 def _plan_rom(cfg: DictConfig, studio: Studio, output: Path) -> SequencePlan:
@@ -239,8 +239,8 @@ def capture_metadata(cfg: DictConfig, studio: Studio, sequence: SequencePlan) ->
         }
         for p in studio.performers
     ]
-    extra = {"profile": str(cfg.get("profile_name", "")), "performers": json.dumps(performers)}
-    if cfg.dataset.name == "rom":
+    extra = {"profile": str(cfg.profile_name), "performers": json.dumps(performers)}
+    if cfg.dataset.role == "classification":
         extra["pose_classes"] = json.dumps([c.name for c in rom_pose_classes(cfg.dataset)])
         extra["twins"] = str(cfg.dataset.twins)
         extra["facing_spread_deg"] = f"{float(cfg.dataset.facing_spread_deg):g}"

@@ -4,7 +4,7 @@ Scriptable API (world frame, metres, docs/conventions.md)::
 
     from mvvbench.volume import FrontEnd, RepresentationConfig
     front = FrontEnd(capture.cameras, capture.metadata.volume_min, capture.metadata.volume_max,
-                     RepresentationConfig(bins=64))
+                     RepresentationConfig.from_mapping(cfg.representation))  # the composed conf/representation/ group
     frame = front.process_encoded(capture.encoded_images(0))
     frame.histogram  # (5, 64, 64) float32; frame.centroid (3,) m; frame.threshold.value D
 

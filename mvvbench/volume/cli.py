@@ -18,7 +18,7 @@ def run(cfg: DictConfig) -> Path:
 
     if OmegaConf.is_missing(cfg, "capture") or OmegaConf.is_missing(cfg, "output"):
         raise SystemExit("usage: mvvbench features CAPTURE output=PATH [representation=spatial|dft] [key=value ...]")
-    if cfg.get("track", False):
+    if cfg.track:
         from mvvbench.base.console import require_reachable
 
         require_reachable(str(cfg.tracking_uri))  # before the features, not after them
@@ -36,7 +36,7 @@ def run(cfg: DictConfig) -> Path:
     measured = features.meta.get("fidelity", {})
     if measured:
         print("PVH against the studio's body: " + ", ".join(f"{name} {value:.4g}" for name, value in measured.items()))
-    if cfg.get("track", False):
+    if cfg.track:
         _track(cfg, features)
     return written
 
@@ -59,7 +59,7 @@ def _track(cfg: DictConfig, features: FeatureSet) -> None:
         "dynthresh": str(representation["dynthresh"]).lower(),
         "bins": representation["bins"],
         "decode_reduction": meta["decode_reduction"],
-        "profile": str(cfg.get("profile_name", "")),
+        "profile": str(cfg.profile_name),
     }
     try:
         for key, value in params.items():

@@ -1,4 +1,11 @@
-"""The representation config (``conf/representation/*.yaml``) as a checked, frozen dataclass."""
+"""The representation config (``conf/representation/*.yaml``) as a checked, frozen dataclass.
+
+The YAML is the one home of every value: the dataclass has no defaults, so it is built from a
+composed ``representation`` config (:meth:`RepresentationConfig.from_mapping`), a stored one (an
+estimator's, a run's ``config.yaml``) or every field spelled out. Its values are checked by the
+``representation.*`` rules of ``conf/checks.yaml`` (``mvvbench.base.config_checks``), the rules
+that refuse them on the command line, so a config built in Python is held to the same table.
+"""
 
 from __future__ import annotations
 
@@ -6,84 +13,71 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-from mvvbench.volume.histogram import SAMPLINGS, SPACINGS
-from mvvbench.volume.hull import FUSIONS, OUTSIDE_POLICIES
-from mvvbench.volume.mattes import BACKGROUND_MODELS, MATTE_SOURCES
-from mvvbench.volume.projection import REDUCTIONS
-from mvvbench.volume.threshold import GRIDS
+from mvvbench.base.config_checks import load_rules
 
-KINDS = ("spatial", "dft")
+_KEY_FIELDS = ("key_black", "key_softness", "key_margin", "key_dark")
 
 
 @dataclass(frozen=True)
 class RepresentationConfig:
-    """Every tunable of the volume stage; the YAML files document each one."""
+    """Every tunable of the volume stage; ``conf/representation/spatial.yaml`` documents each one.
 
-    name: str = "spatial"
-    kind: str = "spatial"
-    voxel_size_m: float = 0.05
-    matte_source: str = "blue_dominance"
-    key_black: float | str | None = "auto"
-    key_softness: float = 0.12
-    key_margin: float = 0.05
-    key_dark: float = 30.0
-    background_model: str = "median"
-    background_frames: int = 25
-    difference_scale: float = 25.0
-    decode_reduction: int | str = "auto"
-    min_pixels_per_voxel: float = 1.0
-    fusion: str = "product"
-    outside: str = "zero"
-    coarse_to_fine: bool = True
-    cell: int = 4
-    min_occupancy: float = 1e-4
-    bins: int = 32
-    shells: int = 5
-    r_max_m: float = 1.2
-    spacing: str = "linear"
-    log_inner_fraction: float = 0.0625
-    steepness: float = 20.0
-    histogram_sampling: str = "resample"
-    histogram_radial_samples: int = 4
-    dynthresh: bool = True
-    fixed_threshold: float = 0.5
-    threshold_levels: int = 128
-    threshold_grid: str = "log"
-    threshold_log_min: float = 1e-4
-    threshold_smooth_bins: float = 2.0
-    threshold_min_prominence: float = 0.1
+    ``key_*`` are ``matte.key``'s fields, all ``None`` for ``matte.key: null`` (the literal eq. 1).
+    """
+
+    name: str
+    kind: str
+    voxel_size_m: float
+    matte_source: str
+    key_black: float | str | None
+    key_softness: float | None
+    key_margin: float | None
+    key_dark: float | None
+    background_model: str
+    background_frames: int
+    difference_scale: float
+    decode_reduction: int | str
+    min_pixels_per_voxel: float
+    fusion: str
+    outside: str
+    coarse_to_fine: bool
+    cell: int
+    min_occupancy: float
+    bins: int
+    shells: int
+    r_max_m: float
+    spacing: str
+    log_inner_fraction: float
+    steepness: float
+    histogram_sampling: str
+    histogram_radial_samples: int
+    dynthresh: bool
+    fixed_threshold: float
+    threshold_levels: int
+    threshold_grid: str
+    threshold_log_min: float
+    threshold_smooth_bins: float
+    threshold_min_prominence: float
 
     def __post_init__(self) -> None:
-        choices = {
-            "kind": KINDS,
-            "matte_source": MATTE_SOURCES,
-            "background_model": BACKGROUND_MODELS,
-            "fusion": FUSIONS,
-            "outside": OUTSIDE_POLICIES,
-            "spacing": SPACINGS,
-            "histogram_sampling": SAMPLINGS,
-            "threshold_grid": GRIDS,
-        }
-        for key, allowed in choices.items():
-            if getattr(self, key) not in allowed:
-                raise ValueError(f"representation.{key} must be one of {allowed}, got {getattr(self, key)!r}")
-        if self.decode_reduction != "auto" and self.decode_reduction not in REDUCTIONS:
-            raise ValueError(f"representation.decode_reduction must be 'auto' or one of {REDUCTIONS}, got {self.decode_reduction!r}")
-        if not (self.key_black is None or self.key_black == "auto" or 0 <= float(self.key_black) < 1):
-            raise ValueError(f"representation.matte.key.black must be 'auto', null or in [0, 1), got {self.key_black!r}")
-        for key in ("voxel_size_m", "r_max_m", "steepness", "difference_scale", "min_pixels_per_voxel", "key_softness"):
-            if not getattr(self, key) > 0:
-                raise ValueError(f"representation.{key} must be positive, got {getattr(self, key)}")
-        if not 0 <= self.fixed_threshold <= 1:
-            raise ValueError(f"representation.fixed_threshold must lie in [0, 1], got {self.fixed_threshold}")
-        if self.histogram_radial_samples < 1:
-            raise ValueError(f"representation.histogram.radial_samples must be >= 1, got {self.histogram_radial_samples}")
-        if self.bins < 2 or self.shells < 1 or self.cell < 1 or self.background_frames < 1:
-            raise ValueError("representation: bins >= 2, shells >= 1, cell >= 1 and background_frames >= 1 are required")
+        """Check every value by its ``representation.*`` rule of ``conf/checks.yaml``.
+
+        A ``group`` rule (``representation.name``: which file of ``conf/representation/`` was
+        composed) is the composition's to check, not the values': a stored config keeps its name.
+        """
+        nested = self.as_mapping()
+        for key, rule in load_rules().items():
+            head, _, path = key.partition(".")
+            if head != "representation" or rule.group is not None:
+                continue
+            value = _lookup(nested, path.split("."))
+            if value is not _ABSENT:
+                rule.check(value)
 
     @classmethod
     def from_mapping(cls, cfg: Mapping[str, Any]) -> RepresentationConfig:
-        """From the ``representation`` config group (a dict or an OmegaConf node), nested as in the YAML."""
+        """From the ``representation`` config group (a dict or an OmegaConf node), nested as in the YAML,
+        every key present (a composed config has them all)."""
         try:
             from omegaconf import DictConfig, OmegaConf
 
@@ -92,56 +86,91 @@ class RepresentationConfig:
         except ImportError:  # pragma: no cover - omegaconf ships with hydra
             pass
         flat: dict[str, Any] = {}
-        for key, value in dict(cfg).items():
-            if isinstance(value, Mapping):
-                for sub, sub_value in value.items():
-                    if (key, sub) == ("matte", "key"):
-                        flat.update(_key_fields(sub_value))
-                        continue
-                    flat[_NESTED.get((key, sub), f"{key}_{sub}")] = sub_value
+        unknown = []
+        for path, value in _leaves(cfg):
+            if path == ("matte", "key") and value is None:
+                flat.update(dict.fromkeys(_KEY_FIELDS))
+            elif path in _FIELDS:
+                flat[_FIELDS[path]] = value
             else:
-                flat[key] = value
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(flat) - known)
+                unknown.append(".".join(path))
         if unknown:
-            raise ValueError(f"representation: unknown keys {unknown}")
+            raise ValueError(f"representation: unknown keys {sorted(unknown)}")
+        missing = [".".join(_PATHS[f.name]) for f in fields(cls) if f.name not in flat]
+        if missing:
+            raise ValueError(f"representation: missing keys {missing} (conf/representation/*.yaml sets every one)")
         return cls(**flat)
+
+    def as_mapping(self) -> dict[str, Any]:
+        """Nested as the YAML (the inverse of :meth:`from_mapping`)."""
+        nested: dict[str, Any] = {}
+        for name, path in _PATHS.items():
+            node = nested
+            for part in path[:-1]:
+                node = node.setdefault(part, {})
+            node[path[-1]] = getattr(self, name)
+        if all(getattr(self, name) is None for name in _KEY_FIELDS):
+            nested["matte"]["key"] = None
+        return nested
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
-def _key_fields(key: Mapping[str, Any] | None) -> dict[str, Any]:
-    """``matte.key`` (a mapping, or null for the literal eq. 1) -> the ``key_*`` fields."""
-    if key is None:
-        return {"key_black": None}
-    return {f"key_{name}": value for name, value in dict(key).items()}
+_ABSENT = object()
 
 
-# Nested YAML keys -> dataclass fields where the flat name would read badly.
-_NESTED = {
-    ("matte", "source"): "matte_source",
-    ("matte", "background_model"): "background_model",
-    ("matte", "background_frames"): "background_frames",
-    ("matte", "difference_scale"): "difference_scale",
-    ("decode", "reduction"): "decode_reduction",
-    ("decode", "min_pixels_per_voxel"): "min_pixels_per_voxel",
-    ("hull", "fusion"): "fusion",
-    ("hull", "outside"): "outside",
-    ("hull", "coarse_to_fine"): "coarse_to_fine",
-    ("hull", "cell"): "cell",
-    ("hull", "min_occupancy"): "min_occupancy",
-    ("histogram", "bins"): "bins",
-    ("histogram", "shells"): "shells",
-    ("histogram", "r_max_m"): "r_max_m",
-    ("histogram", "spacing"): "spacing",
-    ("histogram", "log_inner_fraction"): "log_inner_fraction",
-    ("histogram", "steepness"): "steepness",
-    ("dynthresh", "enabled"): "dynthresh",
-    ("dynthresh", "fixed"): "fixed_threshold",
-    ("dynthresh", "levels"): "threshold_levels",
-    ("dynthresh", "grid"): "threshold_grid",
-    ("dynthresh", "log_min"): "threshold_log_min",
-    ("dynthresh", "smooth_bins"): "threshold_smooth_bins",
-    ("dynthresh", "min_prominence"): "threshold_min_prominence",
+def _lookup(nested: Any, path: list[str]) -> Any:
+    for part in path:
+        if not isinstance(nested, Mapping) or part not in nested:
+            return _ABSENT
+        nested = nested[part]
+    return nested
+
+
+def _leaves(cfg: Mapping[str, Any], prefix: tuple[str, ...] = ()) -> list[tuple[tuple[str, ...], Any]]:
+    """``(path, value)`` of every leaf; ``matte.key`` is a leaf when it is null."""
+    leaves = []
+    for key, value in dict(cfg).items():
+        path = (*prefix, str(key))
+        leaves += _leaves(value, path) if isinstance(value, Mapping) else [(path, value)]
+    return leaves
+
+
+# Dataclass fields -> their YAML keys (conf/representation/spatial.yaml).
+_PATHS: dict[str, tuple[str, ...]] = {
+    "name": ("name",),
+    "kind": ("kind",),
+    "voxel_size_m": ("voxel_size_m",),
+    "matte_source": ("matte", "source"),
+    "key_black": ("matte", "key", "black"),
+    "key_softness": ("matte", "key", "softness"),
+    "key_margin": ("matte", "key", "margin"),
+    "key_dark": ("matte", "key", "dark"),
+    "background_model": ("matte", "background_model"),
+    "background_frames": ("matte", "background_frames"),
+    "difference_scale": ("matte", "difference_scale"),
+    "decode_reduction": ("decode", "reduction"),
+    "min_pixels_per_voxel": ("decode", "min_pixels_per_voxel"),
+    "fusion": ("hull", "fusion"),
+    "outside": ("hull", "outside"),
+    "coarse_to_fine": ("hull", "coarse_to_fine"),
+    "cell": ("hull", "cell"),
+    "min_occupancy": ("hull", "min_occupancy"),
+    "bins": ("histogram", "bins"),
+    "shells": ("histogram", "shells"),
+    "r_max_m": ("histogram", "r_max_m"),
+    "spacing": ("histogram", "spacing"),
+    "log_inner_fraction": ("histogram", "log_inner_fraction"),
+    "steepness": ("histogram", "steepness"),
+    "histogram_sampling": ("histogram", "sampling"),
+    "histogram_radial_samples": ("histogram", "radial_samples"),
+    "dynthresh": ("dynthresh", "enabled"),
+    "fixed_threshold": ("dynthresh", "fixed"),
+    "threshold_levels": ("dynthresh", "levels"),
+    "threshold_grid": ("dynthresh", "grid"),
+    "threshold_log_min": ("dynthresh", "log_min"),
+    "threshold_smooth_bins": ("dynthresh", "smooth_bins"),
+    "threshold_min_prominence": ("dynthresh", "min_prominence"),
 }
+_FIELDS = {path: name for name, path in _PATHS.items()}

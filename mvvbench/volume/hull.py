@@ -1,4 +1,4 @@
-"""Probabilistic visual hull (eqs. 2-5, read as in METHOD.md) and its weighted centroid (eq. 6).
+"""Probabilistic visual hull (eqs. 2-5, read as in docs/method.md) and its weighted centroid (eq. 6).
 
 Each voxel centre samples every camera's soft matte at its static projection
 (:class:`~mvvbench.volume.projection.ProjectionMap`); the samples are fused per voxel:
@@ -7,7 +7,7 @@ Each voxel centre samples every camera's soft matte at its static projection
   every view sees foreground.
 - ``paper_eq5``: the printed ``prod_c 1 / (1 + exp(p(V|c)))``, kept for fidelity experiments. It
   *decreases* as evidence grows (a voxel every view calls foreground gets ``(1 + e)^-C``, one
-  every view calls background ``2^-C``), so it is not an occupancy; METHOD.md explains.
+  every view calls background ``2^-C``), so it is not an occupancy; docs/method.md explains.
 
 A voxel that projects outside a view (or behind the camera) is outside the capture volume:
 ``outside="zero"`` gives it occupancy 0; ``outside="ignore"`` leaves that view out of its fusion.

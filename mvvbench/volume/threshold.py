@@ -1,4 +1,4 @@
-"""Dynamic threshold (eqs. 8-9, read as in METHOD.md): the valley of the occupancy histogram.
+"""Dynamic threshold (eqs. 8-9, read as in docs/method.md): the valley of the occupancy histogram.
 
 ``s(tau) = #{i : p_i > tau}`` on a grid of levels ``tau_0 = 0 < tau_1 < ... < tau_{L-1} = 1``,
 and ``D = argmax_tau ds/dtau``. Since ``s`` falls, ``-ds`` over a grid step is the number of

@@ -37,11 +37,12 @@ PAD_FILLS = ("replicate", "black")
 
 @dataclass(frozen=True)
 class SizeFit:
-    """How a frame whose size differs from its camera's gets in; fields as ``size_*`` in ``conf/import.yaml``."""
+    """How a frame whose size differs from its camera's gets in; fields as ``size_*`` in ``conf/import.yaml``
+    (``size_mismatch``, ``size_anchor``, ``size_pad``), which holds their defaults."""
 
-    mode: str = "refuse"
-    anchor: str = "top_left"
-    pad: str = "replicate"
+    mode: str
+    anchor: str
+    pad: str
 
     def __post_init__(self) -> None:
         for value, allowed, key in (

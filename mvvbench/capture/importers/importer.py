@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -22,38 +22,40 @@ from mvvbench.skeleton.joints import Skeleton
 
 @dataclass
 class GroundTruthSource:
-    """A BVH file and how its clock relates to the video's (see ``conf/import.yaml``)."""
+    """A BVH file and how its clock relates to the video's: ``conf/import.yaml``'s ``bvh`` section,
+    which holds every default (``cli.spec_from_config`` builds it)."""
 
     path: Path
-    joint_map: str | None = None
-    scale: float | None = None
-    time_offset_s: float = 0.0
-    outside: str = "error"
+    joint_map: str | None
+    scale: float | None
+    time_offset_s: float
+    outside: str
 
 
 @dataclass
 class ImportSpec:
-    """Everything ``import_capture`` needs; fields as in ``conf/import.yaml``."""
+    """Everything ``import_capture`` needs; fields as in ``conf/import.yaml``, which holds every
+    default (``cli.spec_from_config`` builds one from the composed config)."""
 
     output: Path
     views: list[Path]
     calibration: Path
-    calibration_format: str = "auto"
-    qualisys_subpixels: float = 64.0
-    frame_rate: float | None = None
-    start_frame: int = 0
-    max_frames: int | None = None
-    image_format: str = "jpeg"
-    jpeg_quality: int = 95
-    ground_truth: GroundTruthSource | None = None
-    dataset: str = "imported"
-    sequence: str | None = None
-    performer: str = ""
-    volume_min: tuple[float, float, float] = (-2.0, -2.0, 0.0)
-    volume_max: tuple[float, float, float] = (2.0, 2.0, 2.5)
-    extra: dict[str, str] = field(default_factory=dict)
-    progress: bool = True
-    size_fit: SizeFit = field(default_factory=SizeFit)
+    calibration_format: str
+    qualisys_subpixels: float
+    frame_rate: float | None
+    start_frame: int
+    max_frames: int | None
+    image_format: str
+    jpeg_quality: int
+    ground_truth: GroundTruthSource | None
+    dataset: str
+    sequence: str | None
+    performer: str
+    volume_min: tuple[float, float, float]
+    volume_max: tuple[float, float, float]
+    extra: dict[str, str]
+    progress: bool
+    size_fit: SizeFit
 
 
 def _frame_rate(spec: ImportSpec, sources: list[ViewSource]) -> float:

@@ -61,13 +61,12 @@ class ViewSource:
             video.release()
         return cls(path, count, fps, size)
 
-    def frames(self, start: int, count: int, camera: Camera, fit: SizeFit | None = None) -> Iterator[bytes | np.ndarray]:
+    def frames(self, start: int, count: int, camera: Camera, fit: SizeFit) -> Iterator[bytes | np.ndarray]:
         """``count`` frames from frame ``start`` at the camera's size (``camera.width`` x ``camera.height`` pixels).
 
         A frame of another size is cut or filled to it when ``fit`` says ``crop`` or ``pad``
         (``frame_size.py``); otherwise it raises ``CaptureError`` naming the option.
         """
-        fit = fit or SizeFit()
         size = (camera.width, camera.height)
         if self.files is not None:
             for k, file in enumerate(self.files[start : start + count], start=start):

@@ -18,6 +18,7 @@
 # brisk for a class but so that each sequence's whole phrase fits the quick profile's 80 frames
 # (3.2 s), which hold at least two of its slowest entry: a test sequence there shows whole moves.
 name: ballet
+role: estimation           # what the tables read it for: continuous sequences with ground truth, one capture each (Table 2)
 frame_rate: 25.0
 volume_min: [-4.0, -2.0, 0.0]
 volume_max: [4.0, 2.0, 2.0]

@@ -3,6 +3,7 @@
 # Pose joints: [x, y, z] extrinsic Euler degrees about the parent's axes (rest: T-pose facing
 # +Y, left towards -X, Z up), or a list of "axis degrees" steps applied in order.
 name: rom
+role: classification       # what the tables read it for: pose classes per frame, split by performer (Table 1; CNN1's training)
 frame_rate: 25.0
 volume_min: [-1.25, -1.25, 0.0]
 volume_max: [1.25, 1.25, 2.3]

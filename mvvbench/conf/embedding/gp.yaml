@@ -1,4 +1,4 @@
-# GP regression (eq. 15 as METHOD.md reads it): reduced descriptors -> 84 quaternion components.
+# GP regression (eq. 15 as docs/method.md reads it): reduced descriptors -> 84 quaternion components.
 method: gp
 description: GP regression descriptors -> quaternions (eq. 15), exact or sparse
 gp:

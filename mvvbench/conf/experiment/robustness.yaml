@@ -18,7 +18,7 @@ experiment:
   table: robustness
   cell_builder:
     _target_: mvvbench.experiments.robustness.build_cell
-  rom_capture: ${robustness.capture_dir}/rom_${robustness.setting}.mcap
+  classification_capture: ${robustness.capture_dir}/rom_${robustness.setting}.mcap
 robustness:
   setting: facing30_natural       # the cell's capture setting (a key below); the sweep runs them all
   capture_dir: robustness         # under data_dir

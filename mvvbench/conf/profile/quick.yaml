@@ -8,14 +8,18 @@ train:
   arch: small
   conv_widths: null         # the small arch's quarter-width convs
   fc_widths: [256, 1024]    # the paper's 1K and 4K, scaled down by 4 as the convs are
-  epochs: 40                # CNN1: 96-97% training accuracy on ~800 ROM frames (benchmarks/bench_training.py fit)
-  cnn2_epochs: 30           # CNN2 (~320 Ballet frames, 20 trainings in the main job). Development Ballet (seed 0, FC 1K,
-                            # benchmarks/bench_training.py fit): 10 epochs 61 mm training / 61 mm held-out MPJPE (7 s), 40: 27 / 27 (28 s),
-                            # 120: 15 / 18 (92 s), still falling: not converged. 30 is what make run's 20 minutes leave room for
+  epochs: 40                # CNN1: 96-97% training accuracy on ~800 ROM frames (measured at d37fa25 with
+                            # `benchmarks/bench_training.py fit --network cnn1` on development ROM features)
+  cnn2_epochs: 30           # CNN2 (~320 Ballet frames, 20 trainings in the main job). Development Ballet (seed 0, FC 1K;
+                            # measured at 38d5984 with `benchmarks/bench_training.py fit --network cnn2`): 10 epochs 61 mm
+                            # training / 61 mm held-out MPJPE (7 s), 40: 27 / 27 (28 s), 120: 15 / 18 (92 s), still falling:
+                            # not converged. 30 is a compromise with make run's time, which is meant to be 20 minutes
+                            # (24.3 measured at 38d5984 with `make run` in a fresh clone, the slow tests running beside it)
   batch_size: 64
 
 # Synthetic studio (mvvbench synth): ROM 960 frames x 8 views at 320x240 and Ballet 5 x 80 frames x
-# 9 views at 640x480, both within 2 minutes on 2 CPU cores.
+# 9 views at 640x480; the target is both within 2 minutes on 2 CPU cores, which
+# `benchmarks/bench_synth.py --profile quick` measures.
 studio:
   image_width: 320
   image_height: 240
@@ -28,7 +32,9 @@ studio:
   ballet:
     frames_per_sequence: 80
     # The 8 x 4 x 2 m Ballet volume needs the pixels: at 320 x 240 a far 5 cm voxel is under a
-    # pixel wide and the thresholded PVH keeps IoU 0.46 with the body; at 640 x 480, 0.63.
+    # pixel wide, and the thresholded PVH fits the body worse (compared at 228955b; the command was
+    # not kept). At 640 x 480 its IoU with the body is 0.62-0.65 with DynThrs on (the committed
+    # reports/index.md, front-end fidelity: runs at 38d5984 by `make run`).
     image_width: 640
     image_height: 480
 
@@ -37,9 +43,8 @@ experiment:
   rom_test_performers: 2
   ballet_test_sequences: 1
   rom_folds: 5                  # cross-validation folds over performers (the last one is the paper's split)
-  train_seeds: 1                # one CNN1 seed per fold: each CNN1 takes ~75 s of a core here, and three seeds
-                                # (30 trainings) would take Table 1 alone past the 20 minutes `make run` has; the
-                                # study profile trains three
+  train_seeds: 1                # one CNN1 seed per fold: three seeds (30 trainings) would take Table 1 alone
+                                # past the 20 minutes `make run` is meant for; the study profile trains three
   ballet_folds: 5               # folds over the 5 Ballet sequences (leave one out)
   progress: true
 

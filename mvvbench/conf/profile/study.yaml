@@ -1,8 +1,9 @@
 # @package _global_
 # Profile "study": the quick profile's methods on data closer to the paper's sizes (paper: 25
-# ROM performers, ~25k ROM frames, 9435 Ballet frames), sized for a 2-core CPU within two hours
-# (`mvvbench profile=study` measured about 46 minutes of computing there for the two tables,
-# reports/study/; the robustness study, below, adds an estimated 33-37; the learning curve, below, is not yet timed).
+# ROM performers, ~25k ROM frames, 9435 Ballet frames), sized for a 2-core CPU within two hours.
+# Measured at 41b2246 with `mvvbench profile=study`: about 46 minutes of computing there for the two
+# tables (reports/study/), before this profile gained the paper's FC widths, three CNN1 seeds,
+# REG+FT, the robustness study and the learning curve (below); not timed since.
 # Everything not named here is the quick profile's.
 defaults:
   - quick
@@ -27,14 +28,14 @@ experiment:
   rom_folds: 5
   ballet_folds: 5
 
-# The robustness study (conf/experiment/robustness.yaml) after the two tables, sized to add at most
-# ~40 minutes (the tables took ~46). CPU seconds measured on this 2-core machine at the quick ROM size
-# (12 performers x 4 repetitions, 960 frames; two runs agreed within 10%): a capture's synthesis 97, its
-# spatial and DFT features ~35 each; per fold CNN1+DA2 83 and CNN1+DA1 71 (their CNN1s), the four SVM
-# rows ~50 together: ~205 per fold, so 6 settings x (70 + 3 folds x 205) = ~4700 CPU s with the
-# syntheses, 39-44 min on 2 cores. The study's own 25 x 5 (2.6x the frames) would take ~1 h 40 min, and
-# 5 folds ~1.6x the sweep. Hence 10 x 4 (800 frames, time ~ frames: ~33-37 min) and the first 3 of the
-# 5 folds (each holds out 2 performers and trains on 8, 4/5 of them as in Table 1's cells).
+# The robustness study (conf/experiment/robustness.yaml) after the two tables, sized to add less
+# than the tables take. Each of its 6 settings costs a ROM capture's synthesis and its spatial and
+# DFT features, and per fold the CNN1s of CNN1+DA2 and CNN1+DA1 and the four SVM rows; time grows
+# with the frames, and the study's own 25 x 5 ROM (2.6x the quick profile's frames) over 5 folds
+# would take it past the budget (per-stage CPU times were taken at 987f5ab, on this 2-core machine,
+# with a command that was not kept: time `mvvbench run -m experiment=robustness profile=study`
+# before relying on a figure). Hence 10 x 4 (800 frames) and the first 3 of the 5 folds (each holds
+# out 2 performers and trains on 8, 4/5 of them as in Table 1's cells).
 # The learning curve (conf/experiment/learning_curve.yaml) after Table 2: NN and REG at the widest FC,
 # DynThrs on, at 1/8, 1/4, 1/2 and all of the ~1000 training frames, 5 folds. Its stride-1 cells are
 # Table 2's stages; the new work per fold is three CNN2 trainings on 1/8 + 1/4 + 1/2 of the frames (at a

@@ -4,3 +4,6 @@ defaults:
   - override /embedding: gp
 table2:
   method: GP
+  kind: embedding
+  probabilistic: true
+  rotations: true

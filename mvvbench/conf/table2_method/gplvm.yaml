@@ -4,3 +4,6 @@ defaults:
   - override /embedding: gplvm
 table2:
   method: GPLVM
+  kind: embedding
+  probabilistic: true
+  rotations: true

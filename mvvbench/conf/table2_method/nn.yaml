@@ -4,3 +4,6 @@ defaults:
   - override /embedding: nn
 table2:
   method: NN
+  kind: embedding
+  probabilistic: false
+  rotations: true

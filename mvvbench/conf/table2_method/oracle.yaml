@@ -2,3 +2,6 @@
 # Table 2 method ORACLE (ceiling): the nearest true training pose, true yaw; no embedding.
 table2:
   method: ORACLE
+  kind: oracle
+  probabilistic: false
+  rotations: true

@@ -4,3 +4,6 @@ defaults:
   - override /embedding: ple
 table2:
   method: PLE
+  kind: embedding
+  probabilistic: false
+  rotations: true

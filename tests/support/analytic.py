@@ -4,7 +4,8 @@ Solids are signed distance functions (SDF, metres, negative inside) in the world
 :func:`render_silhouette` sphere-traces every pixel's ray (``Camera.rays_world``, so lens
 distortion is honoured exactly) and returns the solid's exact silhouette; :func:`voxelise`
 marks the voxels whose centre lies inside. Used by the volume tests and by
-``benchmarks/bench_volume.py`` and ``benchmarks/bench_ray_features.py``; nothing here reads a capture.
+``benchmarks/bench_volume.py`` and ``benchmarks/bench_ray_features.py``; nothing here reads a
+capture, and the package does not ship it.
 """
 
 from __future__ import annotations

@@ -1,24 +1,25 @@
-"""A Table 2 method as one estimator object, and its MLflow pyfunc wrapper.
+"""A Table 2 method as one estimator object, and its folder on disk.
 
 An :class:`Estimator` holds what a Table 2 cell fitted: the representation config (the front
 end: mattes -> PVH -> spherical histogram, built per capture from its cameras exactly as the
-``features`` stage builds it), the network (CNN1 for NN/PLE/GP/GPLVM, CNN2 for REG), the fitted
-embedding (or MEAN's mean pose), the facing model (``table2.yaw: histogram_shift``: longitude
-spectra and yaw of the training frames) and the root placement (``table2.root``). For a
-frame's histogram, centroid and bone offsets it gives what the cell evaluated: joint
-positions (world metres) and local rotations (wxyz; none for REG). ORACLE needs the truth and
-is not an estimator.
+``features`` stage builds it), the network (CNN1 for an ``embedding`` method, CNN2 for a
+``regression`` one), the fitted embedding (or a ``floor``'s mean pose), the facing model
+(``table2.yaw: histogram_shift``: longitude spectra and yaw of the training frames) and the
+root placement (``table2.root``). What it computes is chosen by its ``kind``, the Table 2 kind
+its method's config declares (``mvvbench.base.methods``); its ``method`` is the row's name, for
+display and provenance only. For a frame's histogram, centroid and bone offsets it gives what
+the cell evaluated: joint positions (world metres) and local rotations (wxyz; none for a
+regression). An ``oracle`` needs the truth and is not an estimator.
 
-On disk an estimator is a folder: ``estimator.json`` (method and settings), ``arrays.npz``
+On disk an estimator is a folder: ``estimator.json`` (kind, method and settings), ``arrays.npz``
 (facing reference, mean pose, root offset, fallback skeleton), ``network.ckpt``
 (``models.train.save_model``), ``embedding.pkl`` and ``root_offset.pkl`` (pickles of the fitted
-objects). :class:`EstimatorModel` wraps one as an ``mlflow.pyfunc`` model (docs/estimate.md).
+objects). ``mvvbench.estimate.mlflow_model`` wraps one as an ``mlflow.pyfunc`` model (docs/estimate.md).
 """
 
 from __future__ import annotations
 
 import json
-import os
 import pickle
 import time
 from collections.abc import Iterator
@@ -27,17 +28,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import mlflow.pyfunc
 import numpy as np
 
-FORMAT_VERSION = 1
+from mvvbench.base.methods import TABLE2_KINDS
+
+# Format 2 records the method's kind in estimator.json; format 1 (behaviour read from the method's name) is refused.
+FORMAT_VERSION = 2
 ESTIMATOR_FILE = "estimator.json"
 ARRAYS_FILE = "arrays.npz"
 NETWORK_FILE = "network.ckpt"
 EMBEDDING_FILE = "embedding.pkl"
 ROOT_OFFSET_FILE = "root_offset.pkl"
-METHODS = ("NN", "PLE", "GP", "GPLVM", "REG", "MEAN")
-EMBEDDINGS = ("NN", "PLE", "GP", "GPLVM")
+# The Table 2 kinds an estimator can be (an oracle reads the ground truth).
+ESTIMATOR_KINDS = tuple(kind for kind in TABLE2_KINDS if kind != "oracle")
 ROOTS = ("centroid", "centroid_plus_train_offset", "centroid_plus_pose_offset")
 # Stage names of the per-stage timings, in pipeline order.
 # mattes: JPEG decode and chroma key of every view; volume: PVH, threshold and histogram.
@@ -47,6 +50,10 @@ STAGES = ("mattes", "volume", "descriptor", "embedding", "placement")
 # at the quick profile's sizes, CNN1-small and the facing's alignment ran many times slower on two).
 ONE_THREAD_FRAMES = 8
 _THREADPOOLS: list[Any] = []  # one threadpoolctl controller, made on first use (it scans the loaded libraries)
+
+
+class EstimatorFormatError(ValueError):
+    """An estimator folder this mvvbench cannot read (another format version, or no kind)."""
 
 
 class StageTimes:
@@ -71,7 +78,7 @@ class Estimates:
 
     Attributes:
         positions: (F, 21, 3) float64 joint positions, world frame, metres.
-        rotations: (F, 21, 4) float64 local rotations, unit wxyz, or None (REG regresses positions only).
+        rotations: (F, 21, 4) float64 local rotations, unit wxyz, or None (a regression gives positions only).
         variance: (F,) float64 predictive variance (GP, GPLVM) or None.
     """
 
@@ -156,23 +163,28 @@ class Placement:
         return joint_positions_from_rotations(rotations, bone_offsets, centroids, root_offset=offset)
 
 
-@dataclass
+@dataclass(kw_only=True)
 class Estimator:
     """One Table 2 method, fitted; see the module docstring.
 
     Attributes:
-        method: one of ``METHODS``.
+        kind: what it computes, a Table 2 kind (``mvvbench.base.methods.TABLE2_KINDS``) but ``oracle``:
+            ``embedding`` (CNN1 descriptor -> embedding -> rotations, facing, placement),
+            ``regression`` (the network regresses joint positions) or ``floor`` (the mean pose,
+            facing, placement).
+        method: the row's name (``GP``, ``REG+FT``, a plug-in's own): display and provenance only.
         representation: the ``representation`` config (nested as the YAML) of the front end.
         skeleton: (21, 3) metres, bone offsets used for a capture that carries none (training frames' mean).
-        network: CNN1 (embeddings) or CNN2 (REG); None for MEAN.
-        descriptor_layer: CNN1's descriptor layer (``fc1``/``fc2``) for embeddings.
-        embedding: the fitted NN/PLE/GP/GPLVM embedding (``mvvbench.embeddings``).
-        mean_pose: (21, 4) wxyz for MEAN.
-        facing: the facing model, or None (``table2.yaw: none``, and REG).
-        placement: the root placement (not REG).
+        network: CNN1 (embedding) or CNN2 (regression); None for a floor.
+        descriptor_layer: CNN1's descriptor layer (``fc1``/``fc2``) for an embedding.
+        embedding: the fitted embedding (``mvvbench.embeddings``) of an embedding method.
+        mean_pose: (21, 4) wxyz for a floor.
+        facing: the facing model, or None (``table2.yaw: none``, and a regression).
+        placement: the root placement (not a regression).
         info: provenance (table, row, params, run), kept in ``estimator.json``.
     """
 
+    kind: str
     method: str
     representation: dict[str, Any]
     skeleton: np.ndarray
@@ -185,20 +197,27 @@ class Estimator:
     info: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if self.kind not in TABLE2_KINDS:
+            raise ValueError(f"estimator {self.method}: kind must be one of {ESTIMATOR_KINDS}, got {self.kind!r}")
+        if self.kind not in ESTIMATOR_KINDS:
+            raise ValueError(f"estimator {self.method}: kind {self.kind!r} is not an estimator (it reads the ground truth)")
         needs = {
-            "network": self.method != "MEAN",
-            "embedding": self.method in EMBEDDINGS,
-            "mean_pose": self.method == "MEAN",
-            "placement": self.method != "REG",
+            "network": self.kind in ("embedding", "regression"),
+            "embedding": self.kind == "embedding",
+            "mean_pose": self.kind == "floor",
+            "placement": self.kind != "regression",
         }
         missing = [name for name, needed in needs.items() if needed and getattr(self, name) is None]
         if missing:
-            raise ValueError(f"a {self.method} estimator needs {missing}")
+            raise ValueError(f"estimator {self.method} (kind {self.kind}) needs {missing}")
         self.skeleton = np.asarray(self.skeleton, dtype=np.float64)
         if self.skeleton.shape != (21, 3):
             raise ValueError(f"expected skeleton bone offsets (21, 3), got {self.skeleton.shape}")
+
+    @property
+    def gives_rotations(self) -> bool:
+        """Its estimates carry joint rotations (everything but a regression, which gives positions)."""
+        return self.kind != "regression"
 
     # ---- the front end -------------------------------------------------------------------
 
@@ -239,7 +258,7 @@ class Estimator:
         frames = len(histograms)
         bones = self.skeleton if bone_offsets is None else np.asarray(bone_offsets, dtype=np.float64)
         bones = np.broadcast_to(bones, (frames, 21, 3))
-        if self.method == "REG":
+        if self.kind == "regression":
             from mvvbench.models.inference import predict_positions
 
             with times.timing("descriptor"), _small_batch_threads(frames):
@@ -249,10 +268,10 @@ class Estimator:
             return self._embedded(histograms, centroids, bones, times)
 
     def _embedded(self, histograms: np.ndarray, centroids: np.ndarray, bones: np.ndarray, times: StageTimes) -> Estimates:
-        """The back end of the rotation methods (NN, PLE, GP, GPLVM, MEAN); see :meth:`estimate`."""
+        """The back end of the rotation kinds (embedding, floor); see :meth:`estimate`."""
         frames = len(histograms)
         descriptors = None
-        if self.method in EMBEDDINGS:
+        if self.kind == "embedding":
             from mvvbench.models.descriptors import extract
 
             with times.timing("descriptor"):
@@ -261,7 +280,7 @@ class Estimator:
 
         variance = None
         with times.timing("embedding"):
-            if self.method == "MEAN":
+            if self.kind == "floor":
                 rotations = np.repeat(self.mean_pose[None], frames, axis=0)
             elif predicts_std(self.embedding):
                 rotations, std = self.embedding.predict(descriptors, return_std=True)
@@ -302,6 +321,7 @@ class Estimator:
         arrays: dict[str, np.ndarray] = {"skeleton": self.skeleton}
         settings: dict[str, Any] = {
             "format": FORMAT_VERSION,
+            "kind": self.kind,
             "method": self.method,
             "representation": self.representation,
             "descriptor_layer": self.descriptor_layer,
@@ -341,8 +361,16 @@ class Estimator:
         if not settings_path.is_file():
             raise FileNotFoundError(f"{folder}: not an estimator folder (no {ESTIMATOR_FILE})")
         settings = json.loads(settings_path.read_text())
+        if "kind" not in settings:
+            raise EstimatorFormatError(
+                f"{folder}: an estimator without a kind (estimator format {settings.get('format')!r}, logged by an older"
+                f" mvvbench); re-log it: rerun its Table 2 sweep with tracking.log_models=paper_split or all (the cells"
+                f" reuse their cached stages and log estimator format {FORMAT_VERSION})"
+            )
         if settings.get("format") != FORMAT_VERSION:
-            raise ValueError(f"{settings_path}: estimator format {settings.get('format')!r}, this mvvbench reads {FORMAT_VERSION}")
+            raise EstimatorFormatError(
+                f"{settings_path}: estimator format {settings.get('format')!r}, this mvvbench reads {FORMAT_VERSION}"
+            )
         arrays = dict(np.load(folder / ARRAYS_FILE, allow_pickle=False))
         network = load_model(folder / NETWORK_FILE) if (folder / NETWORK_FILE).is_file() else None
         embedding = _unpickle(folder / EMBEDDING_FILE)
@@ -361,9 +389,10 @@ class Estimator:
         if settings["root"] is not None:
             placement = Placement(settings["root"], arrays.get("root_mean_offset"), _unpickle(folder / ROOT_OFFSET_FILE))
         return cls(
-            settings["method"],
-            settings["representation"],
-            arrays["skeleton"],
+            kind=settings["kind"],
+            method=settings["method"],
+            representation=settings["representation"],
+            skeleton=arrays["skeleton"],
             network=network,
             descriptor_layer=settings["descriptor_layer"],
             embedding=embedding,
@@ -413,153 +442,3 @@ def _json_default(value: Any) -> Any:
     if isinstance(value, np.generic):
         return value.item()
     raise TypeError(f"not JSON-serialisable: {value!r}")
-
-
-# ---- MLflow pyfunc ----------------------------------------------------------------------
-
-ARTIFACT_KEY = "estimator"
-
-
-class EstimatorModel(mlflow.pyfunc.PythonModel):
-    """``mlflow.pyfunc`` wrapper of an :class:`Estimator` (artifact ``estimator``: its folder).
-
-    ``predict`` takes a DataFrame with a ``capture`` column (a capture path: its cameras and
-    volume, and its frames) and optional ``frame`` (int: that frame only) and ``views`` (list of
-    one frame's encoded JPEG/PNG views, camera order, instead of the capture's images) columns.
-    It returns one row per frame: ``frame_index``, ``positions_m`` (63 floats: 21 joints x, y, z,
-    world metres), ``rotations_wxyz`` (84 floats, or None for REG) and ``variance`` (NaN without).
-    A capture without ``frame`` is estimated in one batch, as Table 2 evaluates it.
-    """
-
-    # The explicit signature() is the schema: no type-hint validation (MLflow reads this flag in
-    # PythonModel.__init_subclass__ and otherwise warns that predict has no type hints).
-    _skip_type_hint_validation = True
-
-    def __init__(self, estimator: Estimator | None = None) -> None:
-        self.estimator = estimator
-
-    def load_context(self, context: Any) -> None:
-        self.estimator = Estimator.load(context.artifacts[ARTIFACT_KEY])
-
-    # No annotations on predict: MLflow would read them as a second schema.
-    def predict(self, context, model_input, params=None):  # noqa: ANN001, ANN201
-        import pandas as pd
-
-        from mvvbench.capture.reader import open_capture
-
-        rows = []
-        fronts: dict[str, Any] = {}  # one front end (projection map) per capture of the input
-        for record in pd.DataFrame(model_input).to_dict("records"):
-            frame, views = record.get("frame"), record.get("views")
-            with open_capture(record["capture"]) as capture:
-                if not _missing(views):
-                    if str(capture.path) not in fronts:
-                        fronts[str(capture.path)] = self.estimator.front_end(capture)
-                    histogram, centroid = self.estimator.frame_volume(fronts[str(capture.path)], [bytes(v) for v in views])
-                    index = np.array([-1 if _missing(frame) else int(frame)])
-                    bones = None if _missing(frame) else capture_bone_offsets(capture, index, self.estimator.skeleton)
-                    estimates = self.estimator.estimate(histogram[None], centroid[None], bones)
-                else:
-                    index = np.arange(capture.frame_count) if _missing(frame) else np.array([int(frame)])
-                    estimates = self.estimator.estimate_capture(capture, frames=index)
-            rows += estimate_rows(index, estimates)
-        return pd.DataFrame(rows, columns=list(OUTPUT_COLUMNS))
-
-
-def _missing(value: Any) -> bool:
-    """An absent optional input column value (None, or pandas' NaN for a missing cell)."""
-    return value is None or (isinstance(value, float) and np.isnan(value))
-
-
-OUTPUT_COLUMNS = ("frame_index", "positions_m", "rotations_wxyz", "variance")
-
-
-def estimate_rows(frame_index: np.ndarray, estimates: Estimates) -> list[dict[str, Any]]:
-    """One output row per frame (``EstimatorModel.predict``'s columns)."""
-    rows = []
-    for k, frame in enumerate(frame_index):
-        rotations = None if estimates.rotations is None else estimates.rotations[k].reshape(-1).tolist()
-        variance = np.nan if estimates.variance is None else float(estimates.variance[k])
-        rows.append(
-            {
-                "frame_index": int(frame),
-                "positions_m": estimates.positions[k].reshape(-1).tolist(),
-                "rotations_wxyz": rotations,
-                "variance": variance,
-            }
-        )
-    return rows
-
-
-def signature() -> Any:
-    """The pyfunc signature: input columns ``capture``, ``frame``, ``views``; output as ``estimate_rows``."""
-    from mlflow.models import ModelSignature
-    from mlflow.types.schema import Array, ColSpec, DataType, Schema
-
-    inputs = Schema(
-        [
-            ColSpec(DataType.string, "capture"),
-            ColSpec(DataType.long, "frame", required=False),
-            ColSpec(Array(DataType.binary), "views", required=False),
-        ]
-    )
-    outputs = Schema(
-        [
-            ColSpec(DataType.long, "frame_index"),
-            ColSpec(Array(DataType.double), "positions_m"),
-            ColSpec(Array(DataType.double), "rotations_wxyz", required=False),
-            ColSpec(DataType.double, "variance", required=False),
-        ]
-    )
-    return ModelSignature(inputs=inputs, outputs=outputs)
-
-
-def load_estimator(uri: str, *, tracking_uri: str | None = None) -> Estimator:
-    """An estimator from ``models:/NAME/VERSION``, ``runs:/RUN/PATH``, an MLflow model folder
-    (holding ``MLmodel``) or an estimator folder (holding ``estimator.json``)."""
-    local = Path(uri).expanduser()
-    if local.is_dir() and (local / ESTIMATOR_FILE).is_file():
-        return Estimator.load(local)
-    if not uri.startswith(("models:/", "runs:/")) and not (local / "MLmodel").is_file():
-        raise FileNotFoundError(f"{uri}: neither models:/NAME/VERSION, runs:/RUN/PATH, an MLflow model folder nor an estimator folder")
-    with mlflow_store(tracking_uri):
-        model = mlflow.pyfunc.load_model(str(local) if local.is_dir() else uri)
-    wrapped = model.unwrap_python_model()
-    if not isinstance(wrapped, EstimatorModel):
-        raise ValueError(f"{uri}: an MLflow model, but not an mvvbench estimator ({type(wrapped).__name__})")
-    return wrapped.estimator
-
-
-@contextmanager
-def mlflow_store(tracking_uri: str | None, *, experiment_id: str | None = None) -> Iterator[None]:
-    """MLflow's fluent API (tracking and registry) on ``tracking_uri`` (None: as it is) and, for
-    logged models, ``experiment_id``, with no artifact progress bars; all restored afterwards.
-
-    Restored as they were, not as MLflow resolves them: ``set_tracking_uri``/``set_registry_uri``
-    also export ``MLFLOW_TRACKING_URI``/``MLFLOW_REGISTRY_URI``, and setting a resolved default
-    back would pin it for the rest of the process (a later cell's ``${oc.env:MLFLOW_TRACKING_URI}``
-    would read it).
-    """
-    from mlflow.tracking._model_registry import utils as registry_utils
-    from mlflow.tracking._tracking_service import utils as tracking_utils
-
-    environment = {"MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR": "false"}
-    if experiment_id is not None:
-        environment["MLFLOW_EXPERIMENT_ID"] = experiment_id  # where Model.log creates the logged model
-    saved_env = {k: os.environ.get(k) for k in (*environment, "MLFLOW_TRACKING_URI", "MLFLOW_REGISTRY_URI")}
-    saved = tracking_utils._tracking_uri, registry_utils._registry_uri
-    os.environ.update(environment)
-    try:
-        if tracking_uri is not None:
-            mlflow.set_tracking_uri(tracking_uri)
-            mlflow.set_registry_uri(tracking_uri)
-        yield
-    finally:
-        if tracking_utils._tracking_uri != saved[0]:
-            mlflow.set_tracking_uri(saved[0])  # also resets the tracer provider, as MLflow does
-        registry_utils._registry_uri = saved[1]
-        for key, value in saved_env.items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value
