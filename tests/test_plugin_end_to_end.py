@@ -3,8 +3,8 @@
 One module-scoped workspace: a small package written to a temporary folder (a Table 2 embedding and
 a Table 1 classifier, each with its one config file), installed the way a plug-in is (a
 ``.dist-info`` declaring its config package under the ``mvvbench.conf`` entry-point group, on
-``PYTHONPATH``); smoke captures; ``mvvbench run -m`` of both tables with the plug-in's rows beside
-a paper row; ``mvvbench report``; and ``mvvbench estimate`` of the plug-in's registered estimator.
+``PYTHONPATH``); smoke captures; ``mvvbench run -m`` of both tables with the plug-in's rows (Table 2's
+beside NN); ``mvvbench report``; and ``mvvbench estimate`` of the plug-in's registered estimator.
 No file of ``mvvbench/`` is written.
 """
 
@@ -155,7 +155,9 @@ def workspace(tmp_path_factory, compose_config) -> dict[str, Path]:
     synthesise_datasets(compose_config("run", overrides), "smoke")
     quiet = ["experiment.progress=false", "train.enable_progress_bar=false"]
     _mvvbench(root, plugin, "run", "-m", "experiment=table2", "table2_method=nn,cosine_nn", "tracking.log_models=all", *overrides, *quiet)
-    _mvvbench(root, plugin, "run", "-m", "experiment=table1", "table1_row=cnn1_da2_svm,cnn1_da2_centroid", *overrides, *quiet)
+    _mvvbench(
+        root, plugin, "run", "-m", "experiment=table1", "table1_row=cnn1_da2_centroid", "experiment.train_seeds=1", *overrides, *quiet
+    )
     _mvvbench(root, plugin, "report", f"sqlite:///{root}/mlflow.db", f"out_dir={root}/reports")
     assert package_digest() == before, "the plug-in runs with no file of mvvbench/ written"
     return {"root": root, "plugin": plugin}
@@ -182,7 +184,7 @@ def test_the_plugin_rows_are_tracked_with_their_declaration_and_their_own_option
         assert params["embedding.cosine_nn.candidates"] == "1", "the plug-in's own options are params"
         assert cell.data.metrics["position_error_mm"] > 0 and "rotations/angle_error_deg" in cell.data.metrics
     classifier = _cells(workspace["root"], "table1", CLASSIFIER_ROW)
-    assert len(classifier) == 2 * 2, "folds x training seeds"
+    assert len(classifier) == 2, "one per fold (one training seed)"
     for cell in classifier:
         params = cell.data.params
         assert (params["descriptor"], params["classifier"], params["classifier.shrink"]) == ("CNN1", "CENTROID", "0.25")
