@@ -14,7 +14,7 @@ train:
                             # measured at 38d5984 with `benchmarks/bench_training.py fit --network cnn2`): 10 epochs 61 mm
                             # training / 61 mm held-out MPJPE (7 s), 40: 27 / 27 (28 s), 120: 15 / 18 (92 s), still falling:
                             # not converged. 30 is a compromise with make run's time, which is meant to be 20 minutes
-                            # (24.3 measured at 38d5984 with `make run` in a fresh clone, the slow tests running beside it)
+                            # (22.9 measured at f7f8ac6 with `make run` in a fresh clone, alone)
   batch_size: 64
 
 # Synthetic studio (mvvbench synth): ROM 960 frames x 8 views at 320x240 and Ballet 5 x 80 frames x
