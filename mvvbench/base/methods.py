@@ -5,8 +5,8 @@ A Table 2 row is declared by ``conf/table2_method/<name>.yaml`` (``table2.method
 (``table1.row``, ``descriptor``, ``classifier``). Every cell logs its method's identity as MLflow
 params, so the experiments, the tracking, the estimator, the report and the findings all read
 the same declaration: from the composed config while a cell runs (:func:`table2_method`,
-:func:`table1_row`), from a run's params afterwards (:func:`table2_method_of_params`,
-:func:`table1_row_of_params`). No list of method names is kept anywhere else
+:func:`table1_row`), from a run's params afterwards (:func:`table2_method_of_params`; a Table 1
+run's ``descriptor`` and ``classifier`` params are read by the report's store). No list of method names is kept anywhere else
 (``docs/extending.md``).
 """
 
@@ -151,11 +151,3 @@ def table2_method_of_params(params: Mapping[str, str], run: str) -> Table2Method
 def table1_row(node: Mapping[str, Any]) -> Table1Row:
     """The Table 1 row a composed ``table1`` node declares."""
     return Table1Row(_text(node["row"]), _text(node["descriptor"]), _text(node["classifier"]))
-
-
-def table1_row_of_params(row: str, params: Mapping[str, str], run: str) -> Table1Row:
-    """The Table 1 row ``row`` as a cell run's params declare it (``run``: named in the error)."""
-    missing = [key for key in ("descriptor", "classifier") if key not in params]
-    if missing:
-        raise MethodDeclarationError(f"run {run}: no {', '.join(missing)} param")
-    return Table1Row(row, params["descriptor"], params["classifier"])
