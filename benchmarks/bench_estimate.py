@@ -3,9 +3,11 @@
 Data: a synthetic Ballet capture set at the quick profile's sizes (9 cameras at 640 x 480, the
 8 x 4 x 2 m volume at 5 cm, 64 x 64 histograms, CNN1-small / CNN2-small with FC 1024) or, with
 ``--quick``, at the smoke profile's (160 x 120, 10 cm voxels, 32 x 32). Estimators for NN, PLE,
-GP, REG and MEAN are fitted on the training sequences' front-end output (the networks keep their
-initial weights: speed does not depend on them; the embeddings are fitted with the profile's
-options on their descriptors), then run on the test sequence.
+GP, REG, MEAN and VOX are fitted on the training sequences' front-end output (the networks keep
+their initial weights: speed does not depend on them; the embeddings are fitted with the profile's
+options on their descriptors), then run on the test sequence. VOX's front end builds the occupancy
+cube (``conf/representation/cube.yaml``) where the others build the histogram; its ratio is to the
+histogram front end alone, like the others', and its own front end alone is printed beside it.
 
 Measured in one process, on the same frames, median of ``--repeats``:
 
@@ -15,7 +17,7 @@ Measured in one process, on the same frames, median of ``--repeats``:
    facing + placement: the live path), and its ratio to (1);
 3. per method, the back end over the whole test sequence in one batch (``estimate CAPTURE``).
 
-Target: >= 25 frames/s end to end on 2 cores for NN, PLE, GP and REG (the paper's real-time
+Target: >= 25 frames/s end to end on 2 cores for NN, PLE, GP, REG and VOX (the paper's real-time
 claim). Run: ``.venv/bin/python benchmarks/bench_estimate.py [--quick]`` (``--quick``: < 2 min).
 """
 
@@ -36,11 +38,12 @@ from mvvbench.capture.reader import open_capture  # noqa: E402
 from mvvbench.estimate.estimator import Estimator, FacingModel, Placement, StageTimes  # noqa: E402
 
 TRAIN, TEST = ("arabesque", "plie", "port_de_bras", "releve"), "turns"
-METHODS = ("NN", "PLE", "GP", "REG", "MEAN")
+METHODS = ("NN", "PLE", "GP", "REG", "MEAN", "VOX")
 TARGET_FPS = 25.0
 
 
 def compose(profile: str):
+    """(the run config, VOX's run config (``table2_method=vox``: the cube representation), the synth config)."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
@@ -48,7 +51,29 @@ def compose(profile: str):
 
     overrides = [f"profile={profile}"] + (["representation.voxel_size_m=0.1"] if profile == "smoke" else [])
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return hydra_compose("run", overrides=overrides), hydra_compose("synth", ["dataset=ballet", f"profile={profile}"])
+        return (
+            hydra_compose("run", overrides=overrides),
+            hydra_compose("run", overrides=[*overrides, "table2_method=vox"]),
+            hydra_compose("synth", ["dataset=ballet", f"profile={profile}"]),
+        )
+
+
+def vox_estimator(vox_cfg, skeleton: np.ndarray, mean_rotations: np.ndarray) -> Estimator:
+    """VOX at the profile's size (untrained weights), retargeting with ``mean_rotations`` (21, 4) wxyz."""
+    from mvvbench.experiments.common import container
+    from mvvbench.models.vox_training import VoxModel
+
+    vox = container(vox_cfg.vox)
+    network = VoxModel(
+        channels=vox["channels"],
+        half_side_m=float(vox_cfg.representation.histogram.r_max_m),
+        **{k: vox[k] for k in ("heatmap_stride", "rotation_head", "yaw_deg", "rotation_weight", "heatmap_weight", "heatmap_sigma")},
+        **{k: vox[k] for k in ("optimizer", "lr", "momentum", "weight_decay", "scheduler", "warmup_epochs")},
+    ).eval()
+    representation = container(vox_cfg.representation)
+    return Estimator(
+        kind="volumetric", method="VOX", representation=representation, skeleton=skeleton, network=network, mean_pose=mean_rotations
+    )
 
 
 def embedding_options(cfg, name: str) -> dict:
@@ -165,7 +190,7 @@ def main() -> None:
     from mvvbench.studio import synthesise
 
     profile = "smoke" if args.quick else "quick"
-    cfg, synth_cfg = compose(profile)
+    cfg, vox_cfg, synth_cfg = compose(profile)
     with tempfile.TemporaryDirectory() as tmp:
         data = args.data or Path(tmp) / "ballet"
         if not (data / f"{TEST}.mcap").is_file():
@@ -184,10 +209,14 @@ def main() -> None:
         parts = [front_end_arrays(probe, data / f"{name}.mcap") for name in TRAIN]
         train = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
         estimators = fit_estimators(cfg, representation, train)
+        from mvvbench.embeddings.floors import mean_pose
+
+        estimators["VOX"] = vox_estimator(vox_cfg, train["bones"].mean(axis=0), mean_pose(train["rotations"]))
         with open_capture(data / f"{TEST}.mcap") as capture:
             encoded = [capture.encoded_images(i) for i in range(capture.frame_count)]
             bones = capture.poses().bone_offsets
             front = probe.front_end(capture)
+            cube_front = estimators["VOX"].front_end(capture)
         frames = len(encoded)
         print(
             f"{profile} sizes: {len(front.cameras)} cameras {front.cameras[0].width}x{front.cameras[0].height}"
@@ -199,22 +228,38 @@ def main() -> None:
             for views in encoded:
                 probe.frame_volume(front, views)
 
+        def cube_front_only() -> None:
+            for views in encoded:
+                probe.frame_volume(cube_front, views)
+
         base = median_fps(frames, front_only, args.repeats)
         volumes = [probe.frame_volume(front, views) for views in encoded]
-        test_histograms, test_centroids = np.stack([h for h, _ in volumes]), np.stack([c for _, c in volumes])
+        cubes = [probe.frame_volume(cube_front, views) for views in encoded]
+        test_inputs = {
+            "histogram": (np.stack([h for h, _ in volumes]), np.stack([c for _, c in volumes])),
+            "cube": (np.stack([h for h, _ in cubes]), np.stack([c for _, c in cubes])),
+        }
         print(f"front end alone, one frame at a time: {base:7.1f} frames/s")
+        print(
+            f"VOX's front end alone (occupancy cube {cube_front.histogram_shape()}): "
+            f"{median_fps(frames, cube_front_only, args.repeats):7.1f} frames/s"
+        )
         print(f"{'method':<6} {'live fps':>9} {'ratio':>6} {'target':>7} {'batch back end fps':>19}  ms per frame (live)")
         for method in METHODS:
             estimator = estimators[method]
+            volumetric = estimator.kind == "volumetric"
+            method_front, (test_volumes, test_centroids) = (
+                (cube_front, test_inputs["cube"]) if volumetric else (front, test_inputs["histogram"])
+            )
             times = StageTimes()
 
             def live() -> None:
                 for i, views in enumerate(encoded):
-                    histogram, centroid = estimator.frame_volume(front, views, times)
-                    estimator.estimate(histogram[None], centroid[None], bones[i][None], times)
+                    volume, centroid = estimator.frame_volume(method_front, views, times)
+                    estimator.estimate(volume[None], centroid[None], bones[i][None], times)
 
             def batch_back_end() -> None:
-                estimator.estimate(test_histograms, test_centroids, bones)
+                estimator.estimate(test_volumes, test_centroids, bones)
 
             fps = median_fps(frames, live, args.repeats)
             batch = median_fps(frames, batch_back_end, args.repeats)

@@ -14,7 +14,7 @@ Ballet sequence (the last by name held out, every training frame kept), timed; t
 training and the held-out frames, the mean training pose's, and the angle error of the rotation
 head and of ``positions_to_rotations`` on the estimated and on the true positions. One JSON line.
 
-    .venv/bin/python benchmarks/bench_vox.py fit --features SEQ_DIR [SEQ_DIR ...] [--vox default] [vox.KEY=VALUE ...]
+    .venv/bin/python benchmarks/bench_vox.py fit --features SEQ_DIR [SEQ_DIR ...] [--profile quick] [vox.KEY=VALUE ...]
 
 Give ``fit`` features of development captures (seed 0, docs/protocol.md), never the reported ones.
 
@@ -204,13 +204,13 @@ def fit_main(argv: list[str]) -> None:
 
     parser = argparse.ArgumentParser(prog="bench_vox.py fit", description=fit_main.__doc__)
     parser.add_argument("--features", nargs="+", required=True, help="one kind: cube feature folder per Ballet sequence")
-    parser.add_argument("--vox", default="default", help="conf/vox/NAME.yaml")
-    parser.add_argument("--profile", default="quick", help="the profile whose train section (seed, threads) the fit uses")
+    parser.add_argument("--profile", default="quick", help="the profile whose vox and train sections (seed, threads) the fit uses")
     overrides = [arg for arg in argv if arg.startswith("vox.")]
     args = parser.parse_args([arg for arg in argv if arg not in overrides])
     args.overrides = overrides  # vox.KEY=VALUE anywhere on the line, e.g. vox.epochs=10 vox.channels=[4,8,16]
-    train_section = OmegaConf.to_container(_compose("run", [f"profile={args.profile}"]).train, resolve=True)
-    vox = OmegaConf.to_container(_compose(f"vox/{args.vox}", args.overrides).vox, resolve=True)
+    composed = _compose("run", [f"profile={args.profile}", *args.overrides])
+    train_section = OmegaConf.to_container(composed.train, resolve=True)
+    vox = OmegaConf.to_container(composed.vox, resolve=True)
     cfg = {"vox": vox, "train": {**train_section, "enable_progress_bar": False}}
     folders = sorted(args.features, key=lambda f: Path(f).name)
     arrays = {

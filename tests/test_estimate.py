@@ -115,7 +115,9 @@ def test_behaviour_follows_the_kind_whatever_the_method_is_called():
     np.testing.assert_array_equal(estimates.rotations, np.tile([1.0, 0, 0, 0], (3, 21, 1)))
     np.testing.assert_allclose(estimates.positions[:, 0], [[0.0, 0.0, 1.0]] * 3)
     parts = {"representation": {}, "skeleton": np.zeros((21, 3)), "mean_pose": np.tile([1.0, 0, 0, 0], (21, 1))}
-    with pytest.raises(ValueError, match=r"estimator FOO: kind must be one of \('embedding', 'regression', 'floor'\), got 'retrieval'"):
+    with pytest.raises(
+        ValueError, match=r"estimator FOO: kind must be one of \('embedding', 'regression', 'floor', 'volumetric'\), got 'retrieval'"
+    ):
         Estimator(kind="retrieval", method="FOO", placement=Placement("centroid"), **parts)
     with pytest.raises(ValueError, match=r"estimator ORACLE: kind 'oracle' is not an estimator"):
         Estimator(kind="oracle", method="ORACLE", placement=Placement("centroid"), **parts)
@@ -123,8 +125,53 @@ def test_behaviour_follows_the_kind_whatever_the_method_is_called():
         Estimator(kind="embedding", method="FOO", placement=Placement("centroid"), **parts)
     with pytest.raises(ValueError, match=r"estimator REG\+FT \(kind regression\) needs \['network'\]"):
         Estimator(kind="regression", method="REG+FT", **parts)
+    with pytest.raises(ValueError, match=r"estimator VOX \(kind volumetric\) needs \['network', 'mean_pose'\]"):
+        Estimator(kind="volumetric", method="VOX", representation={}, skeleton=np.zeros((21, 3)))
     with pytest.raises(TypeError):  # kind and method are keywords: two strings are never swapped
         Estimator("floor", "MEAN", {}, np.zeros((21, 3)))  # type: ignore[misc]
+
+
+def test_a_volumetric_estimator_reads_cubes_retargets_its_positions_and_round_trips(world, tmp_path, compose_config):
+    """VOX (kind volumetric): the front end gives the occupancy cube, the rotations are retargeted from
+    the positions onto the capture's bones, and its folder (weights by save_vox) gives back the same estimates."""
+    import torch
+
+    from mvvbench.experiments.common import container
+    from mvvbench.models.vox import positions_to_rotations
+    from mvvbench.models.vox_training import VoxModel
+
+    cfg = compose_config("run", [*SMOKE, "table2_method=vox"])
+    vox = container(cfg.vox)
+    torch.manual_seed(0)
+    network = VoxModel(
+        channels=vox["channels"],
+        half_side_m=float(cfg.representation.histogram.r_max_m),
+        **{k: vox[k] for k in ("heatmap_stride", "rotation_head", "yaw_deg", "rotation_weight", "heatmap_weight", "heatmap_sigma")},
+        **{k: vox[k] for k in ("optimizer", "lr", "momentum", "weight_decay", "scheduler", "warmup_epochs")},
+    ).eval()
+    mean_pose = np.tile([1.0, 0.0, 0.0, 0.0], (21, 1))
+    estimator = Estimator(
+        kind="volumetric",
+        method="VOX",
+        representation=container(cfg.representation),
+        skeleton=world["estimator"].skeleton,
+        network=network,
+        mean_pose=mean_pose,
+    )
+    with open_capture(world["test"]) as capture:
+        side = int(cfg.representation.cube.side)
+        assert estimator.front_end(capture).histogram_shape() == (1, side, side, side)
+        first = estimator.estimate_capture(capture, frames=np.arange(3))
+        bones = np.asarray(capture.poses().bone_offsets)[:3]
+    assert first.positions.shape == (3, 21, 3) and np.isfinite(first.positions).all() and first.variance is None
+    np.testing.assert_allclose(first.rotations, positions_to_rotations(first.positions, bones, reference_wxyz=mean_pose))
+    loaded = load_estimator(str(estimator.save(tmp_path / "vox")))
+    with open_capture(world["test"]) as capture:
+        again = loaded.estimate_capture(capture, frames=np.arange(3))
+    np.testing.assert_array_equal(again.positions, first.positions)
+    np.testing.assert_array_equal(again.rotations, first.rotations)
+    with pytest.raises(ValueError, match=r"expected \(F, 1, S, S, S\) cubes"):
+        estimator.estimate(np.zeros((2, 5, 8, 8), np.float32), np.zeros((2, 3)))
 
 
 def test_a_folder_logged_without_a_kind_is_refused_naming_the_folder(tmp_path):

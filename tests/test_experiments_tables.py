@@ -23,7 +23,7 @@ from mvvbench.base.content_store import StageCache
 pytestmark = pytest.mark.slow
 
 TABLE1_ROWS = {"DFT+SVM", "CNN1+DA1", "CNN1+DA2", "CNN1+DA2+SVM", "JOINTS+SVM", "SPATIAL+SVM"}
-TABLE2_METHODS = {"NN", "PLE", "GP", "GPLVM", "REG", "MEAN", "ORACLE"}
+TABLE2_METHODS = {"NN", "PLE", "GP", "GPLVM", "REG", "MEAN", "ORACLE", "VOX"}
 FOLDS = {"0", "1"}  # the smoke profile's rom_folds and ballet_folds
 SEEDS = {"0", "1"}  # the smoke profile's train_seeds (Table 1's CNN1 rows)
 
@@ -122,6 +122,8 @@ def test_table2_grid_is_complete_and_each_cnn1_is_trained_once(workspace):
     assert len(cnn1) == len(set(cnn1)), "no CNN1 is trained twice"
     table2_cnn1 = {c.data.tags["mvvbench.stage.cnn1"].split(":")[1] for c in cells if "mvvbench.stage.cnn1" in c.data.tags}
     assert len(table2_cnn1) == 4, "one CNN1 per FC width and threshold setting, shared by NN, PLE, GP, GPLVM and every fold"
+    vox = [e["digest"] for e in trainings if e["stage"] == "vox"]
+    assert len(vox) == len(set(vox)) == len(FOLDS) * 2, "VOX trains once per fold and threshold, shared by both FC columns"
 
 
 def test_rerunning_finished_sweeps_trains_nothing_and_logs_no_cell(workspace):

@@ -88,7 +88,7 @@ def test_every_rule_names_a_key_that_a_command_has(command_config):
     configs += [command_config("run", ["table1_row=dft_svm"])]  # the SVM rows compose conf/classifier/svm.yaml
     configs += [command_config("run", ["experiment=robustness"])]  # its sizes: robustness.rom, robustness.folds
     configs += [command_config("run", ["experiment=learning_curve"])]  # its axis: learning_curve.strides
-    configs += [command_config("run", ["+vox=default", "representation=cube"])]  # VOX's network and its occupancy cube
+    configs += [command_config("run", ["table2_method=vox"])]  # VOX: its network and its occupancy cube
     present = {key for key in load_rules() for cfg in configs if OmegaConf.select(cfg, key, default=KeyError) is not KeyError}
     assert set(load_rules()) - present == set()
 

@@ -22,7 +22,7 @@ from mvvbench.base.plugins import installed_search_path, with_plugin_search_path
 @pytest.mark.parametrize("option", sorted(p.stem for p in (CONF_DIR / "table2_method").glob("*.yaml")))
 def test_every_packaged_table2_row_declares_what_it_is(option, compose_config):
     method = table2_method(compose_config("run", ["experiment=table2", f"table2_method={option}"]).table2)
-    assert method.kind in ("embedding", "regression", "floor", "oracle")
+    assert method.kind in ("embedding", "regression", "floor", "oracle", "volumetric")
     assert method.rotations == (method.kind != "regression"), "CNN2 regresses positions; every other row estimates rotations"
     assert method.probabilistic == (method.name in ("GP", "GPLVM"))
     assert table2_method_of_params(table2_declaration(method.name), "r") == method, "the logged params read back as the declaration"
@@ -42,10 +42,11 @@ def test_a_declaration_that_says_too_little_is_refused_with_what_is_missing():
 
 
 def test_only_oracles_are_not_estimators_and_only_floors_and_oracles_are_references():
-    kinds = {kind: Table2Method("X", kind, False, True) for kind in ("embedding", "regression", "floor", "oracle")}
+    kinds = {kind: Table2Method("X", kind, False, True) for kind in ("embedding", "regression", "floor", "oracle", "volumetric")}
     assert [k for k, m in kinds.items() if not m.is_estimator] == ["oracle"]
     assert [k for k, m in kinds.items() if m.is_reference] == ["floor", "oracle"]
     assert [k for k, m in kinds.items() if m.uses_cnn1] == ["embedding"]
+    assert [k for k, m in kinds.items() if m.representation_kind == "cube"] == ["volumetric"], "only VOX reads the cube"
 
 
 def test_any_scikit_learn_classifier_scores_every_class_and_one_it_never_saw_lowest():

@@ -25,7 +25,14 @@ TRAIN_DEFAULTS = OmegaConf.load(CONF_DIR / "train" / "default.yaml")  # the one 
 
 def config(epochs=2, augment="none", seed=0, lr=3e-3, dropout=0.0, **train):
     """A small network's sections: the packaged training settings with test sizes and overrides."""
-    sizes = {"arch": "small", "conv_widths": [8, 16, 16, 16, 16], "fc_widths": [32, 64], "epochs": epochs, "cnn2_epochs": None}
+    sizes = {
+        "arch": "small",
+        "conv_widths": [8, 16, 16, 16, 16],
+        "fc_widths": [32, 64],
+        "epochs": epochs,
+        "cnn2_epochs": None,
+        "cnn2_batch_size": None,
+    }
     return OmegaConf.create(
         {
             "model": {
@@ -129,16 +136,27 @@ def test_same_seed_gives_the_same_metrics_and_another_seed_does_not(tmp_path):
     assert runs["a"] != runs["c"]
 
 
-def test_a_killed_run_resumes_from_its_last_epoch_and_ends_as_an_uninterrupted_run(tmp_path):
-    data, val, cfg = frames(), frames(F=16, seed=1), config(epochs=3, augment="da2", dropout=0.5)
+@pytest.mark.parametrize(
+    ("every", "killed_in", "redone"),
+    [(1, 1, [1, 2]), (2, 3, [2, 3, 4])],  # every 2: epochs 0-1 are on disk, epoch 2 was not checkpointed
+)
+def test_a_killed_run_resumes_from_its_last_checkpoint_and_ends_as_an_uninterrupted_run(tmp_path, every, killed_in, redone):
+    data, val = frames(), frames(F=16, seed=1)
+    cfg = config(epochs=5 if every > 1 else 3, augment="da2", dropout=0.5, checkpoint_every_epochs=every)
     uninterrupted = fit_cnn1(data, val, cfg, checkpoint_dir=tmp_path / "straight")
     with pytest.raises(RuntimeError, match="killed"):
-        fit_cnn1(data, val, cfg, checkpoint_dir=tmp_path / "killed", callbacks=[StopAfterEpoch(1)])
+        fit_cnn1(data, val, cfg, checkpoint_dir=tmp_path / "killed", callbacks=[StopAfterEpoch(killed_in)])
     logger = CSVLogger(tmp_path / "logs", name="resumed")
     resumed = fit_cnn1(data, val, cfg, checkpoint_dir=tmp_path / "killed", logger=logger)
-    assert sorted({int(row["epoch"]) for row in logged(logger)}) == [1, 2]  # epoch 0 was not redone
+    assert sorted({int(row["epoch"]) for row in logged(logger)}) == redone
     for (name, a), b in zip(uninterrupted.state_dict().items(), resumed.state_dict().values()):
         assert torch.equal(a, b), name
+
+
+def test_the_last_epoch_is_checkpointed_whatever_the_interval(tmp_path):
+    fit_cnn1(frames(), None, config(epochs=3, checkpoint_every_epochs=5), checkpoint_dir=tmp_path)
+    saved = torch.load(tmp_path / "last.ckpt", map_location="cpu", weights_only=True)
+    assert saved["epoch"] == 2 and sorted(p.name for p in tmp_path.glob("epoch=*.ckpt")) == ["epoch=002.ckpt"]
 
 
 def test_a_checkpoint_dir_of_another_config_is_refused(tmp_path):
@@ -363,12 +381,19 @@ def test_paper_profile_keeps_the_papers_network_and_training(compose_config):
     assert sum(isinstance(m, torch.nn.LocalResponseNorm) for m in net.trunk.features) == 2
     assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in net.trunk.modules())
     assert net.trunk.longitude_padding == "zeros" and net.trunk.fc1[0].p == net.trunk.fc2[0].p == 0.5
-    assert (cfg.train.epochs, cfg.train.batch_size, cfg.train.cnn2_epochs) == (100, 200, None)  # sec. 3.2.1
+    assert (cfg.train.epochs, cfg.train.batch_size, cfg.train.cnn2_epochs, cfg.train.cnn2_batch_size) == (
+        100,
+        200,
+        None,
+        None,
+    )  # sec. 3.2.1
 
 
-def test_cnn2_trains_for_cnn2_epochs_where_a_profile_sets_them(tmp_path):
-    model = fit_cnn2(frames(), None, config(epochs=3, cnn2_epochs=1), checkpoint_dir=tmp_path)
+def test_cnn2_trains_for_cnn2_epochs_at_cnn2_batch_size_where_a_profile_sets_them(tmp_path):
+    model = fit_cnn2(frames(F=32), None, config(epochs=3, cnn2_epochs=1, cnn2_batch_size=8), checkpoint_dir=tmp_path)
     assert model.training_summary["epochs"] == 1
+    saved = torch.load(tmp_path / "last.ckpt", map_location="cpu", weights_only=True)
+    assert saved["global_step"] == 32 // 8, "one epoch of 32 frames in batches of 8"
 
 
 def _weights(model: torch.nn.Module) -> dict[str, np.ndarray]:

@@ -19,8 +19,8 @@ from mvvbench.models.settings import PRESENTATION_KEYS
 from mvvbench.models.train import network_kwargs
 from mvvbench.models.trunk import AlexNetTrunk
 
-SIZE_KEYS = {"arch", "conv_widths", "fc_widths", "epochs", "cnn2_epochs", "batch_size"}
-OTHER_VALUE = {"enable_progress_bar": False, "num_workers": 3}
+SIZE_KEYS = {"arch", "conv_widths", "fc_widths", "epochs", "cnn2_epochs", "batch_size", "cnn2_batch_size"}
+OTHER_VALUE = {"enable_progress_bar": False, "num_workers": 3, "checkpoint_every_epochs": 2}
 ROM_FEATURES = Stage("features", "1", {"capture": "rom"}, {}, lambda inputs: {})
 
 

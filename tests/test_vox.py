@@ -156,6 +156,7 @@ def tiny_config(**vox) -> dict:
             "deterministic": "warn",
             "num_workers": 0,
             "enable_progress_bar": False,
+            "checkpoint_every_epochs": 1,
         },
     }
 

@@ -21,7 +21,9 @@ from typing import Any
 #   regression: CNN2 (``regression_model``) -> joint positions directly
 #   floor:      no descriptor: a pose learnt from the training poses alone (MEAN)
 #   oracle:     the ground truth's nearest training pose (ORACLE): a ceiling, not an estimator
-TABLE2_KINDS = ("embedding", "regression", "floor", "oracle")
+#   volumetric: a 3D network (``vox``) on the occupancy cube (``representation`` kind cube) -> joint
+#               positions, and rotations retargeted from them (VOX; beyond the paper)
+TABLE2_KINDS = ("embedding", "regression", "floor", "oracle", "volumetric")
 # The inputs a Table 1 row classifies (``table1.descriptor``), with the representation kind each
 # is read from: JOINTS is the feature set's ground truth, CNN1 the descriptor of the ``model`` network.
 TABLE1_DESCRIPTORS: dict[str, str] = {"JOINTS": "spatial", "SPATIAL": "spatial", "DFT": "dft", "CNN1": "spatial"}
@@ -60,6 +62,11 @@ class Table2Method:
     def uses_cnn1(self) -> bool:
         """It reads CNN1 descriptors (so the ROM capture, and CNN1's training)."""
         return self.kind == "embedding"
+
+    @property
+    def representation_kind(self) -> str:
+        """The representation kind its features are read in: ``cube`` for a volumetric row, else ``spatial``."""
+        return "cube" if self.kind == "volumetric" else "spatial"
 
     @property
     def is_reference(self) -> bool:

@@ -18,6 +18,7 @@ train.longitude_padding: {one_of: [zeros, circular]}
 train.dropout: {type: number, min: 0, max: 1}
 train.epochs: {type: int, min: 1}
 train.cnn2_epochs: {type: int, min: 1, or: [null]}
+train.cnn2_batch_size: {type: int, min: 1, or: [null]}
 train.batch_size: {type: int, min: 1}
 train.lr: {type: number, above: 0}
 train.warmup_epochs: {type: int, min: 0}
@@ -30,6 +31,7 @@ train.devices: {type: int, min: 1}
 train.strategy: {one_of: [auto, ddp]}
 train.deterministic: {one_of: [true, false, warn]}
 train.num_workers: {type: int, min: 0}
+train.checkpoint_every_epochs: {type: int, min: 1}
 train.stats_frames: {type: int, min: 1}
 train.threads: {type: int, min: 1}
 train.enable_progress_bar: {type: bool}

@@ -8,6 +8,7 @@ defaults:
   - optional representation: spatial  # the volume stage's group (spatial | dft)
   - embedding: null                   # conf/embedding/: the Table 2 method's options (conf/table2_method/ picks one)
   - classifier: null                  # conf/classifier/: Table 1's SVM (the SVM rows of conf/table1_row/ pick it)
+  - vox: default                      # conf/vox/: the VOX network (Table 2's volumetric row; the paper profile picks paper)
   - _self_
   - table1_row: null                  # Table 1 rows (conf/table1_row/); its sweep picks them
   - table2_method: null               # Table 2 methods (conf/table2_method/); its sweep picks them
@@ -60,7 +61,7 @@ table1:                             # what the row is: set by conf/table1_row/<r
 table2:
   # What the row is: set by conf/table2_method/<method>.yaml (mvvbench.base.methods, docs/extending.md).
   method: null                      # its label in the tables, params and registered models (NN, GP, REG+FT, ...)
-  kind: null                        # embedding (CNN1 descriptor -> the estimator of embedding.<embedding.method>) | regression (CNN2) | floor (no descriptor: MEAN) | oracle (the truth's nearest training pose: ORACLE)
+  kind: null                        # embedding (CNN1 descriptor -> the estimator of embedding.<embedding.method>) | regression (CNN2) | floor (no descriptor: MEAN) | oracle (the truth's nearest training pose: ORACLE) | volumetric (the vox network on the occupancy cube: VOX)
   probabilistic: false              # it predicts a variance per frame (the report's GP variance column)
   rotations: true                   # it estimates joint rotations: the angle metrics apply
   root: centroid_plus_pose_offset   # FK root of embedded poses: centroid | centroid_plus_train_offset (mean hips-centroid offset of the training frames) | centroid_plus_pose_offset (hips-centroid offset regressed on the estimated pose, facing frame; mvvbench.embeddings.root_offset)

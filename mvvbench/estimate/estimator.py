@@ -3,17 +3,19 @@
 An :class:`Estimator` holds what a Table 2 cell fitted: the representation config (the front
 end: mattes -> PVH -> spherical histogram, built per capture from its cameras exactly as the
 ``features`` stage builds it), the network (CNN1 for an ``embedding`` method, CNN2 for a
-``regression`` one), the fitted embedding (or a ``floor``'s mean pose), the facing model
+``regression`` one, VOX for a ``volumetric`` one), the fitted embedding (or a ``floor``'s mean pose), the facing model
 (``table2.yaw: histogram_shift``: longitude spectra and yaw of the training frames) and the
 root placement (``table2.root``). What it computes is chosen by its ``kind``, the Table 2 kind
 its method's config declares (``mvvbench.base.methods``); its ``method`` is the row's name, for
 display and provenance only. For a frame's histogram, centroid and bone offsets it gives what
 the cell evaluated: joint positions (world metres) and local rotations (wxyz; none for a
-regression). An ``oracle`` needs the truth and is not an estimator.
+regression). A ``volumetric`` estimator's front end gives the occupancy cube (``representation``
+kind cube) where the others give a histogram, and its rotations are retargeted from its positions
+with the mean training pose as the twist reference. An ``oracle`` needs the truth and is not an estimator.
 
 On disk an estimator is a folder: ``estimator.json`` (kind, method and settings), ``arrays.npz``
 (facing reference, mean pose, root offset, fallback skeleton), ``network.ckpt``
-(``models.train.save_model``), ``embedding.pkl`` and ``root_offset.pkl`` (pickles of the fitted
+(``models.train.save_model``; VOX's ``models.vox_training.save_vox``), ``embedding.pkl`` and ``root_offset.pkl`` (pickles of the fitted
 objects). ``mvvbench.estimate.mlflow_model`` wraps one as an ``mlflow.pyfunc`` model (docs/estimate.md).
 """
 
@@ -43,7 +45,8 @@ ROOT_OFFSET_FILE = "root_offset.pkl"
 ESTIMATOR_KINDS = tuple(kind for kind in TABLE2_KINDS if kind != "oracle")
 ROOTS = ("centroid", "centroid_plus_train_offset", "centroid_plus_pose_offset")
 # Stage names of the per-stage timings, in pipeline order.
-# mattes: JPEG decode and chroma key of every view; volume: PVH, threshold and histogram.
+# mattes: JPEG decode and chroma key of every view; volume: PVH, threshold and histogram (or cube);
+# descriptor: the network (CNN1's descriptor, CNN2's or VOX's positions); placement: FK (VOX: retargeting).
 STAGES = ("mattes", "volume", "descriptor", "embedding", "placement")
 # Batches up to this size run the back end on one thread (torch, BLAS, OpenMP): splitting one
 # small frame across threads costs more in synchronisation than it saves (on a busy 2-core machine
@@ -170,15 +173,17 @@ class Estimator:
     Attributes:
         kind: what it computes, a Table 2 kind (``mvvbench.base.methods.TABLE2_KINDS``) but ``oracle``:
             ``embedding`` (CNN1 descriptor -> embedding -> rotations, facing, placement),
-            ``regression`` (the network regresses joint positions) or ``floor`` (the mean pose,
-            facing, placement).
+            ``regression`` (the network regresses joint positions), ``floor`` (the mean pose,
+            facing, placement) or ``volumetric`` (VOX on the occupancy cube -> positions, rotations
+            retargeted from them).
         method: the row's name (``GP``, ``REG+FT``, a plug-in's own): display and provenance only.
         representation: the ``representation`` config (nested as the YAML) of the front end.
         skeleton: (21, 3) metres, bone offsets used for a capture that carries none (training frames' mean).
-        network: CNN1 (embedding) or CNN2 (regression); None for a floor.
+        network: CNN1 (embedding), CNN2 (regression) or VOX (volumetric); None for a floor.
         descriptor_layer: CNN1's descriptor layer (``fc1``/``fc2``) for an embedding.
         embedding: the fitted embedding (``mvvbench.embeddings``) of an embedding method.
-        mean_pose: (21, 4) wxyz for a floor.
+        mean_pose: (21, 4) wxyz for a floor; for a volumetric estimator, the retargeting's twist reference
+            (the training frames' mean local rotations).
         facing: the facing model, or None (``table2.yaw: none``, and a regression).
         placement: the root placement (not a regression).
         info: provenance (table, row, params, run), kept in ``estimator.json``.
@@ -202,10 +207,10 @@ class Estimator:
         if self.kind not in ESTIMATOR_KINDS:
             raise ValueError(f"estimator {self.method}: kind {self.kind!r} is not an estimator (it reads the ground truth)")
         needs = {
-            "network": self.kind in ("embedding", "regression"),
+            "network": self.kind in ("embedding", "regression", "volumetric"),
             "embedding": self.kind == "embedding",
-            "mean_pose": self.kind == "floor",
-            "placement": self.kind != "regression",
+            "mean_pose": self.kind in ("floor", "volumetric"),
+            "placement": self.kind in ("embedding", "floor"),
         }
         missing = [name for name, needed in needs.items() if needed and getattr(self, name) is None]
         if missing:
@@ -228,7 +233,8 @@ class Estimator:
         return capture_front_end(capture, representation_config(self.representation))
 
     def frame_volume(self, front: Any, encoded: list[bytes], times: StageTimes | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """One frame's encoded views -> ((K, N, N) float32 histogram, (3,) float64 centroid, world metres)."""
+        """One frame's encoded views -> ((K, N, N) float32 histogram, or the (1, S, S, S) cube of a
+        volumetric estimator, and the (3,) float64 centroid, world metres)."""
         times = times or StageTimes()
         with times.timing("mattes"):
             mattes = front.mattes_from_encoded(encoded)
@@ -245,7 +251,7 @@ class Estimator:
         """Estimates of F frames from their front-end output.
 
         Args:
-            histograms: (F, K, N, N) float32 spherical histograms.
+            histograms: (F, K, N, N) float32 spherical histograms; (F, 1, S, S, S) occupancy cubes for a volumetric estimator.
             centroids: (F, 3) float64 volume centroids, world metres.
             bone_offsets: (F, 21, 3) or (21, 3) the performer's bone offsets, metres (default ``skeleton``).
             times: accumulates the seconds of each stage.
@@ -253,8 +259,9 @@ class Estimator:
         times = times or StageTimes()
         histograms = np.asarray(histograms, dtype=np.float32)
         centroids = np.asarray(centroids, dtype=np.float64)
-        if histograms.ndim != 4 or centroids.shape != (len(histograms), 3):
-            raise ValueError(f"expected histograms (F, K, N, N) and centroids (F, 3), got {histograms.shape}, {centroids.shape}")
+        volume_ndim, volume_shape = (5, "(F, 1, S, S, S) cubes") if self.kind == "volumetric" else (4, "histograms (F, K, N, N)")
+        if histograms.ndim != volume_ndim or centroids.shape != (len(histograms), 3):
+            raise ValueError(f"expected {volume_shape} and centroids (F, 3), got {histograms.shape}, {centroids.shape}")
         frames = len(histograms)
         bones = self.skeleton if bone_offsets is None else np.asarray(bone_offsets, dtype=np.float64)
         bones = np.broadcast_to(bones, (frames, 21, 3))
@@ -264,8 +271,23 @@ class Estimator:
             with times.timing("descriptor"), _small_batch_threads(frames):
                 positions = predict_positions(self.network, histograms, centroids=centroids, progress=False)
             return Estimates(positions.astype(np.float64))
+        if self.kind == "volumetric":
+            with _small_batch_threads(frames):
+                return self._volumetric(histograms, centroids, bones, times)
         with _small_batch_threads(frames):
             return self._embedded(histograms, centroids, bones, times)
+
+    def _volumetric(self, cubes: np.ndarray, centroids: np.ndarray, bones: np.ndarray, times: StageTimes) -> Estimates:
+        """The back end of a volumetric estimator (VOX); see :meth:`estimate`."""
+        from mvvbench.models.vox import positions_to_rotations
+        from mvvbench.models.vox_training import predict_vox
+
+        with times.timing("descriptor"):
+            positions, rotations = predict_vox(self.network, cubes, centroids=centroids, progress=False)
+        with times.timing("placement"):
+            if rotations is None:
+                rotations = positions_to_rotations(positions, bones, reference_wxyz=self.mean_pose)
+        return Estimates(positions, rotations)
 
     def _embedded(self, histograms: np.ndarray, centroids: np.ndarray, bones: np.ndarray, times: StageTimes) -> Estimates:
         """The back end of the rotation kinds (embedding, floor); see :meth:`estimate`."""
@@ -315,6 +337,7 @@ class Estimator:
     def save(self, folder: str | Path) -> Path:
         """Write the folder layout of the module docstring; returns ``folder``."""
         from mvvbench.models.train import save_model
+        from mvvbench.models.vox_training import save_vox
 
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
@@ -329,7 +352,8 @@ class Estimator:
             "root": None if self.placement is None else self.placement.root,
         }
         if self.network is not None:
-            save_model(self.network, folder / NETWORK_FILE)
+            save_network = save_vox if self.kind == "volumetric" else save_model
+            save_network(self.network, folder / NETWORK_FILE)
         if self.embedding is not None:
             (folder / EMBEDDING_FILE).write_bytes(pickle.dumps(self.embedding))
         if self.mean_pose is not None:
@@ -355,6 +379,7 @@ class Estimator:
     def load(cls, folder: str | Path) -> Estimator:
         """An estimator from :meth:`save`'s folder."""
         from mvvbench.models.train import load_model
+        from mvvbench.models.vox_training import load_vox
 
         folder = Path(folder)
         settings_path = folder / ESTIMATOR_FILE
@@ -372,7 +397,8 @@ class Estimator:
                 f"{settings_path}: estimator format {settings.get('format')!r}, this mvvbench reads {FORMAT_VERSION}"
             )
         arrays = dict(np.load(folder / ARRAYS_FILE, allow_pickle=False))
-        network = load_model(folder / NETWORK_FILE) if (folder / NETWORK_FILE).is_file() else None
+        load_network = load_vox if settings["kind"] == "volumetric" else load_model
+        network = load_network(folder / NETWORK_FILE) if (folder / NETWORK_FILE).is_file() else None
         embedding = _unpickle(folder / EMBEDDING_FILE)
         facing = None
         if "facing" in settings:

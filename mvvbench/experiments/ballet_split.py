@@ -16,15 +16,16 @@ def split_frames(features: Any, split: Mapping[str, Any], source: str) -> tuple[
     """(train frames, test frames) of ``split``: ``test_sequences`` (names) held out, and every
     ``train_stride``-th training frame kept (1: all; the learning curve trains on fewer). Train frames
     ascending, test frames in capture order (sequence, frame)."""
-    from mvvbench.models.data import HistogramSet, split_by_sequence
+    from mvvbench.models.data import held_out_mask
 
     stride = int(split["train_stride"])
     if stride < 1:
         raise ValueError(f"experiment.ballet_train_stride must be >= 1, got {stride}")
-    data = HistogramSet.from_features(features, source=source)
-    train, test = split_by_sequence(data, list(split["test_sequences"]))
-    order = np.lexsort((np.asarray(features.frame_index)[test.frames], np.asarray(features.sequence)[test.frames]))
-    return np.sort(train.frames)[::stride], test.frames[order]
+    sequence = np.asarray(features.sequence)
+    is_test = held_out_mask(sequence, list(split["test_sequences"]), field_name="sequence", source=source)
+    train, test = np.flatnonzero(~is_test), np.flatnonzero(is_test)
+    order = np.lexsort((np.asarray(features.frame_index)[test], sequence[test]))
+    return train[::stride], test[order]
 
 
 def fitting_rotations(rotations: np.ndarray, yaw: str) -> np.ndarray:

@@ -74,7 +74,7 @@ def with_estimator_logging(
     _collect(estimate, stages)
     inputs = {
         "evaluate": evaluate,
-        **{name: stages[name] for name in ("estimate", "descriptors", "cnn1", "cnn2", "facing") if name in stages},
+        **{name: stages[name] for name in ("estimate", "descriptors", "cnn1", "cnn2", "vox", "facing") if name in stages},
     }
     inputs["features"] = evaluate.inputs["features"]
     config = {
@@ -127,6 +127,10 @@ def build_estimator(config: Mapping[str, Any], paths: Mapping[str, Path]) -> tup
     }
     if kind == "regression":
         return Estimator(**common, network=load_model(paths["cnn2"] / "model.ckpt")), test
+    if kind == "volumetric":
+        from mvvbench.models.vox_training import load_vox
+
+        return Estimator(**common, network=load_vox(paths["vox"] / "model.ckpt"), mean_pose=mean_pose(rotations)), test
     facing = None
     if config["facing"] is not None:
         facing_config = config["facing"]

@@ -9,6 +9,11 @@ facing frame, from the training frames: mvvbench.embeddings.root_offset). REG is
 CNN2 trained on the Ballet training sequences to regress positions directly. Errors on the
 test sequence: angle (deg; not REG), position (mm), per-frame curves, velocity and acceleration errors.
 
+VOX (beyond the paper, ``table2_method=vox``: kind ``volumetric``) reads no histogram and no CNN1:
+a 3D network (mvvbench.models.vox) trained on the training frames' occupancy cubes (the
+representation kind ``cube`` its config picks) regresses the joints relative to the centroid;
+its rotations are retargeted from those positions. It is trained once per fold and threshold.
+
 Two reference rows need no CNN1: MEAN, the mean training pose (a floor: what learning
 nothing from the descriptor gives), and ORACLE, the training pose nearest to the truth (a
 ceiling: what retrieving training poses can reach at best; it is given the true facing).
@@ -196,6 +201,52 @@ def _regress(inputs: StageInputs) -> dict[str, Any]:
     return {"test_frames": len(test)}
 
 
+def _fit_vox(inputs: StageInputs) -> dict[str, Any]:
+    """VOX trained on the training frames' occupancy cubes, targets their joints relative to the centroid."""
+    from mvvbench.models.vox_training import fit_vox, save_vox
+
+    config = inputs.config
+    features = load_features(inputs.paths["features"])
+    train, _ = split_frames(features, config, str(inputs.paths["features"]))
+    centroids = np.asarray(features.centroids, dtype=np.float64)[train]
+    train = train[np.all(np.isfinite(centroids), axis=1)]  # a frame with no hull has no cube to learn from
+    targets = np.asarray(features.joint_positions, dtype=np.float64)[train] - np.asarray(features.centroids, dtype=np.float64)[train, None]
+    model = fit_vox(
+        np.asarray(features.histograms[train]),
+        targets,
+        fit_sections(config),
+        half_side_m=float(config["half_side_m"]),
+        checkpoint_dir=inputs.work.checkpoint_dir,
+        train_rotations=np.asarray(features.local_rotations, dtype=np.float64)[train],
+        logger=inputs.logger,
+    )
+    save_vox(model, inputs.work.out_dir / "model.ckpt")
+    write_training_summary(inputs.work.out_dir, model)
+    return {"train_frames": len(train)}
+
+
+def _vox_pose(inputs: StageInputs) -> dict[str, Any]:
+    """VOX's joint positions of the test frames (world metres), and their local rotations: the
+    rotation head's, else retargeted from the positions onto each frame's bone offsets with the
+    mean training pose giving the twists positions cannot fix."""
+    from mvvbench.embeddings.floors import mean_pose
+    from mvvbench.models.vox import positions_to_rotations
+    from mvvbench.models.vox_training import load_vox, predict_vox
+
+    features = load_features(inputs.paths["features"])
+    train, test = split_frames(features, inputs.config, str(inputs.paths["features"]))
+    model = load_vox(inputs.paths["vox"] / "model.ckpt")
+    centroids = np.asarray(features.centroids, dtype=np.float64)[test]
+    positions, rotations = predict_vox(
+        model, np.asarray(features.histograms[test]), centroids=centroids, progress=inputs.config["progress"]
+    )
+    if rotations is None:
+        reference = mean_pose(np.asarray(features.local_rotations, dtype=np.float64)[train])
+        rotations = positions_to_rotations(positions, np.asarray(features.bone_offsets, dtype=np.float64)[test], reference_wxyz=reference)
+    np.savez(inputs.work.out_dir / "estimate.npz", frames=test, q_est=rotations, positions_est=positions)
+    return {"test_frames": len(test)}
+
+
 def _evaluate(inputs: StageInputs) -> None:
     from mvvbench.evaluation import per_frame_angle_error_deg, per_frame_position_error_mm, pose_error_summary
 
@@ -280,8 +331,11 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
         )
     yaw, reference, root = str(cfg.table2.yaw), str(cfg.table2.yaw_reference), str(cfg.table2.root)
     representation = container(cfg.representation)
-    if representation["kind"] != "spatial":
-        raise ValueError(f"table2 needs spatial histograms (representation kind 'spatial'), got {representation['kind']!r}")
+    if representation["kind"] != method.representation_kind:
+        raise ValueError(
+            f"table2.method={method.name} ({method.kind}) reads representation kind {method.representation_kind!r}, got"
+            f" {representation['kind']!r} (representation={representation.get('name')})"
+        )
     data_dir = Path(cfg.data_dir)
     ballet = capture_datasets(data_dir / cfg.experiment.estimation_captures)
     ballet_features = dataset_features(cfg, ballet, cache.root)
@@ -304,6 +358,14 @@ def build_cell(cfg: DictConfig, cache: StageCache) -> Cell:
         estimate = Stage("cnn2_positions", "1", split, {"cnn2": cnn2, "features": ballet_features}, _regress, display=display)
     elif method.kind == "oracle":
         estimate = Stage("oracle_pose", "1", {**split, "root": root}, {"features": ballet_features}, _oracle_pose)
+    elif method.kind == "volumetric":
+        # One training per fold and threshold: model.fc is not in its key, so both FC columns share it.
+        from mvvbench.models.vox_training import TRAIN_SETTINGS
+
+        vox_fit = {"vox": container(cfg.vox), "train": {key: container(cfg.train)[key] for key in TRAIN_SETTINGS}}
+        vox_config = {**split, "fit": vox_fit, "half_side_m": float(representation["histogram"]["r_max_m"])}
+        vox = Stage("vox", "1", vox_config, {"features": ballet_features}, _fit_vox, trains=True, display=training_display(cfg))
+        estimate = Stage("vox_pose", "1", split, {"vox": vox, "features": ballet_features}, _vox_pose, display=display)
     else:
         inputs: dict[str, Stage] = {"features": ballet_features}
         descriptors = None

@@ -85,6 +85,8 @@ def _method_option_nodes(table: str, config: Mapping[str, Any]) -> tuple[str, ..
         method = table2_method(config["table2"])
         if method.kind == "regression":
             return ("regression_model", "augment")  # CNN2 and the augmentation it trains with
+        if method.kind == "volumetric":
+            return ("vox",)  # the network, its recipe and its own augmentation
         return (f"embedding.{config['embedding']['method']}",) if method.uses_cnn1 else ()
     if table in ("table1", "robustness"):  # the robustness study's cells are Table 1's on other captures
         if not _declares(config, "table1", "row"):

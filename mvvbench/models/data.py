@@ -115,19 +115,25 @@ def split_by(
     Returns:
         (train, test) sets; no name appears in both.
     """
-    values = data.require(field_name)[data.frames].astype(str)
+    is_test = held_out_mask(data.require(field_name)[data.frames], test, field_name=field_name, source=data.source)
+    return data.subset(~is_test), data.subset(is_test)
+
+
+def held_out_mask(labels: np.ndarray, test: Sequence[str] | int, *, field_name: str, source: str) -> np.ndarray:
+    """(F,) bool: the frames whose ``labels`` (performer or sequence names) are held out by ``test``
+    (names, or a count: the last ``test`` names in sorted order); ``source`` names the arrays in errors."""
+    values = np.asarray(labels).astype(str)
     names = sorted(set(values.tolist()))
     if isinstance(test, int):
         if not 0 < test < len(names):
-            raise ValueError(f"{data.source}: cannot hold out {test} of {len(names)} {field_name}s {names}")
+            raise ValueError(f"{source}: cannot hold out {test} of {len(names)} {field_name}s {names}")
         held_out = names[-test:]
     else:
         held_out = [str(t) for t in test]
         unknown = sorted(set(held_out) - set(names))
         if unknown:
-            raise ValueError(f"{data.source}: unknown {field_name}s {unknown}; have {names}")
-    is_test = np.isin(values, held_out)
-    return data.subset(~is_test), data.subset(is_test)
+            raise ValueError(f"{source}: unknown {field_name}s {unknown}; have {names}")
+    return np.isin(values, held_out)
 
 
 def held_out_names(names: Sequence[str], fold: int | str, folds: int, paper_count: int) -> list[str]:

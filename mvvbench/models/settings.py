@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-PRESENTATION_KEYS: tuple[str, ...] = ("enable_progress_bar", "num_workers")
+PRESENTATION_KEYS: tuple[str, ...] = ("enable_progress_bar", "num_workers", "checkpoint_every_epochs")
 
 
 def computing_settings(train: Mapping[str, Any]) -> dict[str, Any]:

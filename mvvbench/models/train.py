@@ -9,10 +9,10 @@
 - ``augment``: ``name`` (none | da1 | da2), ``noise_std``, ``blur_sigma_min_deg``,
   ``blur_sigma_max_deg``;
 - ``train``: ``seed``, ``epochs``, ``cnn2_epochs`` (optional: CNN2's epochs when they differ
-  from CNN1's), ``batch_size``, ``optimizer``, ``lr``, ``momentum``, ``weight_decay``,
+  from CNN1's), ``batch_size``, ``cnn2_batch_size`` (optional, likewise), ``optimizer``, ``lr``, ``momentum``, ``weight_decay``,
   ``scheduler``, ``warmup_epochs`` (default 0), ``accelerator``, ``devices``, ``strategy``,
   ``precision``, ``deterministic``, ``threads`` (torch and BLAS threads of the whole fit, and of
-  each DDP rank: ``mvvbench.base.threads``), ``num_workers``, ``stats_frames``, ``enable_progress_bar``.
+  each DDP rank: ``mvvbench.base.threads``), ``num_workers``, ``stats_frames``, ``enable_progress_bar``, ``checkpoint_every_epochs``.
 
 ``devices: N`` with ``strategy: ddp`` trains data-parallel (DDP) in N processes spawned from this
 one (gloo on CPUs, NCCL on GPUs), each on ``batch_size / N`` frames a step, so the optimisation
@@ -131,6 +131,23 @@ def _parallelism(train: dict[str, Any]) -> tuple[int, str | Strategy]:
     return devices, DDPStrategy(start_method="spawn", cluster_environment=LightningEnvironment())
 
 
+class EpochCheckpoint(ModelCheckpoint):
+    """``last.ckpt`` (a link to ``epoch=NNN.ckpt``) every ``every`` epochs and after the last one: a
+    resumed fit repeats at most ``every - 1`` epochs, and the finished fit's state is always on disk.
+    Each save writes the weights and the optimiser's state (about 23 MB for CNN2-small at FC 1K)."""
+
+    def __init__(self, dirpath: Path, *, every: int) -> None:
+        if every < 1:
+            raise ValueError(f"train.checkpoint_every_epochs must be >= 1, got {every}")
+        super().__init__(dirpath=dirpath, filename="{epoch:03d}", save_last="link", save_top_k=1)
+        self.every = every
+
+    def on_train_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        epoch = trainer.current_epoch + 1
+        if epoch % self.every == 0 or (trainer.max_epochs is not None and epoch >= trainer.max_epochs):
+            super().on_train_epoch_end(trainer, pl_module)
+
+
 class _TorchThreads(Callback):
     """``torch.set_num_threads`` in every spawned DDP rank (this process fixes its own: ``fixed_threads``)."""
 
@@ -185,7 +202,7 @@ def _fit(
         precision=train["precision"],
         deterministic=train["deterministic"],
         logger=logger if logger is not None else False,
-        callbacks=[*callbacks, *threads, ModelCheckpoint(dirpath=checkpoint_dir, filename="{epoch:03d}", save_last="link", save_top_k=1)],
+        callbacks=[*callbacks, *threads, EpochCheckpoint(checkpoint_dir, every=int(train["checkpoint_every_epochs"]))],
         enable_progress_bar=bool(train["enable_progress_bar"]),
         enable_model_summary=False,
         num_sanity_val_steps=0,
@@ -364,8 +381,9 @@ def fit_cnn2(
         The trained CNN2 in eval mode (on the device it trained on).
     """
     sections, kwargs = _prepare(train_data, val_data, cfg)
-    if sections["train"]["cnn2_epochs"] is not None:  # null: CNN2 trains for train.epochs
-        sections["train"]["epochs"] = int(sections["train"]["cnn2_epochs"])
+    for size in ("epochs", "batch_size"):  # null: CNN2 trains with CNN1's
+        if sections["train"][f"cnn2_{size}"] is not None:
+            sections["train"][size] = int(sections["train"][f"cnn2_{size}"])
     cnn2 = CNN2(**kwargs)
     cnn2.set_target_statistics(train_data.relative_positions(np.arange(len(train_data))))
     with fixed_threads(int(sections["train"]["threads"])):

@@ -19,7 +19,7 @@ augmentation: volume and targets together), the losses :func:`position_loss` and
 wxyz, ``docs/conventions.md``):
 
 - :func:`positions_to_rotations` (the default): from the estimated positions through the
-  skeleton's own retargeting (``mvvbench.skeleton.retarget.retarget_rotations``) with the
+  skeleton's own retargeting (``mvvbench.skeleton.retarget.joint_global_rotation``) with the
   performer's bone offsets; positions fix each bone's direction, and the twists about the bones
   come from a reference pose (the training frames' mean);
 - the rotation head of :class:`VoxNet` (``rotation_head``), read by :func:`rotation_6d_to_matrix`
@@ -40,7 +40,7 @@ from scipy.spatial.transform import Rotation
 from torch import nn
 
 from mvvbench.skeleton.joints import NUM_JOINTS, PARENTS, Skeleton
-from mvvbench.skeleton.retarget import retarget_rotations
+from mvvbench.skeleton.retarget import joint_global_rotation, local_rotations
 
 # grid_sample's last axis names the input's (W, H, D) = our (z, y, x) array axes: reversing a
 # vector's order is the same permutation both ways.
@@ -300,22 +300,13 @@ def matrix_to_quaternion(matrices: np.ndarray) -> np.ndarray:
     return np.where(q[..., :1] < 0, -q, q)
 
 
-def _depth(joint: int) -> int:
-    return 0 if PARENTS[joint] < 0 else 1 + _depth(PARENTS[joint])
-
-
-# retarget_rotations takes each joint's reference rotation up front; with its parent's global
-# rotation as the reference, a pass fixes one more level of the tree than the pass before.
-_PASSES = 1 + max(_depth(j) for j in range(NUM_JOINTS))
-
-
 def positions_to_rotations(positions_m: np.ndarray, bone_offsets_m: np.ndarray, *, reference_wxyz: np.ndarray | None = None) -> np.ndarray:
     """Local joint rotations whose bones point along the given joint positions.
 
-    ``retarget_rotations`` (the BVH retargeting: the smallest rotation taking a joint's bone onto
-    its direction, a least-squares fit where the joint branches) with each joint's reference
-    being its parent's global rotation times the joint's reference local rotation, found root
-    first. Positions fix each bone's direction but not its twist about itself, nor a leaf's (head,
+    The BVH retargeting's per-joint step (``joint_global_rotation``: the smallest rotation taking a
+    joint's bone onto its direction, a least-squares fit where the joint branches) with each
+    joint's reference being its parent's global rotation times the joint's reference local
+    rotation, in one pass root first (joints are numbered parents before children). Positions fix each bone's direction but not its twist about itself, nor a leaf's (head,
     hands, toes) rotation: those are the reference's. The hips are fitted to their three child
     bones (their reference is the identity, a weak prior only).
 
@@ -348,14 +339,10 @@ def positions_to_rotations(positions_m: np.ndarray, bone_offsets_m: np.ndarray, 
     for performer, flat in enumerate(performers):
         frames = np.flatnonzero(which.ravel() == performer)
         skeleton, targets, n = Skeleton(flat.reshape(NUM_JOINTS, 3)), positions_m[frames], len(frames)
-        twist = [Rotation.from_quat(np.broadcast_to(reference[j], (n, 4)), scalar_first=True) for j in range(NUM_JOINTS)]
-        glob = [Rotation.identity(n)] * NUM_JOINTS
-        for _ in range(_PASSES):
-            references = [Rotation.identity(n) if PARENTS[j] < 0 else glob[PARENTS[j]] * twist[j] for j in range(NUM_JOINTS)]
-            local = retarget_rotations(skeleton, targets, references)
-            glob = []
-            for j in range(NUM_JOINTS):
-                rotation = Rotation.from_quat(local[:, j], scalar_first=True)
-                glob.append(rotation if PARENTS[j] < 0 else glob[PARENTS[j]] * rotation)
-        out[frames] = local
+        glob: list[Rotation] = []
+        for j in range(NUM_JOINTS):
+            twist = Rotation.from_quat(np.broadcast_to(reference[j], (n, 4)), scalar_first=True)
+            start = Rotation.identity(n) if PARENTS[j] < 0 else glob[PARENTS[j]] * twist
+            glob.append(joint_global_rotation(skeleton, targets, j, start))
+        out[frames] = local_rotations(glob)
     return out

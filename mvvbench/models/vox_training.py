@@ -35,7 +35,7 @@ from typing import Any
 import lightning as L
 import numpy as np
 import torch
-from lightning.pytorch.callbacks import Callback, ModelCheckpoint
+from lightning.pytorch.callbacks import Callback
 from lightning.pytorch.loggers import Logger
 from omegaconf import DictConfig, OmegaConf
 from torch.utils.data import DataLoader, Dataset
@@ -44,7 +44,7 @@ from tqdm.auto import tqdm
 from mvvbench.base.threads import fixed_threads
 from mvvbench.models.network import OPTIMIZERS, SCHEDULERS, HistogramNetwork
 from mvvbench.models.settings import computing_settings
-from mvvbench.models.train import SUMMARY_FILE, _check_or_record_config, _parallelism, _TorchThreads
+from mvvbench.models.train import SUMMARY_FILE, EpochCheckpoint, _check_or_record_config, _parallelism, _TorchThreads
 from mvvbench.models.vox import (
     VoxNet,
     heatmap_loss,
@@ -58,6 +58,8 @@ from mvvbench.models.vox import (
 )
 from mvvbench.skeleton.joints import NUM_JOINTS
 
+# The ``train`` settings a VOX fit reads (what it computes and where it runs; the rest are CNN1/CNN2's sizes).
+TRAIN_SETTINGS = ("seed", "threads", "accelerator", "devices", "strategy", "precision", "deterministic")
 VOX_SETTINGS = (
     "channels",
     "heatmap_stride",
@@ -267,7 +269,7 @@ def fit_vox(
     record = {
         "task": "vox",
         "vox": vox,
-        "train": computing_settings(train),
+        "train": {key: computing_settings(train)[key] for key in TRAIN_SETTINGS},
         "data": {"train_frames": len(train_cubes), "cube_shape": list(train_cubes.shape[1:]), "half_side_m": float(half_side_m)},
     }
     _check_or_record_config(checkpoint_dir, record)
@@ -307,7 +309,7 @@ def fit_vox(
             callbacks=[
                 *callbacks,
                 *threads,
-                ModelCheckpoint(dirpath=checkpoint_dir, filename="{epoch:03d}", save_last="link", save_top_k=1),
+                EpochCheckpoint(checkpoint_dir, every=int(train["checkpoint_every_epochs"])),
             ],
             enable_progress_bar=bool(train["enable_progress_bar"]),
             enable_model_summary=False,

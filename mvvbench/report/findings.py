@@ -157,7 +157,8 @@ def decide(findings: list[Finding]) -> list[Finding]:
     return [replace(f, holm_p=p, family_size=len(findings)) for f, p in zip(findings, adjusted, strict=True)]
 
 
-def _secondary(primary: Comparison | None, *comparisons: Comparison | None) -> tuple[Comparison, ...]:
+def secondary_comparisons(primary: Comparison | None, *comparisons: Comparison | None) -> tuple[Comparison, ...]:
+    """The ``comparisons`` that exist and are not ``primary`` itself (same cells and metric)."""
     same = (primary.cells, primary.metric) if primary is not None else None
     return tuple(c for c in comparisons if c is not None and (c.cells, c.metric) != same)
 
@@ -192,7 +193,7 @@ def table1_findings(cells: dict[CellKey, FoldedRun]) -> list[Finding]:
                 claim,
                 f"{where}: {better} - {worse}, MAP %",
                 primary,
-                _secondary(primary, *(at(fc) for fc in reversed(fcs[:-1]))),
+                secondary_comparisons(primary, *(at(fc) for fc in reversed(fcs[:-1]))),
                 paper_effect=_paper_difference(better, worse),
             )
         )
@@ -253,30 +254,30 @@ def table2_findings(cells: dict[CellKey, FoldedRun]) -> list[Finding]:
                 text = f"{nle}, DynThrs {'on' if d else 'off'}: FC {fc_label(wide)} - FC {fc_label(small)}, MPJPE mm"
                 more_fc.append(position(cell(nle, small, d), cell(nle, wide, d), text))
     return [
-        Finding("Dynamic thresholding lowers the error (Table 2, MPJPE)", dyn_text, dyn, _secondary(dyn, *more_dyn)),
+        Finding("Dynamic thresholding lowers the error (Table 2, MPJPE)", dyn_text, dyn, secondary_comparisons(dyn, *more_dyn)),
         Finding(
             "REG is the most accurate method (Table 2, MPJPE)",
             f"{at_wide}: {gp} - REG, MPJPE mm",
             accurate,
-            _secondary(accurate, *more_accurate),
+            secondary_comparisons(accurate, *more_accurate),
         ),
         Finding(
             "REG is the least temporally consistent (Table 2, velocity error)",
             f"{at_wide}: REG - {gp}, velocity error mm/frame",
             rough,
-            _secondary(rough, *more_rough),
+            secondary_comparisons(rough, *more_rough),
         ),
         Finding(
             "NLE (GP, GP-LVM) is the smoothest (Table 2, velocity error)",
             f"{at_wide}: {SMOOTHNESS_BASELINE} - {gp}, velocity error mm/frame",
             smooth,
-            _secondary(smooth, *more_smooth),
+            secondary_comparisons(smooth, *more_smooth),
         ),
         Finding(
             "The smaller FC is best for NLE (Table 2, MPJPE)",
             fc_text,
             small_fc,
-            _secondary(small_fc, *more_fc),
+            secondary_comparisons(small_fc, *more_fc),
             absent="a cell of it has no FINISHED run" if len(fcs) >= 2 else "needs two FC widths",
         ),
     ]

@@ -14,7 +14,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
-from mvvbench.report import findings, formats, learning_curve, robustness, tables
+from mvvbench.report import findings, formats, learning_curve, robustness, tables, volumetric
 from mvvbench.report.artifacts import read_confusion_matrix, read_per_frame_errors, read_predictions
 from mvvbench.report.errors import ReportError
 from mvvbench.report.figures import Panel, plot_confusion_matrices, plot_per_frame_errors
@@ -34,9 +34,17 @@ TABLE_FILES = (
     "findings.csv",
     *robustness.FILES,
     *learning_curve.FILES,
+    *volumetric.FILES,
 )
 # Figs. 6 and 7 are drawn once per fold: <stem>_fold_<fold>.png (the stem alone: reports written before).
-FIGURE_FILES = ("fig4_confusion.png", "fig6_per_frame_error*.png", "fig7_skeletons*.png", robustness.FIGURE, learning_curve.FIGURE)
+FIGURE_FILES = (
+    "fig4_confusion.png",
+    "fig6_per_frame_error*.png",
+    "fig7_skeletons*.png",
+    robustness.FIGURE,
+    learning_curve.FIGURE,
+    volumetric.FIGURE,
+)
 VOLUME_DIR = "volume"
 # Further studies: each its own table of runs, files, figure and index section, written where the store holds its runs.
 STUDIES = (robustness, learning_curve)
@@ -48,6 +56,7 @@ STEPS = (
     "fig. 6",
     "fig. 7",
     "volume pictures",
+    "VOX",
     "robustness study",
     "learning curve",
     "index.md",
@@ -172,13 +181,18 @@ def _write_report(
     written += [f.path for key in ("fig6", "fig7") for f in figures.get(key, []) if f.path is not None]
     written += figures.get("volume", [])
     sections = []
-    for step, study in zip(STEPS[6:8], STUDIES, strict=True):
+    steps.start(STEPS[6])
+    if volumetric.has_vox(folded["table2"]):  # beyond the paper: a section only where its row was run
+        files, section = volumetric.write(folded["table2"], dict(settings.number_formats), label, out_dir, dpi=settings.figures.dpi)
+        written += files
+        sections.append(section)
+    for step, study in zip(STEPS[7:9], STUDIES, strict=True):
         steps.start(step)
         if study.TABLE in folded:
             files, section = study.write(folded[study.TABLE], dict(settings.number_formats), label, out_dir, dpi=settings.figures.dpi)
             written += files
             sections.append(section)
-    steps.start(STEPS[8])
+    steps.start(STEPS[9])
     written.append(write_index(out_dir, label, runs, list(built.values()), figures, context.omissions, sections=sections))
     return written
 

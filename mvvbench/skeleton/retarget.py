@@ -128,33 +128,40 @@ def _kabsch(bones: np.ndarray, targets: np.ndarray, weights: np.ndarray) -> Rota
     return Rotation.from_matrix(U @ D @ Vt)
 
 
+def joint_global_rotation(skeleton: Skeleton, positions: np.ndarray, joint: int, reference: Rotation) -> Rotation:
+    """Per frame, the global rotation of ``joint`` whose bones point along ``positions`` (F, 21, 3)
+    world metres: the smallest turn of ``reference`` (F frames) taking its one bone onto its child's
+    direction, a least-squares fit with a weak pull to ``reference`` where it branches, or
+    ``reference`` itself for a leaf (or a child at zero distance, which gives no direction)."""
+    F = positions.shape[0]
+    lengths = skeleton.bone_lengths
+    kids = [k for k in CHILDREN[joint] if lengths[k] > 1e-9]
+    targets = np.stack([positions[:, k] - positions[:, joint] for k in kids], axis=1) if kids else np.zeros((F, 0, 3))
+    target_norm = np.linalg.norm(targets, axis=-1)
+    if not kids or np.any(target_norm < 1e-9):
+        return reference
+    if len(kids) == 1:
+        bone = skeleton.offsets[kids[0]]
+        swing = quat.minimal_rotation(reference.apply(bone), targets[:, 0])
+        return Rotation.from_quat(swing, scalar_first=True) * reference
+    bones = skeleton.offsets[kids] / lengths[kids, None]
+    prior = np.eye(3)
+    unit_targets = targets / target_norm[..., None]
+    prior_targets = np.stack([reference.apply(e).reshape(F, 3) for e in prior], axis=1)
+    weights = np.concatenate([lengths[kids] / lengths[kids].sum(), np.full(3, 1e-3)])
+    return _kabsch(np.concatenate([bones, prior]), np.concatenate([unit_targets, prior_targets], axis=1), weights)
+
+
+def local_rotations(glob: list[Rotation]) -> np.ndarray:
+    """(F, 21, 4) canonical wxyz local rotations of per-joint global rotations (F frames each)."""
+    local = [glob[0]] + [glob[PARENTS[j]].inv() * glob[j] for j in range(1, NUM_JOINTS)]
+    return np.stack([quat.canonical(r.as_quat(scalar_first=True)) for r in local], axis=1)
+
+
 def retarget_rotations(skeleton: Skeleton, positions: np.ndarray, global_ref: list[Rotation]) -> np.ndarray:
     """(F, 21, 4) wxyz local rotations whose bones follow the file's world bone directions.
 
     ``positions``: (F, 21, 3) mapped joints, world frame, metres; ``global_ref``: per joint, the
     mapped file joint's global rotation (F frames) in world axes.
     """
-    F = positions.shape[0]
-    lengths = skeleton.bone_lengths
-    glob: list[Rotation] = []
-    for j in range(NUM_JOINTS):
-        kids = [k for k in CHILDREN[j] if lengths[k] > 1e-9]
-        targets = np.stack([positions[:, k] - positions[:, j] for k in kids], axis=1) if kids else np.zeros((F, 0, 3))
-        target_norm = np.linalg.norm(targets, axis=-1)
-        if kids and np.any(target_norm < 1e-9):
-            kids = []  # a file bone of zero length gives no direction: fall back to the file's rotation
-        if not kids:
-            glob.append(global_ref[j])
-        elif len(kids) == 1:
-            bone = skeleton.offsets[kids[0]]
-            swing = quat.minimal_rotation(global_ref[j].apply(bone), targets[:, 0])
-            glob.append(Rotation.from_quat(swing, scalar_first=True) * global_ref[j])
-        else:
-            bones = skeleton.offsets[kids] / lengths[kids, None]
-            prior = np.eye(3)
-            unit_targets = targets / target_norm[..., None]
-            prior_targets = np.stack([global_ref[j].apply(e).reshape(F, 3) for e in prior], axis=1)
-            weights = np.concatenate([lengths[kids] / lengths[kids].sum(), np.full(3, 1e-3)])
-            glob.append(_kabsch(np.concatenate([bones, prior]), np.concatenate([unit_targets, prior_targets], axis=1), weights))
-    local = [glob[0]] + [glob[PARENTS[j]].inv() * glob[j] for j in range(1, NUM_JOINTS)]
-    return np.stack([quat.canonical(r.as_quat(scalar_first=True)) for r in local], axis=1)
+    return local_rotations([joint_global_rotation(skeleton, positions, j, global_ref[j]) for j in range(NUM_JOINTS)])

@@ -27,6 +27,7 @@ train:
   epochs: 100
   cnn2_epochs: null         # null: CNN2 trains for `epochs` too
   batch_size: 200
+  cnn2_batch_size: null     # null: CNN2 trains with `batch_size` too
 
 # Synthetic studio (mvvbench synth): the paper's sizes, full HD. ROM: 25 performers x 20 poses
 # x 50 repetitions = 25,000 frames; Ballet: 9434 frames in 5 sequences (1887 each, ~75 s at 25 fps).
@@ -55,3 +56,15 @@ experiment:
 representation:
   histogram:
     bins: 227
+
+# VOX (Table 2's volumetric row) for a GPU (train.accelerator: auto finds it): conf/vox/default.yaml's
+# recipe with wider levels, heatmaps at the cube's own resolution and a longer run; no code changes.
+# Meant with representation.cube.side=48 for its rows (2 x 1.2 m / 48 = the PVH's 5 cm voxels, so no
+# detail is averaged away). Not measured on a GPU yet: `benchmarks/bench_vox.py fit --profile paper`
+# times it where one is.
+vox:
+  channels: [32, 64, 128]
+  heatmap_stride: 1
+  epochs: 60
+  batch_size: 16
+  lr: 1.0e-3

@@ -8,17 +8,18 @@ train:
   arch: small
   conv_widths: null         # the small arch's quarter-width convs
   fc_widths: [256, 1024]    # the paper's 1K and 4K, scaled down by 4 as the convs are
-  epochs: 40                # CNN1 on development ROM (seed 0, quick, 800 training / 160 held-out frames; measured at
+  epochs: 30                # CNN1 on development ROM (seed 0, quick, 800 training / 160 held-out frames; measured at
                             # 3d14433 with `benchmarks/bench_training.py fit --network cnn1 --features <its features>
                             # train.epochs=N`): 20 epochs 86% training accuracy, 63.1% held-out (MAP 73.3); 30: 96.0%,
-                            # 68.8% (78.1); 40: 98.3%, 66.3% (77.2). 30 is as good held out at 3/4 of the time: the
-                            # candidate for make run's 20 minutes, kept at 40 until a make run at 30 regenerates reports/
-  cnn2_epochs: 30           # CNN2 (~320 Ballet frames, 20 trainings in the main job). Development Ballet (seed 0, FC 1K;
-                            # measured at 38d5984 with `benchmarks/bench_training.py fit --network cnn2`): 10 epochs 61 mm
-                            # training / 61 mm held-out MPJPE (7 s), 40: 27 / 27 (28 s), 120: 15 / 18 (92 s), still falling:
-                            # not converged. 30 is a compromise with make run's time, which is meant to be 20 minutes
-                            # (22.9 measured at f7f8ac6 with `make run` in a fresh clone, alone)
-  batch_size: 64
+                            # 68.8% (78.1); 40: 98.3%, 66.3% (77.2). 30 is as good held out at 3/4 of 40's time
+  cnn2_epochs: 20           # CNN2 (~320 Ballet frames, 20 trainings in the main job): at 320 frames a batch of 64 is 5
+  batch_size: 64            # optimiser steps an epoch, and CNN2 was step-starved. Development Ballet (seed 0, FC 1K, turns
+  cnn2_batch_size: 16       # held out; `benchmarks/bench_training.py fit --network cnn2 train.batch_size=B train.cnn2_epochs=E`
+                            # at 38d5984 and at this commit), training / held-out MPJPE and fit seconds: batch 64: 10 epochs
+                            # 61 / 61 mm (7 s), 30: 32 / 29 (21 s), 40: 27 / 27 (28 s), 120: 15 / 18 (92 s); batch 32, 30: 25 / 25
+                            # (23 s); batch 16: 20 epochs 24 / 23 (20 s), 30: 19 / 21 (28 s), 40: 18 / 20 (39 s), 60: 15 / 18 (60 s);
+                            # batch 8, 20: 21 / 22 (29 s). Batch 16 for 20 epochs costs what batch 64 for 30 did and comes within
+                            # 5 mm of where 60 epochs level off (make run's 20 minutes buy no more)
 
 # Synthetic studio (mvvbench synth): ROM 960 frames x 8 views at 320x240 and Ballet 5 x 80 frames x
 # 9 views at 640x480; the target is both within 2 minutes on 2 CPU cores, which

@@ -10,6 +10,7 @@ train:
   epochs: 2
   cnn2_epochs: null
   batch_size: 32
+  cnn2_batch_size: null
   enable_progress_bar: false
 
 # Synthetic studio (mvvbench synth): seconds, for tests.
@@ -38,3 +39,8 @@ experiment:
 representation:
   histogram:
     bins: 32
+
+# VOX (Table 2's volumetric row; conf/vox/default.yaml): seconds on a CPU.
+vox:
+  channels: [4, 8, 8]
+  epochs: 2

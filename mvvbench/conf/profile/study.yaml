@@ -22,7 +22,7 @@ studio:
     frames_per_sequence: 250  # 10 s per sequence at 25 fps, 1250 Ballet frames
 
 experiment:
-  table2_methods: nn,ple,gp,gplvm,reg,reg_ft,mean,oracle  # with the paper's fine-tuning row (REG+FT)
+  table2_methods: nn,ple,gp,gplvm,reg,reg_ft,mean,oracle,vox  # with the paper's fine-tuning row (REG+FT)
   train_seeds: 3            # Table 1: three CNN1 seeds per fold, averaged within the fold
   rom_test_performers: 5    # the paper's split
   rom_folds: 5

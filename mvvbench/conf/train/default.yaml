@@ -7,6 +7,7 @@ fc_widths: ???            # [FC1/FC2 widths the studies compare]: the paper's 1K
 epochs: ???               # CNN1
 cnn2_epochs: ???          # CNN2; null: train.epochs
 batch_size: ???
+cnn2_batch_size: ???      # CNN2; null: train.batch_size
 # The recipe. On ~800 ROM frames the paper's LRN + dropout 0.5 reached 61% training accuracy in 30
 # epochs (underfit); batch norm, no dropout and wrapping longitude reach 96-97% in 40.
 norm: batch               # lrn (the paper's, after conv1 and conv2) | batch (after every conv)
@@ -32,4 +33,7 @@ threads: 1                # torch + BLAS threads of a cell's numerical work (eac
                           # (main_job.sweep_jobs) rather than threads within one.
 # Presentation only (mvvbench.models.settings.PRESENTATION_KEYS): no stage key holds them.
 num_workers: 0            # loader processes (the joblib launcher has crashed with more)
+checkpoint_every_epochs: 5  # last.ckpt every k epochs and after the last (a killed fit resumes from there). Each save
+                          # writes weights and optimiser state (23 MB for CNN2 at quick, FC 1K): one fit of it took 22.4 s
+                          # with a save every epoch, 20.6 s every 5 (same weights; bench_training.py fit, 2 runs each)
 enable_progress_bar: true

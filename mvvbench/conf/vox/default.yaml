@@ -1,7 +1,7 @@
 # VOX (mvvbench.models.vox, trained by mvvbench.models.vox_training.fit_vox): a 3D encoder-decoder on
 # the occupancy cube (conf/representation/cube.yaml), per-joint 3D heatmaps, soft-argmax to positions
 # relative to the centroid. The seed, threads and where it runs are conf/train/default.yaml's.
-# Sized for the quick profile on CPU; conf/vox/paper.yaml is the GPU variant (same code).
+# Sized for the quick profile on CPU; the paper profile's vox section is the GPU variant (same code).
 # Measured with benchmarks/bench_vox.py fit on the seed-0 quick Ballet captures (320 training frames,
 # turns held out, S = 16, 1 thread, 2 shared cores): these settings reach 37.4 mm held-out MPJPE in
 # 38 s of CPU (mean pose: 157.7 mm); 30 epochs 31.3 mm in 81 s; 10 epochs 49.8 mm in 29 s.
