@@ -300,6 +300,21 @@ def test_the_protocol_experiment_refuses_test_takes_that_were_not_imported():
         _held_out_sequences(cfg, ["s1_walking2", "s1_rom1"])
 
 
+def test_the_human36m_protocol_tests_on_subjects_9_and_11_and_trains_on_the_rest():
+    from mvvbench.experiments.table2 import _held_out_sequences
+
+    cfg = compose_config("run", ["experiment=table2_human36m"])
+    section = compose_config("import_dataset", ["name=human36m", "root=.", "output=."]).human36m
+    names = [f"s{s}_{action}" for s in section.subjects for action in ("directions_1", "walking", "sitting_down_2")]
+    fold, test = _held_out_sequences(cfg, names)
+    assert fold == "paper" and test == sorted(f"s{s}_{a}" for s in section.protocol.test.subjects for a in ("directions_1", "walking", "sitting_down_2"))
+    assert cfg.representation.matte.source == "blue_dominance", "the shipped masks, keyed as blue"
+    with pytest.raises(ValueError, match=r"estimation_test_subjects: no capture of \['s9', 's11'\]"):
+        _held_out_sequences(cfg, ["s1_walking", "s5_walking"])
+    with pytest.raises(ValueError, match="none is left to train on"):
+        _held_out_sequences(cfg, ["s9_walking", "s11_walking"])
+
+
 def test_an_option_outside_its_choices_is_refused_naming_it(tmp_path):
     root = one_take(tmp_path, frames=2)
     with pytest.raises(ValueError, match=r"length_mismatch must be one of \('refuse', 'shortest'\), got 'sometimes'"):

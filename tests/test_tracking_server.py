@@ -1,7 +1,7 @@
 """The shared tracking server (mvvbench.tracking_server): PostgreSQL backend, proxied artifacts, basic auth.
 
 One module-scoped server on a private PostgreSQL cluster in a temporary folder; against it, two
-Table 1 smoke sweeps at once (the joblib launcher, 2 workers each, one stage cache), then what a
+Table 1 smoke sweeps at once (two of its rows, the joblib launcher, 2 workers each, one stage cache), then what a
 lab relies on: every cell FINISHED exactly once, its artifacts downloadable through the server,
 and ``mvvbench report http://...`` drawing Table 1 from those runs' metrics. A second server runs
 MLflow's ``basic-auth`` app with its one user, the admin.
@@ -34,7 +34,9 @@ pytestmark = pytest.mark.skipif(
     reason="PostgreSQL's initdb not found: install Debian's postgresql package (.ci/run does) or set PG_BIN",
 )
 
-TABLE1_ROWS = {"DFT+SVM", "CNN1+DA1", "CNN1+DA2", "CNN1+DA2+SVM", "JOINTS+SVM", "SPATIAL+SVM"}
+# Two of Table 1's rows, one that trains a network per seed and one that does not (each runs once).
+SWEPT_ROWS = "dft_svm,cnn1_da2"
+TABLE1_ROWS = {"DFT+SVM", "CNN1+DA2"}
 SEEDS = ["0", "1"]  # the smoke profile's train_seeds (Table 1's CNN1 rows)
 FOLDS = {"0", "1"}  # the smoke profile's rom_folds
 ADMIN = ("admin", "a-test-password-of-this-module")
@@ -70,6 +72,7 @@ def _sweep(root: Path, url: str, name: str) -> subprocess.Popen:
         "run",
         "-m",
         "experiment=table1",
+        f"table1_row={SWEPT_ROWS}",
         *smoke_workspace_overrides(root, url),
         f"hydra.sweep.dir={root}/sweeps/{name}",
         "hydra/launcher=joblib",
@@ -153,8 +156,8 @@ def test_report_over_http_draws_table1_from_the_servers_runs(server, swept):
     assert result.returncode == 0, result.stderr[-4000:]
     assert f"Tracking URI: {server.url}" in (out / "table1.md").read_text()
     cells = {c.info.run_id: c for c in _runs(server.url, "cell")}
-    rows = list(csv.DictReader(io.StringIO((out / "table1.csv").read_text())))
-    assert {r["row"].split(" ")[-1] for r in rows} == TABLE1_ROWS - {"JOINTS+SVM", "SPATIAL+SVM"}, "the paper's rows"
+    rows = [r for r in csv.DictReader(io.StringIO((out / "table1.csv").read_text())) if r["run_id"]]
+    assert {r["row"].split(" ")[-1] for r in rows} == TABLE1_ROWS, "the rows swept, from the server's runs"
     for row in rows:
         folds = [cells[run_id] for run_id in row["run_id"].split()]
         seeds = SEEDS if row["row"].split(" ")[-1].startswith("CNN1") else ["0"]

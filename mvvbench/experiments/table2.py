@@ -285,19 +285,27 @@ def _evaluate(inputs: StageInputs) -> None:
 def _held_out_sequences(cfg: DictConfig, names: list[str], fold: str | None = None) -> tuple[str, list[str]]:
     """(fold, the Ballet sequences it tests on): ``fold`` (default ``experiment.fold``) ``paper`` (the
     last ``experiment.ballet_test_sequences`` names, sorted; or, where a dataset's standard protocol
-    names its test takes, ``experiment.estimation_test_sequences``, sorted) or a fold of
-    ``experiment.ballet_folds``."""
+    names its test takes, ``experiment.estimation_test_sequences`` or the takes of
+    ``experiment.estimation_test_subjects`` (captures named ``<subject>_<sequence>``), sorted) or a
+    fold of ``experiment.ballet_folds``."""
     from mvvbench.models.data import held_out_names
 
     fold = str(cfg.experiment.fold) if fold is None else fold
     listed = cfg.experiment.get("estimation_test_sequences")
-    if fold == "paper" and listed:
-        listed = sorted(map(str, listed))
-        missing = [n for n in listed if n not in names]
-        if missing:
-            raise ValueError(f"experiment.estimation_test_sequences: {missing} are not among the captures {sorted(names)}")
+    subjects = cfg.experiment.get("estimation_test_subjects")
+    if fold == "paper" and (listed or subjects):
+        if listed:
+            listed = sorted(map(str, listed))
+            missing = [n for n in listed if n not in names]
+            if missing:
+                raise ValueError(f"experiment.estimation_test_sequences: {missing} are not among the captures {sorted(names)}")
+        else:
+            prefixes = tuple(f"{str(s).lower()}_" for s in subjects)
+            listed = sorted(n for n in names if n.lower().startswith(prefixes))
+            if not listed:
+                raise ValueError(f"experiment.estimation_test_subjects: no capture of {list(subjects)} among {sorted(names)}")
         if len(listed) >= len(set(names)):
-            raise ValueError(f"experiment.estimation_test_sequences holds every capture {sorted(names)}: none is left to train on")
+            raise ValueError(f"the standard protocol's test takes are every capture {sorted(names)}: none is left to train on")
         return fold, listed
     folds = int(cfg.experiment.ballet_folds)
     return fold, held_out_names(names, fold, folds, int(cfg.experiment.ballet_test_sequences))
