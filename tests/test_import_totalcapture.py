@@ -307,7 +307,9 @@ def test_the_human36m_protocol_tests_on_subjects_9_and_11_and_trains_on_the_rest
     section = compose_config("import_dataset", ["name=human36m", "root=.", "output=."]).human36m
     names = [f"s{s}_{action}" for s in section.subjects for action in ("directions_1", "walking", "sitting_down_2")]
     fold, test = _held_out_sequences(cfg, names)
-    assert fold == "paper" and test == sorted(f"s{s}_{a}" for s in section.protocol.test.subjects for a in ("directions_1", "walking", "sitting_down_2"))
+    assert fold == "paper" and test == sorted(
+        f"s{s}_{a}" for s in section.protocol.test.subjects for a in ("directions_1", "walking", "sitting_down_2")
+    )
     assert cfg.representation.matte.source == "blue_dominance", "the shipped masks, keyed as blue"
     with pytest.raises(ValueError, match=r"estimation_test_subjects: no capture of \['s9', 's11'\]"):
         _held_out_sequences(cfg, ["s1_walking", "s5_walking"])
