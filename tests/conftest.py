@@ -27,10 +27,10 @@ def tables_overrides(root: Path) -> list[str]:
     return smoke_workspace_overrides(root, f"sqlite:///{root}/mlflow.db")
 
 
-def run_table_sweep(root: Path, table: str, name: str) -> subprocess.CompletedProcess:
-    """``mvvbench run -m experiment=TABLE`` on ``root`` as a user runs it (a subprocess), into
+def run_table_sweep(root: Path, table: str, name: str, *overrides: str) -> subprocess.CompletedProcess:
+    """``mvvbench run -m experiment=TABLE [OVERRIDES]`` on ``root`` as a user runs it (a subprocess), into
     ``<root>/sweeps/NAME``; its stdout (the deep links it prints among it) is kept in ``<root>/sweeps/NAME.out``."""
-    command = cli_command("run", "-m", f"experiment={table}", f"hydra.sweep.dir={root}/sweeps/{name}", *tables_overrides(root))
+    command = cli_command("run", "-m", f"experiment={table}", f"hydra.sweep.dir={root}/sweeps/{name}", *tables_overrides(root), *overrides)
     result = subprocess.run(command, cwd=root, env=cli_environment(), capture_output=True, text=True, timeout=900)
     (root / "sweeps").mkdir(parents=True, exist_ok=True)
     (root / "sweeps" / f"{name}.out").write_text(result.stdout)
@@ -54,4 +54,6 @@ def tables_workspace(tmp_path_factory, compose_config) -> Path:
     synthesise_datasets(compose_config("run", tables_overrides(root)), "smoke")
     for table in ("table1", "table2"):
         run_table_sweep(root, table, f"{table}-first")
+    # VOX (beyond the paper) has its own sweep; here at both thresholds, as Table 2's rows are.
+    run_table_sweep(root, "table2_vox", "table2_vox-first", "representation.dynthresh.enabled=false,true")
     return root

@@ -149,7 +149,9 @@ def test_a_missing_rom_capture_is_named_before_the_sweep_only_where_nn_needs_it(
     check_captures(CONF_DIR, [*overrides, "table2_method=reg"], multirun=True)
 
 
-@pytest.mark.parametrize(("asked", "sweeps"), [("false", ["table1", "table2"]), ("true", ["table1", "table2", "learning_curve"])])
+@pytest.mark.parametrize(
+    ("asked", "sweeps"), [("false", ["table1", "table2", "table2_vox"]), ("true", ["table1", "table2", "table2_vox", "learning_curve"])]
+)
 def test_the_main_job_runs_the_learning_curve_after_table2_when_asked(asked, sweeps, monkeypatch, tmp_path):
     from mvvbench import report
     from mvvbench.experiments import main_job

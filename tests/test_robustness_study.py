@@ -170,7 +170,9 @@ def test_a_missing_capture_is_named_before_the_sweep_with_its_synth_command(tmp_
         check_captures(CONF_DIR, [*SMOKE, f"data_dir={tmp_path}", "robustness.setting=facing90_natural,facing30_exact"], multirun=True)
 
 
-@pytest.mark.parametrize(("asked", "sweeps"), [("false", ["table1", "table2"]), ("true", ["table1", "table2", "robustness"])])
+@pytest.mark.parametrize(
+    ("asked", "sweeps"), [("false", ["table1", "table2", "table2_vox"]), ("true", ["table1", "table2", "table2_vox", "robustness"])]
+)
 def test_the_main_job_synthesises_the_settings_then_sweeps_the_study_when_asked(asked, sweeps, monkeypatch, tmp_path):
     from mvvbench import report
     from mvvbench.experiments import main_job
@@ -184,4 +186,4 @@ def test_the_main_job_synthesises_the_settings_then_sweeps_the_study_when_asked(
     monkeypatch.setattr(report, "write_report", lambda *args, **kwargs: calls.append("report"))
     main_job.main(["profile=smoke", f"main_job.robustness={asked}", f"data_dir={tmp_path}", f"tracking_uri=sqlite:///{tmp_path}/m.db"])
     study = ["captures of facing0_natural,facing30_natural,facing90_natural,facing180_natural,facing30_exact,facing180_exact"]
-    assert calls == ["tables' captures", *sweeps[:2], *(study if asked == "true" else []), *sweeps[2:], "report"]
+    assert calls == ["tables' captures", *sweeps[:3], *(study if asked == "true" else []), *sweeps[3:], "report"]

@@ -140,6 +140,7 @@ classifier.seed: {type: int, min: 0}
 main_job.sweep_jobs: {type: int, min: 1}
 main_job.robustness: {type: bool}
 main_job.learning_curve: {type: bool}
+main_job.table2_vox: {type: bool}
 learning_curve.strides: {type: int, min: 1, each: true}
 robustness.folds: {type: int, min: 1}
 robustness.rom.performers: {type: int, min: 1}

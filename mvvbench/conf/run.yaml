@@ -21,6 +21,7 @@ tracking_uri: ${oc.env:MLFLOW_TRACKING_URI,sqlite:///mlflow.db}
 # The main job (`mvvbench` with no arguments; mvvbench.experiments.main_job).
 main_job:
   sweep_jobs: 3                     # table cells run side by side (Hydra's joblib launcher, one torch thread each when jobs >= cores; one more job than the 2 cores keeps them busy while a cell waits on a stage lock or the tracking store); 1: one after another
+  table2_vox: true                  # after Table 2, VOX at the paper's configuration (conf/experiment/table2_vox.yaml); false where experiment.table2_methods has vox (the study profile: both thresholds)
   learning_curve: false             # after Table 2, the learning curve (conf/experiment/learning_curve.yaml): its sweep on Table 2's captures; the study profile sets it
   datasets:                         # the dataset synthesised for each role (conf/dataset/<name>.yaml, which must declare that role)
     classification: rom

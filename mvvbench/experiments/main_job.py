@@ -3,7 +3,9 @@
 1. Synthesise ROM and Ballet at the profile's sizes under ``data_dir`` (skipped when the files
    are there, valid, and were written by the same synth config: a stamp file remembers it).
 2. Run ``mvvbench run -m experiment=table1`` and then ``experiment=table2`` (subprocesses, so
-   each sweep is exactly what a user would run; their progress streams to this console).
+   each sweep is exactly what a user would run; their progress streams to this console), then,
+   where the profile asks for it (``main_job.table2_vox``), ``experiment=table2_vox``: VOX's
+   Table 2 cells at the paper's configuration.
 3. Where the profile asks for it (``main_job.learning_curve``), run ``mvvbench run -m
    experiment=learning_curve`` on the same captures (its stride-1 cells reuse Table 2's stages).
 4. Where the profile asks for it (``main_job.robustness``), synthesise the robustness study's ROM
@@ -149,6 +151,8 @@ def main(overrides: Sequence[str] | None = None) -> Path:
     sweep_overrides = parallel_overrides(int(run_cfg.main_job.sweep_jobs))
     for table in TABLES:
         run_sweep(table, [*sweep_overrides, *overrides])
+    if run_cfg.main_job.table2_vox:
+        run_sweep("table2_vox", [*sweep_overrides, *overrides])
     if run_cfg.main_job.learning_curve:
         run_sweep("learning_curve", [*sweep_overrides, *overrides])
     if run_cfg.main_job.robustness:

@@ -10,10 +10,11 @@ defaults:
   - override /table2_method: nn
 experiment:
   table: table2
-  # The methods the sweep runs (conf/table2_method/): the paper's, its floor and ceiling, and VOX
-  # (beyond the paper: docs/vox.md). The study profile adds reg_ft, the paper's fine-tuning
-  # experiment (20 more CNN2 trainings, more than the quick profile's 20 minutes allow).
-  table2_methods: nn,ple,gp,gplvm,reg,mean,oracle,vox
+  # The methods the sweep runs (conf/table2_method/): the paper's, its floor and ceiling. The study
+  # profile adds reg_ft, the paper's fine-tuning experiment (20 more CNN2 trainings, more than the
+  # quick profile's 20 minutes allow), and vox (beyond the paper: docs/vox.md), which the quick
+  # profile's main job runs at the paper's configuration only (conf/experiment/table2_vox.yaml).
+  table2_methods: nn,ple,gp,gplvm,reg,mean,oracle
   cell_builder:
     _target_: mvvbench.experiments.table2.build_cell
 hydra:

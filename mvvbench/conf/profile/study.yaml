@@ -42,6 +42,7 @@ experiment:
 # fixed epoch count, time ~ frames: 7/8 of one of Table 2's 4K REG trainings) and NN's facing and
 # embedding stages on as many frames. Not yet timed on its own.
 main_job:
+  table2_vox: false         # VOX is in Table 2's sweep here, at both thresholds
   learning_curve: true
   robustness: true
 robustness:
