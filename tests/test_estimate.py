@@ -349,7 +349,8 @@ def test_follow_estimates_frames_as_a_background_writer_appends_them(world, tmp_
 def test_estimating_the_test_sequence_gives_the_metrics_table2_tracked(tmp_path, monkeypatch, compose_config):
     """Table 2 cells at the smoke profile, tracked in a sqlite store, log and register their
     estimators; ``mvvbench estimate`` on the test sequence with the registered model prints
-    (and returns) the metrics the cell tracked. NN covers CNN1 + embedding + facing; REG CNN2."""
+    (and returns) the metrics the cell tracked. NN covers CNN1 + embedding + facing; REG CNN2; VOX the
+    occupancy cube, its network and the retargeting."""
     from mvvbench.base import tracking_store
     from mvvbench.estimate import cli
     from mvvbench.experiments.main_job import synthesise_datasets
@@ -365,7 +366,7 @@ def test_estimating_the_test_sequence_gives_the_metrics_table2_tracked(tmp_path,
         "experiment=table2",
     ]
     synthesise_datasets(compose_config("run", overrides), "smoke")
-    for method in ("NN", "REG"):
+    for method in ("NN", "REG", "VOX"):
         result = run_cell(
             compose_config("run", [*overrides, f"table2_method={method.lower()}"]), sweep=SweepContext(f"test-{method}", single=True)
         )

@@ -368,9 +368,18 @@ def vox_training_summary(
 
 
 def predict_vox(
-    model: VoxModel, cubes: np.ndarray, *, centroids: np.ndarray | None = None, batch_size: int = 64, progress: bool = True
+    model: VoxModel,
+    cubes: np.ndarray,
+    *,
+    centroids: np.ndarray | None = None,
+    batch_size: int = 64,
+    progress: bool = True,
+    threads: int = 1,
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Joint positions, and the rotation head's local rotations, of (N, 1, S, S, S) cubes (may be memory-mapped).
+
+    On ``threads`` torch and BLAS threads (one by default): the 3D convolutions sum in an order that
+    depends on the thread count, and an estimator must give back the figures its Table 2 cell tracked.
 
     Returns:
         positions (N, 21, 3) float64 metres: relative to each frame's centroid, or world positions
@@ -386,7 +395,7 @@ def predict_vox(
     model.eval()
     positions, matrices = [], []
     try:
-        with torch.inference_mode():
+        with torch.inference_mode(), fixed_threads(threads):
             for start in tqdm(range(0, len(cubes), batch_size), desc="VOX positions", disable=not progress, leave=False):
                 batch = torch.from_numpy(np.array(cubes[start : start + batch_size], dtype=np.float32)).to(model.device)
                 p, r = model(batch)
