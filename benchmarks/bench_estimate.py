@@ -61,15 +61,9 @@ def compose(profile: str):
 def vox_estimator(vox_cfg, skeleton: np.ndarray, mean_rotations: np.ndarray) -> Estimator:
     """VOX at the profile's size (untrained weights), retargeting with ``mean_rotations`` (21, 4) wxyz."""
     from mvvbench.experiments.common import container
-    from mvvbench.models.vox_training import VoxModel
+    from mvvbench.models.vox_training import vox_model
 
-    vox = container(vox_cfg.vox)
-    network = VoxModel(
-        channels=vox["channels"],
-        half_side_m=float(vox_cfg.representation.histogram.r_max_m),
-        **{k: vox[k] for k in ("heatmap_stride", "rotation_head", "yaw_deg", "rotation_weight", "heatmap_weight", "heatmap_sigma")},
-        **{k: vox[k] for k in ("optimizer", "lr", "momentum", "weight_decay", "scheduler", "warmup_epochs")},
-    ).eval()
+    network = vox_model(container(vox_cfg.vox), half_side_m=float(vox_cfg.representation.histogram.r_max_m)).eval()
     representation = container(vox_cfg.representation)
     return Estimator(
         kind="volumetric", method="VOX", representation=representation, skeleton=skeleton, network=network, mean_pose=mean_rotations

@@ -138,17 +138,11 @@ def test_a_volumetric_estimator_reads_cubes_retargets_its_positions_and_round_tr
 
     from mvvbench.experiments.common import container
     from mvvbench.models.vox import positions_to_rotations
-    from mvvbench.models.vox_training import VoxModel
+    from mvvbench.models.vox_training import vox_model
 
     cfg = compose_config("run", [*SMOKE, "table2_method=vox"])
-    vox = container(cfg.vox)
     torch.manual_seed(0)
-    network = VoxModel(
-        channels=vox["channels"],
-        half_side_m=float(cfg.representation.histogram.r_max_m),
-        **{k: vox[k] for k in ("heatmap_stride", "rotation_head", "yaw_deg", "rotation_weight", "heatmap_weight", "heatmap_sigma")},
-        **{k: vox[k] for k in ("optimizer", "lr", "momentum", "weight_decay", "scheduler", "warmup_epochs")},
-    ).eval()
+    network = vox_model(container(cfg.vox), half_side_m=float(cfg.representation.histogram.r_max_m)).eval()
     mean_pose = np.tile([1.0, 0.0, 0.0, 0.0], (21, 1))
     estimator = Estimator(
         kind="volumetric",

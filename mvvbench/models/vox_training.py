@@ -232,6 +232,21 @@ def _check_inputs(cubes: np.ndarray, positions: np.ndarray, rotations: np.ndarra
         raise ValueError(f"expected rotations ({len(cubes)}, {NUM_JOINTS}, 4) wxyz, got {tuple(rotations.shape)}")
 
 
+def vox_model(vox: Mapping[str, Any], *, half_side_m: float) -> VoxModel:
+    """A fresh VoxModel of a ``vox`` section (``conf/vox/*.yaml``) for cubes of half-side ``half_side_m`` metres."""
+    return VoxModel(
+        channels=vox["channels"],
+        heatmap_stride=int(vox["heatmap_stride"]),
+        rotation_head=bool(vox["rotation_head"]),
+        half_side_m=float(half_side_m),
+        yaw_deg=float(vox["yaw_deg"]),
+        rotation_weight=float(vox["rotation_weight"]),
+        heatmap_weight=float(vox["heatmap_weight"]),
+        heatmap_sigma=float(vox["heatmap_sigma"]),
+        **{key: vox[key] for key in ("optimizer", "lr", "momentum", "weight_decay", "scheduler", "warmup_epochs")},
+    )
+
+
 def fit_vox(
     train_cubes: np.ndarray,
     train_targets: np.ndarray,
@@ -276,17 +291,7 @@ def fit_vox(
     devices, strategy = _parallelism({**train, "batch_size": vox["batch_size"]})
     L.seed_everything(int(train["seed"]), workers=True, verbose=False)
     with fixed_threads(int(train["threads"])):
-        model = VoxModel(
-            channels=vox["channels"],
-            heatmap_stride=int(vox["heatmap_stride"]),
-            rotation_head=bool(vox["rotation_head"]),
-            half_side_m=float(half_side_m),
-            yaw_deg=float(vox["yaw_deg"]),
-            rotation_weight=float(vox["rotation_weight"]),
-            heatmap_weight=float(vox["heatmap_weight"]),
-            heatmap_sigma=float(vox["heatmap_sigma"]),
-            **{key: vox[key] for key in ("optimizer", "lr", "momentum", "weight_decay", "scheduler", "warmup_epochs")},
-        )
+        model = vox_model(vox, half_side_m=half_side_m)
         if train_cubes.shape[2] % model.net.divisor:
             raise ValueError(f"cube side {train_cubes.shape[2]} is not a multiple of {model.net.divisor} (vox.channels {vox['channels']})")
         loader = DataLoader(
