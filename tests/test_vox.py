@@ -126,24 +126,30 @@ def synthetic_frames(count: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.
     return cubes.numpy(), relative.astype(np.float32), rotations
 
 
+# A tiny cube network's trunk and recipe (VOX's and VOX3D's tests share them).
+TINY_CUBE_NETWORK = {
+    "channels": [4, 8, 16],
+    "epochs": 2,
+    "batch_size": 4,
+    "optimizer": "adamw",
+    "lr": 3e-3,
+    "momentum": 0.9,
+    "weight_decay": 0.0,
+    "scheduler": "none",
+    "warmup_epochs": 0,
+    "yaw_deg": 180.0,
+}
+
+
 def tiny_config(**vox) -> dict:
     return {
         "vox": {
-            "channels": [4, 8, 16],
+            **TINY_CUBE_NETWORK,
             "heatmap_stride": 1,
             "rotation_head": False,
             "rotation_weight": 1.0,
             "heatmap_weight": 0.1,
             "heatmap_sigma": 1.0,
-            "epochs": 2,
-            "batch_size": 4,
-            "optimizer": "adamw",
-            "lr": 3e-3,
-            "momentum": 0.9,
-            "weight_decay": 0.0,
-            "scheduler": "none",
-            "warmup_epochs": 0,
-            "yaw_deg": 180.0,
             **vox,
         },
         "train": {

@@ -8,7 +8,10 @@ import math
 import numpy as np
 import pytest
 import torch
-from test_vox import one_thread  # noqa: F401 (autouse: every test here on one torch thread)
+from test_vox import (
+    TINY_CUBE_NETWORK,
+    one_thread,  # noqa: F401 (autouse: every test here on one torch thread)
+)
 from test_vox import tiny_config as vox_config
 
 from mvvbench.models.vox import VoxNet, rotate_about_vertical, rotate_volume_about_vertical
@@ -45,20 +48,7 @@ def labelled_cubes(count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
 
 def tiny_config(**vox3d) -> dict:
     return {
-        "vox3d": {
-            "channels": [4, 8, 16],
-            "dropout": 0.0,
-            "epochs": 2,
-            "batch_size": 4,
-            "optimizer": "adamw",
-            "lr": 3e-3,
-            "momentum": 0.9,
-            "weight_decay": 0.0,
-            "scheduler": "none",
-            "warmup_epochs": 0,
-            "yaw_deg": 180.0,
-            **vox3d,
-        },
+        "vox3d": {**TINY_CUBE_NETWORK, "dropout": 0.0, **vox3d},
         "train": vox_config()["train"],
     }
 

@@ -50,6 +50,7 @@ from lightning.pytorch.loggers import Logger
 from lightning.pytorch.plugins.environments import LightningEnvironment
 from lightning.pytorch.strategies import DDPStrategy, Strategy
 from omegaconf import DictConfig, OmegaConf
+from torch.utils.data import DataLoader
 
 from mvvbench.base.threads import fixed_threads
 from mvvbench.models.augment import Representation, representation_of
@@ -191,11 +192,48 @@ def _fit(
     datamodule = HistogramDataModule(
         train_data, val_data, task=task, batch_size=int(train["batch_size"]) // devices, num_workers=int(train["num_workers"])
     )
+    epochs, step = fit_checkpointed(
+        model,
+        datamodule,
+        devices=devices,
+        strategy=strategy,
+        epochs=int(train["epochs"]),
+        train=train,
+        checkpoint_dir=checkpoint_dir,
+        logger=logger,
+        callbacks=callbacks,
+        validate=val_data is not None and len(val_data) > 0,
+    )
+    write_training_summary(
+        model, training_summary(model, task, train_data, val_data, epochs=epochs), checkpoint_dir=checkpoint_dir, logger=logger, step=step
+    )
+    return model
+
+
+def fit_checkpointed(
+    model: L.LightningModule,
+    data: L.LightningDataModule | DataLoader,
+    *,
+    devices: int,
+    strategy: str | Strategy,
+    epochs: int,
+    train: Mapping[str, Any],
+    checkpoint_dir: Path,
+    logger: Logger | None,
+    callbacks: Sequence[Callback],
+    validate: bool,
+) -> tuple[int, int]:
+    """Fit ``model`` for ``epochs`` epochs on ``data`` (a datamodule, or the training loader) with
+    Lightning's Trainer, as ``train`` says (``accelerator``, ``precision``, ``deterministic``,
+    ``threads``, ``checkpoint_every_epochs``, ``enable_progress_bar``) on ``devices`` and ``strategy``
+    (``_parallelism``), checkpointing into ``checkpoint_dir`` and resuming from its ``last.ckpt``.
+    Call it inside the seed and thread settings. Returns (epochs run, optimiser steps); the model is
+    left in eval mode."""
     if logger is not None and devices > 1:
         getattr(logger, "experiment", None)  # create the run now: rank 0 and this process then share it
     threads = [_TorchThreads(int(train["threads"]))] if devices > 1 else []
     trainer = L.Trainer(
-        max_epochs=int(train["epochs"]),
+        max_epochs=int(epochs),
         accelerator=train["accelerator"],
         devices=devices,
         strategy=strategy,
@@ -206,11 +244,12 @@ def _fit(
         enable_progress_bar=bool(train["enable_progress_bar"]),
         enable_model_summary=False,
         num_sanity_val_steps=0,
-        limit_val_batches=None if val_data is not None and len(val_data) else 0,
+        limit_val_batches=None if validate else 0,
         log_every_n_steps=1,
         default_root_dir=checkpoint_dir,
     )
     resume = "last" if (checkpoint_dir / "last.ckpt").exists() else None
+    fit_data = {"datamodule": data} if isinstance(data, L.LightningDataModule) else {"train_dataloaders": data}
     # The trainer switches deterministic algorithms on for the whole process; put it back after.
     deterministic_before = (torch.are_deterministic_algorithms_enabled(), torch.is_deterministic_algorithms_warn_only_enabled())
     with warnings.catch_warnings():
@@ -218,23 +257,30 @@ def _fit(
         warnings.filterwarnings("ignore", message=r".*does not have many workers.*")
         # fit_config.json lives beside the checkpoints on purpose.
         warnings.filterwarnings("ignore", message=r".*exists and is not empty.*")
+        # grid_sample's backward (VOX's yaw augmentation) has no deterministic CUDA kernel; the cubes need no gradient.
+        warnings.filterwarnings("ignore", message=r".*grid_sampler_3d_backward.*")
         try:
-            trainer.fit(model, datamodule=datamodule, ckpt_path=resume)
+            trainer.fit(model, ckpt_path=resume, **fit_data)
         finally:
             torch.use_deterministic_algorithms(deterministic_before[0], warn_only=deterministic_before[1])
     model.eval()
-    epochs, step = trainer.current_epoch, trainer.global_step
     if devices > 1:  # the ranks' loop progress stays with them; their last checkpoint has it
         saved = torch.load(checkpoint_dir / "last.ckpt", map_location="cpu", weights_only=True)
-        epochs, step = int(saved["epoch"]) + 1, int(saved["global_step"])
-    summary = training_summary(model, task, train_data, val_data, epochs=epochs)
+        return int(saved["epoch"]) + 1, int(saved["global_step"])
+    return trainer.current_epoch, trainer.global_step
+
+
+def write_training_summary(
+    model: L.LightningModule, summary: dict[str, Any], *, checkpoint_dir: Path, logger: Logger | None, step: int
+) -> None:
+    """Keep a fit's ``summary`` (it has ``epochs``): ``training_summary.json`` in ``checkpoint_dir``,
+    ``model.training_summary``, and its float figures logged as ``train/final_<key>`` at ``step``."""
     (checkpoint_dir / SUMMARY_FILE).write_text(json.dumps(summary, indent=2))
     if logger is not None:
         final = {f"train/final_{k}": float(v) for k, v in summary.items() if isinstance(v, float)}
-        logger.log_metrics({**final, "epoch": max(0, epochs - 1)}, step=step)
+        logger.log_metrics({**final, "epoch": max(0, int(summary["epochs"]) - 1)}, step=step)
         logger.save()
     model.training_summary = summary
-    return model
 
 
 def _evaluate(model: HistogramNetwork, task: Task, data: HistogramSet, prefix: str, mean_pose: torch.Tensor | None) -> dict[str, float]:

@@ -19,7 +19,6 @@ as VOX reads them).
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -31,17 +30,15 @@ import torch
 import torch.nn.functional as F
 from lightning.pytorch.callbacks import Callback
 from lightning.pytorch.loggers import Logger
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 from torch import nn
 from torch.utils.data import Dataset
 from tqdm.auto import tqdm
 
 from mvvbench.base.threads import fixed_threads
 from mvvbench.models.network import OPTIMIZERS, SCHEDULERS, HistogramNetwork
-from mvvbench.models.settings import computing_settings
-from mvvbench.models.train import SUMMARY_FILE, _check_or_record_config
 from mvvbench.models.vox import encoder_layers, rotate_volume_about_vertical
-from mvvbench.models.vox_training import TRAIN_SETTINGS, load_cube_network, save_cube_network, train_cube_module
+from mvvbench.models.vox_training import check_cubes, fit_cube_network, load_cube_network, save_cube_network, training_sections
 
 VOX3D_SETTINGS = (
     "channels",
@@ -171,18 +168,6 @@ class LabelledCubes(Dataset):
         return torch.from_numpy(np.ascontiguousarray(self.cubes[rows], dtype=np.float32)), torch.from_numpy(self.labels[rows])
 
 
-def _sections(cfg: Mapping[str, Any] | DictConfig) -> dict[str, dict[str, Any]]:
-    root = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(dict(cfg))
-    missing = [name for name in ("vox3d", "train") if name not in root]
-    if missing:
-        raise ValueError(f"VOX3D training config lacks section(s) {missing}; it has {sorted(root.keys())}")
-    sections = {name: OmegaConf.to_container(root[name], resolve=True) for name in ("vox3d", "train")}
-    absent = [f"vox3d.{key}" for key in VOX3D_SETTINGS if key not in sections["vox3d"]]
-    if absent:
-        raise ValueError(f"VOX3D training config lacks {absent} (conf/vox3d/default.yaml sets every one)")
-    return sections  # type: ignore[return-value]
-
-
 def vox3d_model(vox3d: Mapping[str, Any], *, num_classes: int) -> Vox3DModel:
     """A fresh Vox3DModel of a ``vox3d`` section (``conf/vox3d/*.yaml``)."""
     return Vox3DModel(
@@ -215,52 +200,34 @@ def fit_vox3d(
         The trained model in eval mode, with ``training_summary`` (``task``, ``epochs``,
         ``train_frames``, ``train_accuracy``: on the un-augmented training frames, a fraction).
     """
-    sections = _sections(cfg)
+    sections = training_sections(cfg, "vox3d", VOX3D_SETTINGS)
     vox3d, train = sections["vox3d"], sections["train"]
     labels = np.asarray(train_labels)
-    if train_cubes.ndim != 5 or train_cubes.shape[1] != 1 or len(set(train_cubes.shape[2:])) != 1 or len(train_cubes) == 0:
-        raise ValueError(f"expected cubes (F, 1, S, S, S) with F > 0, got {tuple(train_cubes.shape)}")
+    check_cubes(train_cubes)
     if labels.shape != (len(train_cubes),) or labels.min() < 0 or labels.max() >= num_classes:
         raise ValueError(f"expected ({len(train_cubes)},) labels in [0, {num_classes}), got shape {labels.shape}")
-    checkpoint_dir = Path(checkpoint_dir)
-    checkpoint_dir.mkdir(parents=True, exist_ok=True)
-    record = {
-        "task": "vox3d",
-        "vox3d": vox3d,
-        "train": {key: computing_settings(train)[key] for key in TRAIN_SETTINGS},
-        "data": {"train_frames": len(train_cubes), "cube_shape": list(train_cubes.shape[1:]), "num_classes": int(num_classes)},
-    }
-    _check_or_record_config(checkpoint_dir, record)
-    L.seed_everything(int(train["seed"]), workers=True, verbose=False)
-    with fixed_threads(int(train["threads"])):
-        model = vox3d_model(vox3d, num_classes=num_classes)
-        if train_cubes.shape[2] % model.net.divisor:
-            raise ValueError(
-                f"cube side {train_cubes.shape[2]} is not a multiple of {model.net.divisor} (vox3d.channels {vox3d['channels']})"
-            )
-        epochs, step = train_cube_module(
-            model,
-            LabelledCubes(train_cubes, labels, np.arange(len(train_cubes))),
-            batch_size=int(vox3d["batch_size"]),
-            epochs=int(vox3d["epochs"]),
-            train=train,
-            checkpoint_dir=checkpoint_dir,
-            logger=logger,
-            callbacks=callbacks,
-        )
+
+    def summarise(model: Vox3DModel, epochs: int) -> dict[str, Any]:
         scores = vox3d_class_scores(model, train_cubes, progress=False, threads=int(train["threads"]))
-    summary = {
-        "task": "vox3d",
-        "epochs": int(epochs),
-        "train_frames": len(train_cubes),
-        "train_accuracy": float(np.mean(scores.argmax(1) == labels)),
-    }
-    (checkpoint_dir / SUMMARY_FILE).write_text(json.dumps(summary, indent=2))
-    if logger is not None:
-        logger.log_metrics({"train/final_train_accuracy": summary["train_accuracy"], "epoch": max(0, epochs - 1)}, step=step)
-        logger.save()
-    model.training_summary = summary
-    return model
+        return {
+            "task": "vox3d",
+            "epochs": int(epochs),
+            "train_frames": len(train_cubes),
+            "train_accuracy": float(np.mean(scores.argmax(1) == labels)),
+        }
+
+    return fit_cube_network(
+        lambda: vox3d_model(vox3d, num_classes=num_classes),
+        LabelledCubes(train_cubes, labels, np.arange(len(train_cubes))),
+        network="vox3d",
+        settings=vox3d,
+        train=train,
+        data_record={"train_frames": len(train_cubes), "cube_shape": list(train_cubes.shape[1:]), "num_classes": int(num_classes)},
+        checkpoint_dir=checkpoint_dir,
+        logger=logger,
+        callbacks=callbacks,
+        summarise=summarise,
+    )
 
 
 def _batched(model: Vox3DModel, cubes: np.ndarray, read: str, *, batch_size: int, progress: bool, threads: int) -> np.ndarray:

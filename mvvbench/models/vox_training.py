@@ -25,10 +25,8 @@ their parents and do not change.
 
 from __future__ import annotations
 
-import json
 import math
-import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -44,7 +42,7 @@ from tqdm.auto import tqdm
 from mvvbench.base.threads import fixed_threads
 from mvvbench.models.network import OPTIMIZERS, SCHEDULERS, HistogramNetwork
 from mvvbench.models.settings import computing_settings
-from mvvbench.models.train import SUMMARY_FILE, EpochCheckpoint, _check_or_record_config, _parallelism, _TorchThreads
+from mvvbench.models.train import _check_or_record_config, _parallelism, fit_checkpointed, write_training_summary
 from mvvbench.models.vox import (
     VoxNet,
     heatmap_loss,
@@ -211,21 +209,29 @@ def _already_batched(batch: tuple[torch.Tensor, ...]) -> tuple[torch.Tensor, ...
     return batch
 
 
-def _sections(cfg: Mapping[str, Any] | DictConfig) -> dict[str, dict[str, Any]]:
+def training_sections(cfg: Mapping[str, Any] | DictConfig, network: str, settings: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """The ``network`` section (``vox`` or ``vox3d``, which must set every key of ``settings``) and the
+    ``train`` section of ``cfg``, resolved to plain dicts."""
     root = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(dict(cfg))
-    missing = [name for name in ("vox", "train") if name not in root]
+    label = network.upper()
+    missing = [name for name in (network, "train") if name not in root]
     if missing:
-        raise ValueError(f"VOX training config lacks section(s) {missing}; it has {sorted(root.keys())}")
-    sections = {name: OmegaConf.to_container(root[name], resolve=True) for name in ("vox", "train")}
-    absent = [f"vox.{key}" for key in VOX_SETTINGS if key not in sections["vox"]]
+        raise ValueError(f"{label} training config lacks section(s) {missing}; it has {sorted(root.keys())}")
+    sections = {name: OmegaConf.to_container(root[name], resolve=True) for name in (network, "train")}
+    absent = [f"{network}.{key}" for key in settings if key not in sections[network]]
     if absent:
-        raise ValueError(f"VOX training config lacks {absent} (conf/vox/default.yaml sets every one)")
+        raise ValueError(f"{label} training config lacks {absent} (conf/{network}/default.yaml sets every one)")
     return sections  # type: ignore[return-value]
 
 
-def _check_inputs(cubes: np.ndarray, positions: np.ndarray, rotations: np.ndarray | None) -> None:
+def check_cubes(cubes: np.ndarray) -> None:
+    """Refuse anything but a non-empty (F, 1, S, S, S) stack of cubes."""
     if cubes.ndim != 5 or cubes.shape[1] != 1 or len(set(cubes.shape[2:])) != 1 or len(cubes) == 0:
         raise ValueError(f"expected cubes (F, 1, S, S, S) with F > 0, got {tuple(cubes.shape)}")
+
+
+def _check_inputs(cubes: np.ndarray, positions: np.ndarray, rotations: np.ndarray | None) -> None:
+    check_cubes(cubes)
     if positions.shape != (len(cubes), NUM_JOINTS, 3):
         raise ValueError(f"expected positions ({len(cubes)}, {NUM_JOINTS}, 3) relative to the centroids, got {tuple(positions.shape)}")
     if rotations is not None and rotations.shape != (len(cubes), NUM_JOINTS, 4):
@@ -272,107 +278,92 @@ def fit_vox(
     Returns:
         The trained model in eval mode, with ``training_summary``.
     """
-    sections = _sections(cfg)
+    sections = training_sections(cfg, "vox", VOX_SETTINGS)
     vox, train = sections["vox"], sections["train"]
     train_targets = np.asarray(train_targets)
     _check_inputs(train_cubes, train_targets, train_rotations)
     if vox["rotation_head"] and train_rotations is None:
         raise ValueError("vox.rotation_head is on: fit_vox needs train_rotations (F, 21, 4) wxyz")
     rotations = train_rotations if vox["rotation_head"] else None
+    return fit_cube_network(
+        lambda: vox_model(vox, half_side_m=half_side_m),
+        CubeDataset(train_cubes, train_targets, rotations, np.arange(len(train_cubes))),
+        network="vox",
+        settings=vox,
+        train=train,
+        data_record={"train_frames": len(train_cubes), "cube_shape": list(train_cubes.shape[1:]), "half_side_m": float(half_side_m)},
+        checkpoint_dir=checkpoint_dir,
+        logger=logger,
+        callbacks=callbacks,
+        summarise=lambda model, epochs: vox_training_summary(model, train_cubes, train_targets, rotations, epochs=epochs),
+    )
+
+
+def fit_cube_network(
+    build: Callable[[], L.LightningModule],
+    dataset: Dataset,
+    *,
+    network: str,
+    settings: Mapping[str, Any],
+    train: Mapping[str, Any],
+    data_record: dict[str, Any],
+    checkpoint_dir: Path | str,
+    logger: Logger | None,
+    callbacks: Sequence[Callback],
+    summarise: Callable[[Any, int], dict[str, Any]],
+) -> Any:
+    """Build and fit a cube network (VOX, VOX3D) on ``dataset``'s already-batched cubes, checkpointed
+    and resumable as ``mvvbench.models.train``'s networks are.
+
+    Args:
+        build: makes the fresh network (called after seeding, on ``train.threads`` threads); its
+            ``net.divisor`` must divide the cube side.
+        network: its section's name (``vox``, ``vox3d``), which also names its task in the records.
+        settings: that section (``epochs``, ``batch_size``, ``channels``, ...); train: ``train``'s.
+        data_record: what ``fit_config.json`` records of the data (the cube shape first among them).
+        summarise: (model, epochs run) -> the training summary (it has ``epochs``).
+    Returns:
+        The trained network in eval mode, with ``training_summary``.
+    """
     checkpoint_dir = Path(checkpoint_dir)
     checkpoint_dir.mkdir(parents=True, exist_ok=True)
     record = {
-        "task": "vox",
-        "vox": vox,
+        "task": network,
+        network: dict(settings),
         "train": {key: computing_settings(train)[key] for key in TRAIN_SETTINGS},
-        "data": {"train_frames": len(train_cubes), "cube_shape": list(train_cubes.shape[1:]), "half_side_m": float(half_side_m)},
+        "data": data_record,
     }
     _check_or_record_config(checkpoint_dir, record)
+    cube_side = int(data_record["cube_shape"][1])
     L.seed_everything(int(train["seed"]), workers=True, verbose=False)
     with fixed_threads(int(train["threads"])):
-        model = vox_model(vox, half_side_m=half_side_m)
-        if train_cubes.shape[2] % model.net.divisor:
-            raise ValueError(f"cube side {train_cubes.shape[2]} is not a multiple of {model.net.divisor} (vox.channels {vox['channels']})")
-        dataset = CubeDataset(train_cubes, train_targets, rotations, np.arange(len(train_cubes)))
-        epochs, step = train_cube_module(
-            model,
+        model = build()
+        if cube_side % model.net.divisor:
+            raise ValueError(f"cube side {cube_side} is not a multiple of {model.net.divisor} ({network}.channels {settings['channels']})")
+        devices, strategy = _parallelism({**train, "batch_size": settings["batch_size"]})
+        loader = DataLoader(
             dataset,
-            batch_size=int(vox["batch_size"]),
-            epochs=int(vox["epochs"]),
+            batch_size=int(settings["batch_size"]) // devices,
+            shuffle=True,
+            num_workers=int(train["num_workers"]),
+            collate_fn=_already_batched,
+            persistent_workers=int(train["num_workers"]) > 0,
+        )
+        epochs, step = fit_checkpointed(
+            model,
+            loader,
+            devices=devices,
+            strategy=strategy,
+            epochs=int(settings["epochs"]),
             train=train,
             checkpoint_dir=checkpoint_dir,
             logger=logger,
             callbacks=callbacks,
+            validate=False,
         )
-        summary = vox_training_summary(model, train_cubes, train_targets, rotations, epochs=epochs)
-    (checkpoint_dir / SUMMARY_FILE).write_text(json.dumps(summary, indent=2))
-    if logger is not None:
-        logger.log_metrics(
-            {f"train/final_{k}": float(v) for k, v in summary.items() if isinstance(v, float)} | {"epoch": max(0, epochs - 1)}, step=step
-        )
-        logger.save()
-    model.training_summary = summary
+        summary = summarise(model, epochs)
+    write_training_summary(model, summary, checkpoint_dir=checkpoint_dir, logger=logger, step=step)
     return model
-
-
-def train_cube_module(
-    model: L.LightningModule,
-    dataset: Dataset,
-    *,
-    batch_size: int,
-    epochs: int,
-    train: Mapping[str, Any],
-    checkpoint_dir: Path,
-    logger: Logger | None,
-    callbacks: Sequence[Callback],
-) -> tuple[int, int]:
-    """Fit a cube network (VOX, VOX3D) for ``epochs`` epochs on ``dataset``'s already-batched items,
-    as ``train`` says (``accelerator``, ``devices``, ``strategy``, ``precision``, ``deterministic``,
-    ``num_workers``, ``threads``, ``checkpoint_every_epochs``, ``enable_progress_bar``), with
-    checkpoints in ``checkpoint_dir`` (resumed from ``last.ckpt``). Call it inside the seed and
-    thread settings. Returns (epochs run, optimiser steps); the model is left in eval mode."""
-    devices, strategy = _parallelism({**train, "batch_size": batch_size})
-    loader = DataLoader(
-        dataset,
-        batch_size=int(batch_size) // devices,
-        shuffle=True,
-        num_workers=int(train["num_workers"]),
-        collate_fn=_already_batched,
-        persistent_workers=int(train["num_workers"]) > 0,
-    )
-    threads = [_TorchThreads(int(train["threads"]))] if devices > 1 else []
-    trainer = L.Trainer(
-        max_epochs=int(epochs),
-        accelerator=train["accelerator"],
-        devices=devices,
-        strategy=strategy,
-        precision=train["precision"],
-        deterministic=train["deterministic"],
-        logger=logger if logger is not None else False,
-        callbacks=[*callbacks, *threads, EpochCheckpoint(checkpoint_dir, every=int(train["checkpoint_every_epochs"]))],
-        enable_progress_bar=bool(train["enable_progress_bar"]),
-        enable_model_summary=False,
-        num_sanity_val_steps=0,
-        limit_val_batches=0,
-        log_every_n_steps=1,
-        default_root_dir=checkpoint_dir,
-    )
-    resume = "last" if (checkpoint_dir / "last.ckpt").exists() else None
-    deterministic_before = (torch.are_deterministic_algorithms_enabled(), torch.is_deterministic_algorithms_warn_only_enabled())
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=r".*does not have many workers.*")
-        warnings.filterwarnings("ignore", message=r".*exists and is not empty.*")
-        # grid_sample's backward has no deterministic CUDA kernel; the cubes need no gradient.
-        warnings.filterwarnings("ignore", message=r".*grid_sampler_3d_backward.*")
-        try:
-            trainer.fit(model, train_dataloaders=loader, ckpt_path=resume)
-        finally:
-            torch.use_deterministic_algorithms(deterministic_before[0], warn_only=deterministic_before[1])
-    model.eval()
-    if devices > 1:
-        saved = torch.load(checkpoint_dir / "last.ckpt", map_location="cpu", weights_only=True)
-        return int(saved["epoch"]) + 1, int(saved["global_step"])
-    return trainer.current_epoch, trainer.global_step
 
 
 def vox_training_summary(
