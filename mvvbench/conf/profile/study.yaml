@@ -1,9 +1,10 @@
 # @package _global_
 # Profile "study": the quick profile's methods on data closer to the paper's sizes (paper: 25 ROM
 # performers, ~25k ROM frames, 9435 Ballet frames) with the paper's FC widths, meant for a 2-core CPU
-# within two hours. NOT TIMED at these sizes: `time mvvbench profile=study` in a fresh clone is the
-# measurement that decides them (the last timed study, at 41b2246 and at FC 256/1K with one seed and
-# none of REG+FT, VOX, VOX3D, the robustness study or the learning curve, took about 46 minutes).
+# within two hours, and over them: timed in a fresh clone at f4bf79a (`make venv && time .venv/bin/mvvbench
+# profile=study`, this 2-core machine), synthesis 93 s, Table 1's sweep 3691 s, Table 2's 4340 s (its 40
+# CNN2s of REG and REG+FT about 175 s each with 3 cells side by side, the estimate below's 80 CPU s was low),
+# 2.26 h before the learning curve and the robustness study, whose times are still unmeasured.
 #
 # The sizes below come from an estimate (at 78eb132, on this 2-core machine, 1 thread, development
 # captures): per-stage CPU seconds of the quick main job at 555bdea (its stage store's events), scaled
@@ -18,7 +19,7 @@
 #   learning curve (15 CNN2s on 1/8 .. 1/2 at 4K)             ~1,200
 #   VOX3D (15), VOX (10), Table 2's CNN1s (3)                 ~2,000
 #   embeddings, SVMs, features, synthesis                     ~2,000
-# about 16,000 CPU s: 2.2 hours on 2 cores. Measure before relying on it.
+# about 16,000 CPU s: 2.2 hours on 2 cores; measured, Tables 1 and 2 alone take 2.26 h (above).
 defaults:
   - quick
   - _self_
